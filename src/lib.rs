@@ -1,0 +1,15 @@
+//! icpreview: irradiance caching inside a two-pass photon-mapping renderer.
+//!
+//! The engine, usable without any window. Data flows one way:
+//! scene → (photon maps → irradiance cache) → image → file or window.
+//!
+//! - [`scene`]: loading OBJ/MTL/TOML/camera files, geometry and BVH, materials,
+//!   lights, camera;
+//! - [`sampling`]: random streams and sampling warps;
+//! - [`render`]: integrators (the reference path tracer), the film, the tiled job;
+//! - [`metrics`]: error against a reference image.
+
+pub mod metrics;
+pub mod render;
+pub mod sampling;
+pub mod scene;

@@ -1,0 +1,199 @@
+//! The `icpreview` command: a thin shell over the library.
+//!
+//! - no subcommand: the interactive viewer on the built-in Cornell box (see below);
+//! - `render`: render a scene headless to an image file;
+//! - `compare`: error metrics of an image against a reference.
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use icpreview::metrics;
+use icpreview::render::{self, Image};
+use icpreview::scene::{IntegratorKind, Scene};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Parser)]
+#[command(name = "icpreview", version, about = "Irradiance caching inside a two-pass photon-mapping renderer")]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene headless to an image file (.exr, .hdr or .png).
+    Render(RenderArgs),
+    /// Compare an image against a reference: RMSE, relative MSE, mean ratio per channel.
+    Compare {
+        test: PathBuf,
+        reference: PathBuf,
+        /// Print the result as a JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Args)]
+struct RenderArgs {
+    /// Scene directory, .toml scene file or .obj (with camera.json beside it);
+    /// omitted or `builtin`: the built-in Cornell box.
+    scene: Option<PathBuf>,
+    /// Output image; the extension picks the format (.exr, .hdr, .png).
+    #[arg(short, long, default_value = "render.exr")]
+    output: PathBuf,
+    #[arg(long, value_enum)]
+    integrator: Option<IntegratorKind>,
+    /// Samples per pixel.
+    #[arg(long)]
+    spp: Option<u32>,
+    #[arg(long)]
+    width: Option<u32>,
+    #[arg(long)]
+    height: Option<u32>,
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Write render statistics as JSON to this file.
+    #[arg(long)]
+    stats: Option<PathBuf>,
+    /// Exposure in stops for PNG output.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    exposure: f32,
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Some(Command::Render(args)) => cmd_render(args),
+        Some(Command::Compare { test, reference, json }) => cmd_compare(&test, &reference, json),
+        None => {
+            print_viewer_notice();
+            Ok(())
+        }
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn print_viewer_notice() {
+    println!(
+        "icpreview: the interactive viewer (a window on the built-in Cornell box, the \
+         irradiance cache filling live) is not part of this build yet.\n\
+         Render headless instead:\n  \
+         icpreview render                      # built-in Cornell box -> render.exr\n  \
+         icpreview render scenes/cornell-box --spp 256 -o out.png\n  \
+         icpreview compare out.exr reference.exr\n\
+         See `icpreview render --help`."
+    );
+}
+
+fn load_scene(path: Option<&Path>) -> Result<Scene> {
+    match path {
+        None => Ok(Scene::builtin_cornell_box()),
+        Some(p) if p.as_os_str() == "builtin" => Ok(Scene::builtin_cornell_box()),
+        Some(p) => Ok(Scene::load(p)?),
+    }
+}
+
+fn cmd_render(args: RenderArgs) -> Result<()> {
+    let load_start = Instant::now();
+    let mut scene = load_scene(args.scene.as_deref())?;
+    if scene.report.dropped_degenerate > 0 {
+        eprintln!(
+            "warning: dropped {} degenerate triangle(s) from {}",
+            scene.report.dropped_degenerate,
+            scene.source.display()
+        );
+    }
+    let s = &mut scene.settings;
+    if let Some(i) = args.integrator {
+        s.integrator = i;
+    }
+    if let Some(n) = args.spp {
+        s.spp = n;
+    }
+    if let Some(seed) = args.seed {
+        s.seed = seed;
+    }
+    if let Err((field, msg)) = s.validate() {
+        bail!("--{field}: {msg}");
+    }
+    let (w, h) = (args.width.unwrap_or(scene.camera.width), args.height.unwrap_or(scene.camera.height));
+    for (name, v) in [("width", w), ("height", h)] {
+        if v == 0 || v > 16_384 {
+            bail!("--{name}: must be between 1 and 16384");
+        }
+    }
+    scene.camera = scene.camera.with_size(w, h);
+    match args.threads {
+        Some(0) => bail!("--threads: must be at least 1"),
+        Some(t) => rayon::ThreadPoolBuilder::new().num_threads(t).build_global().context("thread pool")?,
+        None => {}
+    }
+    let ext = args.output.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    if !matches!(ext.as_str(), "exr" | "hdr" | "png") {
+        bail!("{}: unknown image format (use .exr, .hdr or .png)", args.output.display());
+    }
+    eprintln!(
+        "{}: {} triangles, {} emitters, {}×{}, {} spp, integrator {} (loaded in {:.2}s)",
+        scene.name,
+        scene.report.triangles,
+        scene.report.emitters,
+        w,
+        h,
+        scene.settings.spp,
+        scene.settings.integrator.name(),
+        load_start.elapsed().as_secs_f64()
+    );
+    let bar = ProgressBar::new(0);
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} rendering [{bar:40}] {pos}/{len} tiles {elapsed_precise} eta {eta}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    let (image, stats) = render::render_scene(&scene, &|done, total| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    });
+    bar.finish_and_clear();
+    image.save(&args.output, args.exposure)?;
+    eprintln!(
+        "rendered {} in {:.2}s: {} rays, {:.2} Mrays/s, {} threads",
+        args.output.display(),
+        stats.seconds,
+        stats.rays,
+        stats.rays as f64 / stats.seconds.max(1e-9) / 1e6,
+        stats.threads
+    );
+    if stats.discarded_samples > 0 {
+        eprintln!("warning: {} samples were NaN/inf and were discarded", stats.discarded_samples);
+    }
+    if let Some(path) = &args.stats {
+        let json = serde_json::to_vec_pretty(&stats)?;
+        render::film::write_atomic(path, &json)?;
+    }
+    Ok(())
+}
+
+fn cmd_compare(test: &Path, reference: &Path, json: bool) -> Result<()> {
+    let t = Image::load(test)?;
+    let r = Image::load(reference)?;
+    let c = metrics::compare(&t, &r).with_context(|| format!("{} vs {}", test.display(), reference.display()))?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&c)?);
+    } else {
+        println!("size        {}×{}", c.width, c.height);
+        println!("rmse        {:.6}", c.rmse);
+        println!("relmse      {:.6e}", c.relmse);
+        println!("mean ratio  {:.4} {:.4} {:.4}", c.mean_ratio[0], c.mean_ratio[1], c.mean_ratio[2]);
+        if c.non_finite > 0 {
+            println!("non-finite  {}", c.non_finite);
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,103 @@
+//! Image error metrics against a reference.
+//!
+//! Owns: RMSE, relative MSE and per-channel mean ratios between two linear HDR
+//! images. Must not touch: rendering, files other than through [`Image`].
+//!
+//! Relative MSE follows Mitsuba's convention, used by the references:
+//! relMSE = mean over pixels and channels of (t − r)² / (r² + 0.01).
+
+use crate::render::Image;
+use anyhow::{Result, bail};
+use serde::Serialize;
+
+/// The errors of a test image against a reference.
+#[derive(Clone, Debug, Serialize)]
+pub struct Comparison {
+    pub width: u32,
+    pub height: u32,
+    /// √(mean over pixels and channels of (t − r)²).
+    pub rmse: f64,
+    /// Mean over pixels and channels of (t − r)² / (r² + 0.01).
+    pub relmse: f64,
+    /// Per channel: mean(t) / mean(r) (1 where the reference channel is all zero
+    /// and so is the test's).
+    pub mean_ratio: [f64; 3],
+    pub mean_test: [f64; 3],
+    pub mean_reference: [f64; 3],
+    /// Non-finite values found in the test image (counted as errors of size 0 in
+    /// the sums above, so one bad pixel cannot hide the rest).
+    pub non_finite: usize,
+}
+
+/// Compares `test` against `reference`; an error when the sizes differ.
+pub fn compare(test: &Image, reference: &Image) -> Result<Comparison> {
+    if test.width != reference.width || test.height != reference.height {
+        bail!(
+            "image sizes differ: test is {}×{}, reference is {}×{}",
+            test.width,
+            test.height,
+            reference.width,
+            reference.height
+        );
+    }
+    let mut se = 0.0f64;
+    let mut rel = 0.0f64;
+    let mut sum_t = [0.0f64; 3];
+    let mut sum_r = [0.0f64; 3];
+    let mut non_finite = 0;
+    for (t, r) in test.pixels.iter().zip(&reference.pixels) {
+        for c in 0..3 {
+            let (t, r) = (t[c] as f64, r[c] as f64);
+            if !t.is_finite() {
+                non_finite += 1;
+                continue;
+            }
+            let d = t - r;
+            se += d * d;
+            rel += d * d / (r * r + 0.01);
+            sum_t[c] += t;
+            sum_r[c] += r;
+        }
+    }
+    let n = test.pixels.len().max(1) as f64;
+    let samples = 3.0 * n;
+    let ratio = |c: usize| {
+        if sum_r[c] != 0.0 {
+            sum_t[c] / sum_r[c]
+        } else if sum_t[c] == 0.0 {
+            1.0
+        } else {
+            f64::MAX
+        }
+    };
+    Ok(Comparison {
+        width: test.width,
+        height: test.height,
+        rmse: (se / samples).sqrt(),
+        relmse: rel / samples,
+        mean_ratio: [ratio(0), ratio(1), ratio(2)],
+        mean_test: sum_t.map(|s| s / n),
+        mean_reference: sum_r.map(|s| s / n),
+        non_finite,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3A;
+
+    #[test]
+    fn metrics_of_a_known_difference() {
+        let mut r = Image::new(2, 1);
+        r.pixels = vec![Vec3A::splat(1.0), Vec3A::splat(0.0)];
+        let mut t = r.clone();
+        t.pixels[0] = Vec3A::splat(1.1);
+        let c = compare(&t, &r).unwrap();
+        // One pixel off by 0.1 in all channels out of two pixels.
+        assert!((c.rmse - (0.01f64 / 2.0).sqrt()).abs() < 1e-6);
+        assert!((c.relmse - 0.01 / 1.01 / 2.0).abs() < 1e-6);
+        assert!((c.mean_ratio[0] - 1.1).abs() < 1e-6);
+        assert!(compare(&Image::new(3, 1), &r).is_err());
+    }
+}

@@ -1,0 +1,193 @@
+//! Random number streams and the warps that turn uniform numbers into directions
+//! and points.
+//!
+//! Owns: the per-pixel / per-photon RNG streams (PCG32 from `rand_pcg`, seeded so a
+//! render is deterministic for a given seed whatever the thread count) and the
+//! sampling warps with their densities. Must not touch: scenes, rays or images.
+
+use glam::{Vec2, Vec3A};
+use rand_core::{RngCore, SeedableRng};
+use rand_pcg::Pcg32;
+use std::f32::consts::PI;
+
+/// One independent stream of uniform numbers in [0, 1).
+pub struct Rng(Pcg32);
+
+impl Rng {
+    /// A stream identified by a seed and two stream coordinates (e.g. pixel index and
+    /// pass), so that every pixel of every pass draws the same numbers regardless of
+    /// which thread renders it.
+    pub fn new(seed: u64, a: u64, b: u64) -> Self {
+        // SplitMix64 finaliser to decorrelate nearby (seed, a, b) triples.
+        fn mix(mut z: u64) -> u64 {
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^ (z >> 31)
+        }
+        let state = mix(seed ^ mix(a.wrapping_add(0x9e37_79b9_7f4a_7c15)));
+        let stream = mix(b ^ mix(seed.rotate_left(17)));
+        Rng(Pcg32::new(state, stream))
+    }
+
+    /// A stream from a plain 64-bit seed (tests, one-off estimators).
+    pub fn from_seed(seed: u64) -> Self {
+        Rng(Pcg32::seed_from_u64(seed))
+    }
+
+    /// A uniform number in [0, 1): the top 24 bits of a 32-bit draw, so that the
+    /// result is exactly representable and never rounds up to 1.
+    #[inline]
+    pub fn uniform(&mut self) -> f32 {
+        (self.0.next_u32() >> 8) as f32 * (1.0 / 16_777_216.0)
+    }
+
+    /// Two uniform numbers.
+    #[inline]
+    pub fn uniform2(&mut self) -> Vec2 {
+        Vec2::new(self.uniform(), self.uniform())
+    }
+}
+
+/// An orthonormal basis around a unit normal n (Duff et al. 2017, "Building an
+/// orthonormal basis, revisited"): returns (t, b) with t × b = n.
+#[inline]
+pub fn basis(n: Vec3A) -> (Vec3A, Vec3A) {
+    let sign = 1.0f32.copysign(n.z);
+    let a = -1.0 / (sign + n.z);
+    let b = n.x * n.y * a;
+    let t = Vec3A::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x);
+    let bt = Vec3A::new(b, sign + n.y * n.y * a, -n.y);
+    (t, bt)
+}
+
+/// Maps a direction given in the local frame (t, b, n) to world space.
+#[inline]
+pub fn to_world(local: Vec3A, n: Vec3A) -> Vec3A {
+    let (t, b) = basis(n);
+    t * local.x + b * local.y + n * local.z
+}
+
+/// Cosine-weighted hemisphere direction around +z (Malley's method):
+/// θ = asin √u₁, φ = 2π u₂, density p(ω) = cos θ / π.
+#[inline]
+pub fn cosine_hemisphere(u: Vec2) -> Vec3A {
+    let r = u.x.sqrt();
+    let phi = 2.0 * PI * u.y;
+    let z = (1.0 - u.x).max(0.0).sqrt();
+    Vec3A::new(r * phi.cos(), r * phi.sin(), z)
+}
+
+/// Uniform point on a triangle (Turk 1990): barycentrics (1 − √u₁, √u₁ (1 − u₂),
+/// √u₁ u₂), density 1/area.
+#[inline]
+pub fn uniform_triangle(u: Vec2) -> (f32, f32, f32) {
+    let s = u.x.sqrt();
+    (1.0 - s, s * (1.0 - u.y), s * u.y)
+}
+
+/// The power heuristic with β = 2 (Veach 1997): w = p_a² / (p_a² + p_b²).
+#[inline]
+pub fn power_heuristic(pa: f32, pb: f32) -> f32 {
+    let a = pa * pa;
+    let b = pb * pb;
+    if a + b > 0.0 { a / (a + b) } else { 0.0 }
+}
+
+/// A discrete distribution sampled by inversion of its cumulative sum.
+#[derive(Clone, Debug, Default)]
+pub struct Distribution1D {
+    cdf: Vec<f32>,
+    pdf: Vec<f32>,
+}
+
+impl Distribution1D {
+    /// Builds the distribution from non-negative weights; `None` if they sum to zero
+    /// or any is not finite.
+    pub fn new(weights: &[f32]) -> Option<Self> {
+        let total: f64 = weights.iter().map(|&w| w as f64).sum();
+        if !(total.is_finite() && total > 0.0) || weights.iter().any(|w| *w < 0.0) {
+            return None;
+        }
+        let mut acc = 0.0f64;
+        let mut cdf = Vec::with_capacity(weights.len());
+        for &w in weights {
+            acc += w as f64;
+            cdf.push((acc / total) as f32);
+        }
+        if let Some(last) = cdf.last_mut() {
+            *last = 1.0;
+        }
+        let pdf = weights.iter().map(|&w| (w as f64 / total) as f32).collect();
+        Some(Self { cdf, pdf })
+    }
+
+    /// Returns an index with probability proportional to its weight, and that
+    /// probability.
+    #[inline]
+    pub fn sample(&self, u: f32) -> (usize, f32) {
+        let i = self.cdf.partition_point(|&c| c <= u).min(self.cdf.len() - 1);
+        // Zero-weight entries share their cdf value with a predecessor and are never
+        // selected by the strict comparison above.
+        (i, self.pdf[i])
+    }
+
+    /// The probability of index i.
+    #[inline]
+    pub fn pdf(&self, i: usize) -> f32 {
+        self.pdf[i]
+    }
+
+    /// Number of entries.
+    pub fn len(&self) -> usize {
+        self.pdf.len()
+    }
+
+    /// Whether the distribution has no entries.
+    pub fn is_empty(&self) -> bool {
+        self.pdf.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn basis_is_orthonormal() {
+        let mut rng = Rng::from_seed(3);
+        for _ in 0..1000 {
+            let n = cosine_hemisphere(rng.uniform2());
+            let n = if rng.uniform() < 0.5 { -n } else { n };
+            let (t, b) = basis(n);
+            assert!((t.length() - 1.0).abs() < 1e-5);
+            assert!((b.length() - 1.0).abs() < 1e-5);
+            assert!(t.dot(n).abs() < 1e-5 && b.dot(n).abs() < 1e-5 && t.dot(b).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn uniform_is_in_unit_interval() {
+        let mut rng = Rng::new(1, 2, 3);
+        for _ in 0..100_000 {
+            let u = rng.uniform();
+            assert!((0.0..1.0).contains(&u));
+        }
+    }
+
+    #[test]
+    fn distribution_follows_weights() {
+        let d = Distribution1D::new(&[1.0, 0.0, 3.0]).unwrap();
+        let mut rng = Rng::from_seed(9);
+        let mut counts = [0usize; 3];
+        let n = 200_000;
+        for _ in 0..n {
+            counts[d.sample(rng.uniform()).0] += 1;
+        }
+        assert_eq!(counts[1], 0, "a zero weight is never drawn");
+        // Binomial standard deviation of the count share: √(p(1−p)/n) ≈ 1e-3; 5σ.
+        let share = counts[2] as f64 / n as f64;
+        assert!((share - 0.75).abs() < 5e-3, "share {share}");
+        assert!(Distribution1D::new(&[0.0, 0.0]).is_none());
+        assert!(Distribution1D::new(&[f32::NAN]).is_none());
+    }
+}

@@ -1,0 +1,288 @@
+//! Triangles, the BVH (obvhs CWBVH) and ray queries.
+//!
+//! Owns: the triangle soup in BVH order, per-triangle attributes (geometric normal,
+//! area, shading normals, texture coordinates, material), closest-hit and
+//! occlusion queries, and robust ray spawning. Must not touch: materials' meaning,
+//! lights, cameras.
+//!
+//! Self-intersection is avoided without a fixed epsilon (Pharr, Jakob & Humphreys,
+//! PBR 3rd ed., §3.9): the hit point is rebuilt from barycentrics,
+//! p = b₀p₀ + b₁p₁ + b₂p₂, whose floating-point error is bounded per axis by
+//! γ₇ (|b₀p₀| + |b₁p₁| + |b₂p₂|) with γₙ = nε/(1 − nε); a new ray starts at p pushed
+//! along the geometric normal by that bound (times a safety factor), on the side it
+//! leaves towards. The offset thus scales with the magnitude of the coordinates, so a
+//! scene at 1e-3 units and one at 1e4 units render alike.
+
+use glam::{Vec2, Vec3A};
+use obvhs::{
+    BvhBuildParams,
+    cwbvh::{CwBvh, builder::build_cwbvh_from_tris},
+    ray::{Ray, RayHit},
+    triangle::Triangle,
+};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Duration;
+
+/// γ₇ · 4: error bound of a barycentric interpolation (γ₇ = 7ε/(1−7ε), ε = 2⁻²⁴),
+/// with a safety factor of 4 for the intersection's own rounding.
+const OFFSET_GAMMA: f32 = 4.0 * 7.0 * (f32::EPSILON * 0.5) / (1.0 - 7.0 * f32::EPSILON * 0.5);
+
+/// Attributes of one triangle, stored in BVH order beside its vertices.
+#[derive(Clone, Debug)]
+pub struct Prim {
+    /// Unit geometric normal, cross(p₁ − p₀, p₂ − p₀) normalised: the front side.
+    pub ng: Vec3A,
+    pub area: f32,
+    /// Per-vertex shading normals (from `vn`), unit length.
+    pub normals: Option<[Vec3A; 3]>,
+    /// Per-vertex texture coordinates (from `vt`).
+    pub uvs: Option<[Vec2; 3]>,
+    pub material: u32,
+}
+
+/// A ray–surface intersection.
+#[derive(Clone, Copy, Debug)]
+pub struct Hit {
+    pub t: f32,
+    /// Hit point rebuilt from barycentrics.
+    pub p: Vec3A,
+    /// Per-axis bound on the error of `p`.
+    pub p_err: Vec3A,
+    /// Unit geometric normal (winding side, not flipped).
+    pub ng: Vec3A,
+    /// Unit shading normal, on the same side as `ng`.
+    pub ns: Vec3A,
+    pub uv: Option<Vec2>,
+    /// Triangle index in BVH order.
+    pub prim: u32,
+    pub material: u32,
+    /// Whether the ray arrived on the front (winding) side.
+    pub front: bool,
+}
+
+impl Hit {
+    /// The origin for a ray leaving this hit in direction `dir`: p pushed by the error
+    /// bound along the geometric normal, on the side of `dir`.
+    #[inline]
+    pub fn spawn_origin(&self, dir: Vec3A) -> Vec3A {
+        offset_point(self.p, self.p_err, self.ng, dir)
+    }
+
+    /// A ray from this hit in direction `dir` (unit).
+    #[inline]
+    pub fn spawn(&self, dir: Vec3A) -> Ray {
+        Ray::new(self.spawn_origin(dir), dir, 0.0, f32::INFINITY)
+    }
+}
+
+/// p offset along n by the error bound `err`, towards the side of `dir`.
+#[inline]
+pub fn offset_point(p: Vec3A, err: Vec3A, n: Vec3A, dir: Vec3A) -> Vec3A {
+    let d = n.abs().dot(err);
+    let off = if n.dot(dir) < 0.0 { -d * n } else { d * n };
+    p + off
+}
+
+/// Per-axis error bound of a point interpolated from vertices `v` with weights `b`.
+#[inline]
+pub fn interpolation_error(v: &[Vec3A; 3], b: [f32; 3]) -> Vec3A {
+    ((v[0] * b[0]).abs() + (v[1] * b[1]).abs() + (v[2] * b[2]).abs()) * OFFSET_GAMMA
+}
+
+/// Triangles with their BVH.
+pub struct Geometry {
+    tris: Vec<Triangle>,
+    prims: Vec<Prim>,
+    bvh: CwBvh,
+    rays: AtomicU64,
+}
+
+impl Geometry {
+    /// Builds the BVH and reorders triangles and attributes into BVH order.
+    /// At least one triangle is required.
+    pub fn new(tris: Vec<Triangle>, prims: Vec<Prim>) -> Self {
+        assert_eq!(tris.len(), prims.len());
+        assert!(!tris.is_empty(), "geometry needs at least one triangle");
+        let bvh = build_cwbvh_from_tris(&tris, BvhBuildParams::medium_build(), &mut Duration::default());
+        // obvhs reports hits by position in `primitive_indices`: lay the data out in
+        // that order so a hit index addresses it directly.
+        let order: Vec<usize> = bvh.primitive_indices.iter().map(|&i| i as usize).collect();
+        let tris = order.iter().map(|&i| tris[i]).collect();
+        let prims = order.iter().map(|&i| prims[i].clone()).collect();
+        Self { tris, prims, bvh, rays: AtomicU64::new(0) }
+    }
+
+    /// Number of triangles (in BVH order; a triangle may appear once only, since
+    /// the build uses no spatial splits).
+    pub fn len(&self) -> usize {
+        self.tris.len()
+    }
+
+    /// Whether there are no triangles (never, by construction).
+    pub fn is_empty(&self) -> bool {
+        self.tris.is_empty()
+    }
+
+    /// Triangle `i`'s vertices.
+    #[inline]
+    pub fn vertices(&self, i: u32) -> [Vec3A; 3] {
+        let t = &self.tris[i as usize];
+        [t.v0, t.v1, t.v2]
+    }
+
+    /// Triangle `i`'s attributes.
+    #[inline]
+    pub fn prim(&self, i: u32) -> &Prim {
+        &self.prims[i as usize]
+    }
+
+    /// All attributes, in BVH order.
+    pub fn prims(&self) -> &[Prim] {
+        &self.prims
+    }
+
+    /// Rays traced so far (closest-hit and occlusion together).
+    pub fn ray_count(&self) -> u64 {
+        self.rays.load(Ordering::Relaxed)
+    }
+
+    /// Adds `n` to the ray counter; callers batch their counts to keep the shared
+    /// counter off the hot path.
+    pub fn add_rays(&self, n: u64) {
+        self.rays.fetch_add(n, Ordering::Relaxed);
+    }
+
+    /// The closest intersection along `ray`, if any. Does not count the ray.
+    #[inline]
+    pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        let mut hit = RayHit::none();
+        if !self.bvh.ray_traverse(*ray, &mut hit, |r, id| self.tris[id].intersect(r)) {
+            return None;
+        }
+        Some(self.hit_at(ray, hit.primitive_id, hit.t))
+    }
+
+    /// Whether anything blocks `ray` between its tmin and tmax. Does not count the ray.
+    #[inline]
+    pub fn occluded(&self, ray: &Ray) -> bool {
+        !self.bvh.ray_traverse_miss(*ray, |r, id| self.tris[id].intersect(r))
+    }
+
+    /// Whether the segment between two surface points is blocked; both ends are
+    /// offset off their surfaces (normals `na`, `nb`, error bounds `ea`, `eb`).
+    pub fn segment_occluded(&self, a: Vec3A, ea: Vec3A, na: Vec3A, b: Vec3A, eb: Vec3A, nb: Vec3A) -> bool {
+        let dir = b - a;
+        let o = offset_point(a, ea, na, dir);
+        let e = offset_point(b, eb, nb, -dir);
+        let d = e - o;
+        let len = d.length();
+        if !(len > 0.0) || !len.is_finite() {
+            return false;
+        }
+        let ray = Ray::new(o, d / len, 0.0, len * (1.0 - 1e-5));
+        self.occluded(&ray)
+    }
+
+    fn hit_at(&self, ray: &Ray, prim: u32, t: f32) -> Hit {
+        let v = self.vertices(prim);
+        let info = &self.prims[prim as usize];
+        let b = barycentrics(&v, ray.origin, ray.direction);
+        let p = v[0] * b[0] + v[1] * b[1] + v[2] * b[2];
+        let p_err = interpolation_error(&v, b);
+        let ng = info.ng;
+        let ns = match info.normals {
+            Some(n) => {
+                let s = (n[0] * b[0] + n[1] * b[1] + n[2] * b[2]).normalize_or_zero();
+                if s == Vec3A::ZERO {
+                    ng
+                } else if s.dot(ng) < 0.0 {
+                    // A shading normal on the other side of the surface is not usable.
+                    ng
+                } else {
+                    s
+                }
+            }
+            None => ng,
+        };
+        let uv = info.uvs.map(|uv| uv[0] * b[0] + uv[1] * b[1] + uv[2] * b[2]);
+        Hit { t, p, p_err, ng, ns, uv, prim, material: info.material, front: ray.direction.dot(ng) < 0.0 }
+    }
+}
+
+/// Barycentric weights (b₀, b₁, b₂) of the intersection of the line o + t d with
+/// the triangle's plane (Möller–Trumbore: b₁ = (s·(d × e₂))/det, b₂ = (d·(s × e₁))/det
+/// with e₁ = p₁ − p₀, e₂ = p₂ − p₀, s = o − p₀, det = e₁·(d × e₂)), clamped into the
+/// triangle so the rebuilt point never leaves it.
+#[inline]
+pub fn barycentrics(v: &[Vec3A; 3], o: Vec3A, d: Vec3A) -> [f32; 3] {
+    let e1 = v[1] - v[0];
+    let e2 = v[2] - v[0];
+    let pv = d.cross(e2);
+    let det = e1.dot(pv);
+    if det == 0.0 || !det.is_finite() {
+        return [1.0 / 3.0; 3];
+    }
+    let inv = 1.0 / det;
+    let s = o - v[0];
+    let b1 = (s.dot(pv) * inv).clamp(0.0, 1.0);
+    let q = s.cross(e1);
+    let b2 = (d.dot(q) * inv).clamp(0.0, 1.0 - b1);
+    [1.0 - b1 - b2, b1, b2]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn quad(scale: f32) -> Geometry {
+        let s = scale;
+        let a = Vec3A::new(-s, 0.0, -s);
+        let b = Vec3A::new(s, 0.0, -s);
+        let c = Vec3A::new(s, 0.0, s);
+        let d = Vec3A::new(-s, 0.0, s);
+        let tris = vec![Triangle { v0: a, v1: c, v2: b }, Triangle { v0: a, v1: d, v2: c }];
+        let prims = tris
+            .iter()
+            .map(|t| {
+                let n = (t.v1 - t.v0).cross(t.v2 - t.v0);
+                Prim { ng: n.normalize(), area: 0.5 * n.length(), normals: None, uvs: None, material: 0 }
+            })
+            .collect();
+        Geometry::new(tris, prims)
+    }
+
+    #[test]
+    fn hit_point_lies_on_triangle_and_respawned_rays_escape() {
+        for &scale in &[1e-3f32, 1.0, 1e4] {
+            let g = quad(scale);
+            let mut escapes = 0;
+            let n = 2000;
+            let mut rng = crate::sampling::Rng::from_seed(1);
+            for _ in 0..n {
+                let u = rng.uniform2() * 1.8 - 0.9;
+                let o = Vec3A::new(u.x * scale, scale * 0.7, u.y * scale);
+                let target = Vec3A::new(rng.uniform() - 0.5, 0.0, rng.uniform() - 0.5) * scale;
+                let d = (target - o).normalize();
+                let hit = g.intersect(&Ray::new(o, d, 0.0, f32::INFINITY)).expect("must hit the quad");
+                assert!(hit.p.y.abs() <= hit.p_err.y.max(1e-30), "p off the plane at scale {scale}");
+                assert!(hit.ng.y.abs() > 0.999);
+                // Reflect upwards: the new ray must not hit the quad it leaves.
+                let r = Vec3A::new(d.x, -d.y, d.z);
+                if g.intersect(&hit.spawn(r)).is_none() {
+                    escapes += 1;
+                }
+            }
+            assert_eq!(escapes, n, "self-intersections at scale {scale}");
+        }
+    }
+
+    #[test]
+    fn barycentrics_rebuild_the_point() {
+        let v = [Vec3A::new(0.0, 0.0, 0.0), Vec3A::new(2.0, 0.0, 0.0), Vec3A::new(0.0, 3.0, 0.0)];
+        let target = Vec3A::new(0.5, 1.0, 0.0);
+        let o = Vec3A::new(0.1, 0.2, 5.0);
+        let b = barycentrics(&v, o, (target - o).normalize());
+        let p = v[0] * b[0] + v[1] * b[1] + v[2] * b[2];
+        assert!((p - target).length() < 1e-5, "{p}");
+    }
+}
