@@ -9,6 +9,10 @@
 //! - [`render`]: integrators (the reference path tracer), the film, the tiled job;
 //! - [`metrics`]: error against a reference image.
 
+// `!(x > 0.0)` is how this code rejects NaN together with the out-of-range values;
+// the rewrite clippy suggests would let NaN through.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod metrics;
 pub mod render;
 pub mod sampling;

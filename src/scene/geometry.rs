@@ -89,9 +89,21 @@ pub fn interpolation_error(v: &[Vec3A; 3], b: [f32; 3]) -> Vec3A {
     ((v[0] * b[0]).abs() + (v[1] * b[1]).abs() + (v[2] * b[2]).abs()) * OFFSET_GAMMA
 }
 
+/// The traversal frame's size: the scene's largest coordinate maps to about 2^16.
+///
+/// obvhs's CWBVH node test clamps the entry distance to an absolute 1e-4 (its
+/// `EPSILON`), which would hide every hit closer than 1e-4 scene units: all contact
+/// corners of a millimetre-sized scene. Traversal therefore runs in a frame scaled by
+/// a power of two (exact in floating point, so no precision is lost and world-space
+/// hit points and offsets are unchanged) in which that clamp is ~1e-9 of the scene.
+const TRAVERSAL_EXTENT_LOG2: i32 = 16;
+
 /// Triangles with their BVH.
 pub struct Geometry {
+    /// Triangles in the traversal frame (world × `to_frame`), BVH order.
     tris: Vec<Triangle>,
+    /// Power of two taking world coordinates into the traversal frame.
+    to_frame: f32,
     prims: Vec<Prim>,
     bvh: CwBvh,
     rays: AtomicU64,
@@ -103,13 +115,19 @@ impl Geometry {
     pub fn new(tris: Vec<Triangle>, prims: Vec<Prim>) -> Self {
         assert_eq!(tris.len(), prims.len());
         assert!(!tris.is_empty(), "geometry needs at least one triangle");
+        let extent =
+            tris.iter().map(|t| t.v0.abs().max(t.v1.abs()).max(t.v2.abs()).max_element()).fold(0.0f32, f32::max);
+        let k = if extent > 0.0 && extent.is_finite() { extent.log2().ceil() as i32 } else { 0 };
+        let to_frame = 2f32.powi((TRAVERSAL_EXTENT_LOG2 - k).clamp(-100, 100));
+        let tris: Vec<Triangle> =
+            tris.iter().map(|t| Triangle { v0: t.v0 * to_frame, v1: t.v1 * to_frame, v2: t.v2 * to_frame }).collect();
         let bvh = build_cwbvh_from_tris(&tris, BvhBuildParams::medium_build(), &mut Duration::default());
         // obvhs reports hits by position in `primitive_indices`: lay the data out in
         // that order so a hit index addresses it directly.
         let order: Vec<usize> = bvh.primitive_indices.iter().map(|&i| i as usize).collect();
         let tris = order.iter().map(|&i| tris[i]).collect();
         let prims = order.iter().map(|&i| prims[i].clone()).collect();
-        Self { tris, prims, bvh, rays: AtomicU64::new(0) }
+        Self { tris, to_frame, prims, bvh, rays: AtomicU64::new(0) }
     }
 
     /// Number of triangles (in BVH order; a triangle may appear once only, since
@@ -127,7 +145,8 @@ impl Geometry {
     #[inline]
     pub fn vertices(&self, i: u32) -> [Vec3A; 3] {
         let t = &self.tris[i as usize];
-        [t.v0, t.v1, t.v2]
+        let s = 1.0 / self.to_frame;
+        [t.v0 * s, t.v1 * s, t.v2 * s]
     }
 
     /// Triangle `i`'s attributes.
@@ -156,16 +175,27 @@ impl Geometry {
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
         let mut hit = RayHit::none();
-        if !self.bvh.ray_traverse(*ray, &mut hit, |r, id| self.tris[id].intersect(r)) {
+        if !self.bvh.ray_traverse(self.to_frame_ray(ray), &mut hit, |r, id| self.tris[id].intersect(r)) {
             return None;
         }
-        Some(self.hit_at(ray, hit.primitive_id, hit.t))
+        Some(self.hit_at(ray, hit.primitive_id, hit.t / self.to_frame))
+    }
+
+    /// The ray in the traversal frame (origin and range scaled, direction kept).
+    #[inline]
+    fn to_frame_ray(&self, ray: &Ray) -> Ray {
+        Ray {
+            origin: ray.origin * self.to_frame,
+            tmin: ray.tmin * self.to_frame,
+            tmax: ray.tmax * self.to_frame,
+            ..*ray
+        }
     }
 
     /// Whether anything blocks `ray` between its tmin and tmax. Does not count the ray.
     #[inline]
     pub fn occluded(&self, ray: &Ray) -> bool {
-        !self.bvh.ray_traverse_miss(*ray, |r, id| self.tris[id].intersect(r))
+        !self.bvh.ray_traverse_miss(self.to_frame_ray(ray), |r, id| self.tris[id].intersect(r))
     }
 
     /// Whether the segment between two surface points is blocked; both ends are

@@ -57,21 +57,11 @@ pub(crate) fn builtin_source() -> (PathBuf, Source) {
     (root, Source::Embedded(files))
 }
 
-/// The camera file format of `scenes/*/camera.json`.
-#[derive(Deserialize)]
-struct CameraFile {
-    eye: [f32; 3],
-    target: [f32; 3],
-    up: [f32; 3],
-    vfov_deg: f32,
-    width: u32,
-    height: u32,
-}
-
-/// The camera table of a TOML scene file (same fields as `camera.json`).
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct CameraTable {
+/// The camera of `scenes/*/camera.json` and of a TOML scene's `[camera]` table
+/// (other fields, such as `notes` or `hfov_deg`, are ignored: square pixels imply
+/// the horizontal field of view).
+#[derive(Clone, Copy, Deserialize)]
+struct CameraSpec {
     eye: [f32; 3],
     target: [f32; 3],
     up: [f32; 3],
@@ -87,7 +77,7 @@ struct SceneFile {
     /// OBJ file, relative to the TOML file.
     obj: PathBuf,
     /// The camera inline, or omitted to read `camera.json` beside the OBJ.
-    camera: Option<CameraTable>,
+    camera: Option<CameraSpec>,
     /// A camera JSON file, relative to the TOML file.
     camera_file: Option<PathBuf>,
     /// Uniform scale applied to geometry and camera position (scene units).
@@ -104,16 +94,8 @@ fn one() -> f32 {
 /// The largest image side accepted (a 16k image is ~3 GB of f32 RGB film).
 pub const MAX_IMAGE_SIDE: u32 = 16_384;
 
-fn validate_camera(
-    path: &Path,
-    eye: [f32; 3],
-    target: [f32; 3],
-    up: [f32; 3],
-    vfov_deg: f32,
-    width: u32,
-    height: u32,
-    scale: f32,
-) -> Result<Camera, SceneError> {
+fn validate_camera(path: &Path, c: &CameraSpec, scale: f32) -> Result<Camera, SceneError> {
+    let CameraSpec { eye, target, up, vfov_deg, width, height } = *c;
     let field = |f: &str, m: &str| SceneError::field(path, f, m);
     for (name, v) in [("eye", eye), ("target", target), ("up", up)] {
         if v.iter().any(|x| !x.is_finite()) {
@@ -141,9 +123,9 @@ fn validate_camera(
 
 fn read_camera_json(source: &Source, path: &Path, scale: f32) -> Result<Camera, SceneError> {
     let text = source.read_text(path)?;
-    let c: CameraFile = serde_json::from_str(&text)
+    let c: CameraSpec = serde_json::from_str(&text)
         .map_err(|e| SceneError::line(path, e.line(), format!("column {}: {e}", e.column())))?;
-    validate_camera(path, c.eye, c.target, c.up, c.vfov_deg, c.width, c.height, scale)
+    validate_camera(path, &c, scale)
 }
 
 /// Loads a scene: a directory, a `.toml` scene file, or an `.obj` with a
@@ -203,7 +185,7 @@ pub(crate) fn load_dir(source: &Source, dir: &Path) -> Result<Scene, SceneError>
 fn load_toml(path: &Path) -> Result<Scene, SceneError> {
     let text = Source::Disk.read_text(path)?;
     let file: SceneFile = toml::from_str(&text).map_err(|e| {
-        let line = e.span().map(|s| text[..s.start.min(text.len())].lines().count().max(1)).unwrap_or(0);
+        let line = e.span().map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1).unwrap_or(0);
         SceneError::line(path, line, e.message().to_string())
     })?;
     if !(file.scale.is_finite() && file.scale > 0.0) {
@@ -213,7 +195,7 @@ fn load_toml(path: &Path) -> Result<Scene, SceneError> {
     let base = path.parent().unwrap_or(Path::new("."));
     let obj = base.join(&file.obj);
     let camera = match (&file.camera, &file.camera_file) {
-        (Some(c), None) => validate_camera(path, c.eye, c.target, c.up, c.vfov_deg, c.width, c.height, file.scale)?,
+        (Some(c), None) => validate_camera(path, c, file.scale)?,
         (None, Some(f)) => read_camera_json(&Source::Disk, &base.join(f), file.scale)?,
         (None, None) => read_camera_json(&Source::Disk, &obj.parent().unwrap_or(base).join("camera.json"), file.scale)?,
         (Some(_), Some(_)) => {
@@ -344,10 +326,8 @@ fn validate_mtl(path: &Path, text: &str) -> Result<(), SceneError> {
                     return Err(SceneError::line(path, line_no, "Ni (index of refraction) must be positive"));
                 }
             }
-            "illum" => {
-                if rest.first().and_then(|w| w.parse::<u8>().ok()).is_none() {
-                    return Err(SceneError::line(path, line_no, "illum needs an integer illumination model"));
-                }
+            "illum" if rest.first().and_then(|w| w.parse::<u8>().ok()).is_none() => {
+                return Err(SceneError::line(path, line_no, "illum needs an integer illumination model"));
             }
             _ => {}
         }
@@ -398,13 +378,7 @@ pub(crate) fn load_obj_scene(
         validate_mtl(mtl, &source.read_text(mtl)?)?;
     }
     let dir = obj_path.parent().unwrap_or(Path::new(".")).to_path_buf();
-    let opts = tobj::LoadOptions {
-        triangulate: true,
-        single_index: true,
-        ignore_points: true,
-        ignore_lines: true,
-        ..Default::default()
-    };
+    let opts = tobj::LoadOptions { triangulate: true, single_index: true, ignore_points: true, ignore_lines: true };
     let mut reader = BufReader::new(text.as_bytes());
     let (models, materials) = tobj::load_obj_buf(&mut reader, &opts, |p| {
         let full = dir.join(p);

@@ -1,0 +1,87 @@
+//! Helpers shared by the integration tests: scenes built in code, scene files
+//! written to temporary directories, and the paths of the shared data.
+#![allow(dead_code)]
+
+use glam::Vec3A;
+use icpreview::scene::{Bsdf, Camera, Material, RenderSettings, Scene, TriangleInput};
+use std::path::{Path, PathBuf};
+
+/// The project root.
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// `../shared` beside the project (scenes and reference renders).
+pub fn shared() -> PathBuf {
+    let p = root().join("..").join("shared");
+    assert!(p.join("references").is_dir(), "{} is missing: the reference renders live there", p.display());
+    p
+}
+
+/// A fresh, empty temporary directory for one test.
+pub fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("icpreview-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Writes `name` = `text` into `dir`, returning the path.
+pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// A valid camera.json text.
+pub const CAMERA_JSON: &str =
+    r#"{"eye": [0, 0, 3.9], "target": [0, 0, 0], "up": [0, 1, 0], "vfov_deg": 40, "width": 16, "height": 16}"#;
+
+/// A material.
+pub fn material(name: &str, bsdf: Bsdf, kd: f32, ke: f32) -> Material {
+    Material { name: name.into(), bsdf, kd: Vec3A::splat(kd), kd_map: None, ke: Vec3A::splat(ke) }
+}
+
+/// The two triangles of the quad (a, b, c, d), wound a → b → c → d: front side
+/// = cross(b − a, c − a).
+pub fn quad(a: Vec3A, b: Vec3A, c: Vec3A, d: Vec3A, material: u32) -> [TriangleInput; 2] {
+    [
+        TriangleInput { v: [a, b, c], normals: None, uvs: None, material },
+        TriangleInput { v: [a, c, d], normals: None, uvs: None, material },
+    ]
+}
+
+/// The six faces of the cube [−1, 1]³, all facing inwards.
+pub fn inward_cube(material: u32) -> Vec<TriangleInput> {
+    let v = |x: f32, y: f32, z: f32| Vec3A::new(x, y, z);
+    let faces = [
+        // floor y = −1, normal +y
+        quad(v(-1., -1., -1.), v(-1., -1., 1.), v(1., -1., 1.), v(1., -1., -1.), material),
+        // ceiling y = 1, normal −y
+        quad(v(-1., 1., -1.), v(1., 1., -1.), v(1., 1., 1.), v(-1., 1., 1.), material),
+        // x = −1, normal +x
+        quad(v(-1., -1., -1.), v(-1., 1., -1.), v(-1., 1., 1.), v(-1., -1., 1.), material),
+        // x = 1, normal −x
+        quad(v(1., -1., -1.), v(1., -1., 1.), v(1., 1., 1.), v(1., 1., -1.), material),
+        // z = −1, normal +z
+        quad(v(-1., -1., -1.), v(1., -1., -1.), v(1., 1., -1.), v(-1., 1., -1.), material),
+        // z = 1, normal −z
+        quad(v(-1., -1., 1.), v(-1., 1., 1.), v(1., 1., 1.), v(1., -1., 1.), material),
+    ];
+    faces.into_iter().flatten().collect()
+}
+
+/// A scene from triangles and materials, camera at the origin looking down −z.
+pub fn scene(tris: Vec<TriangleInput>, materials: Vec<Material>, size: u32, spp: u32) -> Scene {
+    let camera = Camera::new(Vec3A::new(0.0, 0.0, 0.5), Vec3A::new(0.0, 0.0, -1.0), Vec3A::Y, 70.0, size, size);
+    let settings = RenderSettings { spp, ..RenderSettings::default() };
+    Scene::build("test".into(), "test".into(), tris, materials, camera, settings).unwrap()
+}
+
+/// Mean and standard error of the mean of a set of values.
+pub fn mean_and_se(values: &[f64]) -> (f64, f64) {
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let var = values.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (n - 1.0);
+    (mean, (var / n).sqrt())
+}

@@ -1,0 +1,63 @@
+//! Direct irradiance from a polygonal emitter against Lambert's closed form.
+//!
+//! For a Lambertian emitter of radiance Le seen entirely above the tangent plane of
+//! x with normal n, E(x) = (Le/2) Σᵢ Θᵢ (n · Γᵢ), where for consecutive vertices
+//! vᵢ, vᵢ₊₁ (relative to x) Θᵢ is the angle between them and Γᵢ = normalize(vᵢ × vᵢ₊₁),
+//! the vertices ordered so that the sum is positive (Lambert 1760; Arvo 1995).
+
+mod common;
+use common::*;
+use glam::Vec3A;
+use icpreview::render::direct_irradiance;
+use icpreview::sampling::Rng;
+use icpreview::scene::Bsdf;
+
+fn lambert_polygon(x: Vec3A, n: Vec3A, verts: &[Vec3A], le: f32) -> f64 {
+    let mut sum = 0.0f64;
+    for i in 0..verts.len() {
+        let a = (verts[i] - x).normalize();
+        let b = (verts[(i + 1) % verts.len()] - x).normalize();
+        let theta = (a.dot(b) as f64).clamp(-1.0, 1.0).acos();
+        let gamma = a.cross(b).normalize();
+        sum += theta * n.dot(gamma) as f64;
+    }
+    0.5 * le as f64 * sum.abs()
+}
+
+#[test]
+fn light_sampled_irradiance_matches_lambert_formula() {
+    // A 1 × 0.6 quad at y = 1 facing down, split into two triangles of unequal
+    // shape, radiance 5.
+    let verts = [
+        Vec3A::new(-0.5, 1.0, -0.3),
+        Vec3A::new(0.5, 1.0, -0.3),
+        Vec3A::new(0.5, 1.0, 0.3),
+        Vec3A::new(-0.5, 1.0, 0.3),
+    ];
+    let le = 5.0;
+    let tris = quad(verts[0], verts[1], verts[2], verts[3], 0).to_vec();
+    let s = scene(tris, vec![material("light", Bsdf::Diffuse, 0.0, le)], 8, 1);
+    assert!(s.lights.pdf_area(0) > 0.0, "the quad must face down and emit");
+    let cases = [
+        (Vec3A::new(0.0, 0.0, 0.0), Vec3A::Y),
+        (Vec3A::new(0.3, 0.5, 0.1), Vec3A::Y),
+        (Vec3A::new(2.0, -1.0, 0.5), Vec3A::new(-0.5, 1.0, 0.0).normalize()),
+        (Vec3A::new(-0.2, 0.7, 0.0), Vec3A::new(0.1, 1.0, 0.0).normalize()),
+        (Vec3A::new(0.0, -3.0, 4.0), Vec3A::new(0.0, 0.8, -0.6)),
+    ];
+    let mut rng = Rng::from_seed(11);
+    for (x, n) in cases {
+        let exact = lambert_polygon(x, n, &verts, le);
+        // 64 independent batch means: their spread gives the standard error.
+        let batches: Vec<f64> =
+            (0..64).map(|_| direct_irradiance(&s, x, Vec3A::ZERO, n, 2000, &mut rng).x as f64).collect();
+        let (mean, se) = mean_and_se(&batches);
+        // 4.5σ of the Monte Carlo estimate (false failure < 1e-5), plus 1e-4
+        // relative for f32 accumulation.
+        assert!(
+            (mean - exact).abs() < 4.5 * se + 1e-4 * exact,
+            "x={x} n={n}: estimate {mean:.6} ± {se:.6} vs Lambert {exact:.6}"
+        );
+        assert!(se < 0.01 * exact, "test too noisy to be useful: se {se} vs {exact}");
+    }
+}
