@@ -6,7 +6,9 @@
 //! - [`scene`]: loading OBJ/MTL/TOML/camera files, geometry and BVH, materials,
 //!   lights, camera;
 //! - [`sampling`]: random streams and sampling warps;
-//! - [`render`]: integrators (the reference path tracer), the film, the tiled job;
+//! - [`photon`]: photon maps and the final gather;
+//! - [`render`]: integrators (the reference path tracer, photon mapping), the film,
+//!   the tiled job;
 //! - [`metrics`]: error against a reference image.
 
 // `!(x > 0.0)` is how this code rejects NaN together with the out-of-range values;
@@ -14,6 +16,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod metrics;
+pub mod photon;
 pub mod render;
 pub mod sampling;
 pub mod scene;

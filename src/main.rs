@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use icpreview::metrics;
 use icpreview::render::{self, Image};
-use icpreview::scene::{IntegratorKind, Scene};
+use icpreview::scene::{IcMode, IntegratorKind, Scene};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -59,6 +59,24 @@ struct RenderArgs {
     /// Write render statistics as JSON to this file.
     #[arg(long)]
     stats: Option<PathBuf>,
+    /// Irradiance cache: `off` = a fresh final gather at every pixel sample.
+    #[arg(long, value_enum)]
+    ic: Option<IcMode>,
+    /// Photon paths emitted for the global map (photon integrator).
+    #[arg(long)]
+    photons: Option<u32>,
+    /// Photon paths emitted for the caustic map (0 disables caustics from photons).
+    #[arg(long)]
+    caustic_photons: Option<u32>,
+    /// Final-gather rays per gather (photon integrator).
+    #[arg(long)]
+    gather_rays: Option<u32>,
+    /// Photon-guided importance sampling of the final gather.
+    #[arg(long)]
+    guided: Option<bool>,
+    /// Light samples per diffuse hit (photon integrator).
+    #[arg(long)]
+    direct_samples: Option<u32>,
     /// Exposure in stops for PNG output.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     exposure: f32,
@@ -120,6 +138,24 @@ fn cmd_render(args: RenderArgs) -> Result<()> {
     if let Some(seed) = args.seed {
         s.seed = seed;
     }
+    if let Some(ic) = args.ic {
+        s.ic = ic;
+    }
+    if let Some(n) = args.photons {
+        s.photons.photons = n;
+    }
+    if let Some(n) = args.caustic_photons {
+        s.photons.caustic_photons = n;
+    }
+    if let Some(n) = args.gather_rays {
+        s.gather_rays = n;
+    }
+    if let Some(g) = args.guided {
+        s.guided = g;
+    }
+    if let Some(n) = args.direct_samples {
+        s.direct_samples = n;
+    }
     if let Err((field, msg)) = s.validate() {
         bail!("--{field}: {msg}");
     }
@@ -152,13 +188,17 @@ fn cmd_render(args: RenderArgs) -> Result<()> {
     );
     let bar = ProgressBar::new(0);
     bar.set_style(
-        ProgressStyle::with_template("{spinner} rendering [{bar:40}] {pos}/{len} tiles {elapsed_precise} eta {eta}")
+        ProgressStyle::with_template("{spinner} {msg:8} [{bar:40}] {pos}/{len} {elapsed_precise} eta {eta}")
             .expect("valid template")
             .progress_chars("=> "),
     );
-    let (image, stats) = render::render_scene(&scene, &|done, total| {
-        bar.set_length(total as u64);
-        bar.set_position(done as u64);
+    let (image, stats) = render::render_scene(&scene, &|stage, done, total| {
+        if bar.message() != stage {
+            bar.set_message(stage.to_string());
+            bar.reset_eta();
+        }
+        bar.set_length(total);
+        bar.set_position(done);
     });
     bar.finish_and_clear();
     image.save(&args.output, args.exposure)?;
@@ -170,6 +210,12 @@ fn cmd_render(args: RenderArgs) -> Result<()> {
         stats.rays as f64 / stats.seconds.max(1e-9) / 1e6,
         stats.threads
     );
+    if let Some(p) = &stats.photons {
+        eprintln!(
+            "photon pass {:.2}s: {} global / {} caustic photons stored from {} / {} emitted; {} gather rays",
+            p.seconds, p.stored_global, p.stored_caustic, p.emitted_global, p.emitted_caustic, stats.gather_rays
+        );
+    }
     if stats.discarded_samples > 0 {
         eprintln!("warning: {} samples were NaN/inf and were discarded", stats.discarded_samples);
     }

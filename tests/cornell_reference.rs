@@ -5,7 +5,7 @@
 
 mod common;
 use common::*;
-use icpreview::metrics::compare;
+use icpreview::metrics::{compare, noise_relmse};
 use icpreview::render::{Image, PathTracer, RenderOptions, render};
 use icpreview::scene::Scene;
 
@@ -27,7 +27,7 @@ fn check_against_reference(scene: &Scene, spp_half: u32, label: &str) {
     for (p, q) in avg.pixels.iter_mut().zip(&b.pixels) {
         *p = (*p + *q) * 0.5;
     }
-    let noise = compare(&a, &b).unwrap().relmse / 4.0;
+    let noise = noise_relmse(&a, &b, &reference).unwrap();
     let c = compare(&avg, &reference).unwrap();
     for (ch, r) in c.mean_ratio.iter().enumerate() {
         // The bound: per-channel mean within 1% (the mean over 65k pixels

@@ -82,6 +82,26 @@ pub fn compare(test: &Image, reference: &Image) -> Result<Comparison> {
     })
 }
 
+/// The noise part of the relative MSE of the average of two independent renders
+/// A and B: E[(A − B)²] = 2σ² and the average has variance σ²/2, so its expected
+/// relMSE against the truth is mean((A − B)² / (r² + 0.01)) / 4, with r the
+/// reference (a noisy image in the denominator would inflate the estimate).
+pub fn noise_relmse(a: &Image, b: &Image, reference: &Image) -> Result<f64> {
+    if a.width != b.width || a.height != b.height {
+        bail!("image sizes differ");
+    }
+    compare(a, reference)?;
+    let mut sum = 0.0f64;
+    for ((p, q), r) in a.pixels.iter().zip(&b.pixels).zip(&reference.pixels) {
+        for c in 0..3 {
+            let d = (p[c] - q[c]) as f64;
+            let r = r[c] as f64;
+            sum += d * d / (r * r + 0.01);
+        }
+    }
+    Ok(sum / (3.0 * a.pixels.len().max(1) as f64) / 4.0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

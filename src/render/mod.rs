@@ -11,9 +11,11 @@
 
 pub mod film;
 pub mod path;
+pub mod photon;
 
 pub use film::Image;
 pub use path::PathTracer;
+pub use photon::PhotonIntegrator;
 
 use crate::sampling::Rng;
 use crate::scene::Scene;
@@ -27,7 +29,16 @@ use std::time::Instant;
 /// Per-sample state handed to an integrator: its random stream and the rays it traced.
 pub struct SampleContext {
     pub rng: Rng,
+    /// All rays traced for this sample.
     pub rays: u64,
+    /// Of those, final-gather rays.
+    pub gather_rays: u64,
+}
+
+impl SampleContext {
+    pub fn new(rng: Rng) -> Self {
+        Self { rng, rays: 0, gather_rays: 0 }
+    }
 }
 
 /// An estimator of the radiance arriving along a camera ray. Called once per sample
@@ -50,6 +61,14 @@ pub struct RenderStats {
     pub seed: u64,
     /// Samples whose estimate was NaN or infinite and was discarded (should be 0).
     pub discarded_samples: u64,
+    /// The photon pass (photon integrator only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub photons: Option<crate::photon::PhotonStats>,
+    /// Final-gather rays traced (included in `rays`).
+    pub gather_rays: u64,
+    /// Rays per final gather (photon integrator only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gather_rays_per_gather: Option<u32>,
 }
 
 /// Image-side settings of a render.
@@ -80,6 +99,7 @@ pub fn render<I: Integrator>(
     let done = AtomicUsize::new(0);
     let rays = AtomicU64::new(0);
     let discarded = AtomicU64::new(0);
+    let gather = AtomicU64::new(0);
     let results: Vec<(u32, u32, Vec<Vec3A>)> = tiles
         .par_iter()
         .map(|&(tx, ty)| {
@@ -88,10 +108,11 @@ pub fn render<I: Integrator>(
             let mut out = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
             let mut tile_rays = 0;
             let mut tile_discarded = 0;
+            let mut tile_gather = 0;
             for y in y0..y1 {
                 for x in x0..x1 {
                     let pixel = (y as u64) * (w as u64) + x as u64;
-                    let mut ctx = SampleContext { rng: Rng::new(opts.seed, pixel, 0), rays: 0 };
+                    let mut ctx = SampleContext::new(Rng::new(opts.seed, pixel, 0));
                     let mut sum = Vec3A::ZERO;
                     for _ in 0..opts.spp {
                         let raster = Vec2::new(x as f32, y as f32) + ctx.rng.uniform2();
@@ -104,11 +125,13 @@ pub fn render<I: Integrator>(
                         }
                     }
                     tile_rays += ctx.rays;
+                    tile_gather += ctx.gather_rays;
                     out.push(sum / opts.spp as f32);
                 }
             }
             rays.fetch_add(tile_rays, Ordering::Relaxed);
             discarded.fetch_add(tile_discarded, Ordering::Relaxed);
+            gather.fetch_add(tile_gather, Ordering::Relaxed);
             progress(done.fetch_add(1, Ordering::Relaxed) + 1, tiles.len());
             (tx, ty, out)
         })
@@ -134,6 +157,9 @@ pub fn render<I: Integrator>(
         threads: rayon::current_num_threads(),
         seed: opts.seed,
         discarded_samples: discarded.into_inner(),
+        photons: None,
+        gather_rays: gather.into_inner(),
+        gather_rays_per_gather: None,
     };
     (image, stats)
 }
@@ -163,13 +189,32 @@ pub fn direct_irradiance(scene: &Scene, p: Vec3A, p_err: Vec3A, n: Vec3A, sample
 
 /// Renders `scene` as its settings say (integrator, spp, seed), dispatching to the
 /// concrete integrator once per render.
-pub fn render_scene(scene: &Scene, progress: &(dyn Fn(usize, usize) + Sync)) -> (Image, RenderStats) {
+///
+/// `progress(stage, done, total)` reports the photon pass (`"photons"`, photons
+/// emitted) and the image (`"render"`, tiles).
+pub fn render_scene(scene: &Scene, progress: &(dyn Fn(&str, u64, u64) + Sync)) -> (Image, RenderStats) {
     let s = &scene.settings;
     let opts = RenderOptions { spp: s.spp, seed: s.seed };
+    let tiles = |d: usize, t: usize| progress("render", d as u64, t as u64);
     let (image, mut stats) = match s.integrator {
         crate::scene::IntegratorKind::Path => {
             let pt = PathTracer { max_depth: s.max_depth, ..PathTracer::default() };
-            render(scene, &pt, opts, progress)
+            render(scene, &pt, opts, &tiles)
+        }
+        crate::scene::IntegratorKind::Photon => {
+            let maps = crate::photon::PhotonMaps::build(scene, s.photons, s.seed, &|d, t| progress("photons", d, t));
+            let integrator = PhotonIntegrator {
+                maps: &maps,
+                gather: crate::photon::gather::FinalGather::with_rays(s.gather_rays as usize, s.guided),
+                direct_samples: s.direct_samples,
+                max_specular: 16,
+            };
+            let (image, mut stats) = render(scene, &integrator, opts, &tiles);
+            stats.seconds += maps.stats.seconds;
+            stats.rays += maps.stats.rays;
+            stats.gather_rays_per_gather = Some(integrator.gather.rays as u32);
+            stats.photons = Some(maps.stats.clone());
+            (image, stats)
         }
     };
     stats.integrator = s.integrator.name().to_string();

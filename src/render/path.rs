@@ -93,6 +93,37 @@ pub fn direct_diffuse(
     albedo * FRAC_1_PI * ls.le * (cos_s * w / pdf_light)
 }
 
+/// Direct light at a Lambertian surface by both strategies, combined with the power
+/// heuristic (Veach 1997; pbrt's direct-lighting integrator): one light sample (see
+/// [`direct_diffuse`]) and one cosine-sampled ray that counts the emitter it hits
+/// with weight w_bsdf = p_bsdf²/(p_bsdf² + p_light²) and throughput f cos/p = albedo.
+/// Robust where an emitter is large or close (its light-sampling estimate alone has
+/// unbounded variance near the emitter's edge). Counts both rays.
+pub fn direct_diffuse_mis(
+    scene: &Scene,
+    hit: &Hit,
+    n_g: Vec3A,
+    n_s: Vec3A,
+    albedo: Vec3A,
+    ctx: &mut SampleContext,
+) -> Vec3A {
+    let mut l = direct_diffuse(scene, hit, n_g, n_s, albedo, ctx, true);
+    let wi = to_world(cosine_hemisphere(ctx.rng.uniform2()), n_s);
+    if wi.dot(n_g) <= 0.0 {
+        return l;
+    }
+    ctx.rays += 1;
+    if let Some(h) = scene.geometry.intersect(&hit.spawn(wi)) {
+        let mat = scene.material(&h);
+        if h.front && mat.is_emitter() {
+            let cos_l = -wi.dot(h.ng);
+            let pdf_light = scene.lights.pdf_area(h.prim) * h.t * h.t / cos_l;
+            l += albedo * mat.ke * power_heuristic(wi.dot(n_s) * FRAC_1_PI, pdf_light);
+        }
+    }
+    l
+}
+
 impl Integrator for PathTracer {
     fn radiance(&self, scene: &Scene, primary: Ray, ctx: &mut SampleContext) -> Vec3A {
         let mut l = Vec3A::ZERO;

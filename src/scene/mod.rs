@@ -50,12 +50,15 @@ impl SceneError {
 pub enum IntegratorKind {
     /// The brute-force reference path tracer.
     Path,
+    /// Photon mapping: direct light, caustic map, final gather over the global map.
+    Photon,
 }
 
 impl IntegratorKind {
     pub fn name(self) -> &'static str {
         match self {
             IntegratorKind::Path => "path",
+            IntegratorKind::Photon => "photon",
         }
     }
 }
@@ -71,11 +74,40 @@ pub struct RenderSettings {
     /// Hard cap on path length; Russian roulette ends paths long before it in any
     /// scene of albedo below one.
     pub max_depth: u32,
+    /// Whether the irradiance cache is used (`photon` integrator); `off` gathers
+    /// afresh at every pixel sample.
+    pub ic: IcMode,
+    /// Final-gather rays per gather (`photon` integrator): M × N cells, M = round(√(rays/π)).
+    pub gather_rays: u32,
+    /// Photon-guided importance sampling of the gather (Jensen 1995).
+    pub guided: bool,
+    /// Light samples per diffuse hit for direct light (`photon` integrator).
+    pub direct_samples: u32,
+    /// The photon pass (`[render.photons]`).
+    pub photons: crate::photon::PhotonSettings,
+}
+
+/// Irradiance cache on or off. Only `off` (a fresh final gather per pixel sample)
+/// exists so far.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum IcMode {
+    Off,
 }
 
 impl Default for RenderSettings {
     fn default() -> Self {
-        Self { integrator: IntegratorKind::Path, spp: 16, seed: 0, max_depth: 256 }
+        Self {
+            integrator: IntegratorKind::Path,
+            spp: 16,
+            seed: 0,
+            max_depth: 256,
+            ic: IcMode::Off,
+            gather_rays: 64,
+            guided: true,
+            direct_samples: 1,
+            photons: crate::photon::PhotonSettings::default(),
+        }
     }
 }
 
@@ -91,7 +123,22 @@ impl RenderSettings {
         if self.max_depth == 0 || self.max_depth > 100_000 {
             return Err(("max_depth", "must be between 1 and 100000".into()));
         }
-        Ok(())
+        if self.gather_rays == 0 || self.gather_rays > 65_536 {
+            return Err(("gather_rays", "must be between 1 and 65536".into()));
+        }
+        if self.direct_samples == 0 || self.direct_samples > 4096 {
+            return Err(("direct_samples", "must be between 1 and 4096".into()));
+        }
+        if self.integrator == IntegratorKind::Photon && self.photons.photons == 0 {
+            return Err(("photons", "the photon integrator needs at least 1 global photon".into()));
+        }
+        self.photons.validate().map_err(|(f, m)| match f {
+            "photons" => ("photons", m),
+            "caustic_photons" => ("caustic_photons", m),
+            "k_nearest" => ("photons.k_nearest", m),
+            "precompute_every" => ("photons.precompute_every", m),
+            _ => ("photons.max_depth", m),
+        })
     }
 }
 

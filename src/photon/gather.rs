@@ -1,0 +1,190 @@
+//! Final gathering (Jensen 2001, §9.3): the irradiance at a diffuse point from a
+//! stratified hemisphere of gather rays whose radiance comes from the global photon
+//! map. A reusable unit: the per-pixel photon integrator calls it, and the
+//! irradiance cache creates its records from it (it needs each cell's radiance and
+//! hit distance for gradients and the record radius).
+//!
+//! Stratification (M × N cells of equal projected solid angle):
+//! θ_j = asin √((j + ξ)/M), φ_k = 2π (k + ξ′)/N, and E ≈ π/(MN) Σ_jk L_jk.
+//!
+//! Photon-guided importance sampling (Jensen 1995): the photons near x say through
+//! which cells the flux arrives. Every cell keeps at least one ray; the extra rays
+//! of the budget go to cells in proportion to their photon flux (mixed half and half
+//! with a uniform share, so no cell the photons missed is starved). Each cell's
+//! radiance is the mean of its own rays, so the estimate stays unbiased and the cell
+//! structure (that gradients need) is unchanged; only the variance moves.
+
+use super::PhotonMaps;
+use crate::sampling::{Rng, basis};
+use crate::scene::{Bsdf, Scene};
+use glam::Vec3A;
+use std::f32::consts::PI;
+
+/// One cell of the gather hemisphere.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Cell {
+    /// Mean radiance of the cell's rays.
+    pub l: Vec3A,
+    /// Distance to the first surface hit along the cell's first ray (∞ on escape).
+    pub dist: f32,
+    /// The cell's first ray direction (world space, unit).
+    pub dir: Vec3A,
+    /// Rays spent in the cell.
+    pub rays: u32,
+}
+
+/// The result of one final gather.
+#[derive(Clone, Debug, Default)]
+pub struct Gather {
+    /// Irradiance E = π/(MN) Σ L_jk.
+    pub e: Vec3A,
+    /// Cells, row-major: index j·N + k (j over θ, k over φ).
+    pub cells: Vec<Cell>,
+    pub m: usize,
+    pub n: usize,
+    /// Rays traced (gather rays and their specular continuations).
+    pub rays: u64,
+}
+
+/// Final-gather parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FinalGather {
+    /// Cells along θ.
+    pub m: usize,
+    /// Cells along φ.
+    pub n: usize,
+    /// Total gather rays (≥ m·n); with guiding, the extra rays follow the photons.
+    pub rays: usize,
+    pub guided: bool,
+    /// Specular bounces a gather ray may take before it gives up.
+    pub max_specular: u32,
+}
+
+impl FinalGather {
+    /// M × N cells for about `rays` rays, with N ≈ π M as in Jensen's hemisphere
+    /// (cells roughly square in solid angle): M = round(√(rays/π)).
+    pub fn with_rays(rays: usize, guided: bool) -> Self {
+        let rays = rays.max(1);
+        let m = ((rays as f32 / PI).sqrt().round() as usize).max(1);
+        let n = (rays / m).max(1);
+        Self { m, n, rays: rays.max(m * n), guided, max_specular: 8 }
+    }
+
+    /// Cell index of a local direction (z = normal) in this M × N layout.
+    #[inline]
+    pub fn cell_of(&self, local: Vec3A) -> usize {
+        let sin2 = (1.0 - local.z * local.z).clamp(0.0, 1.0);
+        let j = ((sin2 * self.m as f32) as usize).min(self.m - 1);
+        let phi = local.y.atan2(local.x).rem_euclid(2.0 * PI);
+        let k = ((phi / (2.0 * PI) * self.n as f32) as usize).min(self.n - 1);
+        j * self.n + k
+    }
+
+    /// Rays per cell: one each, the rest by photon flux when guided (largest
+    /// remainder rounding, so the total is exact), uniformly otherwise.
+    fn allocation(&self, maps: &PhotonMaps, x: Vec3A, n: Vec3A) -> Vec<u32> {
+        let cells = self.m * self.n;
+        let extra = self.rays.saturating_sub(cells);
+        let mut share = vec![1.0 / cells as f32; cells];
+        if self.guided && extra > 0 {
+            let (photons, _) = maps.global.nearest(x, n, maps.settings.k_nearest as usize, maps.max_radius);
+            let (t, b) = basis(n);
+            let mut flux = vec![0.0f32; cells];
+            let mut total = 0.0;
+            for p in photons {
+                let local = Vec3A::new(p.wi.dot(t), p.wi.dot(b), p.wi.dot(n));
+                if local.z > 0.0 {
+                    let f = crate::scene::luminance(p.power).max(0.0);
+                    flux[self.cell_of(local)] += f;
+                    total += f;
+                }
+            }
+            if total > 0.0 {
+                for (s, f) in share.iter_mut().zip(&flux) {
+                    *s = 0.5 / cells as f32 + 0.5 * f / total;
+                }
+            }
+        }
+        let want: Vec<f32> = share.iter().map(|s| s * extra as f32).collect();
+        let mut alloc: Vec<u32> = want.iter().map(|w| 1 + *w as u32).collect();
+        let given: usize = alloc.iter().map(|a| *a as usize - 1).sum();
+        let mut order: Vec<usize> = (0..cells).collect();
+        order.sort_by(|&a, &b| (want[b] - want[b].floor()).total_cmp(&(want[a] - want[a].floor())));
+        for &i in order.iter().take(extra.saturating_sub(given)) {
+            alloc[i] += 1;
+        }
+        alloc
+    }
+
+    /// Gathers irradiance at x (normal n facing the hemisphere to gather; `p_err` the
+    /// point's error bound for ray offsets).
+    pub fn gather(&self, scene: &Scene, maps: &PhotonMaps, x: Vec3A, p_err: Vec3A, n: Vec3A, rng: &mut Rng) -> Gather {
+        let alloc = self.allocation(maps, x, n);
+        let (t, b) = basis(n);
+        let mut cells = vec![Cell::default(); self.m * self.n];
+        let mut rays = 0u64;
+        let mut e = Vec3A::ZERO;
+        for j in 0..self.m {
+            for k in 0..self.n {
+                let c = j * self.n + k;
+                let count = alloc[c];
+                let mut sum = Vec3A::ZERO;
+                for s in 0..count {
+                    let u = rng.uniform2();
+                    // θ_j = asin √((j+ξ)/M), φ_k = 2π(k+ξ′)/N.
+                    let sin2 = (j as f32 + u.x) / self.m as f32;
+                    let (sin_t, cos_t) = (sin2.sqrt(), (1.0 - sin2).max(0.0).sqrt());
+                    let phi = 2.0 * PI * (k as f32 + u.y) / self.n as f32;
+                    let dir = (t * (sin_t * phi.cos()) + b * (sin_t * phi.sin()) + n * cos_t).normalize();
+                    let o = crate::scene::geometry::offset_point(x, p_err, n, dir);
+                    let (l, dist, r) = self.trace(scene, maps, o, dir, rng);
+                    rays += r;
+                    sum += l;
+                    if s == 0 {
+                        cells[c].dist = dist;
+                        cells[c].dir = dir;
+                    }
+                }
+                cells[c].l = sum / count as f32;
+                cells[c].rays = count;
+                e += cells[c].l;
+            }
+        }
+        Gather { e: e * (PI / (self.m * self.n) as f32), cells, m: self.m, n: self.n, rays }
+    }
+
+    /// Radiance along one gather ray: the global map's estimate at the first diffuse
+    /// surface, through mirrors and glass; emission is excluded (direct light and
+    /// caustics are computed separately). Returns (radiance, first-hit distance, rays).
+    fn trace(&self, scene: &Scene, maps: &PhotonMaps, o: Vec3A, dir: Vec3A, rng: &mut Rng) -> (Vec3A, f32, u64) {
+        let mut ray = obvhs::ray::Ray::new(o, dir, 0.0, f32::INFINITY);
+        let mut first = f32::INFINITY;
+        let mut weight = Vec3A::ONE;
+        let mut rays = 0;
+        for bounce in 0..=self.max_specular {
+            rays += 1;
+            let Some(hit) = scene.geometry.intersect(&ray) else { break };
+            if bounce == 0 {
+                first = hit.t;
+            }
+            let d = ray.direction;
+            let mat = scene.material(&hit);
+            match mat.bsdf {
+                Bsdf::Diffuse => {
+                    let (n_g, _) = crate::render::path::facing_normals(&hit, d);
+                    return (weight * maps.global_radiance(hit.p, n_g, mat.albedo(hit.uv)), first, rays);
+                }
+                Bsdf::Mirror => {
+                    let (_, n_s) = crate::render::path::facing_normals(&hit, d);
+                    ray = hit.spawn(crate::render::path::reflect(d, n_s));
+                }
+                Bsdf::Glass { ior } => {
+                    let (wo, scale) = crate::render::path::sample_glass(&hit, d, ior, rng.uniform());
+                    weight *= scale;
+                    ray = hit.spawn(wo);
+                }
+            }
+        }
+        (Vec3A::ZERO, first, rays)
+    }
+}

@@ -1,0 +1,403 @@
+//! Photon maps (Jensen 2001): the photon pass, the global and caustic maps, their
+//! radiance estimates, and irradiance precomputed at photons (Christensen 1999).
+//!
+//! Owns: photon emission and tracing, the k-nearest search (kiddo's immutable
+//! k-d tree), density estimates. Must not touch: cameras, films, the irradiance
+//! cache. The final gather that reads these maps lives in [`gather`].
+//!
+//! Photon pass. An emitter triangle k is chosen with probability P_k (by power), a
+//! point on it uniformly, a direction cosine-distributed about its front normal; the
+//! photon then carries Φ = π A_k Ke_k / (P_k N), so the N emitted photons sum in
+//! expectation to the emitters' power. At every diffuse hit the photon is stored in
+//! the global map and continues with probability q = mean albedo (Russian roulette),
+//! its power scaled by albedo/q; mirrors reflect, glass reflects or refracts by
+//! Fresnel. A separate caustic pass stores only photons whose path is L S⁺ D, at
+//! their first diffuse hit.
+
+pub mod gather;
+
+use crate::render::path::{facing_normals, reflect, sample_glass};
+use crate::sampling::{Rng, cosine_hemisphere, to_world};
+use crate::scene::{Bsdf, Scene};
+use glam::Vec3A;
+use kiddo::SquaredEuclidean;
+use kiddo::immutable::float::kdtree::ImmutableKdTree;
+use obvhs::ray::Ray;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::f32::consts::PI;
+use std::num::NonZero;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
+
+/// One stored photon.
+#[derive(Clone, Copy, Debug)]
+pub struct Photon {
+    pub p: Vec3A,
+    /// Unit direction towards where the photon came from.
+    pub wi: Vec3A,
+    /// RGB power (flux).
+    pub power: Vec3A,
+    /// Unit surface normal on the side the photon arrived from.
+    pub n: Vec3A,
+}
+
+type Tree = ImmutableKdTree<f32, u32, 3, 32>;
+
+/// A photon map: photons and a k-d tree over their positions.
+pub struct PhotonMap {
+    photons: Vec<Photon>,
+    tree: Option<Tree>,
+}
+
+/// Photons whose normal deviates more than this from the query normal are
+/// rejected (cos 25°): they lie on another surface (a corner, the other side of a
+/// thin wall) and would leak their light.
+const NORMAL_AGREEMENT: f32 = 0.9;
+
+impl PhotonMap {
+    /// Builds the k-d tree over the photons.
+    pub fn new(photons: Vec<Photon>) -> Self {
+        let tree = (!photons.is_empty()).then(|| {
+            let points: Vec<[f32; 3]> = photons.iter().map(|p| p.p.to_array()).collect();
+            Tree::new_from_slice(&points)
+        });
+        Self { photons, tree }
+    }
+
+    pub fn len(&self) -> usize {
+        self.photons.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.photons.is_empty()
+    }
+
+    pub fn photons(&self) -> &[Photon] {
+        &self.photons
+    }
+
+    /// The (up to) `k` nearest photons to `x` within `max_r` whose normals agree with
+    /// `n`, with the squared distance to the farthest one returned (k-nearest
+    /// density estimation radius; `max_r²` when fewer were found).
+    pub fn nearest(&self, x: Vec3A, n: Vec3A, k: usize, max_r: f32) -> (Vec<&Photon>, f32) {
+        let Some(tree) = &self.tree else { return (Vec::new(), max_r * max_r) };
+        let found = tree.nearest_n_within::<SquaredEuclidean>(
+            &x.to_array(),
+            max_r * max_r,
+            NonZero::new(k.max(1)).expect("k ≥ 1"),
+            true,
+        );
+        let r2 = if found.len() >= k { found.last().map_or(max_r * max_r, |f| f.distance) } else { max_r * max_r };
+        let photons =
+            found.iter().map(|f| &self.photons[f.item as usize]).filter(|p| p.n.dot(n) > NORMAL_AGREEMENT).collect();
+        (photons, r2)
+    }
+
+    /// Irradiance density estimate E(x) ≈ Σ Φ_p / (π r²) over the k nearest photons
+    /// arriving at the front of n (Jensen 2001, eq. 7.6 with a disc kernel).
+    pub fn irradiance(&self, x: Vec3A, n: Vec3A, k: usize, max_r: f32) -> Vec3A {
+        let (photons, r2) = self.nearest(x, n, k, max_r);
+        if photons.is_empty() || !(r2 > 0.0) {
+            return Vec3A::ZERO;
+        }
+        let sum: Vec3A = photons.iter().filter(|p| p.wi.dot(n) > 0.0).map(|p| p.power).sum();
+        sum / (PI * r2)
+    }
+}
+
+/// Irradiance precomputed at a subset of the global photons (Christensen 1999), so
+/// that a gather ray's lookup is a single nearest-neighbour query.
+pub struct IrradianceMap {
+    points: Vec<(Vec3A, Vec3A, Vec3A)>,
+    tree: Option<Tree>,
+}
+
+impl IrradianceMap {
+    fn new(global: &PhotonMap, every: usize, k: usize, max_r: f32) -> Self {
+        let points: Vec<(Vec3A, Vec3A, Vec3A)> = global
+            .photons
+            .par_iter()
+            .step_by(every.max(1))
+            .map(|p| (p.p, p.n, global.irradiance(p.p, p.n, k, max_r)))
+            .collect();
+        let tree = (!points.is_empty()).then(|| {
+            let pts: Vec<[f32; 3]> = points.iter().map(|p| p.0.to_array()).collect();
+            Tree::new_from_slice(&pts)
+        });
+        Self { points, tree }
+    }
+
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// The precomputed irradiance of the nearest point (within `max_r`) whose normal
+    /// agrees with n; zero if there is none.
+    pub fn lookup(&self, x: Vec3A, n: Vec3A, max_r: f32) -> Vec3A {
+        let Some(tree) = &self.tree else { return Vec3A::ZERO };
+        // The nearest point almost always agrees (a point on the same surface); only
+        // near corners and thin walls is a wider search needed.
+        let one = tree.nearest_one::<SquaredEuclidean>(&x.to_array());
+        let nearest = &self.points[one.item as usize];
+        if one.distance <= max_r * max_r && nearest.1.dot(n) > NORMAL_AGREEMENT {
+            return nearest.2;
+        }
+        let found =
+            tree.nearest_n_within::<SquaredEuclidean>(&x.to_array(), max_r * max_r, NonZero::new(8).unwrap(), true);
+        found
+            .iter()
+            .map(|f| &self.points[f.item as usize])
+            .find(|(_, pn, _)| pn.dot(n) > NORMAL_AGREEMENT)
+            .map_or(Vec3A::ZERO, |p| p.2)
+    }
+}
+
+/// Photon-pass parameters (scene file `[render]`, CLI `--photons`, `--caustic-photons`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PhotonSettings {
+    /// Photon paths emitted for the global map.
+    pub photons: u32,
+    /// Photon paths emitted for the caustic map (only L S⁺ D paths are stored).
+    pub caustic_photons: u32,
+    /// Photons per density estimate.
+    pub k_nearest: u32,
+    /// Irradiance is precomputed at every `precompute_every`-th global photon.
+    pub precompute_every: u32,
+    /// Maximum bounces of a photon path.
+    pub max_depth: u32,
+}
+
+impl Default for PhotonSettings {
+    fn default() -> Self {
+        Self { photons: 200_000, caustic_photons: 200_000, k_nearest: 64, precompute_every: 4, max_depth: 64 }
+    }
+}
+
+/// The largest photon count accepted per map (memory: ~50 bytes per stored photon,
+/// several stored per path).
+pub const MAX_PHOTONS: u32 = 50_000_000;
+
+impl PhotonSettings {
+    /// Checks the values; on error the field and the reason.
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        if self.photons > MAX_PHOTONS {
+            return Err(("photons", format!("must be at most {MAX_PHOTONS}")));
+        }
+        if self.caustic_photons > MAX_PHOTONS {
+            return Err(("caustic_photons", format!("must be at most {MAX_PHOTONS}")));
+        }
+        if !(1..=10_000).contains(&self.k_nearest) {
+            return Err(("k_nearest", "must be between 1 and 10000".into()));
+        }
+        if !(1..=1000).contains(&self.precompute_every) {
+            return Err(("precompute_every", "must be between 1 and 1000".into()));
+        }
+        if !(1..=10_000).contains(&self.max_depth) {
+            return Err(("max_depth", "must be between 1 and 10000".into()));
+        }
+        Ok(())
+    }
+}
+
+/// What the photon pass did.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct PhotonStats {
+    pub emitted_global: u64,
+    pub emitted_caustic: u64,
+    pub stored_global: usize,
+    pub stored_caustic: usize,
+    pub precomputed: usize,
+    /// Sum of the emitted photons' powers (global pass), RGB.
+    pub emitted_power: [f64; 3],
+    pub rays: u64,
+    pub seconds: f64,
+}
+
+/// The photon maps of a scene.
+pub struct PhotonMaps {
+    pub global: PhotonMap,
+    pub caustic: PhotonMap,
+    pub irradiance: IrradianceMap,
+    pub settings: PhotonSettings,
+    /// Largest density-estimation radius: a tenth of the scene's bounding radius.
+    pub max_radius: f32,
+    pub stats: PhotonStats,
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Pass {
+    Global,
+    Caustic,
+}
+
+/// Traces one photon path, appending the photons it stores to `out`.
+fn trace_photon(
+    scene: &Scene,
+    pass: Pass,
+    power: Vec3A,
+    ray: Ray,
+    rng: &mut Rng,
+    max_depth: u32,
+    out: &mut Vec<Photon>,
+) -> u64 {
+    let mut ray = ray;
+    let mut power = power;
+    let mut rays = 0;
+    let mut specular_chain = true; // L S* so far (the emitter counts as the start)
+    let mut bounced = false;
+    for _ in 0..max_depth {
+        rays += 1;
+        let Some(hit) = scene.geometry.intersect(&ray) else { break };
+        let d = ray.direction;
+        let mat = scene.material(&hit);
+        match mat.bsdf {
+            Bsdf::Diffuse => {
+                let (n_g, n_s) = facing_normals(&hit, d);
+                let photon = Photon { p: hit.p, wi: -d, power, n: n_g };
+                match pass {
+                    Pass::Global => out.push(photon),
+                    Pass::Caustic => {
+                        if specular_chain && bounced {
+                            out.push(photon);
+                        }
+                        break;
+                    }
+                }
+                let albedo = mat.albedo(hit.uv);
+                let q = (albedo.x + albedo.y + albedo.z) / 3.0;
+                if !(rng.uniform() < q) {
+                    break;
+                }
+                power *= albedo / q;
+                specular_chain = false;
+                let wi = to_world(cosine_hemisphere(rng.uniform2()), n_s);
+                if wi.dot(n_g) <= 0.0 {
+                    break;
+                }
+                ray = hit.spawn(wi);
+            }
+            Bsdf::Mirror => {
+                let (_, n_s) = facing_normals(&hit, d);
+                ray = hit.spawn(reflect(d, n_s));
+            }
+            Bsdf::Glass { ior } => {
+                // Photons carry flux, not radiance: no 1/η² scaling on refraction.
+                let (wo, _) = sample_glass(&hit, d, ior, rng.uniform());
+                ray = hit.spawn(wo);
+            }
+        }
+        if pass == Pass::Caustic && !specular_chain {
+            break;
+        }
+        bounced = true;
+    }
+    rays
+}
+
+/// Emits `n` photon paths in parallel (deterministic: photon i always draws from
+/// stream (seed, i)), returning the stored photons, the emitted power and the rays.
+fn photon_pass(
+    scene: &Scene,
+    pass: Pass,
+    n: u32,
+    seed: u64,
+    max_depth: u32,
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> (Vec<Photon>, Vec3A, u64) {
+    const CHUNK: u32 = 4096;
+    let chunks = n.div_ceil(CHUNK);
+    let done = AtomicU64::new(0);
+    let stream = match pass {
+        Pass::Global => 1,
+        Pass::Caustic => 2,
+    };
+    let results: Vec<(Vec<Photon>, Vec3A, u64)> = (0..chunks)
+        .into_par_iter()
+        .map(|c| {
+            let mut out = Vec::new();
+            let mut emitted = Vec3A::ZERO;
+            let mut rays = 0;
+            let lo = c * CHUNK;
+            let hi = (lo + CHUNK).min(n);
+            for i in lo..hi {
+                let mut rng = Rng::new(seed, i as u64, stream);
+                let ls = scene.lights.sample(&scene.geometry, &scene.materials, rng.uniform(), rng.uniform2());
+                // Φ = Le π A / (P_k N): ls.pdf_area = P_k / A, and cosine emission
+                // has density cos θ / π, so Le cos θ / (p_A p_ω) = π Le / p_A.
+                let power = ls.le * (PI / (ls.pdf_area * n as f32));
+                emitted += power;
+                let dir = to_world(cosine_hemisphere(rng.uniform2()), ls.n);
+                let o = crate::scene::geometry::offset_point(ls.p, ls.p_err, ls.n, dir);
+                let ray = Ray::new(o, dir, 0.0, f32::INFINITY);
+                rays += trace_photon(scene, pass, power, ray, &mut rng, max_depth, &mut out);
+            }
+            progress(done.fetch_add((hi - lo) as u64, Ordering::Relaxed) + (hi - lo) as u64, n as u64);
+            (out, emitted, rays)
+        })
+        .collect();
+    let mut photons = Vec::new();
+    let mut emitted = Vec3A::ZERO;
+    let mut rays = 0;
+    for (p, e, r) in results {
+        photons.extend(p);
+        emitted += e;
+        rays += r;
+    }
+    (photons, emitted, rays)
+}
+
+impl PhotonMaps {
+    /// Runs both photon passes and builds the maps. `progress(done, total)` counts
+    /// emitted photons over both passes.
+    pub fn build(scene: &Scene, settings: PhotonSettings, seed: u64, progress: &(dyn Fn(u64, u64) + Sync)) -> Self {
+        let start = Instant::now();
+        let total = settings.photons as u64 + settings.caustic_photons as u64;
+        let g = settings.photons as u64;
+        let (global, emitted, rays_g) =
+            photon_pass(scene, Pass::Global, settings.photons, seed, settings.max_depth, &|d, _| progress(d, total));
+        let (caustic, _, rays_c) =
+            photon_pass(scene, Pass::Caustic, settings.caustic_photons, seed, settings.max_depth, &|d, _| {
+                progress(g + d, total)
+            });
+        let max_radius = 0.1 * scene.radius();
+        let global = PhotonMap::new(global);
+        let caustic = PhotonMap::new(caustic);
+        let irradiance =
+            IrradianceMap::new(&global, settings.precompute_every as usize, settings.k_nearest as usize, max_radius);
+        scene.geometry.add_rays(rays_g + rays_c);
+        let stats = PhotonStats {
+            emitted_global: settings.photons as u64,
+            emitted_caustic: settings.caustic_photons as u64,
+            stored_global: global.len(),
+            stored_caustic: caustic.len(),
+            precomputed: irradiance.len(),
+            emitted_power: [emitted.x as f64, emitted.y as f64, emitted.z as f64],
+            rays: rays_g + rays_c,
+            seconds: start.elapsed().as_secs_f64(),
+        };
+        Self { global, caustic, irradiance, settings, max_radius, stats }
+    }
+
+    /// Outgoing radiance of a Lambertian surface of albedo ρ from the global map, via
+    /// the precomputed irradiance: L = ρ/π · E.
+    #[inline]
+    pub fn global_radiance(&self, x: Vec3A, n: Vec3A, albedo: Vec3A) -> Vec3A {
+        albedo * (1.0 / PI) * self.irradiance.lookup(x, n, self.max_radius)
+    }
+
+    /// Caustic radiance at a Lambertian surface: L = ρ/π · E_caustic(x), with a k
+    /// nearest estimate over the caustic map.
+    #[inline]
+    pub fn caustic_radiance(&self, x: Vec3A, n: Vec3A, albedo: Vec3A) -> Vec3A {
+        if self.caustic.is_empty() {
+            return Vec3A::ZERO;
+        }
+        albedo * (1.0 / PI) * self.caustic.irradiance(x, n, self.settings.k_nearest as usize, self.max_radius)
+    }
+}
