@@ -7,6 +7,7 @@
 //!   lights, camera;
 //! - [`sampling`]: random streams and sampling warps;
 //! - [`photon`]: photon maps and the final gather;
+//! - [`irradiance`]: the irradiance cache: records, gradients, weighting, the octree;
 //! - [`render`]: integrators (the reference path tracer, photon mapping), the film,
 //!   the tiled job;
 //! - [`metrics`]: error against a reference image.
@@ -15,6 +16,7 @@
 // the rewrite clippy suggests would let NaN through.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod irradiance;
 pub mod metrics;
 pub mod photon;
 pub mod render;

@@ -77,6 +77,36 @@ struct RenderArgs {
     /// Light samples per diffuse hit (photon integrator).
     #[arg(long)]
     direct_samples: Option<u32>,
+    /// Tabellion–Lamorlette accuracy K (records reach R/K; smaller = fewer records).
+    #[arg(long)]
+    k: Option<f32>,
+    /// Ward 1988 accuracy a (records are used where 1/w < a).
+    #[arg(long)]
+    accuracy: Option<f32>,
+    /// Gather rays per irradiance record (M × N cells, N ≈ πM).
+    #[arg(long)]
+    samples_per_record: Option<u32>,
+    /// Record weighting: ward or tl.
+    #[arg(long)]
+    weighting: Option<icpreview::irradiance::Weighting>,
+    /// R_i from the gather distances: harmonic or min.
+    #[arg(long)]
+    radius: Option<icpreview::irradiance::RadiusMode>,
+    /// Smallest validity radius in pixels.
+    #[arg(long)]
+    min_px: Option<f32>,
+    /// Largest validity radius in pixels.
+    #[arg(long)]
+    max_px: Option<f32>,
+    /// Neighbour clamping of record radii (Křivánek et al. 2006).
+    #[arg(long, value_enum)]
+    neighbor_clamp: Option<IcMode>,
+    /// Record gradients: none, classic (Ward–Heckbert) or occlusion (occlusion-aware).
+    #[arg(long)]
+    gradients: Option<icpreview::irradiance::Gradients>,
+    /// Write the cache's records to this CSV file.
+    #[arg(long)]
+    records: Option<PathBuf>,
     /// Exposure in stops for PNG output.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     exposure: f32,
@@ -139,7 +169,41 @@ fn cmd_render(args: RenderArgs) -> Result<()> {
         s.seed = seed;
     }
     if let Some(ic) = args.ic {
-        s.ic = ic;
+        s.ic.enabled = ic == IcMode::On;
+        if s.ic.enabled && args.integrator.is_none() {
+            // The cache lives in the photon integrator.
+            s.integrator = IntegratorKind::Photon;
+        }
+    }
+    if let Some(k) = args.k {
+        s.ic.k = k;
+    }
+    if let Some(a) = args.accuracy {
+        s.ic.accuracy = a;
+    }
+    if let Some(n) = args.samples_per_record {
+        s.ic.samples_per_record = n;
+    }
+    if let Some(w) = args.weighting {
+        s.ic.weighting = w;
+    }
+    if let Some(r) = args.radius {
+        s.ic.radius = r;
+    }
+    if let Some(v) = args.min_px {
+        s.ic.min_px = v;
+    }
+    if let Some(v) = args.max_px {
+        s.ic.max_px = v;
+    }
+    if let Some(v) = args.neighbor_clamp {
+        s.ic.neighbor_clamp = v == IcMode::On;
+    }
+    if let Some(g) = args.gradients {
+        s.ic.gradients = g;
+    }
+    if s.ic.enabled && s.integrator != IntegratorKind::Photon {
+        bail!("--ic on: the irradiance cache needs --integrator photon");
     }
     if let Some(n) = args.photons {
         s.photons.photons = n;
@@ -157,7 +221,7 @@ fn cmd_render(args: RenderArgs) -> Result<()> {
         s.direct_samples = n;
     }
     if let Err((field, msg)) = s.validate() {
-        bail!("--{field}: {msg}");
+        bail!("--{}: {msg}", field.trim_start_matches("ic.").replace('_', "-"));
     }
     let (w, h) = (args.width.unwrap_or(scene.camera.width), args.height.unwrap_or(scene.camera.height));
     for (name, v) in [("width", w), ("height", h)] {
@@ -192,7 +256,8 @@ fn cmd_render(args: RenderArgs) -> Result<()> {
             .expect("valid template")
             .progress_chars("=> "),
     );
-    let (image, stats) = render::render_scene(&scene, &|stage, done, total| {
+    let scene = std::sync::Arc::new(scene);
+    let render::Rendered { image, stats, records } = render::render_scene(scene.clone(), &|stage, done, total| {
         if bar.message() != stage {
             bar.set_message(stage.to_string());
             bar.reset_eta();
@@ -215,6 +280,21 @@ fn cmd_render(args: RenderArgs) -> Result<()> {
             "photon pass {:.2}s: {} global / {} caustic photons stored from {} / {} emitted; {} gather rays",
             p.seconds, p.stored_global, p.stored_caustic, p.emitted_global, p.emitted_caustic, stats.gather_rays
         );
+    }
+    if let Some(ic) = &stats.ic {
+        eprintln!(
+            "irradiance cache: {} records (per pass {:?}), {} lookups, {} failures, {} negative extrapolations clamped; prepass {:.2}s, final {:.2}s",
+            ic.records,
+            ic.records_per_pass,
+            ic.cache_lookups,
+            ic.interpolation_failures,
+            ic.negative_extrapolations,
+            ic.seconds_prepass,
+            ic.seconds_final
+        );
+    }
+    if let Some(path) = &args.records {
+        icpreview::irradiance::write_records_csv(path, &records)?;
     }
     if stats.discarded_samples > 0 {
         eprintln!("warning: {} samples were NaN/inf and were discarded", stats.discarded_samples);

@@ -20,8 +20,8 @@ fn check_against_reference(scene: &Scene, spp_half: u32, label: &str) {
     // noise without any reference: E[(A − B)²] = 2σ², and the average (A + B)/2 has
     // variance σ²/2, so its expected relative MSE against the truth is
     // relMSE(A, B)/4; against the reference, the reference's own noise adds.
-    let (a, _) = render(scene, &pt, RenderOptions { spp: spp_half, seed: 1 }, &|_, _| {});
-    let (b, _) = render(scene, &pt, RenderOptions { spp: spp_half, seed: 2 }, &|_, _| {});
+    let (a, _) = render(scene, &pt, RenderOptions::new(spp_half, 1), &|_, _| {});
+    let (b, _) = render(scene, &pt, RenderOptions::new(spp_half, 2), &|_, _| {});
     assert!(a.is_finite() && b.is_finite(), "{label}: NaN/inf in the image");
     let mut avg = a.clone();
     for (p, q) in avg.pixels.iter_mut().zip(&b.pixels) {
@@ -87,7 +87,7 @@ fn render_is_deterministic_for_a_seed_whatever_the_thread_count() {
     let scene = Scene { camera: scene.camera.with_size(48, 40), ..scene };
     let run = |threads: usize, seed: u64| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| render(&scene, &PathTracer::default(), RenderOptions { spp: 4, seed }, &|_, _| {}).0)
+        pool.install(|| render(&scene, &PathTracer::default(), RenderOptions::new(4, seed), &|_, _| {}).0)
     };
     let one = run(1, 5);
     assert_eq!(one, run(1, 5), "same seed, same threads");

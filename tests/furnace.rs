@@ -8,7 +8,7 @@ use icpreview::scene::Bsdf;
 
 fn furnace(rho: f32, le: f32) {
     let scene = scene(inward_cube(0), vec![material("wall", Bsdf::Diffuse, rho, le)], 24, 16);
-    let (image, _) = render(&scene, &PathTracer::default(), RenderOptions { spp: 16, seed: 7 }, &|_, _| {});
+    let (image, _) = render(&scene, &PathTracer::default(), RenderOptions::new(16, 7), &|_, _| {});
     assert!(image.is_finite());
     let expected = (le / (1.0 - rho)) as f64;
     for c in 0..3 {

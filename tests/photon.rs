@@ -23,7 +23,7 @@ fn photon_render(scene: &Scene, maps: &PhotonMaps, spp: u32, gather_rays: usize,
         direct_samples: 1,
         max_specular: 16,
     };
-    render(scene, &integrator, RenderOptions { spp, seed }, &|_, _| {}).0
+    render(scene, &integrator, RenderOptions::new(spp, seed), &|_, _| {}).0
 }
 
 #[test]

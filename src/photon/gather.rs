@@ -29,6 +29,8 @@ pub struct Cell {
     pub dist: f32,
     /// The cell's first ray direction (world space, unit).
     pub dir: Vec3A,
+    /// Unit normal of the surface the first ray hit, facing the ray (zero on escape).
+    pub hit_n: Vec3A,
     /// Rays spent in the cell.
     pub rays: u32,
 }
@@ -117,9 +119,20 @@ impl FinalGather {
     }
 
     /// Gathers irradiance at x (normal n facing the hemisphere to gather; `p_err` the
-    /// point's error bound for ray offsets).
+    /// point's error bound for ray offsets), radiance from the global photon map.
     pub fn gather(&self, scene: &Scene, maps: &PhotonMaps, x: Vec3A, p_err: Vec3A, n: Vec3A, rng: &mut Rng) -> Gather {
         let alloc = self.allocation(maps, x, n);
+        self.gather_with(&alloc, x, p_err, n, rng, |o, dir, rng| self.trace(scene, maps, o, dir, rng))
+    }
+
+    /// The stratified gather with any radiance oracle: `trace(origin, dir, rng)`
+    /// returns (radiance, first-hit distance, first-hit normal facing the ray, rays).
+    /// `alloc` gives the rays per cell (see [`FinalGather::uniform_allocation`]).
+    /// Tests use it with analytic scenes; the cache's gradients only see the cells.
+    pub fn gather_with<F>(&self, alloc: &[u32], x: Vec3A, p_err: Vec3A, n: Vec3A, rng: &mut Rng, mut trace: F) -> Gather
+    where
+        F: FnMut(Vec3A, Vec3A, &mut Rng) -> (Vec3A, f32, Vec3A, u64),
+    {
         let (t, b) = basis(n);
         let mut cells = vec![Cell::default(); self.m * self.n];
         let mut rays = 0u64;
@@ -127,7 +140,7 @@ impl FinalGather {
         for j in 0..self.m {
             for k in 0..self.n {
                 let c = j * self.n + k;
-                let count = alloc[c];
+                let count = alloc[c].max(1);
                 let mut sum = Vec3A::ZERO;
                 for s in 0..count {
                     let u = rng.uniform2();
@@ -137,12 +150,13 @@ impl FinalGather {
                     let phi = 2.0 * PI * (k as f32 + u.y) / self.n as f32;
                     let dir = (t * (sin_t * phi.cos()) + b * (sin_t * phi.sin()) + n * cos_t).normalize();
                     let o = crate::scene::geometry::offset_point(x, p_err, n, dir);
-                    let (l, dist, r) = self.trace(scene, maps, o, dir, rng);
+                    let (l, dist, hit_n, r) = trace(o, dir, rng);
                     rays += r;
                     sum += l;
                     if s == 0 {
                         cells[c].dist = dist;
                         cells[c].dir = dir;
+                        cells[c].hit_n = hit_n;
                     }
                 }
                 cells[c].l = sum / count as f32;
@@ -153,12 +167,21 @@ impl FinalGather {
         Gather { e: e * (PI / (self.m * self.n) as f32), cells, m: self.m, n: self.n, rays }
     }
 
+    /// One ray per cell plus the extra rays spread evenly.
+    pub fn uniform_allocation(&self) -> Vec<u32> {
+        let cells = self.m * self.n;
+        let extra = self.rays.saturating_sub(cells);
+        (0..cells).map(|c| 1 + (extra / cells + usize::from(c < extra % cells)) as u32).collect()
+    }
+
     /// Radiance along one gather ray: the global map's estimate at the first diffuse
     /// surface, through mirrors and glass; emission is excluded (direct light and
-    /// caustics are computed separately). Returns (radiance, first-hit distance, rays).
-    fn trace(&self, scene: &Scene, maps: &PhotonMaps, o: Vec3A, dir: Vec3A, rng: &mut Rng) -> (Vec3A, f32, u64) {
+    /// caustics are computed separately). Returns (radiance, first-hit distance,
+    /// first-hit normal, rays).
+    fn trace(&self, scene: &Scene, maps: &PhotonMaps, o: Vec3A, dir: Vec3A, rng: &mut Rng) -> (Vec3A, f32, Vec3A, u64) {
         let mut ray = obvhs::ray::Ray::new(o, dir, 0.0, f32::INFINITY);
         let mut first = f32::INFINITY;
+        let mut first_n = Vec3A::ZERO;
         let mut weight = Vec3A::ONE;
         let mut rays = 0;
         for bounce in 0..=self.max_specular {
@@ -166,13 +189,14 @@ impl FinalGather {
             let Some(hit) = scene.geometry.intersect(&ray) else { break };
             if bounce == 0 {
                 first = hit.t;
+                first_n = if hit.ng.dot(ray.direction) < 0.0 { hit.ng } else { -hit.ng };
             }
             let d = ray.direction;
             let mat = scene.material(&hit);
             match mat.bsdf {
                 Bsdf::Diffuse => {
                     let (n_g, _) = crate::render::path::facing_normals(&hit, d);
-                    return (weight * maps.global_radiance(hit.p, n_g, mat.albedo(hit.uv)), first, rays);
+                    return (weight * maps.global_radiance(hit.p, n_g, mat.albedo(hit.uv)), first, first_n, rays);
                 }
                 Bsdf::Mirror => {
                     let (_, n_s) = crate::render::path::facing_normals(&hit, d);
@@ -185,6 +209,6 @@ impl FinalGather {
                 }
             }
         }
-        (Vec3A::ZERO, first, rays)
+        (Vec3A::ZERO, first, first_n, rays)
     }
 }

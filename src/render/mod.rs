@@ -10,10 +10,13 @@
 //! order in which tiles run.
 
 pub mod film;
+pub mod ic;
 pub mod path;
 pub mod photon;
+pub mod progressive;
 
 pub use film::Image;
+pub use ic::IcIntegrator;
 pub use path::PathTracer;
 pub use photon::PhotonIntegrator;
 
@@ -23,7 +26,7 @@ use glam::{Vec2, Vec3A};
 use obvhs::ray::Ray;
 use rayon::prelude::*;
 use serde::Serialize;
-use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::Instant;
 
 /// Per-sample state handed to an integrator: its random stream and the rays it traced.
@@ -69,6 +72,9 @@ pub struct RenderStats {
     /// Rays per final gather (photon integrator only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gather_rays_per_gather: Option<u32>,
+    /// The irradiance cache (`--ic on`).
+    #[serde(skip_serializing_if = "Option::is_none", flatten)]
+    pub ic: Option<progressive::IcStats>,
 }
 
 /// Image-side settings of a render.
@@ -76,6 +82,14 @@ pub struct RenderStats {
 pub struct RenderOptions {
     pub spp: u32,
     pub seed: u64,
+    /// Which random stream of the seed (progressive passes use one each).
+    pub stream: u64,
+}
+
+impl RenderOptions {
+    pub fn new(spp: u32, seed: u64) -> Self {
+        Self { spp, seed, stream: 0 }
+    }
 }
 
 /// Tile edge in pixels.
@@ -91,6 +105,18 @@ pub fn render<I: Integrator>(
     opts: RenderOptions,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> (Image, RenderStats) {
+    render_cancellable(scene, integrator, opts, progress, &AtomicBool::new(false)).expect("never cancelled")
+}
+
+/// [`render`] that gives up (returns `None`) soon after `cancel` is set: tiles not
+/// yet started are skipped.
+pub fn render_cancellable<I: Integrator>(
+    scene: &Scene,
+    integrator: &I,
+    opts: RenderOptions,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    cancel: &AtomicBool,
+) -> Option<(Image, RenderStats)> {
     let start = Instant::now();
     let cam = &scene.camera;
     let (w, h) = (cam.width, cam.height);
@@ -103,6 +129,9 @@ pub fn render<I: Integrator>(
     let results: Vec<(u32, u32, Vec<Vec3A>)> = tiles
         .par_iter()
         .map(|&(tx, ty)| {
+            if cancel.load(Ordering::Relaxed) {
+                return (tx, ty, Vec::new());
+            }
             let (x0, y0) = (tx * TILE, ty * TILE);
             let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
             let mut out = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
@@ -112,7 +141,7 @@ pub fn render<I: Integrator>(
             for y in y0..y1 {
                 for x in x0..x1 {
                     let pixel = (y as u64) * (w as u64) + x as u64;
-                    let mut ctx = SampleContext::new(Rng::new(opts.seed, pixel, 0));
+                    let mut ctx = SampleContext::new(Rng::new(opts.seed, pixel, opts.stream));
                     let mut sum = Vec3A::ZERO;
                     for _ in 0..opts.spp {
                         let raster = Vec2::new(x as f32, y as f32) + ctx.rng.uniform2();
@@ -136,6 +165,9 @@ pub fn render<I: Integrator>(
             (tx, ty, out)
         })
         .collect();
+    if cancel.load(Ordering::Relaxed) {
+        return None;
+    }
     let mut image = Image::new(w, h);
     for (tx, ty, px) in results {
         let (x0, y0) = (tx * TILE, ty * TILE);
@@ -160,8 +192,9 @@ pub fn render<I: Integrator>(
         photons: None,
         gather_rays: gather.into_inner(),
         gather_rays_per_gather: None,
+        ic: None,
     };
-    (image, stats)
+    Some((image, stats))
 }
 
 /// Direct irradiance at a point from the area lights, by light sampling:
@@ -187,36 +220,37 @@ pub fn direct_irradiance(scene: &Scene, p: Vec3A, p_err: Vec3A, n: Vec3A, sample
     e / samples.max(1) as f32
 }
 
-/// Renders `scene` as its settings say (integrator, spp, seed), dispatching to the
-/// concrete integrator once per render.
+/// What a headless render produced.
+pub struct Rendered {
+    pub image: Image,
+    pub stats: RenderStats,
+    /// The cache's records (empty with the cache off).
+    pub records: Vec<crate::irradiance::Record>,
+}
+
+/// Renders `scene` as its settings say, with the same progressive job the window
+/// runs ([`progressive::Job`]), to completion.
 ///
 /// `progress(stage, done, total)` reports the photon pass (`"photons"`, photons
-/// emitted) and the image (`"render"`, tiles).
-pub fn render_scene(scene: &Scene, progress: &(dyn Fn(&str, u64, u64) + Sync)) -> (Image, RenderStats) {
-    let s = &scene.settings;
-    let opts = RenderOptions { spp: s.spp, seed: s.seed };
-    let tiles = |d: usize, t: usize| progress("render", d as u64, t as u64);
-    let (image, mut stats) = match s.integrator {
-        crate::scene::IntegratorKind::Path => {
-            let pt = PathTracer { max_depth: s.max_depth, ..PathTracer::default() };
-            render(scene, &pt, opts, &tiles)
-        }
-        crate::scene::IntegratorKind::Photon => {
-            let maps = crate::photon::PhotonMaps::build(scene, s.photons, s.seed, &|d, t| progress("photons", d, t));
-            let integrator = PhotonIntegrator {
-                maps: &maps,
-                gather: crate::photon::gather::FinalGather::with_rays(s.gather_rays as usize, s.guided),
-                direct_samples: s.direct_samples,
-                max_specular: 16,
-            };
-            let (image, mut stats) = render(scene, &integrator, opts, &tiles);
-            stats.seconds += maps.stats.seconds;
-            stats.rays += maps.stats.rays;
-            stats.gather_rays_per_gather = Some(integrator.gather.rays as u32);
-            stats.photons = Some(maps.stats.clone());
-            (image, stats)
-        }
-    };
-    stats.integrator = s.integrator.name().to_string();
-    (image, stats)
+/// emitted), the prepass (`"prepass"`, pixels) and the final passes (`"final"`,
+/// pixel samples).
+pub fn render_scene(scene: std::sync::Arc<Scene>, progress: &(dyn Fn(&str, u64, u64) + Sync)) -> Rendered {
+    let settings = scene.settings.clone();
+    let mut job = progressive::Job::new(scene, settings);
+    job.set_preview(false);
+    let p = job.progress();
+    let done = AtomicBool::new(false);
+    let done_ref = &done;
+    std::thread::scope(|s| {
+        s.spawn(move || {
+            while !done_ref.load(Ordering::Relaxed) {
+                let snap = p.snapshot();
+                progress(&snap.stage, snap.done, snap.total);
+                std::thread::sleep(std::time::Duration::from_millis(50));
+            }
+        });
+        while job.step() {}
+        done.store(true, Ordering::Relaxed);
+    });
+    Rendered { image: job.image(), stats: job.render_stats(), records: job.records() }
 }

@@ -74,9 +74,9 @@ pub struct RenderSettings {
     /// Hard cap on path length; Russian roulette ends paths long before it in any
     /// scene of albedo below one.
     pub max_depth: u32,
-    /// Whether the irradiance cache is used (`photon` integrator); `off` gathers
-    /// afresh at every pixel sample.
-    pub ic: IcMode,
+    /// The irradiance cache (`[render.ic]`; `photon` integrator only). With it off,
+    /// a fresh final gather is made at every pixel sample.
+    pub ic: crate::irradiance::IcSettings,
     /// Final-gather rays per gather (`photon` integrator): M × N cells, M = round(√(rays/π)).
     pub gather_rays: u32,
     /// Photon-guided importance sampling of the gather (Jensen 1995).
@@ -87,12 +87,12 @@ pub struct RenderSettings {
     pub photons: crate::photon::PhotonSettings,
 }
 
-/// Irradiance cache on or off. Only `off` (a fresh final gather per pixel sample)
-/// exists so far.
+/// Irradiance cache on or off (the CLI's `--ic`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum IcMode {
     Off,
+    On,
 }
 
 impl Default for RenderSettings {
@@ -102,7 +102,7 @@ impl Default for RenderSettings {
             spp: 16,
             seed: 0,
             max_depth: 256,
-            ic: IcMode::Off,
+            ic: crate::irradiance::IcSettings::default(),
             gather_rays: 64,
             guided: true,
             direct_samples: 1,
@@ -132,6 +132,16 @@ impl RenderSettings {
         if self.integrator == IntegratorKind::Photon && self.photons.photons == 0 {
             return Err(("photons", "the photon integrator needs at least 1 global photon".into()));
         }
+        self.ic.validate().map_err(|(f, m)| {
+            let field = match f {
+                "k" => "ic.k",
+                "accuracy" => "ic.accuracy",
+                "samples_per_record" => "ic.samples_per_record",
+                "min_px" => "ic.min_px",
+                _ => "ic.max_px",
+            };
+            (field, m)
+        })?;
         self.photons.validate().map_err(|(f, m)| match f {
             "photons" => ("photons", m),
             "caustic_photons" => ("caustic_photons", m),

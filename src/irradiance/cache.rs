@@ -1,0 +1,351 @@
+//! The record store: an octree in which each record lives in the nodes (at most 8)
+//! whose size matches its support (radius × reach) and that overlap it, as in pbrt-v2.
+//! A lookup walks the one path from the root to the leaf holding x and tests the
+//! records on it. Readers share an `RwLock`; an insert takes it briefly for writing,
+//! so rayon workers interpolate while others add records.
+
+use super::Record;
+use super::weight::{Discriminator, extrapolate, in_front};
+use glam::Vec3A;
+use std::sync::RwLock;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Deepest octree level.
+const MAX_DEPTH: u32 = 24;
+
+struct Node {
+    center: Vec3A,
+    half: f32,
+    items: Vec<u32>,
+    children: Option<Box<[Node; 8]>>,
+}
+
+impl Node {
+    fn new(center: Vec3A, half: f32) -> Self {
+        Self { center, half, items: Vec::new(), children: None }
+    }
+
+    fn child_center(&self, i: usize) -> Vec3A {
+        let q = self.half * 0.5;
+        self.center
+            + Vec3A::new(
+                if i & 1 != 0 { q } else { -q },
+                if i & 2 != 0 { q } else { -q },
+                if i & 4 != 0 { q } else { -q },
+            )
+    }
+
+    fn children_mut(&mut self) -> &mut [Node; 8] {
+        if self.children.is_none() {
+            let q = self.half * 0.5;
+            self.children = Some(Box::new(std::array::from_fn(|i| Node::new(self.child_center(i), q))));
+        }
+        self.children.as_mut().expect("just created")
+    }
+
+    /// Stores `id` (centre p, support s) in every node overlapping [p − s, p + s]
+    /// at the first depth whose children would be smaller than the support.
+    fn insert(&mut self, id: u32, p: Vec3A, s: f32, depth: u32) {
+        if self.half * 0.5 < s || depth >= MAX_DEPTH {
+            self.items.push(id);
+            return;
+        }
+        let (lo, hi) = (p - Vec3A::splat(s), p + Vec3A::splat(s));
+        let c = self.center;
+        for (i, child) in self.children_mut().iter_mut().enumerate() {
+            let ok = (0..3).all(|a| if i & (1 << a) != 0 { hi[a] >= c[a] } else { lo[a] <= c[a] });
+            if ok {
+                child.insert(id, p, s, depth + 1);
+            }
+        }
+    }
+
+    fn overlaps_sphere(&self, p: Vec3A, r: f32) -> bool {
+        let d = ((p - self.center).abs() - Vec3A::splat(self.half)).max(Vec3A::ZERO);
+        d.length_squared() <= r * r
+    }
+
+    fn for_each_in_sphere(&self, p: Vec3A, r: f32, f: &mut dyn FnMut(u32)) {
+        if !self.overlaps_sphere(p, r) {
+            return;
+        }
+        for &i in &self.items {
+            f(i);
+        }
+        if let Some(ch) = &self.children {
+            for c in ch.iter() {
+                c.for_each_in_sphere(p, r, f);
+            }
+        }
+    }
+}
+
+struct Inner {
+    records: Vec<Record>,
+    root: Node,
+    reach: f32,
+    max_radius: f32,
+}
+
+impl Inner {
+    fn insert_node(&mut self, id: u32) {
+        let r = &self.records[id as usize];
+        let (p, s) = (r.p, (r.radius * self.reach).max(0.0));
+        self.root.insert(id, p, s, 0);
+    }
+}
+
+/// Counts kept by the cache (read them with [`Cache::stats`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct LookupStats {
+    pub lookups: u64,
+    /// Lookups that found no valid record.
+    pub failures: u64,
+    /// Record extrapolations that went negative in some channel and were clamped.
+    pub negative_clamps: u64,
+    /// Radii reduced by neighbour clamping.
+    pub neighbor_clamps: u64,
+}
+
+/// The irradiance cache.
+pub struct Cache {
+    inner: RwLock<Inner>,
+    neighbor_clamp: bool,
+    lookups: AtomicU64,
+    failures: AtomicU64,
+    negative: AtomicU64,
+    neighbor: AtomicU64,
+}
+
+impl Cache {
+    /// An empty cache over the box [lo, hi] (the scene bounds); `reach` is the
+    /// weighting's reach in units of radius (see [`Discriminator::reach`]).
+    pub fn new(bounds: (Vec3A, Vec3A), reach: f32, neighbor_clamp: bool) -> Self {
+        let center = 0.5 * (bounds.0 + bounds.1);
+        let half = (0.5 * (bounds.1 - bounds.0)).max_element().max(1e-30) * 1.01;
+        Self {
+            inner: RwLock::new(Inner {
+                records: Vec::new(),
+                root: Node::new(center, half),
+                reach: reach.max(1e-3),
+                max_radius: 0.0,
+            }),
+            neighbor_clamp,
+            lookups: AtomicU64::new(0),
+            failures: AtomicU64::new(0),
+            negative: AtomicU64::new(0),
+            neighbor: AtomicU64::new(0),
+        }
+    }
+
+    fn read(&self) -> std::sync::RwLockReadGuard<'_, Inner> {
+        // A panic while holding the lock leaves the records valid (inserts push whole
+        // records), so a poisoned lock is still safe to read.
+        self.inner.read().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn write(&self) -> std::sync::RwLockWriteGuard<'_, Inner> {
+        self.inner.write().unwrap_or_else(|e| e.into_inner())
+    }
+
+    pub fn len(&self) -> usize {
+        self.read().records.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// A copy of every record (for the window and for saving).
+    pub fn records(&self) -> Vec<Record> {
+        self.read().records.clone()
+    }
+
+    /// Re-buckets the octree for a new reach (after a change of K or a). Records are
+    /// kept unchanged.
+    pub fn set_reach(&self, reach: f32) {
+        let mut g = self.write();
+        let reach = reach.max(1e-3);
+        if g.reach == reach {
+            return;
+        }
+        g.reach = reach;
+        let (c, h) = (g.root.center, g.root.half);
+        g.root = Node::new(c, h);
+        for id in 0..g.records.len() as u32 {
+            g.insert_node(id);
+        }
+    }
+
+    /// Adds a record, first applying neighbour clamping when enabled (Křivánek et al.
+    /// 2006): for every pair of overlapping records, R_i ≤ R_j + ‖p_i − p_j‖ and
+    /// R_j ≤ R_i + ‖p_i − p_j‖, so radii vary no faster than distance and a small
+    /// record (near geometry) shrinks its large neighbours. Returns its index.
+    pub fn insert(&self, mut rec: Record) -> usize {
+        let mut g = self.write();
+        if self.neighbor_clamp {
+            let reach_max = rec.radius + g.max_radius;
+            let mut ids = Vec::new();
+            g.root.for_each_in_sphere(rec.p, reach_max, &mut |i| ids.push(i));
+            ids.sort_unstable();
+            ids.dedup();
+            let mut clamps = 0;
+            for &i in &ids {
+                let other = &g.records[i as usize];
+                // Only records on the same side of the same surface constrain each other.
+                if other.n.dot(rec.n) < 0.5 {
+                    continue;
+                }
+                let d = (other.p - rec.p).length();
+                if d >= rec.radius + other.radius {
+                    continue;
+                }
+                if other.radius + d < rec.radius {
+                    rec.radius = other.radius + d;
+                    clamps += 1;
+                }
+            }
+            for &i in &ids {
+                let other = &mut g.records[i as usize];
+                if other.n.dot(rec.n) < 0.5 {
+                    continue;
+                }
+                let d = (other.p - rec.p).length();
+                if rec.radius + d < other.radius {
+                    other.radius = rec.radius + d;
+                    clamps += 1;
+                }
+            }
+            self.neighbor.fetch_add(clamps, Ordering::Relaxed);
+        }
+        g.max_radius = g.max_radius.max(rec.radius);
+        let id = g.records.len() as u32;
+        g.records.push(rec);
+        g.insert_node(id);
+        id as usize
+    }
+
+    /// Calls `f(record index, record, weight)` for every record valid at (x, n) under
+    /// `d` (positive weight, x in front of it).
+    pub fn for_each_valid<D: Discriminator>(&self, d: &D, x: Vec3A, n: Vec3A, mut f: impl FnMut(usize, &Record, f32)) {
+        let g = self.read();
+        let mut node = &g.root;
+        loop {
+            for &i in &node.items {
+                let r = &g.records[i as usize];
+                let w = d.weight(r, x, n);
+                if w > 0.0 && in_front(r, x, n) {
+                    f(i as usize, r, w);
+                }
+            }
+            let Some(ch) = &node.children else { break };
+            let c = node.center;
+            let idx = usize::from(x.x >= c.x) | usize::from(x.y >= c.y) << 1 | usize::from(x.z >= c.z) << 2;
+            node = &ch[idx];
+        }
+    }
+
+    /// The interpolated irradiance at (x, n) (Ward 1988):
+    /// E(x) = Σ w_i E_i(x) / Σ w_i over the valid records, with E_i(x) the record
+    /// extrapolated by its gradients. `None` when no record is valid here.
+    pub fn interpolate<D: Discriminator>(&self, d: &D, x: Vec3A, n: Vec3A) -> Option<Vec3A> {
+        self.lookups.fetch_add(1, Ordering::Relaxed);
+        let mut sum = Vec3A::ZERO;
+        let mut wsum = 0.0f32;
+        let mut negative = 0;
+        self.for_each_valid(d, x, n, |_, r, w| {
+            let (e, clamped) = extrapolate(r, x, n);
+            negative += u64::from(clamped);
+            sum += w * e;
+            wsum += w;
+        });
+        if negative > 0 {
+            self.negative.fetch_add(negative, Ordering::Relaxed);
+        }
+        if wsum > 0.0 && (sum / wsum).is_finite() {
+            Some(sum / wsum)
+        } else {
+            self.failures.fetch_add(1, Ordering::Relaxed);
+            None
+        }
+    }
+
+    pub fn stats(&self) -> LookupStats {
+        LookupStats {
+            lookups: self.lookups.load(Ordering::Relaxed),
+            failures: self.failures.load(Ordering::Relaxed),
+            negative_clamps: self.negative.load(Ordering::Relaxed),
+            neighbor_clamps: self.neighbor.load(Ordering::Relaxed),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::TabellionLamorlette;
+    use super::*;
+    use crate::sampling::Rng;
+
+    fn rec(p: Vec3A, radius: f32) -> Record {
+        Record {
+            p,
+            n: Vec3A::Z,
+            e: Vec3A::ONE,
+            grad_r: [Vec3A::ZERO; 3],
+            grad_t: [Vec3A::ZERO; 3],
+            r_i: radius,
+            radius,
+            pixel_size: 1e-3,
+            pass: 0,
+        }
+    }
+
+    /// The octree finds exactly the records a brute-force scan finds, for random
+    /// records and query points, at several K (reach) including after a re-bucket.
+    #[test]
+    fn octree_lookup_matches_brute_force() {
+        let mut rng = Rng::new(3, 0, 0);
+        let cache = Cache::new((Vec3A::splat(-1.0), Vec3A::splat(1.0)), 1.0, false);
+        let mut all = Vec::new();
+        for _ in 0..2000 {
+            let p = Vec3A::new(rng.uniform() * 2.0 - 1.0, rng.uniform() * 2.0 - 1.0, 0.0);
+            let r = 0.002 + 0.2 * rng.uniform().powi(3);
+            cache.insert(rec(p, r));
+            all.push(rec(p, r));
+        }
+        for k in [1.0, 0.1, 3.0] {
+            let d = TabellionLamorlette { k };
+            cache.set_reach(d.reach());
+            for _ in 0..500 {
+                let x = Vec3A::new(rng.uniform() * 2.0 - 1.0, rng.uniform() * 2.0 - 1.0, 0.0);
+                let mut got = Vec::new();
+                cache.for_each_valid(&d, x, Vec3A::Z, |i, _, _| got.push(i));
+                got.sort_unstable();
+                got.dedup();
+                let want: Vec<usize> = (0..all.len()).filter(|&i| d.weight(&all[i], x, Vec3A::Z) > 0.0).collect();
+                assert_eq!(got, want, "k = {k}, x = {x}");
+            }
+        }
+    }
+
+    #[test]
+    fn neighbor_clamping_limits_radius_growth() {
+        let cache = Cache::new((Vec3A::splat(-1.0), Vec3A::splat(1.0)), 1.0, true);
+        cache.insert(rec(Vec3A::ZERO, 0.01));
+        cache.insert(rec(Vec3A::new(0.1, 0.0, 0.0), 0.5));
+        let r = cache.records();
+        assert!((r[1].radius - 0.11).abs() < 1e-6, "{}", r[1].radius);
+        // And the other way: a small newcomer shrinks a large neighbour.
+        cache.insert(rec(Vec3A::new(-0.3, 0.0, 0.0), 0.02));
+        let r = cache.records();
+        assert!(r[1].radius <= 0.02 + 0.4 + 1e-6);
+        for a in &r {
+            for b in &r {
+                let d = (a.p - b.p).length();
+                if d < a.radius + b.radius {
+                    assert!(a.radius <= b.radius + d + 1e-6);
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,287 @@
+//! The irradiance cache (Ward, Rubinstein & Clear 1988; Ward & Heckbert 1992;
+//! Tabellion & Lamorlette 2004; Křivánek et al. 2006).
+//!
+//! Owns: the [`Record`] (one final gather at a surface point, with its gradients and
+//! validity radius), the [`Cache`] (an octree of records answering "which records
+//! cover x"), the weighting strategies ([`Discriminator`]: Ward 1988, Tabellion–
+//! Lamorlette 2004), record creation ([`Creator`]: final gather + gradients +
+//! distances + radius clamping), and the record file format (CSV).
+//! Must not touch: the window, the film, scene loading. It reads the photon maps only
+//! through the final gather.
+//!
+//! The separation the UI relies on: a record's radius never depends on K or on Ward's
+//! accuracy a. Those apply at lookup only ([`Discriminator::reach`] says how far a
+//! record reaches for the current K), so changing K keeps every record; the octree is
+//! re-bucketed for the new reach ([`Cache::set_reach`]).
+
+pub mod cache;
+pub mod create;
+pub mod gradient;
+pub mod weight;
+
+pub use cache::{Cache, LookupStats};
+pub use create::{Creator, GatherCreator, PixelClamp, RadiusClamp, Site};
+pub use weight::{Discriminator, TabellionLamorlette, Ward};
+
+use anyhow::{Context, bail};
+use glam::Vec3A;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::str::FromStr;
+
+/// One irradiance record.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Record {
+    /// Position (world).
+    pub p: Vec3A,
+    /// Unit normal of the hemisphere gathered (the unperturbed geometric normal).
+    pub n: Vec3A,
+    /// RGB irradiance.
+    pub e: Vec3A,
+    /// Rotation gradient per RGB channel: E(n′) ≈ E + (n × n′)·∇r.
+    pub grad_r: [Vec3A; 3],
+    /// Translation gradient per RGB channel (world, in the tangent plane):
+    /// E(x) ≈ E + (x − p)·∇t.
+    pub grad_t: [Vec3A; 3],
+    /// Harmonic-mean or minimum hit distance of the gather rays (unclamped; ∞ when
+    /// every ray escaped).
+    pub r_i: f32,
+    /// The validity radius R± after the pixel clamps, the gradient limit and
+    /// neighbour clamping (world units). Independent of K.
+    pub radius: f32,
+    /// World size of one pixel at p (the unit of the clamps).
+    pub pixel_size: f32,
+    /// The pass that made it: 0–4 the prepass levels (16, 8, 4, 2, 1 px), 5 the final pass.
+    pub pass: u8,
+}
+
+/// Passes a record may come from: the prepass levels, then the final pass.
+pub const PREPASS_SPACINGS: [u32; 5] = [16, 8, 4, 2, 1];
+pub const FINAL_PASS: u8 = PREPASS_SPACINGS.len() as u8;
+
+impl Record {
+    /// The largest relative translation-gradient magnitude, ‖∇t E_c‖·R / E_c over the
+    /// channels: how much the record's value changes across its disc (0 = flat).
+    pub fn gradient_magnitude(&self) -> f32 {
+        let mut g: f32 = 0.0;
+        for c in 0..3 {
+            let e = self.e[c];
+            if e > 0.0 {
+                g = g.max(self.grad_t[c].length() * self.radius / e);
+            }
+        }
+        if g.is_finite() { g } else { 0.0 }
+    }
+}
+
+/// Weighting strategy (the proposal's "discriminator").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Weighting {
+    /// Ward et al. 1988, accuracy a.
+    Ward,
+    /// Tabellion & Lamorlette 2004, K.
+    Tl,
+}
+
+/// How R_i is made from the gather rays' hit distances.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RadiusMode {
+    /// R_i = N / Σ 1/r_k (Ward 1988's split-sphere estimate).
+    Harmonic,
+    /// R_i = min r_k (Tabellion & Lamorlette 2004).
+    Min,
+}
+
+/// Which gradients records carry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Gradients {
+    None,
+    /// Ward & Heckbert 1992 (rotation and translation, nearest-distance walls).
+    Classic,
+    /// Rotation as classic; translation with occlusion-aware walls (see [`gradient`]).
+    Occlusion,
+}
+
+macro_rules! named_enum {
+    ($t:ty, $what:literal, $($v:ident => $s:literal),+) => {
+        impl $t {
+            pub const ALL: &'static [$t] = &[$(<$t>::$v),+];
+            pub fn name(self) -> &'static str {
+                match self { $(<$t>::$v => $s),+ }
+            }
+        }
+        impl FromStr for $t {
+            type Err = String;
+            fn from_str(s: &str) -> Result<Self, String> {
+                match s.to_ascii_lowercase().as_str() {
+                    $($s => Ok(<$t>::$v),)+
+                    _ => Err(format!(concat!("unknown ", $what, " `{}` (expected {})"), s,
+                        [$($s),+].join(", "))),
+                }
+            }
+        }
+    };
+}
+named_enum!(Weighting, "weighting", Ward => "ward", Tl => "tl");
+named_enum!(RadiusMode, "radius mode", Harmonic => "harmonic", Min => "min");
+named_enum!(Gradients, "gradients", None => "none", Classic => "classic", Occlusion => "occlusion");
+
+/// The cache's parameters (scene file `[render.ic]`, CLI `--ic`, `--k`, …).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct IcSettings {
+    /// Use the cache (`--ic on`); off = a fresh final gather per pixel sample.
+    pub enabled: bool,
+    /// Tabellion–Lamorlette accuracy K: a record reaches R/K. Smaller K = fewer
+    /// records, more interpolation error. Default from the speed-vs-error sweep.
+    pub k: f32,
+    /// Ward 1988 accuracy a: records are used where 1/w < a, reaching a·R.
+    pub accuracy: f32,
+    /// Gather rays per record (M × N cells chosen from it, N ≈ πM).
+    pub samples_per_record: u32,
+    pub weighting: Weighting,
+    pub radius: RadiusMode,
+    /// Validity radius clamps in pixels (world size of a pixel at the record).
+    /// [3, 20] px as in Mitsuba 0.6 and YafaRay's IC (pbrt-v2 uses [2.5, 15]).
+    pub min_px: f32,
+    pub max_px: f32,
+    /// Křivánek et al. 2006 neighbour clamping.
+    pub neighbor_clamp: bool,
+    pub gradients: Gradients,
+}
+
+impl Default for IcSettings {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            k: 1.0,
+            accuracy: 0.3,
+            samples_per_record: 256,
+            weighting: Weighting::Tl,
+            radius: RadiusMode::Harmonic,
+            min_px: 3.0,
+            max_px: 20.0,
+            neighbor_clamp: true,
+            gradients: Gradients::Occlusion,
+        }
+    }
+}
+
+/// Range of K the window's slider and the CLI accept.
+pub const K_RANGE: (f32, f32) = (0.05, 20.0);
+/// Range of Ward's a.
+pub const ACCURACY_RANGE: (f32, f32) = (0.01, 2.0);
+/// At most this many gather rays per record.
+pub const MAX_SAMPLES_PER_RECORD: u32 = 1 << 16;
+
+impl IcSettings {
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        let in_range = |v: f32, (lo, hi): (f32, f32)| v.is_finite() && v >= lo && v <= hi;
+        if !in_range(self.k, K_RANGE) {
+            return Err(("k", format!("must be in [{}, {}], got {}", K_RANGE.0, K_RANGE.1, self.k)));
+        }
+        if !in_range(self.accuracy, ACCURACY_RANGE) {
+            return Err((
+                "accuracy",
+                format!("must be in [{}, {}], got {}", ACCURACY_RANGE.0, ACCURACY_RANGE.1, self.accuracy),
+            ));
+        }
+        if self.samples_per_record < 4 || self.samples_per_record > MAX_SAMPLES_PER_RECORD {
+            return Err((
+                "samples_per_record",
+                format!("must be in [4, {MAX_SAMPLES_PER_RECORD}], got {}", self.samples_per_record),
+            ));
+        }
+        if !(self.min_px.is_finite() && self.min_px > 0.0) {
+            return Err(("min_px", format!("must be a positive number of pixels, got {}", self.min_px)));
+        }
+        if !(self.max_px.is_finite() && self.max_px >= self.min_px && self.max_px <= 1e5) {
+            return Err(("max_px", format!("must be in [min_px = {}, 1e5], got {}", self.min_px, self.max_px)));
+        }
+        Ok(())
+    }
+
+    /// How far a record reaches at lookup, in units of its radius: 1/K for
+    /// Tabellion–Lamorlette, a for Ward.
+    pub fn reach(&self) -> f32 {
+        match self.weighting {
+            Weighting::Tl => TabellionLamorlette { k: self.k }.reach(),
+            Weighting::Ward => Ward { a: self.accuracy }.reach(),
+        }
+    }
+}
+
+/// The CSV header of a record file (one record per following line).
+pub const CSV_HEADER: &str = "px,py,pz,nx,ny,nz,er,eg,eb,\
+grx_r,gry_r,grz_r,grx_g,gry_g,grz_g,grx_b,gry_b,grz_b,\
+gtx_r,gty_r,gtz_r,gtx_g,gty_g,gtz_g,gtx_b,gty_b,gtz_b,r_i,radius,pixel_size,pass";
+
+/// Writes records as CSV (header + one line each), atomically.
+pub fn write_records_csv(path: &Path, records: &[Record]) -> anyhow::Result<()> {
+    use std::fmt::Write;
+    let mut s = String::with_capacity(64 + records.len() * 300);
+    s.push_str(CSV_HEADER);
+    s.push('\n');
+    for r in records {
+        let mut v: Vec<f32> = Vec::with_capacity(31);
+        v.extend(r.p.to_array());
+        v.extend(r.n.to_array());
+        v.extend(r.e.to_array());
+        for g in r.grad_r.iter().chain(&r.grad_t) {
+            v.extend(g.to_array());
+        }
+        v.extend([r.r_i, r.radius, r.pixel_size]);
+        for x in v {
+            // `inf` for an unbounded R_i: Rust's float parser reads it back.
+            let _ = write!(s, "{x},");
+        }
+        let _ = writeln!(s, "{}", r.pass);
+    }
+    crate::render::film::write_atomic(path, s.as_bytes())
+}
+
+/// Reads a record file written by [`write_records_csv`]; errors name the line.
+pub fn read_records_csv(path: &Path) -> anyhow::Result<Vec<Record>> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    let mut lines = text.lines();
+    match lines.next() {
+        Some(h) if h.trim() == CSV_HEADER => {}
+        _ => bail!("{}:1: not a record file (expected the header `{}`)", path.display(), CSV_HEADER),
+    }
+    let mut out = Vec::new();
+    for (i, line) in lines.enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let no = i + 2;
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != 31 {
+            bail!("{}:{no}: expected 31 fields, found {}", path.display(), f.len());
+        }
+        let mut v = [0f32; 30];
+        for (k, x) in f[..30].iter().enumerate() {
+            v[k] = x
+                .trim()
+                .parse()
+                .with_context(|| format!("{}:{no}: field {}: `{x}` is not a number", path.display(), k + 1))?;
+        }
+        let pass: u8 =
+            f[30].trim().parse().with_context(|| format!("{}:{no}: bad pass `{}`", path.display(), f[30]))?;
+        let v3 = |k: usize| Vec3A::new(v[k], v[k + 1], v[k + 2]);
+        out.push(Record {
+            p: v3(0),
+            n: v3(3),
+            e: v3(6),
+            grad_r: [v3(9), v3(12), v3(15)],
+            grad_t: [v3(18), v3(21), v3(24)],
+            r_i: v[27],
+            radius: v[28],
+            pixel_size: v[29],
+            pass,
+        });
+    }
+    Ok(out)
+}

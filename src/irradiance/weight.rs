@@ -1,0 +1,84 @@
+//! Weighting strategies ("discriminators"): how much a record counts at a lookup
+//! point, and how far it reaches. Each is a small type; the cache's lookup is generic
+//! over them, so the hot loop dispatches statically.
+
+use super::Record;
+use glam::Vec3A;
+
+/// A weighting strategy.
+pub trait Discriminator: Sync + Send {
+    /// Weight of record `r` at point x with unit normal n; ≤ 0 means "not valid here".
+    fn weight(&self, r: &Record, x: Vec3A, n: Vec3A) -> f32;
+    /// The largest ‖x − p_i‖ / R_i at which a weight can be positive: the octree
+    /// stores each record with support reach · R_i.
+    fn reach(&self) -> f32;
+}
+
+/// Ward, Rubinstein & Clear 1988:
+/// w_i(x, n) = 1 / (‖x − p_i‖ / R_i + √(1 − n·n_i)), used where w_i > 1/a.
+/// The returned weight is w_i − 1/a, which is positive exactly where the record is
+/// used and goes to zero continuously at its boundary (no seams where a record
+/// starts to count).
+#[derive(Clone, Copy, Debug)]
+pub struct Ward {
+    pub a: f32,
+}
+
+impl Discriminator for Ward {
+    #[inline]
+    fn weight(&self, r: &Record, x: Vec3A, n: Vec3A) -> f32 {
+        let e = (x - r.p).length() / r.radius + (1.0 - n.dot(r.n)).max(0.0).sqrt();
+        if e <= 1e-6 {
+            return 1e6;
+        }
+        1.0 / e - 1.0 / self.a
+    }
+    fn reach(&self) -> f32 {
+        self.a
+    }
+}
+
+/// √(1 − cos 10°): the normal deviation Tabellion & Lamorlette normalise by.
+const TL_NORMAL_SCALE: f32 = 0.132_714_84;
+
+/// Tabellion & Lamorlette 2004: w_i = 1 − K · max(ε_p, ε_n) with
+/// ε_p = ‖x − p_i‖ / R_i± and ε_n = √(1 − n·n_i) / √(1 − cos 10°); used where w_i > 0.
+#[derive(Clone, Copy, Debug)]
+pub struct TabellionLamorlette {
+    pub k: f32,
+}
+
+impl Discriminator for TabellionLamorlette {
+    #[inline]
+    fn weight(&self, r: &Record, x: Vec3A, n: Vec3A) -> f32 {
+        let ep = (x - r.p).length() / r.radius;
+        let en = (1.0 - n.dot(r.n)).max(0.0).sqrt() / TL_NORMAL_SCALE;
+        1.0 - self.k * ep.max(en)
+    }
+    fn reach(&self) -> f32 {
+        1.0 / self.k
+    }
+}
+
+/// The "in front" test (Ward 1988): record i may not be used at x when x lies behind
+/// it, d_i = (x − p_i)·(n + n_i)/2 < −ε. ε is a small fraction of the record's radius
+/// (scale-free: Radiance uses minarad·a, pbrt-v1 a fixed 0.01, which fails at 1e-3 units).
+#[inline]
+pub fn in_front(r: &Record, x: Vec3A, n: Vec3A) -> bool {
+    (x - r.p).dot(n + r.n) * 0.5 >= -0.05 * r.radius.min(r.pixel_size * 4.0)
+}
+
+/// The record's value extrapolated to (x, n) with its gradients (Ward & Heckbert 1992):
+/// E_i(x) = E_i + (n_i × n)·∇r E_i + (x − p_i)·∇t E_i, per channel, clamped at zero.
+/// Returns the value and whether any channel had to be clamped.
+#[inline]
+pub fn extrapolate(r: &Record, x: Vec3A, n: Vec3A) -> (Vec3A, bool) {
+    let rot = r.n.cross(n);
+    let dx = x - r.p;
+    let mut e = r.e;
+    for c in 0..3 {
+        e[c] += rot.dot(r.grad_r[c]) + dx.dot(r.grad_t[c]);
+    }
+    let clamped = e.cmplt(Vec3A::ZERO).any();
+    (e.max(Vec3A::ZERO), clamped)
+}

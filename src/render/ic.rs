@@ -1,0 +1,129 @@
+//! The photon-mapping integrator with the irradiance cache for indirect diffuse light
+//! (`--integrator photon --ic on`).
+//!
+//! Per camera ray, as [`super::PhotonIntegrator`], except that at the first diffuse
+//! hit the indirect irradiance comes from the cache:
+//! L(x) = L_direct + L_caustic + ρ/π · E_cache(x),
+//! and where no record is valid a new one is made by a final gather (`create`) or, in
+//! a preview pass, the loosest K the slider allows fills the hole until the prepass
+//! reaches it.
+
+use super::path::{direct_diffuse_mis, facing_normals, reflect, sample_glass};
+use super::{Integrator, SampleContext};
+use crate::irradiance::{Cache, Creator, Discriminator, Site, TabellionLamorlette};
+use crate::photon::PhotonMaps;
+use crate::scene::{Bsdf, Hit, Scene};
+use glam::Vec3A;
+use obvhs::ray::Ray;
+use std::f32::consts::FRAC_1_PI;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// The first diffuse surface along a camera ray, through mirrors and glass.
+pub struct DiffuseHit {
+    pub hit: Hit,
+    /// Geometric normal facing the ray (the cache's key).
+    pub n_g: Vec3A,
+    /// Shading normal facing the ray.
+    pub n_s: Vec3A,
+    /// Path length from the eye (for the pixel footprint).
+    pub path_length: f32,
+    /// Emission picked up on the way (including at the hit).
+    pub emitted: Vec3A,
+    /// Throughput of the specular chain.
+    pub beta: Vec3A,
+}
+
+/// Follows a camera ray through mirrors and glass to its first diffuse hit.
+pub fn first_diffuse(
+    scene: &Scene,
+    primary: Ray,
+    max_specular: u32,
+    ctx: &mut SampleContext,
+) -> (Option<DiffuseHit>, Vec3A) {
+    let mut ray = primary;
+    let mut beta = Vec3A::ONE;
+    let mut emitted = Vec3A::ZERO;
+    let mut length = 0.0;
+    for _ in 0..=max_specular {
+        ctx.rays += 1;
+        let Some(hit) = scene.geometry.intersect(&ray) else { break };
+        length += hit.t;
+        let d = ray.direction;
+        let mat = scene.material(&hit);
+        if hit.front && mat.is_emitter() {
+            emitted += beta * mat.ke;
+        }
+        match mat.bsdf {
+            Bsdf::Diffuse => {
+                let (n_g, n_s) = facing_normals(&hit, d);
+                return (Some(DiffuseHit { hit, n_g, n_s, path_length: length, emitted, beta }), emitted);
+            }
+            Bsdf::Mirror => {
+                let (_, n_s) = facing_normals(&hit, d);
+                ray = hit.spawn(reflect(d, n_s));
+            }
+            Bsdf::Glass { ior } => {
+                let (wo, scale) = sample_glass(&hit, d, ior, ctx.rng.uniform());
+                beta *= scale;
+                ray = hit.spawn(wo);
+            }
+        }
+    }
+    (None, emitted)
+}
+
+/// The cached integrator.
+pub struct IcIntegrator<'a, D: Discriminator, C: Creator> {
+    pub maps: &'a PhotonMaps,
+    pub cache: &'a Cache,
+    pub creator: &'a C,
+    pub weighting: D,
+    pub direct_samples: u32,
+    pub max_specular: u32,
+    /// Make records where none is valid (false in preview passes).
+    pub create: bool,
+    /// The pass new records are tagged with.
+    pub pass: u8,
+    /// Records made by this integrator.
+    pub created: AtomicU64,
+}
+
+impl<D: Discriminator, C: Creator> IcIntegrator<'_, D, C> {
+    /// The cached irradiance at a diffuse hit, making a record if needed (and allowed).
+    pub fn irradiance(&self, scene: &Scene, dh: &DiffuseHit, ctx: &mut SampleContext) -> Vec3A {
+        let x = dh.hit.p;
+        if let Some(e) = self.cache.interpolate(&self.weighting, x, dh.n_g) {
+            return e;
+        }
+        if self.create {
+            let pixel = scene.camera.pixel_size_at(dh.path_length);
+            let site = Site { x, p_err: dh.hit.p_err, n: dh.n_g, pixel_size: pixel, pass: self.pass };
+            let (rec, rays) = self.creator.create(scene, site, &mut ctx.rng);
+            ctx.rays += rays;
+            ctx.gather_rays += rays;
+            self.created.fetch_add(1, Ordering::Relaxed);
+            let e = rec.e;
+            self.cache.insert(rec);
+            return e;
+        }
+        let loose = TabellionLamorlette { k: crate::irradiance::K_RANGE.0 };
+        self.cache.interpolate(&loose, x, dh.n_g).unwrap_or(Vec3A::ZERO)
+    }
+}
+
+impl<D: Discriminator, C: Creator> Integrator for IcIntegrator<'_, D, C> {
+    fn radiance(&self, scene: &Scene, primary: Ray, ctx: &mut SampleContext) -> Vec3A {
+        let (dh, emitted) = first_diffuse(scene, primary, self.max_specular, ctx);
+        let Some(dh) = dh else { return emitted };
+        let mat = scene.material(&dh.hit);
+        let albedo = mat.albedo(dh.hit.uv);
+        let mut direct = Vec3A::ZERO;
+        for _ in 0..self.direct_samples {
+            direct += direct_diffuse_mis(scene, &dh.hit, dh.n_g, dh.n_s, albedo, ctx);
+        }
+        let direct = direct / self.direct_samples.max(1) as f32;
+        let caustic = self.maps.caustic_radiance(dh.hit.p, dh.n_g, albedo);
+        let e = self.irradiance(scene, &dh, ctx);
+        dh.emitted + dh.beta * (direct + caustic + albedo * FRAC_1_PI * e)
+    }
+}

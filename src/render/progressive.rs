@@ -1,0 +1,618 @@
+//! The progressive job: photon pass → coarse-to-fine prepass → accumulating final
+//! passes (DESIGN.md, "Progressive job"). The window's render thread and the headless
+//! `render` run this same code; each [`Job::step`] is one work unit, and parameter
+//! changes enter between steps ([`Job::set_settings`]) keeping what they can.
+//!
+//! Two-pass rendering: the prepass visits the pixels on grids of spacing 16, 8, 4, 2
+//! and 1 (each level only the pixels not on a coarser grid), follows the pixel centre's
+//! ray to its first diffuse hit and makes a record wherever none is valid. The final
+//! passes then mostly interpolate; they still create records where a jittered sample
+//! finds none (counted as pass 5). This removes the order dependence of a single pass
+//! and gives the preview: after each level a cheap interpolation-only image.
+
+use super::ic::{IcIntegrator, first_diffuse};
+use super::{Image, PathTracer, PhotonIntegrator, RenderOptions, RenderStats, SampleContext, render_cancellable};
+use crate::irradiance::{
+    Cache, Discriminator, FINAL_PASS, GatherCreator, LookupStats, PREPASS_SPACINGS, PixelClamp, Record,
+    TabellionLamorlette, Ward, Weighting,
+};
+use crate::photon::gather::FinalGather;
+use crate::photon::{PhotonMaps, PhotonStats};
+use crate::sampling::Rng;
+use crate::scene::{IntegratorKind, RenderSettings, Scene};
+use glam::{Vec2, Vec3A};
+use obvhs::ray::Ray;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+/// Where the job is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    Photons,
+    /// Prepass level (index into [`PREPASS_SPACINGS`]).
+    Prepass(u8),
+    /// Final pass number (0-based).
+    Final(u32),
+    Done,
+}
+
+impl Stage {
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Photons => "photons",
+            Stage::Prepass(_) => "prepass",
+            Stage::Final(_) => "final",
+            Stage::Done => "done",
+        }
+    }
+}
+
+/// Progress readable from other threads while a step runs.
+#[derive(Debug, Default)]
+pub struct Progress {
+    stage: Mutex<(String, u32)>,
+    done: AtomicU64,
+    total: AtomicU64,
+}
+
+/// A copy of [`Progress`].
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct ProgressSnapshot {
+    /// "photons", "prepass", "final" or "done".
+    pub stage: String,
+    /// The prepass level or final pass number.
+    pub level_or_pass: u32,
+    pub done: u64,
+    pub total: u64,
+}
+
+impl Progress {
+    fn set(&self, stage: Stage, total: u64) {
+        let n = match stage {
+            Stage::Prepass(l) => l as u32,
+            Stage::Final(p) => p,
+            _ => 0,
+        };
+        *self.stage.lock().unwrap_or_else(|e| e.into_inner()) = (stage.name().to_string(), n);
+        self.done.store(0, Ordering::Relaxed);
+        self.total.store(total, Ordering::Relaxed);
+    }
+
+    fn add(&self, n: u64) {
+        self.done.fetch_add(n, Ordering::Relaxed);
+    }
+
+    pub fn snapshot(&self) -> ProgressSnapshot {
+        let (stage, n) = self.stage.lock().unwrap_or_else(|e| e.into_inner()).clone();
+        ProgressSnapshot {
+            stage,
+            level_or_pass: n,
+            done: self.done.load(Ordering::Relaxed),
+            total: self.total.load(Ordering::Relaxed),
+        }
+    }
+}
+
+/// What a settings change made the job rebuild, least to most.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Rebuild {
+    /// Nothing to redo (e.g. more samples per pixel: the job just goes on).
+    Nothing,
+    /// The image restarts; photon maps and records are kept.
+    Restart,
+    /// K, a or the weighting changed: every record is kept, the octree is re-bucketed,
+    /// the prepass adds only the records now missing, the image re-interpolates.
+    Reinterpolate,
+    /// The records depend on what changed (samples per record, radius, gradients,
+    /// clamps): the cache is cleared.
+    Records,
+    /// The photon maps depend on what changed: maps, cache and image are rebuilt.
+    Photons,
+}
+
+impl Rebuild {
+    pub fn name(self) -> &'static str {
+        match self {
+            Rebuild::Nothing => "nothing",
+            Rebuild::Restart => "image restarted",
+            Rebuild::Reinterpolate => "re-interpolated (records kept)",
+            Rebuild::Records => "cache rebuilt",
+            Rebuild::Photons => "photon maps rebuilt",
+        }
+    }
+}
+
+/// Cache statistics (flattened into the render's `--stats` JSON).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct IcStats {
+    pub records: usize,
+    /// Records made in each pass: prepass levels 16, 8, 4, 2, 1 px, then the final passes.
+    pub records_per_pass: Vec<usize>,
+    pub cache_lookups: u64,
+    /// Lookups that found no valid record (each made a record or, in a preview, fell back).
+    pub interpolation_failures: u64,
+    /// Extrapolations clamped at zero in some channel.
+    pub negative_extrapolations: u64,
+    pub neighbor_clamps: u64,
+    /// Wall seconds of each stage: photons, prepass, final passes.
+    pub seconds_photons: f64,
+    pub seconds_prepass: f64,
+    pub seconds_final: f64,
+}
+
+/// The progressive render job.
+pub struct Job {
+    scene: Arc<Scene>,
+    settings: RenderSettings,
+    maps: Option<PhotonMaps>,
+    cache: Option<Cache>,
+    stage: Stage,
+    sum: Vec<Vec3A>,
+    passes: u32,
+    preview: Option<Image>,
+    make_previews: bool,
+    depth: Vec<f32>,
+    rays: u64,
+    gather_rays: u64,
+    discarded: u64,
+    seconds: [f64; 3],
+    progress: Arc<Progress>,
+    cancel: Arc<AtomicBool>,
+}
+
+impl Job {
+    /// A job for `scene` with `settings` (validated by the caller); nothing is computed
+    /// until the first [`Job::step`].
+    pub fn new(scene: Arc<Scene>, settings: RenderSettings) -> Self {
+        let n = (scene.camera.width * scene.camera.height) as usize;
+        let mut job = Self {
+            scene,
+            settings,
+            maps: None,
+            cache: None,
+            stage: Stage::Photons,
+            sum: vec![Vec3A::ZERO; n],
+            passes: 0,
+            preview: None,
+            make_previews: true,
+            depth: Vec::new(),
+            rays: 0,
+            gather_rays: 0,
+            discarded: 0,
+            seconds: [0.0; 3],
+            progress: Arc::new(Progress::default()),
+            cancel: Arc::new(AtomicBool::new(false)),
+        };
+        job.stage = job.first_stage();
+        job
+    }
+
+    fn uses_photons(&self) -> bool {
+        self.settings.integrator == IntegratorKind::Photon
+    }
+
+    fn uses_cache(&self) -> bool {
+        self.uses_photons() && self.settings.ic.enabled
+    }
+
+    fn first_stage(&self) -> Stage {
+        if self.uses_photons() && self.maps.is_none() {
+            Stage::Photons
+        } else if self.uses_cache() {
+            Stage::Prepass(0)
+        } else {
+            Stage::Final(0)
+        }
+    }
+
+    /// Whether to render an interpolation-only preview after each prepass level (the
+    /// window wants them; a headless render does not).
+    pub fn set_preview(&mut self, on: bool) {
+        self.make_previews = on;
+    }
+
+    pub fn scene(&self) -> &Arc<Scene> {
+        &self.scene
+    }
+
+    pub fn settings(&self) -> &RenderSettings {
+        &self.settings
+    }
+
+    pub fn stage(&self) -> Stage {
+        self.stage
+    }
+
+    pub fn finished(&self) -> bool {
+        self.stage == Stage::Done
+    }
+
+    pub fn progress(&self) -> Arc<Progress> {
+        self.progress.clone()
+    }
+
+    /// Setting this flag makes the running step return early (its partial work is
+    /// dropped, except records already made). Cleared by the next step.
+    pub fn cancel_flag(&self) -> Arc<AtomicBool> {
+        self.cancel.clone()
+    }
+
+    /// Final passes accumulated so far.
+    pub fn passes_done(&self) -> u32 {
+        self.passes
+    }
+
+    /// Per-pixel distance from the eye to the first surface along the pixel centre's
+    /// ray (∞ on a miss); empty until the first step.
+    pub fn depth(&self) -> &[f32] {
+        &self.depth
+    }
+
+    /// The photon maps, once built.
+    pub fn maps(&self) -> Option<&PhotonMaps> {
+        self.maps.as_ref()
+    }
+
+    /// The current image: the mean of the final passes, else the latest preview, else black.
+    pub fn image(&self) -> Image {
+        let cam = &self.scene.camera;
+        if self.passes > 0 {
+            let inv = 1.0 / self.passes as f32;
+            Image { width: cam.width, height: cam.height, pixels: self.sum.iter().map(|p| *p * inv).collect() }
+        } else if let Some(p) = &self.preview {
+            p.clone()
+        } else {
+            Image::new(cam.width, cam.height)
+        }
+    }
+
+    /// A copy of the cache's records (empty with the cache off).
+    pub fn records(&self) -> Vec<Record> {
+        self.cache.as_ref().map(|c| c.records()).unwrap_or_default()
+    }
+
+    /// Records covering (x, n) under the current weighting, with their weights.
+    pub fn records_at(&self, x: Vec3A, n: Vec3A) -> Vec<(usize, f32)> {
+        let mut out = Vec::new();
+        if let Some(c) = &self.cache {
+            let ic = &self.settings.ic;
+            match ic.weighting {
+                Weighting::Tl => c.for_each_valid(&TabellionLamorlette { k: ic.k }, x, n, |i, _, w| out.push((i, w))),
+                Weighting::Ward => c.for_each_valid(&Ward { a: ic.accuracy }, x, n, |i, _, w| out.push((i, w))),
+            }
+        }
+        out
+    }
+
+    /// Cache statistics (records per pass, lookups, …).
+    pub fn ic_stats(&self) -> Option<IcStats> {
+        let cache = self.cache.as_ref()?;
+        let records = cache.records();
+        let mut per_pass = vec![0; FINAL_PASS as usize + 1];
+        for r in &records {
+            per_pass[(r.pass as usize).min(FINAL_PASS as usize)] += 1;
+        }
+        let LookupStats { lookups, failures, negative_clamps, neighbor_clamps } = cache.stats();
+        Some(IcStats {
+            records: records.len(),
+            records_per_pass: per_pass,
+            cache_lookups: lookups,
+            interpolation_failures: failures,
+            negative_extrapolations: negative_clamps,
+            neighbor_clamps,
+            seconds_photons: self.seconds[0],
+            seconds_prepass: self.seconds[1],
+            seconds_final: self.seconds[2],
+        })
+    }
+
+    /// Statistics in the headless render's format.
+    pub fn render_stats(&self) -> RenderStats {
+        let cam = &self.scene.camera;
+        let photons: Option<PhotonStats> = self.maps.as_ref().map(|m| m.stats.clone());
+        RenderStats {
+            seconds: self.seconds.iter().sum(),
+            rays: self.rays + photons.as_ref().map_or(0, |p| p.rays),
+            width: cam.width,
+            height: cam.height,
+            spp: self.passes,
+            integrator: self.settings.integrator.name().to_string(),
+            threads: rayon::current_num_threads(),
+            seed: self.settings.seed,
+            discarded_samples: self.discarded,
+            photons,
+            gather_rays: self.gather_rays,
+            gather_rays_per_gather: self.uses_photons().then(|| self.gather().rays as u32),
+            ic: if self.uses_cache() { self.ic_stats() } else { None },
+        }
+    }
+
+    /// The per-pixel gather (cache off).
+    fn gather(&self) -> FinalGather {
+        FinalGather::with_rays(self.settings.gather_rays as usize, self.settings.guided)
+    }
+
+    /// The record gather (cache on): M × N from the samples per record.
+    fn record_gather(&self) -> FinalGather {
+        FinalGather::with_rays(self.settings.ic.samples_per_record as usize, self.settings.guided)
+    }
+
+    fn reset_image(&mut self) {
+        self.sum.iter_mut().for_each(|p| *p = Vec3A::ZERO);
+        self.passes = 0;
+        self.preview = None;
+    }
+
+    /// Applies new settings between steps and says what had to be rebuilt.
+    pub fn set_settings(&mut self, s: RenderSettings) -> Rebuild {
+        let old = std::mem::replace(&mut self.settings, s);
+        let new = &self.settings;
+        let (oi, ni) = (&old.ic, &new.ic);
+        let photon_changed = old.photons != new.photons || (old.seed != new.seed && self.uses_photons());
+        let records_changed = oi.samples_per_record != ni.samples_per_record
+            || oi.radius != ni.radius
+            || oi.gradients != ni.gradients
+            || oi.min_px != ni.min_px
+            || oi.max_px != ni.max_px
+            || oi.neighbor_clamp != ni.neighbor_clamp
+            || old.guided != new.guided;
+        let lookup_changed = oi.k != ni.k || oi.accuracy != ni.accuracy || oi.weighting != ni.weighting;
+        let image_changed = old.integrator != new.integrator
+            || oi.enabled != ni.enabled
+            || old.seed != new.seed
+            || old.max_depth != new.max_depth
+            || old.direct_samples != new.direct_samples
+            || old.gather_rays != new.gather_rays;
+        let rebuild = if photon_changed {
+            self.maps = None;
+            self.cache = None;
+            Rebuild::Photons
+        } else if records_changed {
+            self.cache = None;
+            Rebuild::Records
+        } else if lookup_changed {
+            if let Some(c) = &self.cache {
+                c.set_reach(self.settings.ic.reach());
+            }
+            Rebuild::Reinterpolate
+        } else if image_changed {
+            Rebuild::Restart
+        } else {
+            // Only the sample count may have changed: go on, or stop earlier.
+            if matches!(self.stage, Stage::Final(_) | Stage::Done) {
+                self.stage = if self.passes >= self.settings.spp { Stage::Done } else { Stage::Final(self.passes) };
+            }
+            return Rebuild::Nothing;
+        };
+        self.reset_image();
+        self.stage = self.first_stage();
+        rebuild
+    }
+
+    /// Runs one work unit. Returns false when the job is finished (or the step was
+    /// cancelled).
+    pub fn step(&mut self) -> bool {
+        self.cancel.store(false, Ordering::Relaxed);
+        let start = Instant::now();
+        let stage = self.stage;
+        let ok = match stage {
+            Stage::Done => return false,
+            Stage::Photons => self.photon_step(),
+            Stage::Prepass(level) => self.prepass_step(level),
+            Stage::Final(pass) => self.final_step(pass),
+        };
+        let slot = match stage {
+            Stage::Photons => 0,
+            Stage::Prepass(_) => 1,
+            _ => 2,
+        };
+        self.seconds[slot] += start.elapsed().as_secs_f64();
+        if !ok {
+            return false;
+        }
+        self.stage = match stage {
+            Stage::Photons => self.first_stage(),
+            Stage::Prepass(l) if (l as usize) + 1 < PREPASS_SPACINGS.len() => Stage::Prepass(l + 1),
+            Stage::Prepass(_) => Stage::Final(self.passes),
+            Stage::Final(_) if self.passes < self.settings.spp => Stage::Final(self.passes),
+            _ => Stage::Done,
+        };
+        self.progress.set(self.stage, 0);
+        self.stage != Stage::Done
+    }
+
+    fn ensure_depth(&mut self) {
+        if !self.depth.is_empty() {
+            return;
+        }
+        let cam = &self.scene.camera;
+        let (w, h) = (cam.width, cam.height);
+        let scene = &self.scene;
+        self.depth = (0..w * h)
+            .into_par_iter()
+            .map(|i| {
+                let raster = Vec2::new((i % w) as f32 + 0.5, (i / w) as f32 + 0.5);
+                let ray = Ray::new(cam.eye, cam.direction(raster), 0.0, f32::INFINITY);
+                scene.geometry.intersect(&ray).map_or(f32::INFINITY, |hit| hit.t)
+            })
+            .collect();
+        self.rays += (w * h) as u64;
+    }
+
+    fn photon_step(&mut self) -> bool {
+        let total = self.settings.photons.photons as u64 + self.settings.photons.caustic_photons as u64;
+        self.progress.set(Stage::Photons, total);
+        let p = self.progress.clone();
+        let maps = PhotonMaps::build(&self.scene, self.settings.photons, self.settings.seed, &|d, _| {
+            p.done.store(d, Ordering::Relaxed);
+        });
+        self.maps = Some(maps);
+        self.ensure_depth();
+        true
+    }
+
+    fn ensure_cache(&mut self) {
+        if self.cache.is_none() {
+            let ic = &self.settings.ic;
+            self.cache = Some(Cache::new(self.scene.bounds, ic.reach(), ic.neighbor_clamp));
+        }
+    }
+
+    fn prepass_step(&mut self, level: u8) -> bool {
+        self.ensure_depth();
+        self.ensure_cache();
+        let ok = match self.settings.ic.weighting {
+            Weighting::Tl => self.prepass_level(TabellionLamorlette { k: self.settings.ic.k }, level),
+            Weighting::Ward => self.prepass_level(Ward { a: self.settings.ic.accuracy }, level),
+        };
+        if ok && self.make_previews && !self.cancel.load(Ordering::Relaxed) {
+            self.preview = match self.settings.ic.weighting {
+                Weighting::Tl => self.ic_pass(TabellionLamorlette { k: self.settings.ic.k }, false, 500 + level as u64),
+                Weighting::Ward => self.ic_pass(Ward { a: self.settings.ic.accuracy }, false, 500 + level as u64),
+            };
+        }
+        ok
+    }
+
+    fn creator(&self) -> GatherCreator<'_, PixelClamp> {
+        let ic = &self.settings.ic;
+        GatherCreator {
+            maps: self.maps.as_ref().expect("photon maps are built before the prepass"),
+            gather: self.record_gather(),
+            radius: ic.radius,
+            gradients: ic.gradients,
+            clamp: PixelClamp { min_px: ic.min_px, max_px: ic.max_px },
+        }
+    }
+
+    fn integrator<'a, D: Discriminator>(
+        &'a self,
+        creator: &'a GatherCreator<'a, PixelClamp>,
+        d: D,
+        create: bool,
+        pass: u8,
+    ) -> IcIntegrator<'a, D, GatherCreator<'a, PixelClamp>> {
+        IcIntegrator {
+            maps: self.maps.as_ref().expect("photon maps are built before the cache is used"),
+            cache: self.cache.as_ref().expect("the cache exists before it is used"),
+            creator,
+            weighting: d,
+            direct_samples: self.settings.direct_samples,
+            max_specular: 16,
+            create,
+            pass,
+            created: AtomicU64::new(0),
+        }
+    }
+
+    /// One prepass level: every pixel centre on this level's grid (and not on a coarser
+    /// one) gets a record at its first diffuse hit unless one is already valid there.
+    fn prepass_level<D: Discriminator>(&mut self, d: D, level: u8) -> bool {
+        let cam = &self.scene.camera;
+        let (w, h) = (cam.width, cam.height);
+        let s = PREPASS_SPACINGS[level as usize];
+        let coarser = if level > 0 { Some(PREPASS_SPACINGS[level as usize - 1]) } else { None };
+        let pixels: Vec<(u32, u32)> = (0..h)
+            .step_by(s as usize)
+            .flat_map(|y| (0..w).step_by(s as usize).map(move |x| (x, y)))
+            .filter(|&(x, y)| coarser.is_none_or(|c| x % c != 0 || y % c != 0))
+            .collect();
+        self.progress.set(Stage::Prepass(level), pixels.len() as u64);
+        let creator = self.creator();
+        let integrator = self.integrator(&creator, d, true, level);
+        let scene = &*self.scene;
+        let seed = self.settings.seed;
+        let cancel = &*self.cancel;
+        let progress = &*self.progress;
+        let (rays, gather): (u64, u64) = pixels
+            .par_chunks(64)
+            .map(|chunk| {
+                if cancel.load(Ordering::Relaxed) {
+                    return (0, 0);
+                }
+                let (mut rays, mut gather) = (0, 0);
+                for &(x, y) in chunk {
+                    let pixel = y as u64 * w as u64 + x as u64;
+                    let mut ctx = SampleContext::new(Rng::new(seed, pixel, 100 + level as u64));
+                    let ray =
+                        Ray::new(cam.eye, cam.direction(Vec2::new(x as f32 + 0.5, y as f32 + 0.5)), 0.0, f32::INFINITY);
+                    if let (Some(dh), _) = first_diffuse(scene, ray, integrator.max_specular, &mut ctx) {
+                        integrator.irradiance(scene, &dh, &mut ctx);
+                    }
+                    rays += ctx.rays;
+                    gather += ctx.gather_rays;
+                }
+                progress.add(chunk.len() as u64);
+                (rays, gather)
+            })
+            .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+        self.rays += rays;
+        self.gather_rays += gather;
+        !cancel.load(Ordering::Relaxed)
+    }
+
+    /// One sample per pixel with the cached integrator (`create`: make missing records).
+    fn ic_pass<D: Discriminator>(&mut self, d: D, create: bool, stream: u64) -> Option<Image> {
+        let cam = &self.scene.camera;
+        let total = (cam.width * cam.height) as u64;
+        let tiles = total.div_ceil(256).max(1);
+        let pass = if create { FINAL_PASS } else { 0 };
+        let creator = self.creator();
+        let integrator = self.integrator(&creator, d, create, pass);
+        let progress = &*self.progress;
+        let opts = RenderOptions { spp: 1, seed: self.settings.seed, stream };
+        let out = render_cancellable(&self.scene, &integrator, opts, &|_, _| progress.add(total / tiles), &self.cancel);
+        let (image, stats) = out?;
+        self.rays += stats.rays;
+        self.gather_rays += stats.gather_rays;
+        self.discarded += stats.discarded_samples;
+        Some(image)
+    }
+
+    fn final_step(&mut self, pass: u32) -> bool {
+        let cam = &self.scene.camera;
+        self.progress.set(Stage::Final(pass), (cam.width * cam.height) as u64);
+        let stream = 1000 + pass as u64;
+        let image = if self.uses_cache() {
+            self.ensure_cache();
+            match self.settings.ic.weighting {
+                Weighting::Tl => self.ic_pass(TabellionLamorlette { k: self.settings.ic.k }, true, stream),
+                Weighting::Ward => self.ic_pass(Ward { a: self.settings.ic.accuracy }, true, stream),
+            }
+        } else {
+            let total = (cam.width * cam.height) as u64;
+            let tiles = total.div_ceil(256).max(1);
+            let progress = &*self.progress;
+            let opts = RenderOptions { spp: 1, seed: self.settings.seed, stream };
+            let tick = |_: usize, _: usize| progress.add(total / tiles);
+            let out = if self.uses_photons() {
+                let integrator = PhotonIntegrator {
+                    maps: self.maps.as_ref().expect("photon maps are built before the final passes"),
+                    gather: self.gather(),
+                    direct_samples: self.settings.direct_samples,
+                    max_specular: 16,
+                };
+                render_cancellable(&self.scene, &integrator, opts, &tick, &self.cancel)
+            } else {
+                let pt = PathTracer { max_depth: self.settings.max_depth, ..PathTracer::default() };
+                render_cancellable(&self.scene, &pt, opts, &tick, &self.cancel)
+            };
+            out.map(|(image, stats)| {
+                self.rays += stats.rays;
+                self.gather_rays += stats.gather_rays;
+                self.discarded += stats.discarded_samples;
+                image
+            })
+        };
+        let Some(image) = image else { return false };
+        for (s, p) in self.sum.iter_mut().zip(&image.pixels) {
+            *s += *p;
+        }
+        self.passes += 1;
+        true
+    }
+}
