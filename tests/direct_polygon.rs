@@ -12,18 +12,6 @@ use icpreview::render::direct_irradiance;
 use icpreview::sampling::Rng;
 use icpreview::scene::Bsdf;
 
-fn lambert_polygon(x: Vec3A, n: Vec3A, verts: &[Vec3A], le: f32) -> f64 {
-    let mut sum = 0.0f64;
-    for i in 0..verts.len() {
-        let a = (verts[i] - x).normalize();
-        let b = (verts[(i + 1) % verts.len()] - x).normalize();
-        let theta = (a.dot(b) as f64).clamp(-1.0, 1.0).acos();
-        let gamma = a.cross(b).normalize();
-        sum += theta * n.dot(gamma) as f64;
-    }
-    0.5 * le as f64 * sum.abs()
-}
-
 #[test]
 fn light_sampled_irradiance_matches_lambert_formula() {
     // A 1 × 0.6 quad at y = 1 facing down, split into two triangles of unequal

@@ -85,3 +85,18 @@ pub fn mean_and_se(values: &[f64]) -> (f64, f64) {
     let var = values.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (n - 1.0);
     (mean, (var / n).sqrt())
 }
+
+/// Irradiance at x (normal n) from a Lambertian polygon of radiance `le` seen entirely
+/// above the tangent plane (Lambert 1760; Arvo 1995): E = (Le/2) Σᵢ Θᵢ (n · Γᵢ), Θᵢ
+/// the angle between consecutive vertices seen from x, Γᵢ = normalize(vᵢ × vᵢ₊₁).
+pub fn lambert_polygon(x: Vec3A, n: Vec3A, verts: &[Vec3A], le: f32) -> f64 {
+    let mut sum = 0.0f64;
+    for i in 0..verts.len() {
+        let a = (verts[i] - x).normalize();
+        let b = (verts[(i + 1) % verts.len()] - x).normalize();
+        let theta = (a.dot(b) as f64).clamp(-1.0, 1.0).acos();
+        let gamma = a.cross(b).normalize();
+        sum += theta * n.dot(gamma) as f64;
+    }
+    0.5 * le as f64 * sum.abs()
+}
