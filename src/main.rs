@@ -24,6 +24,25 @@ struct Cli {
 enum Command {
     /// Render a scene headless to an image file (.exr, .hdr or .png).
     Render(RenderArgs),
+    /// Speed against error: sweep the cache's K and samples per record (both
+    /// weightings) beside the per-pixel gather and the path tracer; writes
+    /// DIR/results.csv, error-vs-time.{png,svg}, records-vs-k.{png,svg}.
+    Bench {
+        /// Scene (as for `render`); rendered at the reference's resolution.
+        scene: PathBuf,
+        /// Converged reference image (.exr/.hdr).
+        #[arg(long)]
+        reference: PathBuf,
+        /// Output folder.
+        #[arg(long, default_value = "bench")]
+        out: PathBuf,
+        /// Fewer sweep points (about 1–2 minutes on 2 cores for the Cornell box at 256²).
+        #[arg(long)]
+        quick: bool,
+        /// The error target the times are read at.
+        #[arg(long, default_value_t = 2e-3)]
+        target: f64,
+    },
     /// Compare an image against a reference: RMSE, relative MSE, mean ratio per channel.
     Compare {
         test: PathBuf,
@@ -117,6 +136,9 @@ fn main() {
     let result = match cli.command {
         Some(Command::Render(args)) => cmd_render(args),
         Some(Command::Compare { test, reference, json }) => cmd_compare(&test, &reference, json),
+        Some(Command::Bench { scene, reference, out, quick, target }) => {
+            cmd_bench(&scene, &reference, &out, quick, target)
+        }
         None => {
             print_viewer_notice();
             Ok(())
@@ -303,6 +325,32 @@ fn cmd_render(args: RenderArgs) -> Result<()> {
         let json = serde_json::to_vec_pretty(&stats)?;
         render::film::write_atomic(path, &json)?;
     }
+    Ok(())
+}
+
+fn cmd_bench(scene: &Path, reference: &Path, out: &Path, quick: bool, target: f64) -> Result<()> {
+    let reference_img = Image::load(reference)?;
+    let mut scene = load_scene(Some(scene))?;
+    scene.camera = scene.camera.with_size(reference_img.width, reference_img.height);
+    if let Err((field, msg)) = scene.settings.validate() {
+        bail!("{}: {field}: {msg}", scene.source.display());
+    }
+    if !(target.is_finite() && target > 0.0) {
+        bail!("--target: must be a positive number, got {target}");
+    }
+    let scene = std::sync::Arc::new(scene);
+    eprintln!(
+        "bench {} at {}×{} on {} threads{}",
+        scene.name,
+        reference_img.width,
+        reference_img.height,
+        rayon::current_num_threads(),
+        if quick { " (quick)" } else { "" }
+    );
+    let report = metrics::bench::run(&scene, &reference_img, quick, &|line| eprintln!("{line}"))?;
+    metrics::bench::write(out, &report)?;
+    println!("{}", metrics::bench::table(&report, target));
+    println!("wrote {}/results.csv, error-vs-time.png/.svg, records-vs-k.png/.svg", out.display());
     Ok(())
 }
 

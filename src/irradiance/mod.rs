@@ -140,7 +140,8 @@ pub struct IcSettings {
     pub k: f32,
     /// Ward 1988 accuracy a: records are used where 1/w < a, reaching a·R.
     pub accuracy: f32,
-    /// Gather rays per record (M × N cells chosen from it, N ≈ πM).
+    /// Gather rays per record (M × N cells chosen from it, N ≈ πM). 128 / 256 / 512
+    /// measured 2.61 / 2.44 / 2.39e-3 at K = 1 (1.25 / 1.20 / 1.41 s): 256 is kept.
     pub samples_per_record: u32,
     pub weighting: Weighting,
     pub radius: RadiusMode,
@@ -157,8 +158,13 @@ impl Default for IcSettings {
     fn default() -> Self {
         Self {
             enabled: false,
-            k: 1.0,
-            accuracy: 0.3,
+            // Measured by `icpreview bench` on the Cornell box at 256², 16 spp: K = 1
+            // gives relMSE 2.44e-3 in 1.20 s (370 records), K = 1.5 1.80e-3 in 1.34 s
+            // (1112), K = 2.5 1.72e-3 in 1.89 s (3627): 1.5 is where more records stop
+            // paying for themselves.
+            k: 1.5,
+            // Ward's a with about the same record count as K = 1.5 (a = 0.6: 1525).
+            accuracy: 0.6,
             samples_per_record: 256,
             weighting: Weighting::Tl,
             radius: RadiusMode::Harmonic,

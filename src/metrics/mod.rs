@@ -6,6 +6,9 @@
 //! Relative MSE follows Mitsuba's convention, used by the references:
 //! relMSE = mean over pixels and channels of (t − r)² / (r² + 0.01).
 
+pub mod bench;
+pub mod plot;
+
 use crate::render::Image;
 use anyhow::{Result, bail};
 use serde::Serialize;

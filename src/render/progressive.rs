@@ -148,7 +148,7 @@ pub struct IcStats {
 pub struct Job {
     scene: Arc<Scene>,
     settings: RenderSettings,
-    maps: Option<PhotonMaps>,
+    maps: Option<Arc<PhotonMaps>>,
     cache: Option<Cache>,
     stage: Stage,
     sum: Vec<Vec3A>,
@@ -253,8 +253,18 @@ impl Job {
     }
 
     /// The photon maps, once built.
-    pub fn maps(&self) -> Option<&PhotonMaps> {
+    pub fn maps(&self) -> Option<&Arc<PhotonMaps>> {
         self.maps.as_ref()
+    }
+
+    /// Uses photon maps built elsewhere (for the same scene, seed and photon
+    /// settings), skipping the photon pass: the benchmark builds them once for a sweep.
+    pub fn use_maps(&mut self, maps: Arc<PhotonMaps>) {
+        self.maps = Some(maps);
+        if self.stage == Stage::Photons {
+            self.ensure_depth();
+            self.stage = self.first_stage();
+        }
     }
 
     /// The current image: the mean of the final passes, else the latest preview, else black.
@@ -450,7 +460,7 @@ impl Job {
         let maps = PhotonMaps::build(&self.scene, self.settings.photons, self.settings.seed, &|d, _| {
             p.done.store(d, Ordering::Relaxed);
         });
-        self.maps = Some(maps);
+        self.maps = Some(Arc::new(maps));
         self.ensure_depth();
         true
     }
@@ -481,7 +491,7 @@ impl Job {
     fn creator(&self) -> GatherCreator<'_, PixelClamp> {
         let ic = &self.settings.ic;
         GatherCreator {
-            maps: self.maps.as_ref().expect("photon maps are built before the prepass"),
+            maps: self.maps.as_deref().expect("photon maps are built before the prepass"),
             gather: self.record_gather(),
             radius: ic.radius,
             gradients: ic.gradients,
@@ -497,7 +507,7 @@ impl Job {
         pass: u8,
     ) -> IcIntegrator<'a, D, GatherCreator<'a, PixelClamp>> {
         IcIntegrator {
-            maps: self.maps.as_ref().expect("photon maps are built before the cache is used"),
+            maps: self.maps.as_deref().expect("photon maps are built before the cache is used"),
             cache: self.cache.as_ref().expect("the cache exists before it is used"),
             creator,
             weighting: d,
@@ -591,7 +601,7 @@ impl Job {
             let tick = |_: usize, _: usize| progress.add(total / tiles);
             let out = if self.uses_photons() {
                 let integrator = PhotonIntegrator {
-                    maps: self.maps.as_ref().expect("photon maps are built before the final passes"),
+                    maps: self.maps.as_deref().expect("photon maps are built before the final passes"),
                     gather: self.gather(),
                     direct_samples: self.settings.direct_samples,
                     max_specular: 16,

@@ -1,0 +1,325 @@
+//! Speed against error (`icpreview bench`): a sweep of the cache's K and samples per
+//! record for each weighting, beside the per-pixel final gather and the path tracer
+//! on the same scene, machine and invocation; results as CSV, plots, and the time
+//! each method needs to reach a target error.
+//!
+//! Owns the sweep and its report; renders through [`crate::render::progressive::Job`]
+//! like everything else, with the photon maps built once and their time added to
+//! every photon-based run (each such run needs a photon map).
+
+use super::plot::{Plot, Series};
+use super::{Comparison, compare};
+use crate::irradiance::{Weighting, write_records_csv};
+use crate::photon::PhotonMaps;
+use crate::render::Image;
+use crate::render::progressive::Job;
+use crate::scene::{IntegratorKind, RenderSettings, Scene};
+use anyhow::{Context, Result};
+use std::fmt::Write as _;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// One run of the sweep.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Row {
+    /// The curve it belongs to: `path`, `gather` (cache off), `cache-tl`, `cache-ward`.
+    pub method: String,
+    pub integrator: String,
+    pub ic: String,
+    pub weighting: String,
+    pub k: f32,
+    pub samples_per_record: u32,
+    pub spp: u32,
+    pub seconds: f64,
+    pub rays: u64,
+    pub records: usize,
+    pub rmse: f64,
+    pub relmse: f64,
+}
+
+/// The sweep's result.
+pub struct Report {
+    pub rows: Vec<Row>,
+    pub photon_seconds: f64,
+}
+
+/// Ward's a paired with each K (a record reaches a·R under Ward, R/K under TL; the
+/// pairs a = 0.3/K give comparable reaches around the defaults).
+fn ward_a(k: f32) -> f32 {
+    (0.3 / k).clamp(crate::irradiance::ACCURACY_RANGE.0, crate::irradiance::ACCURACY_RANGE.1)
+}
+
+/// Runs the sweep on `scene` (at the reference's resolution) against `reference`.
+pub fn run(scene: &Arc<Scene>, reference: &Image, quick: bool, log: &dyn Fn(&str)) -> Result<Report> {
+    let base = {
+        let mut s = scene.settings.clone();
+        s.integrator = IntegratorKind::Photon;
+        s.ic.enabled = true;
+        s
+    };
+    let t0 = Instant::now();
+    log("photon pass…");
+    let maps = Arc::new(PhotonMaps::build(scene, base.photons, base.seed, &|_, _| {}));
+    let photon_seconds = t0.elapsed().as_secs_f64();
+    let mut rows = Vec::new();
+    let mut go = |method: &str, s: RenderSettings| -> Result<()> {
+        let mut job = Job::new(scene.clone(), s.clone());
+        job.set_preview(false);
+        let photon_based = s.integrator == IntegratorKind::Photon;
+        if photon_based {
+            job.use_maps(maps.clone());
+        }
+        while job.step() {}
+        let image = job.image();
+        let c: Comparison = compare(&image, reference)?;
+        let st = job.render_stats();
+        let seconds = st.seconds + if photon_based { photon_seconds } else { 0.0 };
+        let row = Row {
+            method: method.to_string(),
+            integrator: s.integrator.name().to_string(),
+            ic: if photon_based && s.ic.enabled { "on" } else { "off" }.to_string(),
+            weighting: if photon_based && s.ic.enabled { s.ic.weighting.name() } else { "" }.to_string(),
+            k: if s.ic.weighting == Weighting::Tl { s.ic.k } else { s.ic.accuracy },
+            samples_per_record: s.ic.samples_per_record,
+            spp: s.spp,
+            seconds,
+            rays: st.rays,
+            records: st.ic.as_ref().map_or(0, |i| i.records),
+            rmse: c.rmse,
+            relmse: c.relmse,
+        };
+        log(&format!(
+            "{:10} k/a {:5.3} spr {:5} spp {:5}: {:7.2}s relMSE {:.3e} records {}",
+            row.method, row.k, row.samples_per_record, row.spp, row.seconds, row.relmse, row.records
+        ));
+        rows.push(row);
+        Ok(())
+    };
+    let ks: &[f32] = &[0.3, 0.5, 0.75, 1.0, 1.5, 2.5];
+    let sprs: &[u32] = if quick { &[128, 512] } else { &[128, 256, 512] };
+    let spp_sweep = if quick { 16 } else { 32 };
+    for w in [Weighting::Tl, Weighting::Ward] {
+        let method = format!("cache-{}", w.name());
+        for &k in ks {
+            let mut s = base.clone();
+            s.ic.weighting = w;
+            s.ic.k = k;
+            s.ic.accuracy = ward_a(k);
+            s.spp = spp_sweep;
+            go(&method, s)?;
+        }
+        for &spr in sprs {
+            let mut s = base.clone();
+            s.ic.weighting = w;
+            s.ic.accuracy = ward_a(s.ic.k);
+            s.ic.samples_per_record = spr;
+            s.spp = spp_sweep;
+            go(&method, s)?;
+        }
+    }
+    // The default cache over samples per pixel: its error-vs-time curve.
+    for spp in if quick { vec![4, 8, 32] } else { vec![4, 8, 16, 64] } {
+        go("cache", RenderSettings { spp, ..base.clone() })?;
+    }
+    let mut gather = base.clone();
+    gather.ic.enabled = false;
+    for spp in if quick { vec![1, 4] } else { vec![1, 2, 4, 8] } {
+        go("gather", RenderSettings { spp, ..gather.clone() })?;
+    }
+    let path = RenderSettings { integrator: IntegratorKind::Path, ..base.clone() };
+    for spp in if quick { vec![16, 64, 256] } else { vec![16, 64, 256, 1024] } {
+        go("path", RenderSettings { spp, ..path.clone() })?;
+    }
+    Ok(Report { rows, photon_seconds })
+}
+
+/// The time at which a method's error-vs-time curve reaches `target`: the runs of
+/// `method` sorted by time, their lower envelope (best error so far), interpolated
+/// linearly in log–log between the last point above and the first below the target.
+/// `None` if no run reaches it; the first run's time if the first already does.
+pub fn time_to_target(rows: &[Row], method: &str, target: f64) -> Option<f64> {
+    let mut pts: Vec<(f64, f64)> = rows.iter().filter(|r| r.method == method).map(|r| (r.seconds, r.relmse)).collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut best = f64::INFINITY;
+    let mut prev: Option<(f64, f64)> = None;
+    for (t, e) in pts {
+        if e >= best {
+            continue;
+        }
+        best = e;
+        if e <= target {
+            return Some(match prev {
+                None => t,
+                Some((t0, e0)) => {
+                    let f = (target.ln() - e0.ln()) / (e.ln() - e0.ln());
+                    (t0.ln() + f * (t.ln() - t0.ln())).exp()
+                }
+            });
+        }
+        prev = Some((t, e));
+    }
+    None
+}
+
+/// The CSV written to `results.csv` (column names are read by other tools).
+pub fn csv(rows: &[Row]) -> String {
+    let mut s =
+        String::from("method,integrator,ic,weighting,k,samples_per_record,spp,seconds,rays,records,rmse,relmse\n");
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{},{:.4},{},{},{:.6e},{:.6e}",
+            r.method,
+            r.integrator,
+            r.ic,
+            r.weighting,
+            r.k,
+            r.samples_per_record,
+            r.spp,
+            r.seconds,
+            r.rays,
+            r.records,
+            r.rmse,
+            r.relmse
+        );
+    }
+    s
+}
+
+const COLORS: [[u8; 3]; 5] = [[31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189]];
+
+/// Writes results.csv, error-vs-time.{svg,png}, records-vs-k.{svg,png} into `dir`.
+pub fn write(dir: &Path, report: &Report) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    crate::render::film::write_atomic(&dir.join("results.csv"), csv(&report.rows).as_bytes())?;
+    let methods = ["cache", "cache-tl", "cache-ward", "gather", "path"];
+    let mut series = Vec::new();
+    for (i, m) in methods.iter().enumerate() {
+        let mut pts: Vec<(f64, f64)> =
+            report.rows.iter().filter(|r| r.method == *m).map(|r| (r.seconds, r.relmse)).collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        if !pts.is_empty() {
+            series.push(Series { name: m.to_string(), color: COLORS[i], points: pts, lines: !m.starts_with("cache-") });
+        }
+    }
+    let plot = Plot {
+        title: "relative MSE against wall time".into(),
+        x_label: "seconds".into(),
+        y_label: "relative MSE".into(),
+        series,
+    };
+    crate::render::film::write_atomic(&dir.join("error-vs-time.svg"), plot.svg(720, 480).as_bytes())?;
+    plot.png(720, 480).save(&dir.join("error-vs-time.png"))?;
+    let mut series = Vec::new();
+    for (i, w) in ["tl", "ward"].iter().enumerate() {
+        let mut pts: Vec<(f64, f64)> = report
+            .rows
+            .iter()
+            .filter(|r| {
+                r.method == format!("cache-{w}")
+                    && r.samples_per_record == crate::irradiance::IcSettings::default().samples_per_record
+            })
+            .map(|r| (if *w == "tl" { r.k as f64 } else { 0.3 / r.k as f64 }, r.records.max(1) as f64))
+            .collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        series.push(Series { name: format!("cache-{w}"), color: COLORS[i + 1], points: pts, lines: true });
+    }
+    let plot = Plot {
+        title: "records against K (Ward: K = 0.3/a)".into(),
+        x_label: "K".into(),
+        y_label: "records".into(),
+        series,
+    };
+    crate::render::film::write_atomic(&dir.join("records-vs-k.svg"), plot.svg(720, 480).as_bytes())?;
+    plot.png(720, 480).save(&dir.join("records-vs-k.png"))?;
+    let _ = write_records_csv;
+    Ok(())
+}
+
+/// The table printed at the end.
+pub fn table(report: &Report, target: f64) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{:10} {:>6} {:>5} {:>6} {:>8} {:>8} {:>11}",
+        "method", "k|a", "spr", "spp", "seconds", "records", "relMSE"
+    );
+    for r in &report.rows {
+        let _ = writeln!(
+            s,
+            "{:10} {:>6.3} {:>5} {:>6} {:>8.2} {:>8} {:>11.3e}",
+            r.method, r.k, r.samples_per_record, r.spp, r.seconds, r.records, r.relmse
+        );
+    }
+    let t = |m: &str| time_to_target(&report.rows, m, target);
+    let _ = writeln!(s, "\ntime to relative MSE {target:e} (photon pass {:.2}s included):", report.photon_seconds);
+    for m in ["cache", "gather", "path"] {
+        match t(m) {
+            Some(v) => {
+                let _ = writeln!(s, "  {m:7} {v:8.2}s");
+            }
+            None => {
+                let _ = writeln!(s, "  {m:7}  not reached");
+            }
+        }
+    }
+    if let (Some(c), Some(p)) = (t("cache"), t("path")) {
+        let _ = writeln!(s, "  cache / path   {:.3}", c / p);
+    }
+    if let Some(c) = t("cache") {
+        match t("gather") {
+            Some(g) => {
+                let _ = writeln!(s, "  cache / gather {:.3}", c / g);
+            }
+            None => {
+                let slowest =
+                    report.rows.iter().filter(|r| r.method == "gather").map(|r| r.seconds).fold(0.0, f64::max);
+                let _ =
+                    writeln!(s, "  cache / gather < {:.3} (the gather did not reach it in {slowest:.1}s)", c / slowest);
+            }
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(method: &str, seconds: f64, relmse: f64) -> Row {
+        Row {
+            method: method.into(),
+            integrator: String::new(),
+            ic: String::new(),
+            weighting: String::new(),
+            k: 1.0,
+            samples_per_record: 256,
+            spp: 1,
+            seconds,
+            rays: 0,
+            records: 0,
+            rmse: 0.0,
+            relmse,
+        }
+    }
+
+    #[test]
+    fn time_to_target_interpolates_in_log_log() {
+        // error ∝ 1/t (a Monte Carlo curve): 1e-2 at 1 s, 1e-3 at 10 s, so 2e-3 is
+        // reached at 5 s exactly on the log–log line between them.
+        let rows = vec![row("a", 10.0, 1e-3), row("a", 1.0, 1e-2), row("b", 1.0, 5e-2)];
+        let t = time_to_target(&rows, "a", 2e-3).unwrap();
+        assert!((t - 5.0).abs() < 1e-9, "{t}");
+        assert_eq!(time_to_target(&rows, "b", 2e-3), None);
+        assert_eq!(time_to_target(&rows, "a", 0.5), Some(1.0));
+        // A slower run with a worse error does not move the envelope.
+        let rows = vec![row("a", 1.0, 1e-2), row("a", 3.0, 2e-2), row("a", 10.0, 1e-3)];
+        assert!((time_to_target(&rows, "a", 2e-3).unwrap() - 5.0).abs() < 1e-9);
+        assert!(
+            csv(&rows).starts_with(
+                "method,integrator,ic,weighting,k,samples_per_record,spp,seconds,rays,records,rmse,relmse\n"
+            )
+        );
+    }
+}
