@@ -90,7 +90,7 @@ struct Inner {
 impl Inner {
     fn insert_node(&mut self, id: u32) {
         let r = &self.records[id as usize];
-        let (p, s) = (r.p, (r.radius * self.reach).max(0.0));
+        let (p, s) = (r.p, super::weight::support(self.reach, r).max(0.0));
         self.root.insert(id, p, s, 0);
     }
 }

@@ -9,13 +9,30 @@ use glam::Vec3A;
 pub trait Discriminator: Sync + Send {
     /// Weight of record `r` at point x with unit normal n; ≤ 0 means "not valid here".
     fn weight(&self, r: &Record, x: Vec3A, n: Vec3A) -> f32;
-    /// The largest ‖x − p_i‖ / R_i at which a weight can be positive: the octree
-    /// stores each record with support reach · R_i.
+    /// The largest ‖x − p_i‖ / R_i at which a weight can be positive (for records
+    /// whose reach is not raised to a pixel, see [`support`]).
     fn reach(&self) -> f32;
 }
 
+/// The distance a record reaches at lookup: reach · R±, but never less than its own
+/// pixel footprint. Beyond the K at which R±/K falls under a pixel, a larger K would
+/// only add records closer together than pixels (a record per sample at K = 20 with
+/// the 3 px clamp), not finer interpolation, so each record's K (or 1/a) is capped
+/// at R±/s: `reach_factor` below is the capped reach in units of R±.
+#[inline]
+pub fn support(reach: f32, r: &Record) -> f32 {
+    (r.radius * reach).max(r.pixel_size)
+}
+
+/// The capped reach of record r, in units of its radius.
+#[inline]
+fn reach_factor(reach: f32, r: &Record) -> f32 {
+    reach.max(r.pixel_size / r.radius)
+}
+
 /// Ward, Rubinstein & Clear 1988:
-/// w_i(x, n) = 1 / (‖x − p_i‖ / R_i + √(1 − n·n_i)), used where w_i > 1/a.
+/// w_i(x, n) = 1 / (‖x − p_i‖ / R_i + √(1 − n·n_i)), used where w_i > 1/a
+/// (a raised per record to pixel/R±, see [`support`]).
 /// The returned weight is w_i − 1/a, which is positive exactly where the record is
 /// used and goes to zero continuously at its boundary (no seams where a record
 /// starts to count).
@@ -31,7 +48,7 @@ impl Discriminator for Ward {
         if e <= 1e-6 {
             return 1e6;
         }
-        1.0 / e - 1.0 / self.a
+        1.0 / e - 1.0 / reach_factor(self.a, r)
     }
     fn reach(&self) -> f32 {
         self.a
@@ -42,7 +59,8 @@ impl Discriminator for Ward {
 const TL_NORMAL_SCALE: f32 = 0.132_714_84;
 
 /// Tabellion & Lamorlette 2004: w_i = 1 − K · max(ε_p, ε_n) with
-/// ε_p = ‖x − p_i‖ / R_i± and ε_n = √(1 − n·n_i) / √(1 − cos 10°); used where w_i > 0.
+/// ε_p = ‖x − p_i‖ / R_i± and ε_n = √(1 − n·n_i) / √(1 − cos 10°); used where w_i > 0
+/// (K capped per record at R±/pixel, see [`support`]).
 #[derive(Clone, Copy, Debug)]
 pub struct TabellionLamorlette {
     pub k: f32,
@@ -53,7 +71,7 @@ impl Discriminator for TabellionLamorlette {
     fn weight(&self, r: &Record, x: Vec3A, n: Vec3A) -> f32 {
         let ep = (x - r.p).length() / r.radius;
         let en = (1.0 - n.dot(r.n)).max(0.0).sqrt() / TL_NORMAL_SCALE;
-        1.0 - self.k * ep.max(en)
+        1.0 - ep.max(en) / reach_factor(1.0 / self.k, r)
     }
     fn reach(&self) -> f32 {
         1.0 / self.k

@@ -9,7 +9,7 @@
 
 use super::plot::{Plot, Series};
 use super::{Comparison, compare};
-use crate::irradiance::{Weighting, write_records_csv};
+use crate::irradiance::Weighting;
 use crate::photon::PhotonMaps;
 use crate::render::Image;
 use crate::render::progressive::Job;
@@ -209,8 +209,8 @@ pub fn write(dir: &Path, report: &Report) -> Result<()> {
         y_label: "relative MSE".into(),
         series,
     };
-    crate::render::film::write_atomic(&dir.join("error-vs-time.svg"), plot.svg(720, 480).as_bytes())?;
-    plot.png(720, 480).save(&dir.join("error-vs-time.png"))?;
+    crate::render::film::write_atomic(&dir.join("error-vs-time.svg"), plot.svg(720, 480)?.as_bytes())?;
+    save_png(&dir.join("error-vs-time.png"), &plot.png(720, 480)?)?;
     let mut series = Vec::new();
     for (i, w) in ["tl", "ward"].iter().enumerate() {
         let mut pts: Vec<(f64, f64)> = report
@@ -231,10 +231,15 @@ pub fn write(dir: &Path, report: &Report) -> Result<()> {
         y_label: "records".into(),
         series,
     };
-    crate::render::film::write_atomic(&dir.join("records-vs-k.svg"), plot.svg(720, 480).as_bytes())?;
-    plot.png(720, 480).save(&dir.join("records-vs-k.png"))?;
-    let _ = write_records_csv;
+    crate::render::film::write_atomic(&dir.join("records-vs-k.svg"), plot.svg(720, 480)?.as_bytes())?;
+    save_png(&dir.join("records-vs-k.png"), &plot.png(720, 480)?)?;
     Ok(())
+}
+
+fn save_png(path: &Path, img: &image::RgbImage) -> Result<()> {
+    let mut bytes = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)?;
+    crate::render::film::write_atomic(path, &bytes)
 }
 
 /// The table printed at the end.
