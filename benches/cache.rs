@@ -1,0 +1,89 @@
+//! Irradiance-cache and photon-map throughput on the Cornell box: cache lookups
+//! (interpolations) per second over the records of a real render, records created
+//! per second (one 256-ray gather plus gradients each), and photon-map queries per
+//! second (the 64-nearest search and the precomputed-irradiance lookup).
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use glam::{Vec2, Vec3A};
+use icpreview::irradiance::{Cache, Creator, GatherCreator, IcSettings, PixelClamp, Site, TabellionLamorlette};
+use icpreview::photon::gather::FinalGather;
+use icpreview::render::progressive::Job;
+use icpreview::sampling::Rng;
+use icpreview::scene::{IntegratorKind, Scene};
+use obvhs::ray::Ray;
+use std::hint::black_box;
+use std::sync::Arc;
+
+fn cache(c: &mut Criterion) {
+    let scene = Scene::builtin_cornell_box();
+    let mut settings = scene.settings.clone();
+    settings.integrator = IntegratorKind::Photon;
+    settings.ic = IcSettings { enabled: true, ..IcSettings::default() };
+    settings.spp = 1;
+    let scene = Arc::new(scene);
+    let mut job = Job::new(scene.clone(), settings.clone());
+    job.set_preview(false);
+    while job.step() {}
+    let records = job.records();
+    let maps = job.maps().expect("photon maps").clone();
+    let ic = settings.ic;
+    let tl = TabellionLamorlette { k: ic.k };
+    let cache = Cache::new(scene.bounds, 1.0 / ic.k, ic.neighbor_clamp);
+    for r in &records {
+        cache.insert(*r);
+    }
+    // Primary hits at random pixels: the points the final passes look up.
+    let mut rng = Rng::from_seed(5);
+    let cam = &scene.camera;
+    let hits: Vec<(Vec3A, Vec3A, Vec3A)> = (0..4096)
+        .filter_map(|_| {
+            let raster = Vec2::new(rng.uniform() * cam.width as f32, rng.uniform() * cam.height as f32);
+            let d = cam.direction(raster);
+            let h = scene.geometry.intersect(&Ray::new(cam.eye, d, 0.0, f32::INFINITY))?;
+            let n = if h.ng.dot(d) < 0.0 { h.ng } else { -h.ng };
+            Some((h.p, h.p_err, n))
+        })
+        .collect();
+    let mut g = c.benchmark_group("cornell-box-cache");
+    g.throughput(Throughput::Elements(hits.len() as u64));
+    g.bench_function(format!("lookup_{}_records", records.len()), |b| {
+        b.iter(|| hits.iter().filter_map(|&(p, _, n)| cache.interpolate(&tl, black_box(p), n)).count())
+    });
+    let creator = GatherCreator {
+        maps: &maps,
+        gather: FinalGather::with_rays(ic.samples_per_record as usize, true),
+        radius: ic.radius,
+        gradients: ic.gradients,
+        clamp: PixelClamp { min_px: ic.min_px, max_px: ic.max_px },
+    };
+    let few = &hits[..64];
+    g.sample_size(10);
+    g.throughput(Throughput::Elements(few.len() as u64));
+    g.bench_function("create_record_256_rays", |b| {
+        b.iter(|| {
+            let mut rng = Rng::from_seed(6);
+            few.iter()
+                .map(|&(x, p_err, n)| {
+                    let site = Site { x, p_err, n, pixel_size: 0.01, pass: 0 };
+                    creator.create(&scene, site, &mut rng).0.e.x
+                })
+                .sum::<f32>()
+        })
+    });
+    g.throughput(Throughput::Elements(hits.len() as u64));
+    let k = maps.settings.k_nearest as usize;
+    g.bench_function("photon_knn_64", |b| {
+        b.iter(|| {
+            hits.iter()
+                .map(|&(p, _, n)| maps.global.nearest(black_box(p), n, k, maps.max_radius).0.len())
+                .sum::<usize>()
+        })
+    });
+    g.bench_function("photon_irradiance_lookup", |b| {
+        b.iter(|| hits.iter().map(|&(p, _, n)| maps.global_radiance(black_box(p), n, Vec3A::ONE).x).sum::<f32>())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, cache);
+criterion_main!(benches);
