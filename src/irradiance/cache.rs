@@ -249,12 +249,20 @@ impl Cache {
     /// E(x) = Σ w_i E_i(x) / Σ w_i over the valid records, with E_i(x) the record
     /// extrapolated by its gradients. `None` when no record is valid here.
     pub fn interpolate<D: Discriminator>(&self, d: &D, x: Vec3A, n: Vec3A) -> Option<Vec3A> {
+        self.interpolate_shaded(d, x, n, n)
+    }
+
+    /// [`Cache::interpolate`] keyed on the unperturbed normal `n` (weights, the in-front
+    /// test) while each record's value is carried to the shading normal `n_s` (a
+    /// smooth `vn` normal or a normal map) by its rotation gradient, as Ward &
+    /// Heckbert 1992 suggest for bump maps: E_i(x, n_s) = E_i + (n_i × n_s)·∇r + ….
+    pub fn interpolate_shaded<D: Discriminator>(&self, d: &D, x: Vec3A, n: Vec3A, n_s: Vec3A) -> Option<Vec3A> {
         self.lookups.fetch_add(1, Ordering::Relaxed);
         let mut sum = Vec3A::ZERO;
         let mut wsum = 0.0f32;
         let mut negative = 0;
         self.for_each_valid(d, x, n, |_, r, w| {
-            let (e, clamped) = extrapolate(r, x, n);
+            let (e, clamped) = extrapolate(r, x, n_s);
             negative += u64::from(clamped);
             sum += w * e;
             wsum += w;
@@ -326,6 +334,25 @@ mod tests {
                 assert_eq!(got, want, "k = {k}, x = {x}");
             }
         }
+    }
+
+    #[test]
+    fn shading_normal_is_reached_through_the_rotation_gradient() {
+        // Keyed on n = z, evaluated at n_s tilted towards x: (n × n_s)·∇r picks the
+        // y component of the rotation gradient.
+        let cache = Cache::new((Vec3A::splat(-1.0), Vec3A::splat(1.0)), 1.0, false);
+        let mut r = rec(Vec3A::ZERO, 0.5);
+        r.grad_r = [Vec3A::new(0.0, 2.0, 0.0); 3];
+        cache.insert(r);
+        let tl = TabellionLamorlette { k: 1.0 };
+        let n_s = Vec3A::new(0.1, 0.0, 1.0).normalize();
+        let e = cache.interpolate_shaded(&tl, Vec3A::ZERO, Vec3A::Z, n_s).unwrap();
+        let want = 1.0 + Vec3A::Z.cross(n_s).dot(Vec3A::new(0.0, 2.0, 0.0));
+        assert!((e.x - want).abs() < 1e-6 && want > 1.1, "{e} vs {want}");
+        // Keyed on the tilted normal itself, the record would still count, but the
+        // weights use the unperturbed one: same weight as an untilted lookup.
+        let e0 = cache.interpolate(&tl, Vec3A::ZERO, Vec3A::Z).unwrap();
+        assert_eq!(e0.x, 1.0);
     }
 
     #[test]

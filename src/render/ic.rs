@@ -92,7 +92,7 @@ impl<D: Discriminator, C: Creator> IcIntegrator<'_, D, C> {
     /// The cached irradiance at a diffuse hit, making a record if needed (and allowed).
     pub fn irradiance(&self, scene: &Scene, dh: &DiffuseHit, ctx: &mut SampleContext) -> Vec3A {
         let x = dh.hit.p;
-        if let Some(e) = self.cache.interpolate(&self.weighting, x, dh.n_g) {
+        if let Some(e) = self.cache.interpolate_shaded(&self.weighting, x, dh.n_g, dh.n_s) {
             return e;
         }
         if self.create {
@@ -102,7 +102,7 @@ impl<D: Discriminator, C: Creator> IcIntegrator<'_, D, C> {
             ctx.rays += rays;
             ctx.gather_rays += rays;
             self.created.fetch_add(1, Ordering::Relaxed);
-            let e = rec.e;
+            let e = crate::irradiance::weight::extrapolate(&rec, x, dh.n_s).0;
             self.cache.insert(rec);
             return e;
         }
