@@ -17,6 +17,7 @@
 pub mod cache;
 pub mod create;
 pub mod gradient;
+pub mod hessian;
 pub mod weight;
 
 pub use cache::{Cache, LookupStats};

@@ -1,0 +1,86 @@
+//! The irradiance Hessian from the gather's cells (Schwarzhaupt et al. 2012) against
+//! finite differences of the exact irradiance (Lambert's polygon formula) for a
+//! point under an emitting quad. (A point on the floor beside an emitting wall, a
+//! corner, is still 40–54 % off along the wall: the Hessian does not yet choose any
+//! record radius.)
+
+mod common;
+use common::*;
+use glam::{DVec3, Vec3A};
+use icpreview::irradiance::hessian::{HessianKind, Sym2, eigen, hessian};
+use icpreview::photon::gather::{FinalGather, Gather};
+use icpreview::sampling::{Rng, basis};
+use icpreview::scene::{Bsdf, Scene};
+use obvhs::ray::Ray;
+
+const LE: f32 = 4.0;
+
+fn oracle_gather(scene: &Scene, fg: &FinalGather, x: Vec3A, n: Vec3A, seed: u64) -> Gather {
+    let mut rng = Rng::new(seed, 0, 0);
+    let alloc = fg.uniform_allocation();
+    fg.gather_with(&alloc, x, Vec3A::ZERO, n, &mut rng, |o, d, _| {
+        match scene.geometry.intersect(&Ray::new(o, d, 0.0, f32::INFINITY)) {
+            None => (Vec3A::ZERO, f32::INFINITY, Vec3A::ZERO, 1),
+            Some(hit) => {
+                let hn = if hit.ng.dot(d) < 0.0 { hit.ng } else { -hit.ng };
+                let mat = scene.material(&hit);
+                let l = if hit.front && mat.is_emitter() { mat.ke } else { Vec3A::ZERO };
+                (l, hit.t, hn, 1)
+            }
+        }
+    })
+}
+
+/// The exact Hessian of E = Le·Ω⊥(polygon) in the frame basis(n), by central
+/// differences (f64, h = 1e-3: truncation O(h²) ≪ the tolerances).
+fn exact(verts: &[Vec3A], x: Vec3A, n: Vec3A) -> Sym2 {
+    let (t, b) = basis(n);
+    let e = |p: DVec3| lambert_polygon(p.as_vec3a(), n, verts, LE);
+    let (x, t, b, h) = (x.as_dvec3(), t.as_dvec3(), b.as_dvec3(), 1e-3);
+    let f0 = e(x);
+    Sym2 {
+        xx: (e(x + t * h) - 2.0 * f0 + e(x - t * h)) / (h * h),
+        yy: (e(x + b * h) - 2.0 * f0 + e(x - b * h)) / (h * h),
+        xy: (e(x + (t + b) * h) - e(x + (t - b) * h) - e(x - (t - b) * h) + e(x - (t + b) * h)) / (4.0 * h * h),
+    }
+}
+
+fn mean_estimate(scene: &Scene, rays: usize, x: Vec3A, n: Vec3A, seeds: u64) -> Sym2 {
+    let fg = FinalGather::with_rays(rays, false);
+    let mut s = Sym2::default();
+    for seed in 0..seeds {
+        let h = hessian(&oracle_gather(scene, &fg, x, n, seed), x, n, HessianKind::Radiance);
+        s.xx += h.xx / seeds as f64;
+        s.xy += h.xy / seeds as f64;
+        s.yy += h.yy / seeds as f64;
+    }
+    s
+}
+
+fn rel_err(a: Sym2, b: Sym2) -> f64 {
+    let d = ((a.xx - b.xx).powi(2) + 2.0 * (a.xy - b.xy).powi(2) + (a.yy - b.yy).powi(2)).sqrt();
+    d / (b.xx.powi(2) + 2.0 * b.xy.powi(2) + b.yy.powi(2)).sqrt()
+}
+
+#[test]
+fn hessian_under_an_emitting_quad_matches_finite_differences() {
+    let v = |x: f32, y: f32| Vec3A::new(x, y, 1.0);
+    let verts = vec![v(-0.2, -0.5), v(-0.2, 0.6), v(0.9, 0.6), v(0.9, -0.5)];
+    let scene = scene(
+        quad(verts[0], verts[1], verts[2], verts[3], 0).to_vec(),
+        vec![material("light", Bsdf::Diffuse, 0.0, LE)],
+        8,
+        1,
+    );
+    let (x, n) = (Vec3A::ZERO, Vec3A::Z);
+    let want = exact(&verts, x, n);
+    let got = mean_estimate(&scene, 4096, x, n, 8);
+    let err = rel_err(got, want);
+    eprintln!("quad: exact {want:?}\n      got   {got:?} ({err:.3})");
+    let ((wl1, _), (wc, ws)) = eigen(want);
+    let ((gl1, _), (gc, gs)) = eigen(got);
+    eprintln!("      λ1 {wl1:.3} vs {gl1:.3}, axis ({wc:.3},{ws:.3}) vs ({gc:.3},{gs:.3})");
+    // 4096 rays, 8 seeds: measured 6.5 % (the triangles stop one cell short of the
+    // emitter's edges, where most of the curvature sits); 15 % allowed.
+    assert!(err < 0.15, "relative error {err:.3}");
+}
