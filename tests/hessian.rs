@@ -1,8 +1,9 @@
 //! The irradiance Hessian from the gather's cells (Schwarzhaupt et al. 2012) against
 //! finite differences of the exact irradiance (Lambert's polygon formula) for a
-//! point under an emitting quad. (A point on the floor beside an emitting wall, a
-//! corner, is still 40–54 % off along the wall: the Hessian does not yet choose any
-//! record radius.)
+//! point under an emitting quad. (Beside an emitting wall the estimate is within 6 %
+//! while the wall stays above the tangent plane, but where the wall meets the floor,
+//! an edge on the horizon, it converges slowly along the wall: 102 / 52 / 40 % off
+//! at 1k / 4k / 16k rays. The Hessian does not choose any record radius yet.)
 
 mod common;
 use common::*;
