@@ -20,7 +20,8 @@ fn photon(c: &mut Criterion) {
 
     let maps = PhotonMaps::build(&scene, PhotonSettings { photons: 200_000, ..settings }, 1, &|_, _| {});
     let mut rng = Rng::from_seed(2);
-    let points: Vec<Vec3A> = (0..64).map(|_| Vec3A::new(rng.uniform() * 1.8 - 0.9, -1.0, rng.uniform() * 1.8 - 0.9)).collect();
+    let points: Vec<Vec3A> =
+        (0..64).map(|_| Vec3A::new(rng.uniform() * 1.8 - 0.9, -1.0, rng.uniform() * 1.8 - 0.9)).collect();
     for guided in [false, true] {
         let gather = FinalGather::with_rays(256, guided);
         g.throughput(Throughput::Elements((gather.rays * points.len()) as u64));
@@ -28,7 +29,10 @@ fn photon(c: &mut Criterion) {
         g.bench_function(name, |b| {
             b.iter(|| {
                 let mut rng = Rng::from_seed(3);
-                points.iter().map(|&p| gather.gather(&scene, &maps, p, Vec3A::ZERO, Vec3A::Y, &mut rng).e.x).sum::<f32>()
+                points
+                    .iter()
+                    .map(|&p| gather.gather(&scene, &maps, p, Vec3A::ZERO, Vec3A::Y, &mut rng).e.x)
+                    .sum::<f32>()
             })
         });
     }

@@ -1,8 +1,11 @@
 //! The `icpreview` command: a thin shell over the library.
 //!
-//! - no subcommand: the interactive viewer on the built-in Cornell box (see below);
+//! - no subcommand: the interactive viewer on the built-in Cornell box;
+//! - `view`: the interactive viewer on any scene (see [`app`]);
 //! - `render`: render a scene headless to an image file;
 //! - `compare`: error metrics of an image against a reference.
+
+mod app;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
@@ -22,6 +25,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Open a scene in the interactive viewer (the default without a subcommand).
+    View(app::ViewArgs),
     /// Render a scene headless to an image file (.exr, .hdr or .png).
     Render(RenderArgs),
     /// Compare an image against a reference: RMSE, relative MSE, mean ratio per channel.
@@ -87,10 +92,8 @@ fn main() {
     let result = match cli.command {
         Some(Command::Render(args)) => cmd_render(args),
         Some(Command::Compare { test, reference, json }) => cmd_compare(&test, &reference, json),
-        None => {
-            print_viewer_notice();
-            Ok(())
-        }
+        Some(Command::View(args)) => run_viewer(args),
+        None => run_viewer(app::ViewArgs { snapshot_dir: "snapshots".into(), ..Default::default() }),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
@@ -98,16 +101,12 @@ fn main() {
     }
 }
 
-fn print_viewer_notice() {
-    println!(
-        "icpreview: the interactive viewer (a window on the built-in Cornell box, the \
-         irradiance cache filling live) is not part of this build yet.\n\
-         Render headless instead:\n  \
-         icpreview render                      # built-in Cornell box -> render.exr\n  \
-         icpreview render scenes/cornell-box --spp 256 -o out.png\n  \
-         icpreview compare out.exr reference.exr\n\
-         See `icpreview render --help`."
-    );
+fn run_viewer(args: app::ViewArgs) -> Result<()> {
+    let code = app::run(args)?;
+    if code != 0 {
+        std::process::exit(code);
+    }
+    Ok(())
 }
 
 fn load_scene(path: Option<&Path>) -> Result<Scene> {

@@ -1,0 +1,999 @@
+//! The interactive viewer: an eframe window over the progressive job.
+//!
+//! Owns: the window — panels, the image view (fit, 1:1, zoom, pan, exposure,
+//! linear or sRGB display, the pixel inspector), the record overlay ([`overlay`]),
+//! live controls, snapshots ([`snapshot`]), the speed-vs-error plot ([`plot`]),
+//! persisted preferences, shortcuts, and the automated screenshot mode used by
+//! `tests/window.rs`. The job runs on the render thread ([`worker`]) behind the
+//! adapter in [`engine`].
+//! Must not touch: the engine's internals; the library never depends on this
+//! module (it lives in the binary).
+
+pub mod engine;
+mod overlay;
+mod plot;
+pub mod snapshot;
+mod worker;
+
+use anyhow::{Context as _, Result};
+use eframe::egui;
+use engine::Controls;
+use overlay::ColorMode;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicI32, Ordering};
+use std::sync::mpsc::{Receiver, Sender};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+use worker::{Control, Frame, SceneSource, Shared, lock};
+
+/// `icpreview view`: open a scene in the window.
+#[derive(clap::Args, Debug, Default)]
+pub struct ViewArgs {
+    /// Scene directory, .toml scene file or .obj (with camera.json beside it);
+    /// omitted or `builtin`: the built-in Cornell box.
+    pub scene: Option<PathBuf>,
+    /// Reference image (EXR) for the live speed-vs-error plot.
+    #[arg(long)]
+    pub reference: Option<PathBuf>,
+    /// Parent folder of snapshots.
+    #[arg(long, default_value = "snapshots")]
+    pub snapshot_dir: PathBuf,
+    /// Irradiance-cache accuracy K (overrides the stored preference).
+    #[arg(long)]
+    pub k: Option<f32>,
+    /// Show the record overlay (overrides the stored preference).
+    #[arg(long, value_enum)]
+    pub overlay: Option<OnOff>,
+    /// Automated check: capture the window to this PNG once `--exit-after-passes`
+    /// passes are done, then exit (0 on success, 2 when the job or scene failed —
+    /// the error is in the window and on stderr).
+    #[arg(long, requires = "exit_after_passes")]
+    pub screenshot: Option<PathBuf>,
+    /// Passes to render before the screenshot: job steps after the photon pass
+    /// (prepass levels 16 px … 1 px, then final passes).
+    #[arg(long)]
+    pub exit_after_passes: Option<u32>,
+    /// With `--screenshot`: also write the displayed linear image (EXR) and, beside
+    /// it with the extension `.json`, where it lies in the screenshot.
+    #[arg(long, requires = "screenshot")]
+    pub dump_image: Option<PathBuf>,
+    /// With `--screenshot`: also write the displayed records (CSV).
+    #[arg(long, requires = "screenshot")]
+    pub dump_records: Option<PathBuf>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum OnOff {
+    On,
+    Off,
+}
+
+/// What persists between runs.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(default)]
+struct Prefs {
+    exposure: f32,
+    srgb: bool,
+    overlay: bool,
+    opacity: f32,
+    dot_px: f32,
+    color_mode: ColorMode,
+    controls: Controls,
+    show_help: bool,
+    show_plot: bool,
+}
+
+impl Default for Prefs {
+    fn default() -> Self {
+        Self {
+            exposure: 0.0,
+            srgb: true,
+            overlay: true,
+            opacity: 0.8,
+            dot_px: 1.5,
+            color_mode: ColorMode::Radius,
+            controls: Controls::default(),
+            show_help: false,
+            show_plot: true,
+        }
+    }
+}
+
+/// Exit code of the window when the job or the scene failed in automated mode.
+pub const EXIT_JOB_FAILED: i32 = 2;
+/// Exit code when the automated check did not finish in time.
+pub const EXIT_TIMEOUT: i32 = 3;
+/// Seconds the automated mode waits for its passes before giving up.
+const AUTOMATION_TIMEOUT_S: f64 = 600.0;
+
+/// Opens the window; returns the process exit code.
+pub fn run(args: ViewArgs) -> Result<i32> {
+    if let Some(k) = args.k
+        && !(k.is_finite() && k > 0.0)
+    {
+        anyhow::bail!("--k: must be a positive number");
+    }
+    if args.screenshot.is_some() && args.exit_after_passes.is_none() {
+        anyhow::bail!("--screenshot needs --exit-after-passes");
+    }
+    let reference = match &args.reference {
+        Some(p) => Some(plot::Reference { path: p.clone(), image: icpreview::render::Image::load(p)? }),
+        None => None,
+    };
+    let automated = args.screenshot.is_some();
+    let exit = Arc::new(AtomicI32::new(0));
+    let exit_app = exit.clone();
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title("icpreview")
+            .with_app_id("icpreview")
+            .with_inner_size([1280.0, 820.0])
+            .with_drag_and_drop(true),
+        persist_window: !automated,
+        ..Default::default()
+    };
+    eframe::run_native(
+        "icpreview",
+        options,
+        Box::new(move |cc| {
+            let app = Viewer::new(cc, args, reference, exit_app)?;
+            Ok(Box::new(app))
+        }),
+    )
+    .map_err(|e| anyhow::anyhow!("the window failed: {e}"))?;
+    Ok(exit.load(Ordering::Relaxed))
+}
+
+/// The automated screenshot check's progress.
+struct Automation {
+    passes: u32,
+    screenshot: PathBuf,
+    dump_image: Option<PathBuf>,
+    dump_records: Option<PathBuf>,
+    /// Frames painted with the final frame's texture.
+    shown: u32,
+    requested: bool,
+    result: Arc<Mutex<Option<Result<(), String>>>>,
+    started: Instant,
+}
+
+/// A record set ready for the GPU.
+struct InstanceCache {
+    key: (u64, ColorMode),
+    gpu_key: u64,
+    instances: Arc<Vec<overlay::Instance>>,
+    range: (f32, f32),
+}
+
+/// What the cursor is over in the image.
+struct Hover {
+    pixel: (u32, u32),
+    radiance: glam::Vec3A,
+    depth: f32,
+    covering: Vec<(usize, f32)>,
+    picked: Option<usize>,
+}
+
+enum DialogResult {
+    Scene(PathBuf),
+    Reference(PathBuf),
+}
+
+struct Viewer {
+    shared: Arc<Shared>,
+    tx: Sender<Control>,
+    prefs: Prefs,
+    automation: Option<Automation>,
+    exit: Arc<AtomicI32>,
+    snapshot_dir: PathBuf,
+    frame: Option<Arc<Frame>>,
+    texture: Option<egui::TextureHandle>,
+    texture_key: (u64, u32, bool),
+    instances: Option<InstanceCache>,
+    gpu_keys: u64,
+    overlay_ready: bool,
+    fit: bool,
+    /// Points per image pixel when not fitting.
+    zoom: f32,
+    /// Image centre relative to the view's centre, in points.
+    offset: egui::Vec2,
+    image_rect: Option<egui::Rect>,
+    hover: Option<Hover>,
+    reference: Option<plot::Reference>,
+    curves: plot::Curves,
+    message: Option<(String, bool)>,
+    jobs_tx: Sender<std::result::Result<String, String>>,
+    jobs_rx: Receiver<std::result::Result<String, String>>,
+    dialog_tx: Sender<DialogResult>,
+    dialog_rx: Receiver<DialogResult>,
+    paused: bool,
+    last_sent: Controls,
+}
+
+impl Viewer {
+    fn new(
+        cc: &eframe::CreationContext<'_>,
+        args: ViewArgs,
+        reference: Option<plot::Reference>,
+        exit: Arc<AtomicI32>,
+    ) -> Result<Self> {
+        let automated = args.screenshot.is_some();
+        let mut prefs: Prefs = if automated {
+            Prefs::default()
+        } else {
+            cc.storage.and_then(|s| eframe::get_value(s, eframe::APP_KEY)).unwrap_or_default()
+        };
+        if let Some(k) = args.k {
+            prefs.controls.k = k;
+        }
+        if let Some(o) = args.overlay {
+            prefs.overlay = o == OnOff::On;
+        }
+        let overlay_ready = match cc.wgpu_render_state.as_ref() {
+            Some(rs) => {
+                overlay::init(rs);
+                true
+            }
+            None => false,
+        };
+        let shared = Arc::new(Shared::default());
+        let ctx = cc.egui_ctx.clone();
+        let tx = worker::spawn(shared.clone(), Arc::new(move || ctx.request_repaint()))
+            .context("cannot start the render thread")?;
+        if let Some(n) = args.exit_after_passes {
+            let _ = tx.send(Control::StopAfter(Some(n)));
+        }
+        let source = match &args.scene {
+            None => SceneSource::Builtin,
+            Some(p) if p.as_os_str() == "builtin" => SceneSource::Builtin,
+            Some(p) => SceneSource::Path(p.clone()),
+        };
+        let _ = tx.send(Control::Open(source, prefs.controls.clone()));
+        let automation = args.screenshot.map(|screenshot| Automation {
+            passes: args.exit_after_passes.unwrap_or(1),
+            screenshot,
+            dump_image: args.dump_image,
+            dump_records: args.dump_records,
+            shown: 0,
+            requested: false,
+            result: Arc::new(Mutex::new(None)),
+            started: Instant::now(),
+        });
+        let (jobs_tx, jobs_rx) = std::sync::mpsc::channel();
+        let (dialog_tx, dialog_rx) = std::sync::mpsc::channel();
+        Ok(Self {
+            shared,
+            tx,
+            last_sent: prefs.controls.clone(),
+            prefs,
+            fit: automation.is_none(),
+            automation,
+            exit,
+            snapshot_dir: args.snapshot_dir,
+            frame: None,
+            texture: None,
+            texture_key: (u64::MAX, 0, false),
+            instances: None,
+            gpu_keys: 0,
+            overlay_ready,
+            zoom: 1.0,
+            offset: egui::Vec2::ZERO,
+            image_rect: None,
+            hover: None,
+            reference,
+            curves: plot::Curves::default(),
+            message: None,
+            jobs_tx,
+            jobs_rx,
+            dialog_tx,
+            dialog_rx,
+            paused: false,
+        })
+    }
+
+    fn open(&mut self, source: SceneSource) {
+        self.curves = plot::Curves::default();
+        self.frame = None;
+        self.hover = None;
+        let _ = self.tx.send(Control::Open(source, self.prefs.controls.clone()));
+        self.shared.interrupt();
+    }
+
+    /// Takes the newest published frame and updates the texture, instances and the
+    /// error curve.
+    fn sync_frame(&mut self, ctx: &egui::Context) {
+        if let Some(f) = lock(&self.shared.frame).clone() {
+            self.frame = Some(f);
+        } else if lock(&self.shared.loading).is_some() {
+            self.frame = None;
+        }
+        let Some(frame) = self.frame.clone() else { return };
+        let key = (frame.seq, self.prefs.exposure.to_bits(), self.prefs.srgb);
+        if key != self.texture_key {
+            let img = &frame.image;
+            let rgb = snapshot::display_rgb8(img, self.prefs.exposure, self.prefs.srgb);
+            let color = egui::ColorImage::from_rgb([img.width as usize, img.height as usize], &rgb);
+            let options = egui::TextureOptions {
+                magnification: egui::TextureFilter::Nearest,
+                minification: egui::TextureFilter::Linear,
+                ..Default::default()
+            };
+            match &mut self.texture {
+                Some(t) => t.set(color, options),
+                None => self.texture = Some(ctx.load_texture("render", color, options)),
+            }
+            self.texture_key = key;
+            if let Some(a) = &mut self.automation {
+                a.shown = 0;
+            }
+            if let Some(r) = &self.reference {
+                let label =
+                    if frame.controls.ic_enabled { format!("K={:.3}", frame.controls.k) } else { "IC off".to_string() };
+                self.curves.add(
+                    (frame.run, frame.settings_seq),
+                    frame.seq,
+                    label,
+                    frame.seconds,
+                    &frame.image,
+                    &r.image,
+                );
+            }
+        }
+        let ikey = (frame.records_seq, self.prefs.color_mode);
+        if self.instances.as_ref().is_none_or(|c| c.key != ikey) {
+            let (inst, range) = overlay::instances(self.prefs.color_mode, &frame.records);
+            self.gpu_keys += 1;
+            self.instances =
+                Some(InstanceCache { key: ikey, gpu_key: self.gpu_keys, instances: Arc::new(inst), range });
+        }
+    }
+
+    fn snapshot(&mut self) {
+        let Some(frame) = self.frame.clone() else {
+            self.message = Some(("nothing to save yet".into(), true));
+            return;
+        };
+        let parent = self.snapshot_dir.clone();
+        let (exposure, srgb) = (self.prefs.exposure, self.prefs.srgb);
+        let parameters = serde_json::json!({
+            "scene": frame.source.label(),
+            "settings": frame.settings,
+            "controls": frame.controls,
+            "camera": {
+                "eye": frame.camera.eye.to_array(),
+                "target": frame.camera.target.to_array(),
+                "up": frame.camera.up.to_array(),
+                "vfov_deg": frame.camera.vfov_deg,
+                "width": frame.camera.width,
+                "height": frame.camera.height,
+            },
+            "display": { "exposure": exposure, "srgb": srgb },
+            "passes_done": frame.passes_done,
+        });
+        let tx = self.jobs_tx.clone();
+        let spawned = std::thread::Builder::new().name("snapshot".into()).spawn(move || {
+            let snap = snapshot::Snapshot {
+                image: &frame.image,
+                records: &frame.records,
+                exposure,
+                srgb,
+                parameters,
+                stats: frame.stats.clone(),
+            };
+            let r = snapshot::write(&parent, &snap).map(|d| d.display().to_string()).map_err(|e| format!("{e:#}"));
+            let _ = tx.send(r);
+        });
+        if let Err(e) = spawned {
+            self.message = Some((format!("cannot start the snapshot: {e}"), true));
+        } else {
+            self.message = Some(("saving snapshot…".into(), false));
+        }
+    }
+
+    fn dialog(&self, ctx: &egui::Context, reference: bool, folder: bool) {
+        let tx = self.dialog_tx.clone();
+        let ctx = ctx.clone();
+        let _ = std::thread::Builder::new().name("dialog".into()).spawn(move || {
+            let d = rfd::FileDialog::new();
+            let picked = if reference {
+                d.add_filter("image", &["exr", "hdr"]).pick_file().map(DialogResult::Reference)
+            } else if folder {
+                d.pick_folder().map(DialogResult::Scene)
+            } else {
+                d.add_filter("scene", &["toml", "obj"]).pick_file().map(DialogResult::Scene)
+            };
+            if let Some(p) = picked {
+                let _ = tx.send(p);
+                ctx.request_repaint();
+            }
+        });
+    }
+
+    fn load_reference(&mut self, path: &Path) {
+        match icpreview::render::Image::load(path) {
+            Ok(image) => {
+                self.reference = Some(plot::Reference { path: path.to_path_buf(), image });
+                self.curves = plot::Curves::default();
+                self.texture_key.0 = u64::MAX;
+            }
+            Err(e) => self.message = Some((format!("{e:#}"), true)),
+        }
+    }
+
+    fn send_controls(&mut self) {
+        if self.prefs.controls != self.last_sent {
+            self.last_sent = self.prefs.controls.clone();
+            let _ = self.tx.send(Control::Controls(self.prefs.controls.clone()));
+            self.shared.interrupt();
+        }
+    }
+
+    fn shortcuts(&mut self, ctx: &egui::Context) {
+        let save =
+            ctx.input_mut(|i| i.consume_shortcut(&egui::KeyboardShortcut::new(egui::Modifiers::COMMAND, egui::Key::S)));
+        if save {
+            self.snapshot();
+        }
+        if ctx.egui_wants_keyboard_input() {
+            return;
+        }
+        let pressed = |k| ctx.input(|i| i.key_pressed(k) && !i.modifiers.command);
+        if pressed(egui::Key::O) {
+            self.prefs.overlay = !self.prefs.overlay;
+        }
+        if pressed(egui::Key::F) {
+            self.fit = true;
+        }
+        if pressed(egui::Key::Num1) {
+            self.one_to_one(ctx);
+        }
+        if pressed(egui::Key::Space) {
+            self.toggle_pause();
+        }
+        if pressed(egui::Key::R) {
+            self.restart();
+        }
+        if pressed(egui::Key::Questionmark) || ctx.input(|i| i.key_pressed(egui::Key::Slash) && i.modifiers.shift) {
+            self.prefs.show_help = !self.prefs.show_help;
+        }
+    }
+
+    fn one_to_one(&mut self, ctx: &egui::Context) {
+        self.fit = false;
+        self.zoom = 1.0 / ctx.pixels_per_point();
+        self.offset = egui::Vec2::ZERO;
+    }
+
+    fn toggle_pause(&mut self) {
+        self.paused = !self.paused;
+        let _ = self.tx.send(Control::Pause(self.paused));
+        if self.paused {
+            self.shared.interrupt();
+        }
+    }
+
+    fn restart(&mut self) {
+        let _ = self.tx.send(Control::Restart);
+        self.shared.interrupt();
+    }
+
+    fn automate(&mut self, ctx: &egui::Context) {
+        let error = lock(&self.shared.error).clone();
+        let Some(a) = &mut self.automation else { return };
+        ctx.request_repaint();
+        if let Some(r) = lock(&a.result).take() {
+            let code = match (&r, &error) {
+                (Err(e), _) => {
+                    eprintln!("error: {e}");
+                    1
+                }
+                (Ok(()), Some(e)) => {
+                    eprintln!("error: {e}");
+                    EXIT_JOB_FAILED
+                }
+                (Ok(()), None) => 0,
+            };
+            self.exit.store(code, Ordering::Relaxed);
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+            return;
+        }
+        if a.requested {
+            return;
+        }
+        if a.started.elapsed().as_secs_f64() > AUTOMATION_TIMEOUT_S {
+            eprintln!("error: {} passes not done after {AUTOMATION_TIMEOUT_S}s", a.passes);
+            self.exit.store(EXIT_TIMEOUT, Ordering::Relaxed);
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+            return;
+        }
+        let ready = error.is_some() || self.frame.as_ref().is_some_and(|f| f.passes_done >= a.passes || f.finished);
+        if !ready {
+            return;
+        }
+        a.shown += 1;
+        // The frame's texture has been painted at least once before capturing.
+        if a.shown < 3 {
+            return;
+        }
+        a.requested = true;
+        let mut dumped: Result<(), String> = Ok(());
+        if let Some(frame) = &self.frame
+            && error.is_none()
+        {
+            if let Some(p) = &a.dump_image {
+                let ppp = ctx.pixels_per_point();
+                let rect = self.image_rect.unwrap_or(egui::Rect::NOTHING);
+                let meta = serde_json::json!({
+                    "rect_px": [rect.min.x * ppp, rect.min.y * ppp, rect.width() * ppp, rect.height() * ppp],
+                    "pixels_per_point": ppp,
+                    "exposure": self.prefs.exposure,
+                    "srgb": self.prefs.srgb,
+                    "overlay": self.prefs.overlay,
+                    "passes_done": frame.passes_done,
+                    "records": frame.records.len(),
+                    "seq": frame.seq,
+                });
+                dumped = frame
+                    .image
+                    .save(p, 0.0)
+                    .and_then(|_| {
+                        icpreview::render::film::write_atomic(
+                            &p.with_extension("json"),
+                            &serde_json::to_vec_pretty(&meta)?,
+                        )
+                    })
+                    .map_err(|e| format!("{e:#}"));
+            }
+            if let Some(p) = &a.dump_records
+                && dumped.is_ok()
+            {
+                dumped = engine::write_records_csv(p, &frame.records).map_err(|e| format!("{e:#}"));
+            }
+        }
+        let out = a.screenshot.clone();
+        let result = a.result.clone();
+        let ctx2 = ctx.clone();
+        ctx.request_screenshot(move |img| {
+            let r = dumped.and_then(|_| save_color_image(&out, &img).map_err(|e| format!("{e:#}")));
+            *lock(&result) = Some(r);
+            ctx2.request_repaint();
+        });
+    }
+
+    fn side_panel(&mut self, ui: &mut egui::Ui) {
+        let frame = self.frame.clone();
+        egui::ScrollArea::vertical().show(ui, |ui| {
+            ui.heading("icpreview");
+            ui.horizontal(|ui| {
+                if ui.button("Open…").on_hover_text("Open a scene file (.toml, .obj)").clicked() {
+                    self.dialog(ui.ctx(), false, false);
+                }
+                if ui.button("Open folder…").clicked() {
+                    self.dialog(ui.ctx(), false, true);
+                }
+                if ui.button("Cornell box").clicked() {
+                    self.open(SceneSource::Builtin);
+                }
+            });
+            ui.horizontal(|ui| {
+                if ui.button("Snapshot").on_hover_text("Ctrl+S").clicked() {
+                    self.snapshot();
+                }
+                if ui.button(if self.paused { "Resume" } else { "Pause" }).clicked() {
+                    self.toggle_pause();
+                }
+                if ui.button("Restart").clicked() {
+                    self.restart();
+                }
+                if ui.button("Help").clicked() {
+                    self.prefs.show_help = !self.prefs.show_help;
+                }
+            });
+            if let Some((m, is_err)) = &self.message {
+                let c = if *is_err { ui.visuals().error_fg_color } else { ui.visuals().text_color() };
+                ui.colored_label(c, m);
+            }
+            if let Some(e) = lock(&self.shared.error).clone() {
+                ui.colored_label(ui.visuals().error_fg_color, e);
+            }
+            ui.separator();
+            self.progress_ui(ui, frame.as_deref());
+            ui.separator();
+            egui::CollapsingHeader::new("Display").default_open(true).show(ui, |ui| {
+                ui.add(egui::Slider::new(&mut self.prefs.exposure, -10.0..=10.0).text("exposure (stops)"));
+                ui.horizontal(|ui| {
+                    ui.radio_value(&mut self.prefs.srgb, true, "sRGB");
+                    ui.radio_value(&mut self.prefs.srgb, false, "linear");
+                    if ui.button("Fit").on_hover_text("F").clicked() {
+                        self.fit = true;
+                    }
+                    if ui.button("1:1").on_hover_text("1").clicked() {
+                        self.one_to_one(ui.ctx());
+                    }
+                });
+                ui.checkbox(&mut self.prefs.overlay, "record overlay (O)");
+                ui.add(egui::Slider::new(&mut self.prefs.opacity, 0.0..=1.0).text("opacity"));
+                ui.add(egui::Slider::new(&mut self.prefs.dot_px, 0.5..=6.0).text("dot size (pt)"));
+                ui.horizontal(|ui| {
+                    ui.label("colour by");
+                    for m in ColorMode::ALL {
+                        ui.radio_value(&mut self.prefs.color_mode, m, m.name());
+                    }
+                });
+                if let Some(c) = &self.instances {
+                    let text = match self.prefs.color_mode {
+                        ColorMode::Pass => "red 16 px, orange 8, yellow 4, green 2, blue 1, purple final".to_string(),
+                        ColorMode::Radius => {
+                            format!("radius {:.2} px (dark) … {:.2} px (yellow)", c.range.0, c.range.1)
+                        }
+                        ColorMode::Gradient => format!("gradient {:.3} (dark) … {:.3} (yellow)", c.range.0, c.range.1),
+                    };
+                    ui.small(text);
+                }
+                if !self.overlay_ready {
+                    ui.colored_label(ui.visuals().warn_fg_color, "overlay unavailable: no wgpu renderer");
+                }
+            });
+            egui::CollapsingHeader::new("Irradiance cache").default_open(true).show(ui, |ui| self.controls_ui(ui));
+            egui::CollapsingHeader::new("Under the cursor").default_open(true).show(ui, |ui| {
+                self.inspector_ui(ui, frame.as_deref());
+            });
+            egui::CollapsingHeader::new("Speed against error").default_open(self.prefs.show_plot).show(ui, |ui| {
+                if ui.button("Load reference…").clicked() {
+                    self.dialog(ui.ctx(), true, false);
+                }
+                match &self.reference {
+                    None => {
+                        ui.label("no reference loaded (--reference or the button above)");
+                    }
+                    Some(r) => {
+                        ui.label(format!("reference {}", r.path.display()));
+                        if let Some(e) = self.curves.latest() {
+                            ui.label(format!("relMSE now {e:.4e}"));
+                        }
+                        if let Some(n) = &self.curves.note {
+                            ui.colored_label(ui.visuals().warn_fg_color, n);
+                        }
+                        self.curves.show(ui);
+                        if ui.button("Clear curves").clicked() {
+                            self.curves = plot::Curves::default();
+                        }
+                    }
+                }
+            });
+        });
+    }
+
+    fn progress_ui(&self, ui: &mut egui::Ui, frame: Option<&Frame>) {
+        if let Some(l) = lock(&self.shared.loading).clone() {
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.label(format!("loading {l}"));
+            });
+        }
+        let Some(f) = frame else { return };
+        ui.label(format!("scene: {}", f.scene_name));
+        ui.label(format!("{}×{}", f.camera.width, f.camera.height));
+        let p = self.shared.progress().unwrap_or_default();
+        let state = if f.finished {
+            "done".to_string()
+        } else if self.paused {
+            "paused".to_string()
+        } else {
+            format!("{} {}", p.stage, p.level_or_pass)
+        };
+        ui.add(egui::ProgressBar::new(p.fraction()).text(format!("{state} — {:.0}%", 100.0 * p.fraction())));
+        egui::Grid::new("stats").num_columns(2).show(ui, |ui| {
+            ui.label("passes");
+            ui.label(format!("{}", f.passes_done));
+            ui.end_row();
+            ui.label("records");
+            ui.label(format!("{}", f.records.len()));
+            ui.end_row();
+            ui.label("rays/s");
+            ui.label(format!("{:.2} M", f.rays as f64 / f.seconds.max(1e-9) / 1e6));
+            ui.end_row();
+            ui.label("elapsed");
+            ui.label(format!("{:.1} s", f.seconds));
+            ui.end_row();
+            ui.label("memory");
+            ui.label(rss_bytes().map_or("?".into(), |b| format!("{:.0} MiB", b as f64 / (1 << 20) as f64)));
+            ui.end_row();
+            if let Some(r) = &f.rebuild {
+                ui.label("last change");
+                ui.label(format!("rebuilt: {r}"));
+                ui.end_row();
+            }
+        });
+    }
+
+    fn controls_ui(&mut self, ui: &mut egui::Ui) {
+        let (weightings, radii, gradients) = engine::choices();
+        let c = &mut self.prefs.controls;
+        // Send when a drag ends or on a keyboard / click change, not every frame of a drag.
+        let done = |r: egui::Response| r.drag_stopped() || (r.changed() && !r.dragged());
+        let mut commit = ui.checkbox(&mut c.ic_enabled, "irradiance cache").changed();
+        commit |= done(
+            ui.add(egui::Slider::new(&mut c.k, engine::K_RANGE.0..=engine::K_RANGE.1).logarithmic(true).text("K")),
+        );
+        commit |= done(
+            ui.add(egui::Slider::new(&mut c.samples_per_record, 16..=4096).logarithmic(true).text("samples/record")),
+        );
+        let combo = |ui: &mut egui::Ui, label: &str, value: &mut String, options: &[&'static str]| {
+            let mut changed = false;
+            egui::ComboBox::from_label(label.to_string()).selected_text(value.clone()).show_ui(ui, |ui| {
+                for o in options {
+                    if ui.selectable_label(value == o, *o).clicked() && value != o {
+                        *value = o.to_string();
+                        changed = true;
+                    }
+                }
+            });
+            changed
+        };
+        commit |= combo(ui, "weighting", &mut c.weighting, &weightings);
+        commit |= combo(ui, "radius", &mut c.radius, &radii);
+        commit |= combo(ui, "gradients", &mut c.gradients, &gradients);
+        commit |= done(ui.add(egui::Slider::new(&mut c.min_px, 0.25..=64.0).logarithmic(true).text("min radius (px)")));
+        commit |=
+            done(ui.add(egui::Slider::new(&mut c.max_px, 0.25..=256.0).logarithmic(true).text("max radius (px)")));
+        commit |= ui.checkbox(&mut c.neighbor_clamp, "neighbour clamping").changed();
+        commit |= done(ui.add(egui::Slider::new(&mut c.photons, 1..=5_000_000).logarithmic(true).text("photons")));
+        commit |= done(
+            ui.add(egui::Slider::new(&mut c.caustic_photons, 0..=5_000_000).logarithmic(true).text("caustic photons")),
+        );
+        if c.max_px < c.min_px {
+            c.max_px = c.min_px;
+        }
+        if ui.button("Defaults").clicked() {
+            *c = Controls::default();
+            commit = true;
+        }
+        if commit {
+            self.send_controls();
+        }
+    }
+
+    fn inspector_ui(&self, ui: &mut egui::Ui, frame: Option<&Frame>) {
+        let (Some(h), Some(f)) = (&self.hover, frame) else {
+            ui.label("move the cursor over the image");
+            return;
+        };
+        let (x, y) = h.pixel;
+        ui.label(format!("pixel ({x}, {y})"));
+        ui.label(format!("radiance {:.4} {:.4} {:.4}", h.radiance.x, h.radiance.y, h.radiance.z));
+        if h.depth.is_finite() {
+            ui.label(format!("depth {:.4}", h.depth));
+        } else {
+            ui.label("depth: no hit");
+        }
+        ui.label(format!("covered by {} record(s)", h.covering.len()));
+        for (i, d) in h.covering.iter().take(5) {
+            let r = &f.records[*i];
+            ui.small(format!("#{i}: distance {d:.4} / radius {:.4}, pass {}", r.radius, r.pass));
+        }
+        if let Some(i) = h.picked {
+            let r = &f.records[i];
+            ui.separator();
+            ui.label(format!("record #{i}"));
+            ui.small(format!("p = ({:.4}, {:.4}, {:.4})", r.p.x, r.p.y, r.p.z));
+            ui.small(format!("n = ({:.3}, {:.3}, {:.3})", r.n.x, r.n.y, r.n.z));
+            ui.small(format!("E = ({:.4}, {:.4}, {:.4})", r.e.x, r.e.y, r.e.z));
+            ui.small(format!(
+                "R_i {:.4}, radius {:.4} ({:.2} px), pass {}, |∇| {:.4}",
+                r.r_i,
+                r.radius,
+                r.radius / r.pixel_size.max(1e-30),
+                r.pass,
+                r.gradient
+            ));
+        }
+    }
+
+    fn image_view(&mut self, ui: &mut egui::Ui) {
+        let rect = ui.available_rect_before_wrap();
+        let response = ui.allocate_rect(rect, egui::Sense::click_and_drag());
+        if let Some(e) = lock(&self.shared.error).clone() {
+            ui.painter().text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                format!("{e}\n\nOpen another scene (file dialog or drop a file here)."),
+                egui::FontId::proportional(16.0),
+                ui.visuals().error_fg_color,
+            );
+        }
+        let (Some(frame), Some(tex)) = (self.frame.clone(), self.texture.as_ref()) else {
+            self.image_rect = None;
+            if lock(&self.shared.error).is_none() {
+                ui.painter().text(
+                    rect.center(),
+                    egui::Align2::CENTER_CENTER,
+                    "starting…",
+                    egui::FontId::proportional(16.0),
+                    ui.visuals().text_color(),
+                );
+            }
+            return;
+        };
+        let size = egui::vec2(frame.image.width as f32, frame.image.height as f32);
+        if self.fit {
+            self.zoom = (rect.width() / size.x).min(rect.height() / size.y).max(1e-3);
+            self.offset = egui::Vec2::ZERO;
+        }
+        if response.dragged() {
+            self.offset += response.drag_delta();
+            self.fit = false;
+        }
+        if response.hovered() {
+            let (scroll, pinch) = ui.input(|i| (i.smooth_scroll_delta.y, i.zoom_delta()));
+            let factor = (scroll / 200.0).exp() * pinch;
+            if (factor - 1.0).abs() > 1e-4
+                && let Some(pos) = response.hover_pos()
+            {
+                let new_zoom = (self.zoom * factor).clamp(0.02, 64.0);
+                let c = rect.center() + self.offset;
+                // Keep the image point under the cursor fixed.
+                self.offset += (pos - c) * (1.0 - new_zoom / self.zoom);
+                self.zoom = new_zoom;
+                self.fit = false;
+            }
+        }
+        let ppp = ui.ctx().pixels_per_point();
+        let mut img_rect = egui::Rect::from_center_size(rect.center() + self.offset, size * self.zoom);
+        // Snap to whole physical pixels so 1:1 maps texels to pixels exactly.
+        img_rect = egui::Rect::from_min_size(
+            egui::pos2((img_rect.min.x * ppp).round() / ppp, (img_rect.min.y * ppp).round() / ppp),
+            img_rect.size(),
+        );
+        self.image_rect = Some(img_rect);
+        let painter = ui.painter_at(rect);
+        painter.image(
+            tex.id(),
+            img_rect,
+            egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0)),
+            egui::Color32::WHITE,
+        );
+        // The inspector.
+        self.hover = response.hover_pos().filter(|p| img_rect.contains(*p)).map(|pos| {
+            let raster = (pos - img_rect.min) / self.zoom;
+            let (x, y) = ((raster.x as u32).min(frame.image.width - 1), (raster.y as u32).min(frame.image.height - 1));
+            let depth = frame.depth.get((y * frame.image.width + x) as usize).copied().unwrap_or(f32::INFINITY);
+            let covering = overlay::covering(&frame.records, &frame.camera, &frame.depth, x, y);
+            let picked = if self.prefs.overlay {
+                overlay::pick(
+                    &frame.records,
+                    &frame.camera,
+                    &frame.depth,
+                    glam::Vec2::new(raster.x, raster.y),
+                    6.0 / self.zoom,
+                )
+            } else {
+                None
+            };
+            Hover { pixel: (x, y), radiance: frame.image.get(x, y), depth, covering, picked }
+        });
+        if self.prefs.overlay
+            && self.overlay_ready
+            && let Some(inst) = &self.instances
+            && !inst.instances.is_empty()
+        {
+            let draw = overlay::Draw {
+                camera: frame.camera.clone(),
+                instances: inst.instances.clone(),
+                instances_key: inst.gpu_key,
+                depth: frame.depth.clone(),
+                depth_key: Arc::as_ptr(&frame.depth) as u64,
+                image_rect: img_rect,
+                viewport: rect,
+                opacity: self.prefs.opacity,
+                dot_px: self.prefs.dot_px,
+                picked: self.hover.as_ref().and_then(|h| h.picked),
+            };
+            painter.add(eframe::egui_wgpu::Callback::new_paint_callback(rect, draw));
+        }
+        if ui.ctx().input(|i| !i.raw.hovered_files.is_empty()) {
+            painter.rect_filled(rect, 0.0, egui::Color32::from_black_alpha(120));
+            painter.text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                "drop a scene to open it",
+                egui::FontId::proportional(20.0),
+                egui::Color32::WHITE,
+            );
+        }
+    }
+
+    fn help(&mut self, ctx: &egui::Context) {
+        let mut open = self.prefs.show_help;
+        egui::Window::new("Help").open(&mut open).resizable(false).show(ctx, |ui| {
+            egui::Grid::new("keys").num_columns(2).show(ui, |ui| {
+                for (k, what) in [
+                    ("Ctrl+S", "snapshot into a new folder"),
+                    ("O", "toggle the record overlay"),
+                    ("F", "fit the image to the view"),
+                    ("1", "one image pixel per screen pixel"),
+                    ("wheel / drag", "zoom about the cursor / pan"),
+                    ("Space", "pause or resume rendering"),
+                    ("R", "restart the job"),
+                    ("?", "this help"),
+                ] {
+                    ui.monospace(k);
+                    ui.label(what);
+                    ui.end_row();
+                }
+            });
+            ui.separator();
+            ui.label("Drop a scene file or folder on the window to open it.");
+            ui.label("Dots are irradiance records, ellipses their validity discs in the tangent plane;");
+            ui.label("hover over a dot to read its values.");
+        });
+        self.prefs.show_help = open;
+    }
+}
+
+impl eframe::App for Viewer {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        let ctx = ui.ctx().clone();
+        self.sync_frame(&ctx);
+        while let Ok(r) = self.jobs_rx.try_recv() {
+            self.message = Some(match r {
+                Ok(dir) => (format!("snapshot saved in {dir}"), false),
+                Err(e) => (format!("snapshot failed: {e}"), true),
+            });
+        }
+        while let Ok(d) = self.dialog_rx.try_recv() {
+            match d {
+                DialogResult::Scene(p) => self.open(SceneSource::Path(p)),
+                DialogResult::Reference(p) => self.load_reference(&p),
+            }
+        }
+        let dropped: Vec<PathBuf> = ctx.input(|i| {
+            i.raw.dropped_files.iter().map(|f| f.path().to_path_buf()).filter(|p| !p.as_os_str().is_empty()).collect()
+        });
+        if let Some(p) = dropped.into_iter().next() {
+            let is_image = p
+                .extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "exr" | "hdr"));
+            if is_image { self.load_reference(&p) } else { self.open(SceneSource::Path(p)) }
+        }
+        self.shortcuts(&ctx);
+        egui::Panel::right("side").resizable(true).default_size(340.0).show(ui, |ui| self.side_panel(ui));
+        egui::CentralPanel::default().show(ui, |ui| self.image_view(ui));
+        self.help(&ctx);
+        if self.shared.progress().is_some() && !self.paused {
+            // The progress bar moves while a step runs.
+            ctx.request_repaint_after(std::time::Duration::from_millis(100));
+        }
+        self.automate(&ctx);
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        if self.automation.is_none() {
+            eframe::set_value(storage, eframe::APP_KEY, &self.prefs);
+        }
+    }
+
+    fn on_exit(&mut self) {
+        let _ = self.tx.send(Control::Quit);
+        self.shared.interrupt();
+    }
+}
+
+/// Writes a window capture as PNG (atomically).
+fn save_color_image(path: &Path, img: &egui::ColorImage) -> Result<()> {
+    let [w, h] = img.size;
+    let rgb: Vec<u8> = img.pixels.iter().flat_map(|c| [c.r(), c.g(), c.b()]).collect();
+    let buf = image::RgbImage::from_raw(w as u32, h as u32, rgb).context("screenshot size")?;
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    buf.write_to(&mut bytes, image::ImageFormat::Png).context("PNG encoding")?;
+    icpreview::render::film::write_atomic(path, bytes.get_ref())
+}
+
+/// Resident memory of this process (Linux `/proc/self/statm`).
+fn rss_bytes() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/statm").ok()?;
+    let pages: u64 = s.split_whitespace().nth(1)?.parse().ok()?;
+    Some(pages * 4096)
+}

@@ -1,0 +1,478 @@
+//! The record overlay: every irradiance record as a dot and its validity disc, drawn
+//! with wgpu inside an egui paint callback, one instanced draw call.
+//!
+//! Owns: the overlay's GPU resources (pipeline, instance buffer, the primary-hit
+//! depth texture used to hide occluded discs), the colour modes and the CPU-side
+//! record picking. Must not touch: the job or the render thread; it draws what the
+//! window hands it.
+
+use super::engine::RecordView;
+use eframe::egui;
+use eframe::egui_wgpu::{self, wgpu};
+use icpreview::scene::Camera;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// How records are coloured.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ColorMode {
+    /// Validity radius in pixels, on a log scale.
+    Radius,
+    /// The pass that created the record.
+    Pass,
+    /// Gradient magnitude relative to irradiance, on a log scale.
+    Gradient,
+}
+
+impl ColorMode {
+    pub const ALL: [ColorMode; 3] = [ColorMode::Radius, ColorMode::Pass, ColorMode::Gradient];
+    pub fn name(self) -> &'static str {
+        match self {
+            ColorMode::Radius => "radius",
+            ColorMode::Pass => "pass",
+            ColorMode::Gradient => "gradient",
+        }
+    }
+}
+
+/// One record on the GPU: position and radius, normal, colour.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct Instance {
+    pub p_radius: [f32; 4],
+    pub n: [f32; 4],
+    pub color: [f32; 4],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct Uniforms {
+    eye: [f32; 4],
+    right: [f32; 4],
+    up: [f32; 4],
+    fwd: [f32; 4],
+    image: [f32; 4],
+    img_rect: [f32; 4],
+    viewport: [f32; 4],
+    params: [f32; 4],
+}
+
+/// Colours of the passes: prepass 16 px … 1 px, then the final pass.
+pub const PASS_COLORS: [[f32; 3]; 6] = [
+    [0.89, 0.10, 0.11],
+    [1.00, 0.50, 0.00],
+    [1.00, 0.90, 0.10],
+    [0.30, 0.69, 0.29],
+    [0.22, 0.49, 0.72],
+    [0.60, 0.31, 0.64],
+];
+
+/// A perceptual ramp (approximately viridis), t in [0, 1].
+pub fn ramp(t: f32) -> [f32; 3] {
+    const STOPS: [[f32; 3]; 5] = [
+        [0.267, 0.005, 0.329],
+        [0.231, 0.322, 0.545],
+        [0.129, 0.569, 0.549],
+        [0.369, 0.788, 0.384],
+        [0.992, 0.906, 0.145],
+    ];
+    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 } * 4.0;
+    let i = (t.floor() as usize).min(3);
+    let f = t - i as f32;
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    [a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f, a[2] + (b[2] - a[2]) * f]
+}
+
+/// The scalar a colour mode shows for a record (finite, or 0).
+pub fn mode_value(mode: ColorMode, r: &RecordView) -> f32 {
+    let v = match mode {
+        ColorMode::Radius => r.radius / r.pixel_size.max(1e-30),
+        ColorMode::Pass => r.pass as f32,
+        ColorMode::Gradient => r.gradient,
+    };
+    if v.is_finite() { v } else { 0.0 }
+}
+
+/// The range of a log-scaled mode over the records (5th to 95th percentile), for
+/// the colour ramp and its legend.
+pub fn value_range(mode: ColorMode, records: &[RecordView]) -> (f32, f32) {
+    if mode == ColorMode::Pass || records.is_empty() {
+        return (0.0, 5.0);
+    }
+    let mut v: Vec<f32> = records.iter().map(|r| mode_value(mode, r)).filter(|v| *v > 0.0).collect();
+    if v.is_empty() {
+        return (0.0, 1.0);
+    }
+    v.sort_by(f32::total_cmp);
+    let lo = v[v.len() / 20];
+    let hi = v[(v.len() * 19 / 20).min(v.len() - 1)];
+    (lo, hi.max(lo * 1.0001))
+}
+
+/// Builds the instances for a colour mode.
+pub fn instances(mode: ColorMode, records: &[RecordView]) -> (Vec<Instance>, (f32, f32)) {
+    let range = value_range(mode, records);
+    let (llo, lhi) = (range.0.max(1e-30).ln(), range.1.max(1e-30).ln());
+    let inst = records
+        .iter()
+        .map(|r| {
+            let v = mode_value(mode, r);
+            let c = match mode {
+                ColorMode::Pass => PASS_COLORS[(r.pass as usize).min(5)],
+                _ => ramp(if v > 0.0 { (v.ln() - llo) / (lhi - llo).max(1e-6) } else { 0.0 }),
+            };
+            Instance {
+                p_radius: [r.p.x, r.p.y, r.p.z, r.radius],
+                n: [r.n.x, r.n.y, r.n.z, 0.0],
+                color: [c[0], c[1], c[2], 1.0],
+            }
+        })
+        .collect();
+    (inst, range)
+}
+
+/// The overlay's GPU resources, kept in egui-wgpu's callback resources.
+struct Resources {
+    pipeline: wgpu::RenderPipeline,
+    layout: wgpu::BindGroupLayout,
+    uniforms: wgpu::Buffer,
+    instances: wgpu::Buffer,
+    capacity: usize,
+    count: u32,
+    instances_key: u64,
+    depth: Option<(wgpu::Texture, wgpu::BindGroup, [u32; 2])>,
+    depth_key: u64,
+}
+
+/// Creates the pipeline; call once with the app's wgpu render state.
+pub fn init(rs: &egui_wgpu::RenderState) {
+    let device = &rs.device;
+    let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("record overlay"),
+        source: wgpu::ShaderSource::Wgsl(include_str!("overlay.wgsl").into()),
+    });
+    let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("record overlay"),
+        entries: &[
+            wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            },
+            wgpu::BindGroupLayoutEntry {
+                binding: 1,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            },
+        ],
+    });
+    let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("record overlay"),
+        bind_group_layouts: &[Some(&layout)],
+        immediate_size: 0,
+    });
+    let attrs = wgpu::vertex_attr_array![0 => Float32x4, 1 => Float32x4, 2 => Float32x4];
+    let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some("record overlay"),
+        layout: Some(&pipeline_layout),
+        vertex: wgpu::VertexState {
+            module: &shader,
+            entry_point: Some("vs_main"),
+            compilation_options: Default::default(),
+            buffers: &[Some(wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<Instance>() as u64,
+                step_mode: wgpu::VertexStepMode::Instance,
+                attributes: &attrs,
+            })],
+        },
+        fragment: Some(wgpu::FragmentState {
+            module: &shader,
+            entry_point: Some("fs_main"),
+            compilation_options: Default::default(),
+            targets: &[Some(wgpu::ColorTargetState {
+                format: rs.target_format,
+                blend: Some(wgpu::BlendState::PREMULTIPLIED_ALPHA_BLENDING),
+                write_mask: wgpu::ColorWrites::ALL,
+            })],
+        }),
+        primitive: wgpu::PrimitiveState::default(),
+        depth_stencil: None,
+        multisample: wgpu::MultisampleState::default(),
+        multiview_mask: None,
+        cache: None,
+    });
+    let uniforms = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("record overlay uniforms"),
+        size: std::mem::size_of::<Uniforms>() as u64,
+        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let capacity = 1024;
+    let instances = instance_buffer(device, capacity);
+    rs.renderer.write().callback_resources.insert(Resources {
+        pipeline,
+        layout,
+        uniforms,
+        instances,
+        capacity,
+        count: 0,
+        instances_key: u64::MAX,
+        depth: None,
+        depth_key: u64::MAX,
+    });
+}
+
+fn instance_buffer(device: &wgpu::Device, capacity: usize) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("record overlay instances"),
+        size: (capacity * std::mem::size_of::<Instance>()) as u64,
+        usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
+}
+
+/// What one frame of the overlay draws.
+pub struct Draw {
+    pub camera: Camera,
+    pub instances: Arc<Vec<Instance>>,
+    /// Changes whenever `instances` does.
+    pub instances_key: u64,
+    pub depth: Arc<Vec<f32>>,
+    pub depth_key: u64,
+    /// The image's rectangle and the viewport (the callback's rectangle), in points.
+    pub image_rect: egui::Rect,
+    pub viewport: egui::Rect,
+    pub opacity: f32,
+    pub dot_px: f32,
+    pub picked: Option<usize>,
+}
+
+impl Draw {
+    fn uniforms(&self, ppp: f32, screen_px: [u32; 2]) -> Uniforms {
+        let vp = egui::epaint::ViewportInPixels::from_points(&self.viewport, ppp, screen_px);
+        let c = &self.camera;
+        let f = c.forward();
+        let right = f.cross(c.up).normalize();
+        let up = right.cross(f);
+        let tan_v = (0.5 * c.vfov_deg.to_radians()).tan();
+        let tan_h = tan_v * c.width as f32 / c.height as f32;
+        // The image origin relative to the viewport's (rounded) origin, in pixels.
+        let img_min =
+            egui::vec2(self.image_rect.min.x * ppp - vp.left_px as f32, self.image_rect.min.y * ppp - vp.top_px as f32);
+        let sx = self.image_rect.width() * ppp / c.width as f32;
+        let sy = self.image_rect.height() * ppp / c.height as f32;
+        let near = 1e-4 * (c.target - c.eye).length().max(1e-6);
+        Uniforms {
+            eye: [c.eye.x, c.eye.y, c.eye.z, near],
+            right: [right.x, right.y, right.z, tan_h],
+            up: [up.x, up.y, up.z, tan_v],
+            fwd: [f.x, f.y, f.z, 0.0],
+            image: [c.width as f32, c.height as f32, c.width as f32, c.height as f32],
+            img_rect: [img_min.x, img_min.y, sx, sy],
+            viewport: [vp.width_px.max(1) as f32, vp.height_px.max(1) as f32, vp.left_px as f32, vp.top_px as f32],
+            params: [self.opacity, self.dot_px * ppp, self.picked.map_or(-1.0, |i| i as f32), 1.0],
+        }
+    }
+}
+
+impl egui_wgpu::CallbackTrait for Draw {
+    fn prepare(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        screen: &egui_wgpu::ScreenDescriptor,
+        _encoder: &mut wgpu::CommandEncoder,
+        resources: &mut egui_wgpu::CallbackResources,
+    ) -> Vec<wgpu::CommandBuffer> {
+        let Some(res) = resources.get_mut::<Resources>() else { return Vec::new() };
+        let u = self.uniforms(screen.pixels_per_point, screen.size_in_pixels);
+        queue.write_buffer(&res.uniforms, 0, bytemuck::bytes_of(&u));
+        if res.instances_key != self.instances_key {
+            if self.instances.len() > res.capacity {
+                res.capacity = self.instances.len().next_power_of_two();
+                res.instances = instance_buffer(device, res.capacity);
+            }
+            queue.write_buffer(&res.instances, 0, bytemuck::cast_slice(&self.instances));
+            res.count = self.instances.len() as u32;
+            res.instances_key = self.instances_key;
+        }
+        let (w, h) = (self.camera.width, self.camera.height);
+        let depth_ok = self.depth.len() == w as usize * h as usize;
+        if depth_ok && (res.depth_key != self.depth_key || res.depth.as_ref().is_none_or(|d| d.2 != [w, h])) {
+            let size = wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 };
+            let recreate = res.depth.as_ref().is_none_or(|d| d.2 != [w, h]);
+            if recreate {
+                let tex = device.create_texture(&wgpu::TextureDescriptor {
+                    label: Some("primary-hit depth"),
+                    size,
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: wgpu::TextureFormat::R32Float,
+                    usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+                    view_formats: &[],
+                });
+                let view = tex.create_view(&wgpu::TextureViewDescriptor::default());
+                let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("record overlay"),
+                    layout: &res.layout,
+                    entries: &[
+                        wgpu::BindGroupEntry { binding: 0, resource: res.uniforms.as_entire_binding() },
+                        wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&view) },
+                    ],
+                });
+                res.depth = Some((tex, bind, [w, h]));
+            }
+            if let Some((tex, _, _)) = &res.depth {
+                // Escaped rays: a large finite depth (textures of R32Float may hold
+                // inf, but keep the comparison free of inf arithmetic).
+                let data: Vec<f32> = self.depth.iter().map(|d| if d.is_finite() { *d } else { 3.0e38 }).collect();
+                queue.write_texture(
+                    tex.as_image_copy(),
+                    bytemuck::cast_slice(&data),
+                    wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(4 * w), rows_per_image: Some(h) },
+                    size,
+                );
+            }
+            res.depth_key = self.depth_key;
+        }
+        Vec::new()
+    }
+
+    fn paint(
+        &self,
+        info: egui::PaintCallbackInfo,
+        pass: &mut wgpu::RenderPass<'static>,
+        resources: &egui_wgpu::CallbackResources,
+    ) {
+        let Some(res) = resources.get::<Resources>() else { return };
+        let Some((_, bind, _)) = &res.depth else { return };
+        if res.count == 0 {
+            return;
+        }
+        let _ = info;
+        pass.set_pipeline(&res.pipeline);
+        pass.set_bind_group(0, bind, &[]);
+        pass.set_vertex_buffer(0, res.instances.slice(..));
+        pass.draw(0..12, 0..res.count);
+    }
+}
+
+/// The distance from the eye to the primary hit through raster pixel (x, y).
+fn depth_at(camera: &Camera, depth: &[f32], raster: glam::Vec2) -> Option<f32> {
+    let (w, h) = (camera.width as i64, camera.height as i64);
+    let (x, y) = (raster.x.floor() as i64, raster.y.floor() as i64);
+    if x < 0 || y < 0 || x >= w || y >= h || depth.len() != (w * h) as usize {
+        return None;
+    }
+    Some(depth[(y * w + x) as usize])
+}
+
+/// Whether a record's centre is visible (not behind the primary-hit surface), with
+/// the same tolerance as the shader.
+fn visible(camera: &Camera, depth: &[f32], r: &RecordView) -> Option<glam::Vec2> {
+    let q = camera.project(r.p)?;
+    let d = depth_at(camera, depth, q)?;
+    let dist = (r.p - camera.eye).length();
+    (dist <= d + 0.15 * r.radius + 2e-3 * dist).then_some(q)
+}
+
+/// The visible record whose centre projects nearest to `raster`, within `max_px`
+/// raster pixels.
+pub fn pick(records: &[RecordView], camera: &Camera, depth: &[f32], raster: glam::Vec2, max_px: f32) -> Option<usize> {
+    let mut best: Option<(usize, f32)> = None;
+    for (i, r) in records.iter().enumerate() {
+        let Some(q) = camera.project(r.p) else { continue };
+        let d2 = q.distance_squared(raster);
+        if d2 > max_px * max_px || best.is_some_and(|(_, b)| d2 >= b) {
+            continue;
+        }
+        if visible(camera, depth, r).is_some() {
+            best = Some((i, d2));
+        }
+    }
+    best.map(|(i, _)| i)
+}
+
+/// The primary hit through the centre of pixel (x, y), rebuilt from the depth.
+pub fn hit_point(camera: &Camera, depth: &[f32], x: u32, y: u32) -> Option<glam::Vec3A> {
+    let raster = glam::Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+    let d = depth_at(camera, depth, raster)?;
+    d.is_finite().then(|| camera.eye + camera.direction(raster) * d)
+}
+
+/// The records whose validity disc contains the primary hit of pixel (x, y)
+/// (|p − hit| < radius), nearest first.
+pub fn covering(records: &[RecordView], camera: &Camera, depth: &[f32], x: u32, y: u32) -> Vec<(usize, f32)> {
+    let Some(hit) = hit_point(camera, depth, x, y) else { return Vec::new() };
+    let mut v: Vec<(usize, f32)> = records
+        .iter()
+        .enumerate()
+        .filter_map(|(i, r)| {
+            let d = (r.p - hit).length();
+            (d < r.radius).then_some((i, d))
+        })
+        .collect();
+    v.sort_by(|a, b| a.1.total_cmp(&b.1));
+    v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3A;
+
+    fn record(p: Vec3A, radius: f32, pass: u8) -> RecordView {
+        RecordView { p, n: Vec3A::Z, e: Vec3A::ONE, r_i: radius, radius, pixel_size: 0.01, pass, gradient: 0.5 }
+    }
+
+    fn camera() -> Camera {
+        Camera::new(Vec3A::new(0.0, 0.0, 3.9), Vec3A::ZERO, Vec3A::Y, 39.3077, 64, 64)
+    }
+
+    #[test]
+    fn covering_finds_records_whose_disc_holds_the_hit() {
+        let cam = camera();
+        // A wall at z = 0 filling the view: depth is the distance to the plane.
+        let depth: Vec<f32> = (0..64 * 64)
+            .map(|i| {
+                let d = cam.direction(glam::Vec2::new((i % 64) as f32 + 0.5, (i / 64) as f32 + 0.5));
+                3.9 / -d.z
+            })
+            .collect();
+        let recs = [record(Vec3A::ZERO, 0.1, 0), record(Vec3A::new(0.5, 0.0, 0.0), 0.1, 1)];
+        let c = covering(&recs, &cam, &depth, 32, 32);
+        assert_eq!(c.len(), 1);
+        assert_eq!(c[0].0, 0);
+        let q = cam.project(recs[1].p).unwrap();
+        assert_eq!(pick(&recs, &cam, &depth, q + glam::Vec2::new(1.0, 0.0), 4.0), Some(1));
+        // A record behind the wall is neither visible nor picked.
+        let hidden = [record(Vec3A::new(0.0, 0.0, -1.0), 0.1, 0)];
+        assert_eq!(pick(&hidden, &cam, &depth, glam::Vec2::new(32.0, 32.0), 4.0), None);
+    }
+
+    #[test]
+    fn colours_stay_finite_and_passes_get_their_colour() {
+        let mut recs = vec![record(Vec3A::ZERO, 0.1, 2), record(Vec3A::X, 0.2, 5)];
+        recs[0].pixel_size = 0.0;
+        recs[1].gradient = f32::NAN;
+        for mode in ColorMode::ALL {
+            let (inst, range) = instances(mode, &recs);
+            assert!(range.0.is_finite() && range.1.is_finite());
+            assert!(inst.iter().all(|i| i.color.iter().all(|c| c.is_finite() && (0.0..=1.0).contains(c))));
+        }
+        let (inst, _) = instances(ColorMode::Pass, &recs);
+        assert_eq!(inst[0].color[..3], PASS_COLORS[2]);
+        assert_eq!(inst[1].color[..3], PASS_COLORS[5]);
+    }
+}

@@ -1,0 +1,124 @@
+// Record overlay: per record (one instance) a disc in the record's tangent plane,
+// projected with the render camera, and a dot of constant screen size at its
+// centre. Fragments behind the primary-hit surface are discarded.
+
+struct Uniforms {
+    eye: vec4<f32>,        // xyz, near distance
+    right: vec4<f32>,      // xyz, tan(hfov/2)
+    up: vec4<f32>,         // xyz, tan(vfov/2)
+    fwd: vec4<f32>,        // xyz, unused
+    image: vec4<f32>,      // image width, height (pixels), depth texture width, height
+    img_rect: vec4<f32>,   // image origin relative to the viewport (px), px per image pixel (x, y)
+    viewport: vec4<f32>,   // viewport size (px), viewport origin in the framebuffer (px)
+    params: vec4<f32>,     // opacity, dot radius (px), picked instance (-1 none), depth test on (1/0)
+};
+
+@group(0) @binding(0) var<uniform> u: Uniforms;
+@group(0) @binding(1) var depth_tex: texture_2d<f32>;
+
+struct Instance {
+    @location(0) p_radius: vec4<f32>,
+    @location(1) n: vec4<f32>,
+    @location(2) color: vec4<f32>,
+};
+
+struct VsOut {
+    @builtin(position) pos: vec4<f32>,
+    @location(0) uv: vec2<f32>,
+    @location(1) world: vec3<f32>,
+    @location(2) color: vec4<f32>,
+    @location(3) @interpolate(flat) kind_radius: vec2<f32>,   // 0 disc / 1 dot, world radius
+};
+
+// Clip position of a world point: x, y through the camera and the image rectangle
+// into the viewport, w = view depth so interpolation is perspective-correct.
+fn clip_of(world: vec3<f32>) -> vec4<f32> {
+    let d = world - u.eye.xyz;
+    let z = dot(d, u.fwd.xyz);
+    let cu = dot(d, u.right.xyz) / u.right.w;
+    let cv = dot(d, u.up.xyz) / u.up.w;
+    // raster * z
+    let rx = 0.5 * (cu + z) * u.image.x;
+    let ry = 0.5 * (z - cv) * u.image.y;
+    let vx = u.img_rect.x * z + rx * u.img_rect.z;
+    let vy = u.img_rect.y * z + ry * u.img_rect.w;
+    return vec4<f32>(vx / u.viewport.x * 2.0 - z, z - vy / u.viewport.y * 2.0, 0.5 * (z - u.eye.w), z);
+}
+
+fn corner(i: u32) -> vec2<f32> {
+    var c = array<vec2<f32>, 6>(
+        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, -1.0), vec2<f32>(1.0, 1.0),
+        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, 1.0), vec2<f32>(-1.0, 1.0),
+    );
+    return c[i];
+}
+
+@vertex
+fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32, inst: Instance) -> VsOut {
+    var out: VsOut;
+    let p = inst.p_radius.xyz;
+    let r = inst.p_radius.w;
+    let n = normalize(inst.n.xyz);
+    var a = vec3<f32>(1.0, 0.0, 0.0);
+    if abs(n.x) > 0.9 {
+        a = vec3<f32>(0.0, 1.0, 0.0);
+    }
+    let t = normalize(cross(n, a));
+    let b = cross(n, t);
+    let c = corner(vi % 6u);
+    out.uv = c;
+    out.color = inst.color;
+    if i32(ii) == i32(u.params.z) {
+        out.color = vec4<f32>(1.0, 1.0, 1.0, 1.0);
+    }
+    if vi < 6u {
+        let world = p + r * (c.x * t + c.y * b);
+        out.pos = clip_of(world);
+        out.world = world;
+        out.kind_radius = vec2<f32>(0.0, r);
+    } else {
+        var clip = clip_of(p);
+        let px = u.params.y;
+        clip.x += c.x * px / u.viewport.x * 2.0 * clip.w;
+        clip.y -= c.y * px / u.viewport.y * 2.0 * clip.w;
+        out.pos = clip;
+        out.world = p;
+        out.kind_radius = vec2<f32>(1.0, r);
+    }
+    return out;
+}
+
+@fragment
+fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
+    let l = length(in.uv);
+    // Derivatives first, in uniform control flow.
+    let w = max(fwidth(l), 1e-4);
+    if l > 1.0 {
+        discard;
+    }
+    if u.params.w > 0.5 {
+        // The raster pixel under this fragment and its primary-hit distance.
+        let v = in.pos.xy - u.viewport.zw;
+        let raster = (v - u.img_rect.xy) / u.img_rect.zw;
+        let dims = vec2<i32>(u.image.zw);
+        let ij = clamp(vec2<i32>(floor(raster)), vec2<i32>(0, 0), dims - vec2<i32>(1, 1));
+        let depth = textureLoad(depth_tex, ij, 0).r;
+        let dist = length(in.world - u.eye.xyz);
+        // A disc lies in the tangent plane: on a flat surface its distance equals the
+        // depth; tolerance proportional to the radius (curvature, neighbouring
+        // pixels) plus a relative floor for precision.
+        let tol = 0.15 * in.kind_radius.y + 2e-3 * dist;
+        if dist > depth + tol {
+            discard;
+        }
+    }
+    var alpha: f32;
+    if in.kind_radius.x > 0.5 {
+        alpha = u.params.x;
+    } else {
+        let ring = 1.0 - smoothstep(0.0, 1.5 * w, 1.0 - l);
+        alpha = u.params.x * max(ring, 0.12);
+    }
+    let a = clamp(alpha * in.color.a, 0.0, 1.0);
+    return vec4<f32>(in.color.rgb * a, a);
+}

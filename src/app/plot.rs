@@ -1,0 +1,93 @@
+//! Speed against error, live: relative MSE of the displayed image against a
+//! reference, plotted against the job's elapsed time, one curve per run or settings
+//! change (labelled by K) so earlier runs stay for comparison.
+//!
+//! Owns: the curves and their log–log plot. Must not touch: the job; it reads
+//! published frames.
+
+use eframe::egui;
+use icpreview::metrics;
+use icpreview::render::Image;
+use std::path::PathBuf;
+
+/// A loaded reference image.
+pub struct Reference {
+    pub path: PathBuf,
+    pub image: Image,
+}
+
+/// One curve: (seconds, relative MSE) points.
+pub struct Curve {
+    pub label: String,
+    /// (run, settings change) the curve belongs to.
+    pub key: (u64, u64),
+    pub points: Vec<[f64; 2]>,
+    last_seq: u64,
+}
+
+/// At most this many curves are kept (the oldest go first).
+const MAX_CURVES: usize = 12;
+
+#[derive(Default)]
+pub struct Curves {
+    pub curves: Vec<Curve>,
+    /// Why the current frame has no error value (size mismatch, …).
+    pub note: Option<String>,
+}
+
+impl Curves {
+    /// Adds the error of a frame's image at `seconds` to the curve of `key`.
+    pub fn add(&mut self, key: (u64, u64), seq: u64, label: String, seconds: f64, image: &Image, reference: &Image) {
+        if self.curves.last().is_none_or(|c| c.key != key) {
+            if self.curves.len() == MAX_CURVES {
+                self.curves.remove(0);
+            }
+            self.curves.push(Curve { label, key, points: Vec::new(), last_seq: u64::MAX });
+        }
+        let Some(curve) = self.curves.last_mut() else { return };
+        if curve.last_seq == seq {
+            return;
+        }
+        curve.last_seq = seq;
+        match metrics::compare(image, reference) {
+            Ok(c) if c.relmse.is_finite() && c.relmse > 0.0 && seconds > 0.0 => {
+                curve.points.push([seconds, c.relmse]);
+                self.note = None;
+            }
+            Ok(_) => {}
+            Err(e) => self.note = Some(format!("{e:#}")),
+        }
+    }
+
+    /// The latest error value.
+    pub fn latest(&self) -> Option<f64> {
+        self.curves.last().and_then(|c| c.points.last()).map(|p| p[1])
+    }
+
+    pub fn show(&self, ui: &mut egui::Ui) {
+        use egui_plot::{Legend, Line, Plot, PlotPoints};
+        let pow10 = |m: egui_plot::GridMark, _: &std::ops::RangeInclusive<f64>| format_pow10(m.value);
+        Plot::new("speed-vs-error")
+            .height(200.0)
+            .legend(Legend::default())
+            .x_axis_label("seconds (log)")
+            .y_axis_label("relMSE (log)")
+            .x_axis_formatter(pow10)
+            .y_axis_formatter(pow10)
+            .show(ui, |plot| {
+                for c in &self.curves {
+                    let pts: Vec<[f64; 2]> = c.points.iter().map(|p| [p[0].log10(), p[1].log10()]).collect();
+                    plot.line(Line::new(c.label.clone(), PlotPoints::from(pts)));
+                }
+            });
+    }
+}
+
+/// An axis label for a log10 value: 10^x written plainly.
+fn format_pow10(x: f64) -> String {
+    let v = 10f64.powf(x);
+    if (x - x.round()).abs() > 1e-6 {
+        return String::new();
+    }
+    if (1e-2..1e4).contains(&v) { format!("{v}") } else { format!("1e{}", x.round() as i64) }
+}

@@ -1,0 +1,134 @@
+//! Snapshots: the displayed state of a job written side by side into a new folder.
+//!
+//! Owns: the folder naming (timestamped, never reusing an existing folder) and the
+//! files of a snapshot — `image.png` (as displayed: exposure and transfer curve),
+//! `image.exr` and `image.hdr` (linear), `records.csv`, `parameters.json`,
+//! `stats.json`. Every file is written atomically. Must not touch: the window or
+//! the render thread; it works on a copy of a published frame.
+
+use super::engine::{self, RecordView};
+use anyhow::{Context, Result};
+use icpreview::render::Image;
+use icpreview::render::film::write_atomic;
+use std::path::{Path, PathBuf};
+
+/// Everything a snapshot holds.
+pub struct Snapshot<'a> {
+    pub image: &'a Image,
+    pub records: &'a [RecordView],
+    /// Display transform of the PNG.
+    pub exposure: f32,
+    pub srgb: bool,
+    pub parameters: serde_json::Value,
+    pub stats: serde_json::Value,
+}
+
+/// `YYYYMMDD-HHMMSS` (UTC) of a Unix time.
+pub fn timestamp(unix_secs: u64) -> String {
+    let days = (unix_secs / 86_400) as i64;
+    let rem = unix_secs % 86_400;
+    // Civil date from days since 1970-01-01 (H. Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!("{y:04}{m:02}{d:02}-{:02}{:02}{:02}", rem / 3600, rem / 60 % 60, rem % 60)
+}
+
+/// Creates a new folder `parent/snapshot-TIMESTAMP[-N]`; an existing folder is
+/// never reused (creation is the existence test, so two writers cannot share one).
+pub fn new_folder(parent: &Path, unix_secs: u64) -> Result<PathBuf> {
+    std::fs::create_dir_all(parent).with_context(|| format!("{}: cannot create the folder", parent.display()))?;
+    let base = format!("snapshot-{}", timestamp(unix_secs));
+    for n in 0..10_000 {
+        let name = if n == 0 { base.clone() } else { format!("{base}-{n}") };
+        let dir = parent.join(name);
+        match std::fs::create_dir(&dir) {
+            Ok(()) => return Ok(dir),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(e).with_context(|| format!("{}: cannot create the folder", dir.display())),
+        }
+    }
+    anyhow::bail!("{}: too many snapshots with the same time stamp", parent.display())
+}
+
+/// The displayed 8-bit pixels: exposure, then sRGB or a plain clip ("linear").
+pub fn display_rgb8(image: &Image, exposure: f32, srgb: bool) -> Vec<u8> {
+    if srgb {
+        return image.to_srgb8(exposure);
+    }
+    let scale = 2f32.powf(exposure);
+    image
+        .pixels
+        .iter()
+        .flat_map(|p| {
+            (*p * scale).to_array().map(|c| if c.is_finite() { (c.clamp(0.0, 1.0) * 255.0 + 0.5) as u8 } else { 0 })
+        })
+        .collect()
+}
+
+/// Writes the snapshot into a new folder under `parent`; returns the folder.
+pub fn write(parent: &Path, snap: &Snapshot<'_>) -> Result<PathBuf> {
+    let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let dir = new_folder(parent, now)?;
+    let (w, h) = (snap.image.width, snap.image.height);
+    let png =
+        image::RgbImage::from_raw(w, h, display_rgb8(snap.image, snap.exposure, snap.srgb)).context("image size")?;
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    png.write_to(&mut bytes, image::ImageFormat::Png).context("PNG encoding")?;
+    write_atomic(&dir.join("image.png"), bytes.get_ref())?;
+    snap.image.save(&dir.join("image.exr"), 0.0)?;
+    snap.image.save(&dir.join("image.hdr"), 0.0)?;
+    engine::write_records_csv(&dir.join("records.csv"), snap.records)?;
+    write_atomic(&dir.join("parameters.json"), &serde_json::to_vec_pretty(&snap.parameters)?)?;
+    write_atomic(&dir.join("stats.json"), &serde_json::to_vec_pretty(&snap.stats)?)?;
+    Ok(dir)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The files a snapshot folder holds.
+    const FILES: [&str; 6] = ["image.png", "image.exr", "image.hdr", "records.csv", "parameters.json", "stats.json"];
+
+    #[test]
+    fn timestamps_are_civil_utc() {
+        assert_eq!(timestamp(0), "19700101-000000");
+        // 2000-02-29 12:34:56 UTC
+        assert_eq!(timestamp(951_827_696), "20000229-123456");
+    }
+
+    #[test]
+    fn snapshots_never_overwrite_and_hold_all_files() {
+        let parent = std::env::temp_dir().join(format!("icpreview-snap-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&parent);
+        let a = new_folder(&parent, 1000).unwrap();
+        let b = new_folder(&parent, 1000).unwrap();
+        assert_ne!(a, b);
+        assert!(b.file_name().unwrap().to_string_lossy().ends_with("-1"));
+        let mut img = Image::new(4, 3);
+        img.pixels[5] = glam::Vec3A::new(2.0, 0.5, 0.25);
+        let snap = Snapshot {
+            image: &img,
+            records: &[],
+            exposure: 0.0,
+            srgb: true,
+            parameters: serde_json::json!({"k": 1.0}),
+            stats: serde_json::json!({"rays": 3}),
+        };
+        let dir = write(&parent, &snap).unwrap();
+        for f in FILES {
+            assert!(dir.join(f).is_file(), "{f} missing");
+        }
+        assert_eq!(Image::load(&dir.join("image.exr")).unwrap(), img);
+        let png = image::open(dir.join("image.png")).unwrap().to_rgb8();
+        assert_eq!(png.get_pixel(1, 1).0, [255, 188, 137]);
+        let _ = std::fs::remove_dir_all(&parent);
+    }
+}

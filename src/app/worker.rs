@@ -1,0 +1,367 @@
+//! The render thread: owns the job, applies control messages between work units,
+//! and publishes frames for the window.
+//!
+//! Owns: scene loading for the window, the [`Engine`] and its lifetime, catching a
+//! panic in a step (the job is dropped, the error published, the thread lives on).
+//! Must not touch: egui widgets or wgpu; it only calls `request_repaint` on the
+//! context it was given. The window never waits on this thread: it reads the latest
+//! [`Frame`] from a mutex held only for an `Arc` swap.
+
+use super::engine::{Controls, Engine, ProgressInfo, ProgressReader, RecordView};
+use icpreview::render::Image;
+use icpreview::scene::{Camera, RenderSettings, Scene};
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, Sender, TryRecvError};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+/// Where a scene comes from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SceneSource {
+    Builtin,
+    Path(PathBuf),
+}
+
+impl SceneSource {
+    pub fn label(&self) -> String {
+        match self {
+            SceneSource::Builtin => "built-in Cornell box".into(),
+            SceneSource::Path(p) => p.display().to_string(),
+        }
+    }
+}
+
+/// Messages from the window to the render thread.
+pub enum Control {
+    Open(SceneSource, Controls),
+    Controls(Controls),
+    Restart,
+    Pause(bool),
+    /// Stop stepping once this many passes are done (`None`: run to the end).
+    StopAfter(Option<u32>),
+    Quit,
+}
+
+/// One published state of the job.
+pub struct Frame {
+    /// Increments with every scene load or restart.
+    pub run: u64,
+    /// Increments with every published frame.
+    pub seq: u64,
+    /// Increments when the record snapshot changes.
+    pub records_seq: u64,
+    pub image: Arc<Image>,
+    pub records: Arc<Vec<RecordView>>,
+    pub depth: Arc<Vec<f32>>,
+    pub camera: Camera,
+    pub scene_name: String,
+    pub source: SceneSource,
+    pub settings: RenderSettings,
+    pub controls: Controls,
+    pub stats: serde_json::Value,
+    pub seconds: f64,
+    pub rays: u64,
+    pub passes_done: u32,
+    pub finished: bool,
+    /// What the last settings change rebuilt.
+    pub rebuild: Option<String>,
+    /// Increments with every settings change applied (a new error curve starts).
+    pub settings_seq: u64,
+}
+
+/// What the render thread shares with the window.
+#[derive(Default)]
+pub struct Shared {
+    pub frame: Mutex<Option<Arc<Frame>>>,
+    /// The error that stopped the last job or scene load, shown in the window.
+    pub error: Mutex<Option<String>>,
+    /// The running step's progress and cancel flag.
+    pub live: Mutex<Option<(ProgressReader, Arc<AtomicBool>)>>,
+    /// Whether a scene is being loaded.
+    pub loading: Mutex<Option<String>>,
+    pub paused: AtomicBool,
+}
+
+impl Shared {
+    pub fn progress(&self) -> Option<ProgressInfo> {
+        lock(&self.live).as_ref().map(|(p, _)| p())
+    }
+
+    /// Asks the running step to return early (the job applies pending messages next).
+    pub fn interrupt(&self) {
+        if let Some((_, c)) = lock(&self.live).as_ref() {
+            c.store(true, Ordering::Relaxed);
+        }
+    }
+}
+
+/// Locks a mutex, taking the data even if a panicking thread poisoned it.
+pub fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Starts the render thread; returns the sender its controls go to.
+pub fn spawn(shared: Arc<Shared>, repaint: Arc<dyn Fn() + Send + Sync>) -> std::io::Result<Sender<Control>> {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::Builder::new().name("render".into()).spawn(move || Worker::new(shared, repaint, rx).run())?;
+    Ok(tx)
+}
+
+struct Worker {
+    shared: Arc<Shared>,
+    repaint: Arc<dyn Fn() + Send + Sync>,
+    rx: Receiver<Control>,
+    job: Option<Engine>,
+    scene: Option<(Arc<Scene>, SceneSource)>,
+    controls: Controls,
+    paused: bool,
+    stop_after: Option<u32>,
+    run: u64,
+    seq: u64,
+    records_seq: u64,
+    last_records: usize,
+    passes: u32,
+    finished: bool,
+    rebuild: Option<String>,
+    settings_seq: u64,
+    depth: Arc<Vec<f32>>,
+}
+
+impl Worker {
+    fn new(shared: Arc<Shared>, repaint: Arc<dyn Fn() + Send + Sync>, rx: Receiver<Control>) -> Self {
+        Self {
+            shared,
+            repaint,
+            rx,
+            job: None,
+            scene: None,
+            controls: Controls::default(),
+            paused: false,
+            stop_after: None,
+            run: 0,
+            seq: 0,
+            records_seq: 0,
+            last_records: usize::MAX,
+            passes: 0,
+            finished: false,
+            rebuild: None,
+            settings_seq: 0,
+            depth: Arc::new(Vec::new()),
+        }
+    }
+
+    fn idle(&self) -> bool {
+        self.job.is_none() || self.paused || self.finished || self.stop_after.is_some_and(|n| self.passes >= n)
+    }
+
+    fn run(mut self) {
+        loop {
+            // Apply every pending message; block when there is nothing to do.
+            loop {
+                let msg = if self.idle() {
+                    match self.rx.recv() {
+                        Ok(m) => m,
+                        Err(_) => return,
+                    }
+                } else {
+                    match self.rx.try_recv() {
+                        Ok(m) => m,
+                        Err(TryRecvError::Empty) => break,
+                        Err(TryRecvError::Disconnected) => return,
+                    }
+                };
+                if !self.handle(msg) {
+                    return;
+                }
+            }
+            self.step();
+        }
+    }
+
+    /// Applies one message; false to quit.
+    fn handle(&mut self, msg: Control) -> bool {
+        match msg {
+            Control::Quit => return false,
+            Control::Pause(p) => {
+                self.paused = p;
+                self.shared.paused.store(p, Ordering::Relaxed);
+                self.publish();
+            }
+            Control::StopAfter(n) => self.stop_after = n,
+            Control::Restart => {
+                if let Some((scene, _)) = &self.scene {
+                    let scene = scene.clone();
+                    self.start(scene);
+                }
+            }
+            Control::Open(source, controls) => {
+                self.controls = controls;
+                self.open(source);
+            }
+            Control::Controls(c) => {
+                self.controls = c;
+                if let Some(job) = &mut self.job {
+                    let mut s = job.settings().clone();
+                    self.controls.apply(&mut s);
+                    let what = guarded(|| job.set_settings(s.clone()));
+                    match what {
+                        Ok(what) => {
+                            self.rebuild = Some(what.to_string());
+                            self.settings_seq += 1;
+                            if what != "nothing" {
+                                self.finished = false;
+                            }
+                            if what == "restart" {
+                                self.passes = 0;
+                            }
+                            self.publish();
+                        }
+                        Err(e) => self.fail(e),
+                    }
+                }
+            }
+        }
+        true
+    }
+
+    fn open(&mut self, source: SceneSource) {
+        *lock(&self.shared.loading) = Some(source.label());
+        *lock(&self.shared.frame) = None;
+        *lock(&self.shared.live) = None;
+        self.job = None;
+        (self.repaint)();
+        let loaded = match &source {
+            SceneSource::Builtin => guarded(Scene::builtin_cornell_box),
+            SceneSource::Path(p) => {
+                guarded(|| Scene::load(p)).and_then(|r| r.map_err(|e| format!("cannot open the scene: {e}")))
+            }
+        };
+        *lock(&self.shared.loading) = None;
+        match loaded {
+            Ok(scene) => {
+                let scene = Arc::new(scene);
+                self.scene = Some((scene.clone(), source));
+                *lock(&self.shared.error) = None;
+                self.start(scene);
+            }
+            Err(e) => self.fail(e),
+        }
+    }
+
+    fn start(&mut self, scene: Arc<Scene>) {
+        let mut settings = scene.settings.clone();
+        self.controls.apply(&mut settings);
+        self.run += 1;
+        self.passes = 0;
+        self.finished = false;
+        self.rebuild = None;
+        self.settings_seq += 1;
+        self.last_records = usize::MAX;
+        match guarded(|| Engine::new(scene, settings)) {
+            Ok(job) => {
+                *lock(&self.shared.live) = Some((job.progress_reader(), job.cancel_flag()));
+                self.depth = Arc::new(job.depth());
+                self.job = Some(job);
+                *lock(&self.shared.error) = None;
+                self.publish();
+            }
+            Err(e) => self.fail(e),
+        }
+    }
+
+    fn step(&mut self) {
+        let Some(job) = &mut self.job else { return };
+        let cancel = job.cancel_flag();
+        cancel.store(false, Ordering::Relaxed);
+        let photon = job.in_photon_stage();
+        let result = guarded(|| job.step());
+        match result {
+            Ok(more) => {
+                let cancelled = cancel.swap(false, Ordering::Relaxed);
+                if !cancelled && !photon {
+                    self.passes += 1;
+                }
+                if !more && !cancelled {
+                    self.finished = job.finished();
+                }
+                *lock(&self.shared.live) = Some((job.progress_reader(), job.cancel_flag()));
+                self.publish();
+            }
+            Err(e) => self.fail(e),
+        }
+    }
+
+    fn fail(&mut self, e: String) {
+        self.job = None;
+        *lock(&self.shared.live) = None;
+        *lock(&self.shared.error) = Some(e);
+        (self.repaint)();
+    }
+
+    fn publish(&mut self) {
+        let Some(job) = &self.job else { return };
+        let Some((_, source)) = &self.scene else { return };
+        let snapshot = guarded(|| {
+            let records = job.records();
+            let depth = job.depth();
+            (job.image(), records, depth, job.stats())
+        });
+        let (image, records, depth, (stats, seconds, rays, _)) = match snapshot {
+            Ok(s) => s,
+            Err(e) => return self.fail(e),
+        };
+        let previous = lock(&self.shared.frame).clone();
+        let records = if records.len() == self.last_records
+            && let Some(prev) = previous.as_ref().filter(|p| p.run == self.run)
+        {
+            prev.records.clone()
+        } else {
+            self.records_seq += 1;
+            self.last_records = records.len();
+            Arc::new(records)
+        };
+        if depth.len() != self.depth.len()
+            || depth.iter().zip(self.depth.iter()).any(|(a, b)| a.to_bits() != b.to_bits())
+        {
+            self.depth = Arc::new(depth);
+        }
+        self.seq += 1;
+        let frame = Frame {
+            run: self.run,
+            seq: self.seq,
+            records_seq: self.records_seq,
+            image: Arc::new(image),
+            records,
+            depth: self.depth.clone(),
+            camera: job.camera().clone(),
+            scene_name: source.label(),
+            source: source.clone(),
+            settings: job.settings().clone(),
+            controls: self.controls.clone(),
+            stats,
+            seconds,
+            rays,
+            passes_done: self.passes,
+            finished: self.finished,
+            rebuild: self.rebuild.clone(),
+            settings_seq: self.settings_seq,
+        };
+        *lock(&self.shared.frame) = Some(Arc::new(frame));
+        (self.repaint)();
+    }
+}
+
+/// Runs `f`, turning a panic into an error message.
+fn guarded<T>(f: impl FnOnce() -> T) -> Result<T, String> {
+    let start = Instant::now();
+    catch_unwind(AssertUnwindSafe(f)).map_err(|p| {
+        let msg = p
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| p.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown panic".into());
+        format!("the render job failed after {:.1}s: {msg}", start.elapsed().as_secs_f64())
+    })
+}

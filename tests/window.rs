@@ -1,0 +1,220 @@
+//! The viewer in a real window: the binary renders a few passes, captures its own
+//! window and exits; the screenshots are checked against the image it displayed.
+//!
+//! Needs a display (`DISPLAY`; `.ci/run` starts Xvfb with the software Vulkan
+//! driver). Without one the tests print a note and pass, unless
+//! `ICPREVIEW_REQUIRE_WINDOW` is set, in which case they fail.
+
+mod common;
+
+use icpreview::render::Image;
+use icpreview::scene::Scene;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// Whether a window can be opened; panics when one is required but there is none.
+fn have_display(test: &str) -> bool {
+    let display = std::env::var_os("DISPLAY").is_some_and(|d| !d.is_empty())
+        || std::env::var_os("WAYLAND_DISPLAY").is_some_and(|d| !d.is_empty());
+    if !display {
+        if std::env::var_os("ICPREVIEW_REQUIRE_WINDOW").is_some() {
+            panic!("{test}: ICPREVIEW_REQUIRE_WINDOW is set but there is no DISPLAY");
+        }
+        eprintln!("{test}: skipped, no DISPLAY (set ICPREVIEW_REQUIRE_WINDOW=1 to make this a failure)");
+    }
+    display
+}
+
+/// Runs `icpreview view …` in `dir`.
+fn view(dir: &Path, args: &[&str]) -> Output {
+    let out = Command::new(env!("CARGO_BIN_EXE_icpreview"))
+        .current_dir(dir)
+        .arg("view")
+        .args(args)
+        .output()
+        .expect("the icpreview binary runs");
+    eprintln!(
+        "icpreview view {}: {}\n--- stdout\n{}--- stderr\n{}",
+        args.join(" "),
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn rgb8(path: &Path) -> image::RgbImage {
+    image::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())).to_rgb8()
+}
+
+/// Where the image lies in the screenshot, in pixels, from the `.json` beside a
+/// `--dump-image` file.
+fn image_rect(dump: &Path) -> (u32, u32, u32, u32) {
+    let meta: serde_json::Value = serde_json::from_slice(&std::fs::read(dump.with_extension("json")).unwrap()).unwrap();
+    let r: Vec<f64> = meta["rect_px"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    (r[0].round() as u32, r[1].round() as u32, r[2].round() as u32, r[3].round() as u32)
+}
+
+/// Per-pixel largest channel difference between the screenshot's image area and
+/// `expected` (sRGB 8-bit, row 0 on top).
+fn crop_diff(shot: &image::RgbImage, rect: (u32, u32, u32, u32), expected: &[u8]) -> Vec<u8> {
+    let (x0, y0, w, h) = rect;
+    assert!(x0 + w <= shot.width() && y0 + h <= shot.height(), "image rect {rect:?} outside the screenshot");
+    let mut d = Vec::with_capacity((w * h) as usize);
+    for y in 0..h {
+        for x in 0..w {
+            let s = shot.get_pixel(x0 + x, y0 + y).0;
+            let i = ((y * w + x) * 3) as usize;
+            d.push((0..3).map(|c| s[c].abs_diff(expected[i + c])).max().unwrap());
+        }
+    }
+    d
+}
+
+/// Record centres and radii in pixels from a records CSV (columns found by name).
+fn record_pixels(csv: &Path, scene: &Scene) -> Vec<(f32, f32, f32)> {
+    let text = std::fs::read_to_string(csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no column {name}"));
+    let (px, py, pz, radius, pixel) = (col("px"), col("py"), col("pz"), col("radius"), col("pixel_size"));
+    lines
+        .filter_map(|l| {
+            let v: Vec<f32> = l.split(',').map(|s| s.parse().unwrap_or(f32::NAN)).collect();
+            let q = scene.camera.project(glam::Vec3A::new(v[px], v[py], v[pz]))?;
+            Some((q.x, q.y, v[radius] / v[pixel].max(1e-30)))
+        })
+        .collect()
+}
+
+const PASSES: &str = "5";
+
+#[test]
+fn window_shows_the_render_and_the_record_overlay() {
+    if !have_display("window_shows_the_render_and_the_record_overlay") {
+        return;
+    }
+    let dir = common::temp_dir("window");
+    let d = dir.to_str().unwrap();
+    let mut outputs = Vec::new();
+    for overlay in ["off", "on"] {
+        let (shot, dump, recs) =
+            (format!("{d}/{overlay}.png"), format!("{d}/{overlay}.exr"), format!("{d}/{overlay}.csv"));
+        let out = view(
+            &dir,
+            &[
+                "builtin",
+                "--screenshot",
+                &shot,
+                "--exit-after-passes",
+                PASSES,
+                "--overlay",
+                overlay,
+                "--dump-image",
+                &dump,
+                "--dump-records",
+                &recs,
+            ],
+        );
+        assert!(out.status.success(), "the viewer failed (overlay {overlay})");
+        outputs.push((PathBuf::from(shot), PathBuf::from(dump), PathBuf::from(recs)));
+    }
+    let scene = Scene::builtin_cornell_box();
+    let (w, h) = (scene.camera.width, scene.camera.height);
+
+    // 1. The window shows the displayed image, pixel for pixel at 1:1 (egui's
+    //    texture path decodes and re-encodes sRGB: one or two levels of rounding).
+    let (off_shot, off_dump, off_recs) = &outputs[0];
+    let displayed = Image::load(off_dump).unwrap();
+    assert_eq!((displayed.width, displayed.height), (w, h));
+    assert!(displayed.is_finite());
+    let rect = image_rect(off_dump);
+    assert_eq!((rect.2, rect.3), (w, h), "the automated view is 1:1");
+    let shot = rgb8(off_shot);
+    let diff = crop_diff(&shot, rect, &displayed.to_srgb8(0.0));
+    let bad = diff.iter().filter(|d| **d > 3).count();
+    let mean = diff.iter().map(|d| *d as f64).sum::<f64>() / diff.len() as f64;
+    assert!(bad * 1000 <= diff.len(), "{bad} of {} pixels differ by more than 3 levels", diff.len());
+    assert!(mean < 1.0, "mean difference {mean}");
+    // The image is the Cornell box the right way up: red wall on the left, green on
+    // the right, the light on top.
+    let column_mean = |x0: u32, x1: u32| {
+        let mut s = glam::Vec3A::ZERO;
+        for y in h / 4..3 * h / 4 {
+            for x in x0..x1 {
+                s += displayed.get(x, y);
+            }
+        }
+        s
+    };
+    let (left, right) = (column_mean(2, w / 10), column_mean(w - w / 10, w - 2));
+    assert!(left.x > 2.0 * left.y && right.y > 2.0 * right.x, "left {left}, right {right}");
+    let row_mean = |y: u32| (0..w).map(|x| displayed.get(x, y).element_sum()).sum::<f32>();
+    assert!(row_mean(1) > row_mean(h - 2), "the light is at the top");
+
+    // 2. The overlay draws where the records are and not elsewhere.
+    let (on_shot, on_dump, on_recs) = &outputs[1];
+    let on_image = Image::load(on_dump).unwrap();
+    let records = record_pixels(on_recs, &scene);
+    assert_eq!(records.len(), record_pixels(off_recs, &scene).len(), "both runs hold the same records");
+    let on = rgb8(on_shot);
+    let rect_on = image_rect(on_dump);
+    let diff = crop_diff(&on, rect_on, &on_image.to_srgb8(0.0));
+    if records.is_empty() {
+        // No records (no irradiance cache in this build): the overlay draws nothing.
+        let bad = diff.iter().filter(|d| **d > 3).count();
+        assert!(bad * 1000 <= diff.len(), "{bad} pixels changed with an empty overlay");
+        return;
+    }
+    let at = |x: f32, y: f32| -> Option<u8> {
+        let (x, y) = (x.floor() as i64, y.floor() as i64);
+        (x >= 0 && y >= 0 && x < w as i64 && y < h as i64).then(|| diff[(y as u32 * w + x as u32) as usize])
+    };
+    let inside: Vec<u8> = records.iter().filter_map(|&(x, y, _)| at(x, y)).collect();
+    let marked = inside.iter().filter(|d| **d > 12).count();
+    assert!(
+        marked * 10 >= inside.len() * 8,
+        "only {marked} of {} record centres show a dot in the screenshot",
+        inside.len()
+    );
+    // Pixels beyond every disc (its radius in pixels, plus a margin) are unchanged.
+    let mut near = vec![false; (w * h) as usize];
+    for &(cx, cy, r) in &records {
+        let r = r.min(w as f32) + 3.0;
+        let (y0, y1) = (((cy - r).floor().max(0.0)) as u32, ((cy + r).ceil().min(h as f32)) as u32);
+        let (x0, x1) = (((cx - r).floor().max(0.0)) as u32, ((cx + r).ceil().min(w as f32)) as u32);
+        for y in y0..y1 {
+            for x in x0..x1 {
+                if (x as f32 + 0.5 - cx).hypot(y as f32 + 0.5 - cy) <= r {
+                    near[(y * w + x) as usize] = true;
+                }
+            }
+        }
+    }
+    let far: Vec<u8> = diff.iter().zip(&near).filter(|(_, n)| !**n).map(|(d, _)| *d).collect();
+    if far.len() < 100 {
+        eprintln!("the discs cover nearly the whole image ({} pixels outside): no 'elsewhere' to check", far.len());
+    } else {
+        let changed = far.iter().filter(|d| **d > 3).count();
+        assert!(changed * 100 <= far.len(), "{changed} of {} pixels away from every record changed", far.len());
+    }
+}
+
+#[test]
+fn a_broken_scene_shows_an_error_in_the_window() {
+    if !have_display("a_broken_scene_shows_an_error_in_the_window") {
+        return;
+    }
+    let dir = common::temp_dir("window-broken");
+    common::write(&dir, "camera.json", common::CAMERA_JSON);
+    common::write(&dir, "broken.obj", "v 0 0 0\nv 1 0 nan\nv 0 1 0\nf 1 2 3\n");
+    let shot = dir.join("error.png");
+    let out = view(&dir, &[dir.to_str().unwrap(), "--screenshot", shot.to_str().unwrap(), "--exit-after-passes", "1"]);
+    assert_eq!(out.status.code(), Some(2), "a failed scene exits with 2 after showing the error");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("broken.obj"), "the error names the file: {stderr}");
+    // The error text is drawn in the window in the error colour (red).
+    let img = rgb8(&shot);
+    let red = img.pixels().filter(|p| p.0[0] > 150 && p.0[1] < 110 && p.0[2] < 110).count();
+    assert!(red > 50, "no error text visible in the window ({red} red pixels)");
+}
