@@ -97,26 +97,39 @@ fn window_shows_the_render_and_the_record_overlay() {
     let dir = common::temp_dir("window");
     let d = dir.to_str().unwrap();
     let mut outputs = Vec::new();
+    let snapshots = format!("{d}/snapshots");
+    let mut snapshot_dir = None;
     for overlay in ["off", "on"] {
         let (shot, dump, recs) =
             (format!("{d}/{overlay}.png"), format!("{d}/{overlay}.exr"), format!("{d}/{overlay}.csv"));
+        let snapshot: &[&str] = if overlay == "on" { &["--save-snapshot", "--snapshot-dir", &snapshots] } else { &[] };
         let out = view(
             &dir,
             &[
-                "builtin",
-                "--screenshot",
-                &shot,
-                "--exit-after-passes",
-                PASSES,
-                "--overlay",
-                overlay,
-                "--dump-image",
-                &dump,
-                "--dump-records",
-                &recs,
-            ],
+                snapshot,
+                &[
+                    "builtin",
+                    "--screenshot",
+                    &shot,
+                    "--exit-after-passes",
+                    PASSES,
+                    "--overlay",
+                    overlay,
+                    "--dump-image",
+                    &dump,
+                    "--dump-records",
+                    &recs,
+                ],
+            ]
+            .concat(),
         );
         assert!(out.status.success(), "the viewer failed (overlay {overlay})");
+        if overlay == "on" {
+            let stdout = String::from_utf8_lossy(&out.stdout);
+            let line =
+                stdout.lines().find_map(|l| l.strip_prefix("snapshot: ")).expect("the snapshot folder is printed");
+            snapshot_dir = Some(PathBuf::from(line));
+        }
         outputs.push((PathBuf::from(shot), PathBuf::from(dump), PathBuf::from(recs)));
     }
     let scene = Scene::builtin_cornell_box();
@@ -149,13 +162,31 @@ fn window_shows_the_render_and_the_record_overlay() {
     };
     let (left, right) = (column_mean(2, w / 10), column_mean(w - w / 10, w - 2));
     assert!(left.x > 2.0 * left.y && right.y > 2.0 * right.x, "left {left}, right {right}");
-    let row_mean = |y: u32| (0..w).map(|x| displayed.get(x, y).element_sum()).sum::<f32>();
-    assert!(row_mean(1) > row_mean(h - 2), "the light is at the top");
+    let brightest = (0..w * h).max_by(|a, b| {
+        displayed.pixels[*a as usize].element_sum().total_cmp(&displayed.pixels[*b as usize].element_sum())
+    });
+    let light_row = brightest.unwrap() / w;
+    assert!(light_row < h / 4, "the light (brightest pixel, row {light_row}) is at the top");
 
-    // 2. The overlay draws where the records are and not elsewhere.
+    // 2. The snapshot holds all its files, and they reload to what was displayed.
     let (on_shot, on_dump, on_recs) = &outputs[1];
     let on_image = Image::load(on_dump).unwrap();
     let records = record_pixels(on_recs, &scene);
+    let snap = snapshot_dir.unwrap();
+    assert!(snap.starts_with(&snapshots), "{} is under --snapshot-dir", snap.display());
+    assert_eq!(Image::load(&snap.join("image.exr")).unwrap(), on_image, "image.exr is the displayed image");
+    let hdr = Image::load(&snap.join("image.hdr")).unwrap();
+    assert!(
+        hdr.pixels.iter().zip(&on_image.pixels).all(|(a, b)| (*a - *b).abs().max_element() <= b.max_element() / 64.0)
+    );
+    assert_eq!(rgb8(&snap.join("image.png")).into_raw(), on_image.to_srgb8(0.0), "image.png is the image as seen");
+    assert_eq!(record_pixels(&snap.join("records.csv"), &scene).len(), records.len());
+    for json in ["parameters.json", "stats.json"] {
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(snap.join(json)).unwrap()).unwrap();
+        assert!(v.is_object(), "{json}");
+    }
+
+    // 3. The overlay draws where the records are and not elsewhere.
     assert_eq!(records.len(), record_pixels(off_recs, &scene).len(), "both runs hold the same records");
     let on = rgb8(on_shot);
     let rect_on = image_rect(on_dump);
@@ -171,12 +202,14 @@ fn window_shows_the_render_and_the_record_overlay() {
         (x >= 0 && y >= 0 && x < w as i64 && y < h as i64).then(|| diff[(y as u32 * w + x as u32) as usize])
     };
     let inside: Vec<u8> = records.iter().filter_map(|&(x, y, _)| at(x, y)).collect();
-    let marked = inside.iter().filter(|d| **d > 12).count();
+    let marked = inside.iter().filter(|d| **d > 40).count();
     assert!(
         marked * 10 >= inside.len() * 8,
         "only {marked} of {} record centres show a dot in the screenshot",
         inside.len()
     );
+    // (A dot is drawn at 0.8 opacity; a disc's fill at a tenth of that changes a pixel by
+    // at most ~25 levels, so a difference above 40 is a dot.)
     // Pixels beyond every disc (its radius in pixels, plus a margin) are unchanged.
     let mut near = vec![false; (w * h) as usize];
     for &(cx, cy, r) in &records {

@@ -61,6 +61,10 @@ pub struct ViewArgs {
     /// With `--screenshot`: also write the displayed records (CSV).
     #[arg(long, requires = "screenshot")]
     pub dump_records: Option<PathBuf>,
+    /// With `--screenshot`: also save a snapshot (as the button does) before exiting
+    /// and print its folder on stdout.
+    #[arg(long, requires = "screenshot")]
+    pub save_snapshot: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -151,6 +155,7 @@ struct Automation {
     screenshot: PathBuf,
     dump_image: Option<PathBuf>,
     dump_records: Option<PathBuf>,
+    save_snapshot: bool,
     /// Frames painted with the final frame's texture.
     shown: u32,
     requested: bool,
@@ -255,6 +260,7 @@ impl Viewer {
             screenshot,
             dump_image: args.dump_image,
             dump_records: args.dump_records,
+            save_snapshot: args.save_snapshot,
             shown: 0,
             requested: false,
             result: Arc::new(Mutex::new(None)),
@@ -349,14 +355,10 @@ impl Viewer {
         }
     }
 
-    fn snapshot(&mut self) {
-        let Some(frame) = self.frame.clone() else {
-            self.message = Some(("nothing to save yet".into(), true));
-            return;
-        };
-        let parent = self.snapshot_dir.clone();
-        let (exposure, srgb) = (self.prefs.exposure, self.prefs.srgb);
-        let parameters = serde_json::json!({
+    /// The parameters written into a snapshot of `frame`.
+    fn parameters(prefs: &Prefs, frame: &Frame) -> serde_json::Value {
+        let (exposure, srgb) = (prefs.exposure, prefs.srgb);
+        serde_json::json!({
             "scene": frame.source.label(),
             "settings": frame.settings,
             "controls": frame.controls,
@@ -370,7 +372,17 @@ impl Viewer {
             },
             "display": { "exposure": exposure, "srgb": srgb },
             "passes_done": frame.passes_done,
-        });
+        })
+    }
+
+    fn snapshot(&mut self) {
+        let Some(frame) = self.frame.clone() else {
+            self.message = Some(("nothing to save yet".into(), true));
+            return;
+        };
+        let parameters = Self::parameters(&self.prefs, &frame);
+        let parent = self.snapshot_dir.clone();
+        let (exposure, srgb) = (self.prefs.exposure, self.prefs.srgb);
         let tx = self.jobs_tx.clone();
         let spawned = std::thread::Builder::new().name("snapshot".into()).spawn(move || {
             let snap = snapshot::Snapshot {
@@ -549,6 +561,20 @@ impl Viewer {
                 && dumped.is_ok()
             {
                 dumped = engine::write_records_csv(p, &frame.records).map_err(|e| format!("{e:#}"));
+            }
+            if a.save_snapshot && dumped.is_ok() {
+                let snap = snapshot::Snapshot {
+                    image: &frame.image,
+                    records: &frame.records,
+                    exposure: self.prefs.exposure,
+                    srgb: self.prefs.srgb,
+                    parameters: Self::parameters(&self.prefs, frame),
+                    stats: frame.stats.clone(),
+                };
+                match snapshot::write(&self.snapshot_dir, &snap) {
+                    Ok(dir) => println!("snapshot: {}", dir.display()),
+                    Err(e) => dumped = Err(format!("{e:#}")),
+                }
             }
         }
         let out = a.screenshot.clone();
