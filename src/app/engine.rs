@@ -1,31 +1,21 @@
 //! The viewer's adapter over the engine's progressive job.
 //!
-//! Owns: the one place where the window meets the engine's job API — stepping,
-//! live progress, the image, depth and record snapshots, statistics, and applying
-//! the viewer's controls to [`RenderSettings`]. Everything else in `app` talks to
-//! [`Engine`] and [`RecordView`] only, so a change in the engine's API is absorbed
-//! here. Must not touch: the window, egui, wgpu; it runs on the render thread.
+//! Owns: the one place where the window meets [`icpreview::render::progressive::Job`]
+//! — stepping, live progress, the image, depth and record snapshots, statistics, and
+//! applying the viewer's controls to [`RenderSettings`]. Everything else in `app`
+//! talks to [`Engine`] and [`Controls`] only, so a change in the engine's API is
+//! absorbed here. Must not touch: the window, egui, wgpu; it runs on the render thread.
 
-use icpreview::render::{self, Image};
-use icpreview::scene::{Camera, RenderSettings, Scene};
+pub use icpreview::irradiance::Record;
+use icpreview::irradiance::{Gradients, IcSettings, RadiusMode, Weighting};
+use icpreview::render::Image;
+use icpreview::render::progressive::{Job, Stage};
+use icpreview::scene::{Camera, IntegratorKind, RenderSettings, Scene};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+use std::str::FromStr;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::time::Instant;
-
-/// What the overlay and the inspector need of one irradiance record.
-#[derive(Clone, Copy, Debug)]
-pub struct RecordView {
-    pub p: glam::Vec3A,
-    pub n: glam::Vec3A,
-    pub e: glam::Vec3A,
-    pub r_i: f32,
-    pub radius: f32,
-    pub pixel_size: f32,
-    pub pass: u8,
-    pub gradient: f32,
-}
+use std::sync::atomic::AtomicBool;
 
 /// The job's progress as the window shows it.
 #[derive(Clone, Debug, Default)]
@@ -54,6 +44,8 @@ pub type ProgressReader = Arc<dyn Fn() -> ProgressInfo + Send + Sync>;
 pub struct Controls {
     pub ic_enabled: bool,
     pub k: f32,
+    /// Ward's accuracy a (used with the `ward` weighting).
+    pub accuracy: f32,
     pub samples_per_record: u32,
     pub weighting: String,
     pub radius: String,
@@ -67,219 +59,158 @@ pub struct Controls {
 
 impl Default for Controls {
     fn default() -> Self {
+        let ic = IcSettings::default();
+        let ph = icpreview::photon::PhotonSettings::default();
         Self {
             ic_enabled: true,
-            k: 1.0,
-            samples_per_record: 256,
-            weighting: "tl".into(),
-            radius: "harmonic".into(),
-            min_px: 1.5,
-            max_px: 20.0,
-            neighbor_clamp: true,
-            gradients: "occlusion".into(),
-            photons: 200_000,
-            caustic_photons: 200_000,
+            k: ic.k,
+            accuracy: ic.accuracy,
+            samples_per_record: ic.samples_per_record,
+            weighting: ic.weighting.name().into(),
+            radius: ic.radius.name().into(),
+            min_px: ic.min_px,
+            max_px: ic.max_px,
+            neighbor_clamp: ic.neighbor_clamp,
+            gradients: ic.gradients.name().into(),
+            photons: ph.photons,
+            caustic_photons: ph.caustic_photons,
         }
     }
 }
 
 /// The range the K slider covers (logarithmic).
-pub const K_RANGE: (f32, f32) = (0.05, 8.0);
+pub const K_RANGE: (f32, f32) = icpreview::irradiance::K_RANGE;
+/// The range of Ward's a.
+pub const ACCURACY_RANGE: (f32, f32) = icpreview::irradiance::ACCURACY_RANGE;
 
 /// Choices offered for the enum-valued controls: (weighting, radius, gradients).
 pub fn choices() -> (Vec<&'static str>, Vec<&'static str>, Vec<&'static str>) {
-    (vec!["tl", "ward"], vec!["harmonic", "min"], vec!["none", "classic", "occlusion"])
+    (
+        Weighting::ALL.iter().map(|w| w.name()).collect(),
+        RadiusMode::ALL.iter().map(|r| r.name()).collect(),
+        Gradients::ALL.iter().map(|g| g.name()).collect(),
+    )
 }
 
+/// Final passes the window accumulates before a job counts as done.
+pub const VIEW_SPP: u32 = 1024;
+
 impl Controls {
-    /// Writes the controls into render settings; values out of range are clamped
-    /// to what the engine accepts.
+    /// Writes the controls into render settings: the photon integrator (the cache
+    /// lives in it), the cache parameters, the photon counts. Values the engine would
+    /// reject are clamped into range; unknown names keep the current choice.
     pub fn apply(&self, s: &mut RenderSettings) {
-        s.photons.photons = self.photons.max(1);
-        s.photons.caustic_photons = self.caustic_photons;
+        s.integrator = IntegratorKind::Photon;
+        s.spp = s.spp.max(VIEW_SPP);
+        let ic = &mut s.ic;
+        let finite = |v: f32, d: f32| if v.is_finite() { v } else { d };
+        ic.enabled = self.ic_enabled;
+        ic.k = finite(self.k, 1.0).clamp(K_RANGE.0, K_RANGE.1);
+        ic.accuracy = finite(self.accuracy, 0.3).clamp(ACCURACY_RANGE.0, ACCURACY_RANGE.1);
+        ic.samples_per_record = self.samples_per_record.clamp(4, icpreview::irradiance::MAX_SAMPLES_PER_RECORD);
+        ic.weighting = Weighting::from_str(&self.weighting).unwrap_or(ic.weighting);
+        ic.radius = RadiusMode::from_str(&self.radius).unwrap_or(ic.radius);
+        ic.gradients = Gradients::from_str(&self.gradients).unwrap_or(ic.gradients);
+        ic.min_px = finite(self.min_px, 3.0).clamp(0.01, 1e4);
+        ic.max_px = finite(self.max_px, 20.0).clamp(ic.min_px, 1e5);
+        ic.neighbor_clamp = self.neighbor_clamp;
+        s.photons.photons = self.photons.clamp(1, icpreview::photon::MAX_PHOTONS);
+        s.photons.caustic_photons = self.caustic_photons.min(icpreview::photon::MAX_PHOTONS);
     }
 }
 
 /// A progressive render of one scene, as the window drives it.
 pub struct Engine {
-    scene: Arc<Scene>,
-    settings: RenderSettings,
-    sum: Vec<glam::Vec3A>,
-    passes: u32,
-    rays: u64,
-    seconds: f64,
-    depth: Vec<f32>,
-    cancel: Arc<AtomicBool>,
-    live_done: Arc<AtomicU64>,
-    live_total: Arc<AtomicU64>,
+    job: Job,
 }
-
-/// Samples per pixel of one accumulation pass.
-const PASS_SPP: u32 = 1;
-/// Passes after which the job counts as finished.
-const MAX_PASSES: u32 = 1 << 16;
 
 impl Engine {
     pub fn new(scene: Arc<Scene>, settings: RenderSettings) -> Self {
-        let cam = &scene.camera;
-        let depth = primary_depth(&scene);
-        let n = cam.width as usize * cam.height as usize;
-        Self {
-            settings,
-            sum: vec![glam::Vec3A::ZERO; n],
-            passes: 0,
-            rays: 0,
-            seconds: 0.0,
-            depth,
-            cancel: Arc::new(AtomicBool::new(false)),
-            live_done: Arc::new(AtomicU64::new(0)),
-            live_total: Arc::new(AtomicU64::new(0)),
-            scene,
-        }
+        let mut job = Job::new(scene, settings);
+        job.set_preview(true);
+        Self { job }
     }
 
     /// One work unit; false when finished or cancelled.
     pub fn step(&mut self) -> bool {
-        if self.cancel.load(Ordering::Relaxed) || self.finished() {
-            return false;
-        }
-        let start = Instant::now();
-        let opts = render::RenderOptions {
-            spp: PASS_SPP,
-            seed: self.settings.seed.wrapping_add(self.passes as u64 * 0x9e37_79b9),
-        };
-        let (done, total) = (self.live_done.clone(), self.live_total.clone());
-        let pt = render::PathTracer { max_depth: self.settings.max_depth, ..render::PathTracer::default() };
-        let (img, stats) = render::render(&self.scene, &pt, opts, &move |d, t| {
-            done.store(d as u64, Ordering::Relaxed);
-            total.store(t as u64, Ordering::Relaxed);
-        });
-        for (a, p) in self.sum.iter_mut().zip(&img.pixels) {
-            *a += *p;
-        }
-        self.passes += 1;
-        self.rays += stats.rays;
-        self.seconds += start.elapsed().as_secs_f64();
-        !self.finished()
+        self.job.step()
     }
 
     pub fn cancel_flag(&self) -> Arc<AtomicBool> {
-        self.cancel.clone()
+        self.job.cancel_flag()
     }
 
     pub fn progress_reader(&self) -> ProgressReader {
-        let (done, total) = (self.live_done.clone(), self.live_total.clone());
-        let passes = self.passes;
-        Arc::new(move || ProgressInfo {
-            stage: "final".into(),
-            level_or_pass: passes,
-            done: done.load(Ordering::Relaxed),
-            total: total.load(Ordering::Relaxed),
+        let p = self.job.progress();
+        Arc::new(move || {
+            let s = p.snapshot();
+            ProgressInfo { stage: s.stage, level_or_pass: s.level_or_pass, done: s.done, total: s.total }
         })
     }
 
-    /// Whether the step about to run is part of the photon pass (not counted as a
-    /// pass by `--exit-after-passes`).
+    /// Whether the step about to run is the photon pass (not counted as a pass by
+    /// `--exit-after-passes`).
     pub fn in_photon_stage(&self) -> bool {
-        false
+        self.job.stage() == Stage::Photons
     }
 
     pub fn image(&self) -> Image {
-        let cam = &self.scene.camera;
-        let inv = 1.0 / self.passes.max(1) as f32;
-        let mut img = Image::new(cam.width, cam.height);
-        for (o, s) in img.pixels.iter_mut().zip(&self.sum) {
-            let v = *s * inv;
-            *o = if v.is_finite() { v } else { glam::Vec3A::ZERO };
+        let mut img = self.job.image();
+        for p in &mut img.pixels {
+            if !p.is_finite() {
+                *p = glam::Vec3A::ZERO;
+            }
         }
         img
     }
 
-    pub fn records(&self) -> Vec<RecordView> {
-        Vec::new()
+    pub fn records(&self) -> Vec<Record> {
+        self.job.records()
     }
 
-    pub fn depth(&self) -> Vec<f32> {
-        self.depth.clone()
+    /// Distance to the primary hit per pixel (∞ on a miss); empty before the first step.
+    pub fn depth(&self) -> &[f32] {
+        self.job.depth()
     }
 
     pub fn camera(&self) -> &Camera {
-        &self.scene.camera
+        &self.job.scene().camera
     }
 
-    /// The job's statistics as JSON (written into snapshots) and the few numbers
-    /// the window shows: (seconds, rays, records).
-    pub fn stats(&self) -> (serde_json::Value, f64, u64, usize) {
-        let v = serde_json::json!({
-            "seconds": self.seconds,
-            "rays": self.rays,
-            "passes_done": self.passes,
-            "records": 0,
-            "width": self.scene.camera.width,
-            "height": self.scene.camera.height,
-        });
-        (v, self.seconds, self.rays, 0)
+    /// The job's statistics as JSON (written into snapshots) and the numbers the
+    /// window shows: (seconds, rays).
+    pub fn stats(&self) -> (serde_json::Value, f64, u64) {
+        let s = self.job.render_stats();
+        let v = serde_json::to_value(&s).unwrap_or(serde_json::Value::Null);
+        (v, s.seconds, s.rays)
     }
 
     pub fn settings(&self) -> &RenderSettings {
-        &self.settings
+        self.job.settings()
     }
 
-    /// Applies new settings between steps; returns the name of what was rebuilt.
-    pub fn set_settings(&mut self, s: RenderSettings) -> &'static str {
-        if s == self.settings {
-            return "nothing";
+    /// Final passes accumulated.
+    pub fn final_passes(&self) -> u32 {
+        self.job.passes_done()
+    }
+
+    /// Applies new settings between steps; returns what was rebuilt
+    /// (`None` when nothing needed redoing).
+    pub fn set_settings(&mut self, s: RenderSettings) -> Option<&'static str> {
+        use icpreview::render::progressive::Rebuild;
+        match self.job.set_settings(s) {
+            Rebuild::Nothing => None,
+            r => Some(r.name()),
         }
-        self.settings = s;
-        self.sum.iter_mut().for_each(|p| *p = glam::Vec3A::ZERO);
-        self.passes = 0;
-        "restart"
     }
 
     pub fn finished(&self) -> bool {
-        self.passes >= MAX_PASSES
+        self.job.finished()
     }
 }
 
-/// Distance from the eye to the primary hit through each pixel centre
-/// (`f32::INFINITY` where the ray escapes).
-fn primary_depth(scene: &Scene) -> Vec<f32> {
-    use rayon::prelude::*;
-    let cam = &scene.camera;
-    let (w, h) = (cam.width, cam.height);
-    (0..w * h)
-        .into_par_iter()
-        .map(|i| {
-            let raster = glam::Vec2::new((i % w) as f32 + 0.5, (i / w) as f32 + 0.5);
-            let ray = obvhs::ray::Ray::new(cam.eye, cam.direction(raster), 0.0, f32::INFINITY);
-            scene.geometry.intersect(&ray).map_or(f32::INFINITY, |h| h.t)
-        })
-        .collect()
-}
-
-/// Writes the records as CSV (atomically).
-pub fn write_records_csv(path: &Path, records: &[RecordView]) -> anyhow::Result<()> {
-    let mut s = String::from("px,py,pz,nx,ny,nz,er,eg,eb,r_i,radius,pixel_size,pass,gradient\n");
-    for r in records {
-        use std::fmt::Write;
-        let _ = writeln!(
-            s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            r.p.x,
-            r.p.y,
-            r.p.z,
-            r.n.x,
-            r.n.y,
-            r.n.z,
-            r.e.x,
-            r.e.y,
-            r.e.z,
-            r.r_i,
-            r.radius,
-            r.pixel_size,
-            r.pass,
-            r.gradient
-        );
-    }
-    render::film::write_atomic(path, s.as_bytes())
+/// Writes the records as CSV (atomically), readable with
+/// [`icpreview::irradiance::read_records_csv`].
+pub fn write_records_csv(path: &Path, records: &[Record]) -> anyhow::Result<()> {
+    icpreview::irradiance::write_records_csv(path, records)
 }

@@ -712,7 +712,7 @@ impl Viewer {
         ui.add(egui::ProgressBar::new(p.fraction()).text(format!("{state} — {:.0}%", 100.0 * p.fraction())));
         egui::Grid::new("stats").num_columns(2).show(ui, |ui| {
             ui.label("passes");
-            ui.label(format!("{}", f.passes_done));
+            ui.label(format!("{} ({} final)", f.passes_done, f.final_passes));
             ui.end_row();
             ui.label("records");
             ui.label(format!("{}", f.records.len()));
@@ -812,7 +812,7 @@ impl Viewer {
                 r.radius,
                 r.radius / r.pixel_size.max(1e-30),
                 r.pass,
-                r.gradient
+                r.gradient_magnitude()
             ));
         }
     }

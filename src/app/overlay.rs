@@ -6,7 +6,7 @@
 //! record picking. Must not touch: the job or the render thread; it draws what the
 //! window hands it.
 
-use super::engine::RecordView;
+use super::engine::Record;
 use eframe::egui;
 use eframe::egui_wgpu::{self, wgpu};
 use icpreview::scene::Camera;
@@ -84,18 +84,18 @@ pub fn ramp(t: f32) -> [f32; 3] {
 }
 
 /// The scalar a colour mode shows for a record (finite, or 0).
-pub fn mode_value(mode: ColorMode, r: &RecordView) -> f32 {
+pub fn mode_value(mode: ColorMode, r: &Record) -> f32 {
     let v = match mode {
         ColorMode::Radius => r.radius / r.pixel_size.max(1e-30),
         ColorMode::Pass => r.pass as f32,
-        ColorMode::Gradient => r.gradient,
+        ColorMode::Gradient => r.gradient_magnitude(),
     };
     if v.is_finite() { v } else { 0.0 }
 }
 
 /// The range of a log-scaled mode over the records (5th to 95th percentile), for
 /// the colour ramp and its legend.
-pub fn value_range(mode: ColorMode, records: &[RecordView]) -> (f32, f32) {
+pub fn value_range(mode: ColorMode, records: &[Record]) -> (f32, f32) {
     if mode == ColorMode::Pass || records.is_empty() {
         return (0.0, 5.0);
     }
@@ -110,7 +110,7 @@ pub fn value_range(mode: ColorMode, records: &[RecordView]) -> (f32, f32) {
 }
 
 /// Builds the instances for a colour mode.
-pub fn instances(mode: ColorMode, records: &[RecordView]) -> (Vec<Instance>, (f32, f32)) {
+pub fn instances(mode: ColorMode, records: &[Record]) -> (Vec<Instance>, (f32, f32)) {
     let range = value_range(mode, records);
     let (llo, lhi) = (range.0.max(1e-30).ln(), range.1.max(1e-30).ln());
     let inst = records
@@ -380,7 +380,7 @@ fn depth_at(camera: &Camera, depth: &[f32], raster: glam::Vec2) -> Option<f32> {
 
 /// Whether a record's centre is visible (not behind the primary-hit surface), with
 /// the same tolerance as the shader.
-fn visible(camera: &Camera, depth: &[f32], r: &RecordView) -> Option<glam::Vec2> {
+fn visible(camera: &Camera, depth: &[f32], r: &Record) -> Option<glam::Vec2> {
     let q = camera.project(r.p)?;
     let d = depth_at(camera, depth, q)?;
     let dist = (r.p - camera.eye).length();
@@ -389,7 +389,7 @@ fn visible(camera: &Camera, depth: &[f32], r: &RecordView) -> Option<glam::Vec2>
 
 /// The visible record whose centre projects nearest to `raster`, within `max_px`
 /// raster pixels.
-pub fn pick(records: &[RecordView], camera: &Camera, depth: &[f32], raster: glam::Vec2, max_px: f32) -> Option<usize> {
+pub fn pick(records: &[Record], camera: &Camera, depth: &[f32], raster: glam::Vec2, max_px: f32) -> Option<usize> {
     let mut best: Option<(usize, f32)> = None;
     for (i, r) in records.iter().enumerate() {
         let Some(q) = camera.project(r.p) else { continue };
@@ -413,7 +413,7 @@ pub fn hit_point(camera: &Camera, depth: &[f32], x: u32, y: u32) -> Option<glam:
 
 /// The records whose validity disc contains the primary hit of pixel (x, y)
 /// (|p − hit| < radius), nearest first.
-pub fn covering(records: &[RecordView], camera: &Camera, depth: &[f32], x: u32, y: u32) -> Vec<(usize, f32)> {
+pub fn covering(records: &[Record], camera: &Camera, depth: &[f32], x: u32, y: u32) -> Vec<(usize, f32)> {
     let Some(hit) = hit_point(camera, depth, x, y) else { return Vec::new() };
     let mut v: Vec<(usize, f32)> = records
         .iter()
@@ -432,8 +432,18 @@ mod tests {
     use super::*;
     use glam::Vec3A;
 
-    fn record(p: Vec3A, radius: f32, pass: u8) -> RecordView {
-        RecordView { p, n: Vec3A::Z, e: Vec3A::ONE, r_i: radius, radius, pixel_size: 0.01, pass, gradient: 0.5 }
+    fn record(p: Vec3A, radius: f32, pass: u8) -> Record {
+        Record {
+            p,
+            n: Vec3A::Z,
+            e: Vec3A::ONE,
+            grad_r: [Vec3A::ZERO; 3],
+            grad_t: [Vec3A::X; 3],
+            r_i: radius,
+            radius,
+            pixel_size: 0.01,
+            pass,
+        }
     }
 
     fn camera() -> Camera {
@@ -465,7 +475,7 @@ mod tests {
     fn colours_stay_finite_and_passes_get_their_colour() {
         let mut recs = vec![record(Vec3A::ZERO, 0.1, 2), record(Vec3A::X, 0.2, 5)];
         recs[0].pixel_size = 0.0;
-        recs[1].gradient = f32::NAN;
+        recs[1].grad_t[0] = Vec3A::NAN;
         for mode in ColorMode::ALL {
             let (inst, range) = instances(mode, &recs);
             assert!(range.0.is_finite() && range.1.is_finite());

@@ -96,10 +96,14 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
     if l > 1.0 {
         discard;
     }
+    // The raster position under this fragment: nothing is drawn outside the image.
+    let v = in.pos.xy - u.viewport.zw;
+    let raster = (v - u.img_rect.xy) / u.img_rect.zw;
+    if raster.x < 0.0 || raster.y < 0.0 || raster.x >= u.image.x || raster.y >= u.image.y {
+        discard;
+    }
     if u.params.w > 0.5 {
-        // The raster pixel under this fragment and its primary-hit distance.
-        let v = in.pos.xy - u.viewport.zw;
-        let raster = (v - u.img_rect.xy) / u.img_rect.zw;
+        // The primary-hit distance of that pixel.
         let dims = vec2<i32>(u.image.zw);
         let ij = clamp(vec2<i32>(floor(raster)), vec2<i32>(0, 0), dims - vec2<i32>(1, 1));
         let depth = textureLoad(depth_tex, ij, 0).r;

@@ -6,7 +6,7 @@
 //! `stats.json`. Every file is written atomically. Must not touch: the window or
 //! the render thread; it works on a copy of a published frame.
 
-use super::engine::{self, RecordView};
+use super::engine::{self, Record};
 use anyhow::{Context, Result};
 use icpreview::render::Image;
 use icpreview::render::film::write_atomic;
@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 /// Everything a snapshot holds.
 pub struct Snapshot<'a> {
     pub image: &'a Image,
-    pub records: &'a [RecordView],
+    pub records: &'a [Record],
     /// Display transform of the PNG.
     pub exposure: f32,
     pub srgb: bool,

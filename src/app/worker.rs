@@ -7,7 +7,7 @@
 //! context it was given. The window never waits on this thread: it reads the latest
 //! [`Frame`] from a mutex held only for an `Arc` swap.
 
-use super::engine::{Controls, Engine, ProgressInfo, ProgressReader, RecordView};
+use super::engine::{Controls, Engine, ProgressInfo, ProgressReader, Record};
 use icpreview::render::Image;
 use icpreview::scene::{Camera, RenderSettings, Scene};
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -53,7 +53,7 @@ pub struct Frame {
     /// Increments when the record snapshot changes.
     pub records_seq: u64,
     pub image: Arc<Image>,
-    pub records: Arc<Vec<RecordView>>,
+    pub records: Arc<Vec<Record>>,
     pub depth: Arc<Vec<f32>>,
     pub camera: Camera,
     pub scene_name: String,
@@ -63,7 +63,10 @@ pub struct Frame {
     pub stats: serde_json::Value,
     pub seconds: f64,
     pub rays: u64,
+    /// Job steps after the photon pass since the job (re)started.
     pub passes_done: u32,
+    /// Final passes accumulated (the image's samples per pixel).
+    pub final_passes: u32,
     pub finished: bool,
     /// What the last settings change rebuilt.
     pub rebuild: Option<String>,
@@ -205,15 +208,13 @@ impl Worker {
                 if let Some(job) = &mut self.job {
                     let mut s = job.settings().clone();
                     self.controls.apply(&mut s);
-                    let what = guarded(|| job.set_settings(s.clone()));
-                    match what {
+                    match guarded(|| job.set_settings(s)) {
                         Ok(what) => {
-                            self.rebuild = Some(what.to_string());
-                            self.settings_seq += 1;
-                            if what != "nothing" {
+                            self.rebuild = Some(what.unwrap_or("nothing").to_string());
+                            if what.is_some() {
+                                // The job went back to its first stage.
+                                self.settings_seq += 1;
                                 self.finished = false;
-                            }
-                            if what == "restart" {
                                 self.passes = 0;
                             }
                             self.publish();
@@ -262,7 +263,7 @@ impl Worker {
         match guarded(|| Engine::new(scene, settings)) {
             Ok(job) => {
                 *lock(&self.shared.live) = Some((job.progress_reader(), job.cancel_flag()));
-                self.depth = Arc::new(job.depth());
+                self.depth = Arc::new(job.depth().to_vec());
                 self.job = Some(job);
                 *lock(&self.shared.error) = None;
                 self.publish();
@@ -306,9 +307,16 @@ impl Worker {
         let snapshot = guarded(|| {
             let records = job.records();
             let depth = job.depth();
-            (job.image(), records, depth, job.stats())
+            let depth = if depth.len() == self.depth.len()
+                && depth.iter().zip(self.depth.iter()).all(|(a, b)| a.to_bits() == b.to_bits())
+            {
+                None
+            } else {
+                Some(depth.to_vec())
+            };
+            (job.image(), records, depth, job.stats(), job.final_passes())
         });
-        let (image, records, depth, (stats, seconds, rays, _)) = match snapshot {
+        let (image, records, depth, (stats, seconds, rays), final_passes) = match snapshot {
             Ok(s) => s,
             Err(e) => return self.fail(e),
         };
@@ -322,10 +330,8 @@ impl Worker {
             self.last_records = records.len();
             Arc::new(records)
         };
-        if depth.len() != self.depth.len()
-            || depth.iter().zip(self.depth.iter()).any(|(a, b)| a.to_bits() != b.to_bits())
-        {
-            self.depth = Arc::new(depth);
+        if let Some(d) = depth {
+            self.depth = Arc::new(d);
         }
         self.seq += 1;
         let frame = Frame {
@@ -344,6 +350,7 @@ impl Worker {
             seconds,
             rays,
             passes_done: self.passes,
+            final_passes,
             finished: self.finished,
             rebuild: self.rebuild.clone(),
             settings_seq: self.settings_seq,
