@@ -85,7 +85,6 @@ struct Prefs {
     color_mode: ColorMode,
     controls: Controls,
     show_help: bool,
-    show_plot: bool,
 }
 
 impl Default for Prefs {
@@ -99,7 +98,6 @@ impl Default for Prefs {
             color_mode: ColorMode::Radius,
             controls: Controls::default(),
             show_help: false,
-            show_plot: true,
         }
     }
 }
@@ -108,6 +106,8 @@ impl Default for Prefs {
 pub const EXIT_JOB_FAILED: i32 = 2;
 /// Exit code when the automated check did not finish in time.
 pub const EXIT_TIMEOUT: i32 = 3;
+/// Frames the automated mode paints with the final state before capturing it.
+const IDLE_FRAMES: u32 = 20;
 /// Seconds the automated mode waits for its passes before giving up.
 const AUTOMATION_TIMEOUT_S: f64 = 600.0;
 
@@ -214,6 +214,8 @@ struct Viewer {
     dialog_rx: Receiver<DialogResult>,
     paused: bool,
     last_sent: Controls,
+    /// Recent intervals between frames (seconds).
+    frame_times: std::collections::VecDeque<f32>,
 }
 
 impl Viewer {
@@ -295,6 +297,7 @@ impl Viewer {
             dialog_tx,
             dialog_rx,
             paused: false,
+            frame_times: std::collections::VecDeque::new(),
         })
     }
 
@@ -471,6 +474,11 @@ impl Viewer {
         }
     }
 
+    /// Mean interval between recent frames, seconds.
+    fn mean_frame_time(&self) -> f32 {
+        self.frame_times.iter().sum::<f32>() / self.frame_times.len().max(1) as f32
+    }
+
     fn one_to_one(&mut self, ctx: &egui::Context) {
         self.fit = false;
         self.zoom = 1.0 / ctx.pixels_per_point();
@@ -492,6 +500,9 @@ impl Viewer {
 
     fn automate(&mut self, ctx: &egui::Context) {
         let error = lock(&self.shared.error).clone();
+        let idle: Vec<f32> = self.frame_times.iter().rev().take(IDLE_FRAMES as usize - 2).copied().collect();
+        let frame_ms = 1e3 * idle.iter().sum::<f32>() / idle.len().max(1) as f32;
+        let records = self.frame.as_ref().map_or(0, |f| f.records.len());
         let Some(a) = &mut self.automation else { return };
         ctx.request_repaint();
         if let Some(r) = lock(&a.result).take() {
@@ -506,6 +517,10 @@ impl Viewer {
                 }
                 (Ok(()), None) => 0,
             };
+            eprintln!(
+                "frame time {frame_ms:.1} ms (mean of {} frames with the job idle), {records} records",
+                idle.len()
+            );
             self.exit.store(code, Ordering::Relaxed);
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
             return;
@@ -524,8 +539,9 @@ impl Viewer {
             return;
         }
         a.shown += 1;
-        // The frame's texture has been painted at least once before capturing.
-        if a.shown < 3 {
+        // The frame's texture has been painted before capturing; the frames painted
+        // meanwhile (job idle) give the frame time reported at exit.
+        if a.shown < IDLE_FRAMES {
             return;
         }
         a.requested = true;
@@ -665,30 +681,37 @@ impl Viewer {
             egui::CollapsingHeader::new("Under the cursor").default_open(true).show(ui, |ui| {
                 self.inspector_ui(ui, frame.as_deref());
             });
-            egui::CollapsingHeader::new("Speed against error").default_open(self.prefs.show_plot).show(ui, |ui| {
-                if ui.button("Load reference…").clicked() {
-                    self.dialog(ui.ctx(), true, false);
-                }
-                match &self.reference {
-                    None => {
-                        ui.label("no reference loaded (--reference or the button above)");
-                    }
-                    Some(r) => {
-                        ui.label(format!("reference {}", r.path.display()));
-                        if let Some(e) = self.curves.latest() {
-                            ui.label(format!("relMSE now {e:.4e}"));
-                        }
-                        if let Some(n) = &self.curves.note {
-                            ui.colored_label(ui.visuals().warn_fg_color, n);
-                        }
-                        self.curves.show(ui);
-                        if ui.button("Clear curves").clicked() {
-                            self.curves = plot::Curves::default();
-                        }
-                    }
-                }
-            });
         });
+    }
+
+    /// The speed-vs-error panel under the image.
+    fn error_panel(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            ui.strong("Speed against error");
+            if ui.button("Load reference…").clicked() {
+                self.dialog(ui.ctx(), true, false);
+            }
+            match &self.reference {
+                None => {
+                    ui.label("no reference loaded (--reference, the button, or drop an .exr)");
+                }
+                Some(r) => {
+                    ui.label(format!("reference {}", r.path.display()));
+                    if let Some(e) = self.curves.latest() {
+                        ui.label(format!("relMSE now {e:.4e}"));
+                    }
+                    if ui.button("Clear curves").clicked() {
+                        self.curves = plot::Curves::default();
+                    }
+                }
+            }
+        });
+        if let Some(n) = &self.curves.note {
+            ui.colored_label(ui.visuals().warn_fg_color, n);
+        }
+        if self.reference.is_some() {
+            self.curves.show(ui);
+        }
     }
 
     fn progress_ui(&self, ui: &mut egui::Ui, frame: Option<&Frame>) {
@@ -722,6 +745,9 @@ impl Viewer {
             ui.end_row();
             ui.label("elapsed");
             ui.label(format!("{:.1} s", f.seconds));
+            ui.end_row();
+            ui.label("UI frame");
+            ui.label(format!("{:.1} ms", 1e3 * self.mean_frame_time()));
             ui.end_row();
             ui.label("memory");
             ui.label(rss_bytes().map_or("?".into(), |b| format!("{:.0} MiB", b as f64 / (1 << 20) as f64)));
@@ -961,6 +987,13 @@ impl Viewer {
 impl eframe::App for Viewer {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
+        let dt = ctx.input(|i| i.unstable_dt);
+        if dt.is_finite() && dt > 0.0 {
+            if self.frame_times.len() == 120 {
+                self.frame_times.pop_front();
+            }
+            self.frame_times.push_back(dt);
+        }
         self.sync_frame(&ctx);
         while let Ok(r) = self.jobs_rx.try_recv() {
             self.message = Some(match r {
@@ -986,6 +1019,7 @@ impl eframe::App for Viewer {
         }
         self.shortcuts(&ctx);
         egui::Panel::right("side").resizable(true).default_size(340.0).show(ui, |ui| self.side_panel(ui));
+        egui::Panel::bottom("error").resizable(false).show(ui, |ui| self.error_panel(ui));
         egui::CentralPanel::default().show(ui, |ui| self.image_view(ui));
         self.help(&ctx);
         if self.shared.progress().is_some() && !self.paused {

@@ -83,11 +83,14 @@ impl Curves {
     }
 }
 
-/// An axis label for a log10 value: 10^x written plainly.
+/// An axis label for a log10 value: 10^x with two significant digits.
 fn format_pow10(x: f64) -> String {
     let v = 10f64.powf(x);
-    if (x - x.round()).abs() > 1e-6 {
-        return String::new();
+    if !v.is_finite() {
+        String::new()
+    } else if (1e-3..1e4).contains(&v) {
+        format!("{}", format!("{v:.2e}").parse::<f64>().unwrap_or(v))
+    } else {
+        format!("{v:.1e}")
     }
-    if (1e-2..1e4).contains(&v) { format!("{v}") } else { format!("1e{}", x.round() as i64) }
 }

@@ -108,7 +108,17 @@ pub fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
 /// Starts the render thread; returns the sender its controls go to.
 pub fn spawn(shared: Arc<Shared>, repaint: Arc<dyn Fn() + Send + Sync>) -> std::io::Result<Sender<Control>> {
     let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::Builder::new().name("render".into()).spawn(move || Worker::new(shared, repaint, rx).run())?;
+    // The job's parallel loops run on their own pool, one core short of all, so the
+    // window keeps a core to draw with (on one core they share it).
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).saturating_sub(1).max(1);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("render-{i}"))
+        .build()
+        .map_err(std::io::Error::other)?;
+    std::thread::Builder::new()
+        .name("render".into())
+        .spawn(move || pool.install(|| Worker::new(shared, repaint, rx).run()))?;
     Ok(tx)
 }
 
