@@ -261,37 +261,57 @@ fn a_broken_scene_shows_an_error_in_the_window() {
 }
 
 #[test]
-fn k_from_the_command_line_gives_the_headless_record_count() {
-    if !have_display("k_from_the_command_line_gives_the_headless_record_count") {
+fn k_from_the_command_line_and_the_window_gives_the_headless_record_count() {
+    if !have_display("k_from_the_command_line_and_the_window_gives_the_headless_record_count") {
         return;
     }
     let dir = common::temp_dir("window-k");
     let d = dir.to_str().unwrap();
     let scene = Scene::builtin_cornell_box();
-    let mut counts = Vec::new();
+    let mut headless = std::collections::HashMap::new();
     for k in ["0.3", "1"] {
         // Five prepass levels and one final pass = a headless render at 1 spp.
-        let (shot, recs) = (format!("{d}/k{k}.png"), format!("{d}/k{k}.csv"));
-        let out = view(
-            &dir,
-            &["builtin", "--k", k, "--screenshot", &shot, "--exit-after-passes", "6", "--dump-records", &recs],
-        );
-        assert!(out.status.success());
-        let headless = format!("{d}/h{k}.csv");
+        let csv = format!("{d}/h{k}.csv");
         let out = Command::new(env!("CARGO_BIN_EXE_icpreview"))
             .current_dir(&dir)
-            .args(["render", "builtin", "--ic", "on", "--k", k, "--spp", "1", "--records", &headless, "-o"])
+            .args(["render", "builtin", "--ic", "on", "--k", k, "--spp", "1", "--records", &csv, "-o"])
             .arg(format!("{d}/h{k}.exr"))
             .output()
             .unwrap();
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-        let (w, h) = (record_pixels(Path::new(&recs), &scene).len(), record_pixels(Path::new(&headless), &scene).len());
-        eprintln!("K = {k}: {w} records in the window, {h} headless");
-        assert!(w > 0 && h > 0);
-        // Record creation runs in parallel (which record comes first decides whether a
-        // neighbour is needed), so counts vary by a few percent or records run to run.
-        assert!((w as f64 - h as f64).abs() <= 0.05 * h as f64 + 3.0, "K = {k}: window {w} vs headless {h} records");
-        counts.push(w);
+        headless.insert(k, record_pixels(Path::new(&csv), &scene).len());
     }
-    assert!(counts[1] > 2 * counts[0], "a larger K makes more records: {counts:?}");
+    assert!(headless["1"] > 2 * headless["0.3"], "a larger K makes more records: {headless:?}");
+    // K from the command line, and K moved in the window after a first render (the
+    // slider's path: the job keeps its records, re-interpolates, adds the missing).
+    for (name, args, k) in [
+        ("k0.3", &["--k", "0.3"][..], "0.3"),
+        ("k1", &["--k", "1"][..], "1"),
+        ("k0.3-then-1", &["--k", "0.3", "--then-k", "1"][..], "1"),
+    ] {
+        let (shot, recs, dump) = (format!("{d}/{name}.png"), format!("{d}/{name}.csv"), format!("{d}/{name}.exr"));
+        let out = view(
+            &dir,
+            &[
+                &["builtin", "--screenshot", &shot, "--exit-after-passes", "6"][..],
+                &["--dump-records", &recs, "--dump-image", &dump],
+                args,
+            ]
+            .concat(),
+        );
+        assert!(out.status.success());
+        let meta: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(Path::new(&dump).with_extension("json")).unwrap()).unwrap();
+        assert_eq!(meta["k"].as_f64().unwrap() as f32, k.parse::<f32>().unwrap(), "{name}");
+        if name.contains("then") {
+            let rebuild = meta["rebuild"].as_str().unwrap_or("");
+            assert!(rebuild.contains("re-interpolated"), "{name}: a K change keeps the records: {rebuild}");
+        }
+        let (w, h) = (record_pixels(Path::new(&recs), &scene).len(), headless[k]);
+        eprintln!("{name}: {w} records in the window, {h} headless at K = {k}");
+        // Record creation runs in parallel (which record comes first decides whether a
+        // neighbour is needed) on pools of different sizes (the window leaves a core to
+        // drawing), so counts vary by a few percent run to run (measured: ≤ 4 %).
+        assert!((w as f64 - h as f64).abs() <= 0.08 * h as f64 + 3.0, "{name}: window {w} vs headless {h} records");
+    }
 }

@@ -61,6 +61,11 @@ pub struct ViewArgs {
     /// With `--screenshot`: also write the displayed records (CSV).
     #[arg(long, requires = "screenshot")]
     pub dump_records: Option<PathBuf>,
+    /// With `--screenshot`: once the passes are done, move K to this value as the
+    /// window's slider does (the job keeps its records and re-interpolates), then
+    /// render `--exit-after-passes` passes again before capturing.
+    #[arg(long, requires = "screenshot")]
+    pub then_k: Option<f32>,
     /// With `--screenshot`: also save a snapshot (as the button does) before exiting
     /// and print its folder on stdout.
     #[arg(long, requires = "screenshot")]
@@ -118,6 +123,11 @@ pub fn run(args: ViewArgs) -> Result<i32> {
     {
         anyhow::bail!("--k: must be a positive number");
     }
+    if let Some(k) = args.then_k
+        && !(k.is_finite() && k > 0.0)
+    {
+        anyhow::bail!("--then-k: must be a positive number");
+    }
     if args.screenshot.is_some() && args.exit_after_passes.is_none() {
         anyhow::bail!("--screenshot needs --exit-after-passes");
     }
@@ -156,6 +166,9 @@ struct Automation {
     dump_image: Option<PathBuf>,
     dump_records: Option<PathBuf>,
     save_snapshot: bool,
+    then_k: Option<f32>,
+    /// After a change of K: the frames to wait for come after this settings change.
+    settings_seq_after: Option<u64>,
     /// Frames painted with the final frame's texture.
     shown: u32,
     requested: bool,
@@ -216,6 +229,8 @@ struct Viewer {
     last_sent: Controls,
     /// Recent intervals between frames (seconds).
     frame_times: std::collections::VecDeque<f32>,
+    /// CPU time of the last `ui` calls (seconds), without the GPU's drawing.
+    ui_times: std::collections::VecDeque<f32>,
 }
 
 impl Viewer {
@@ -263,6 +278,8 @@ impl Viewer {
             dump_image: args.dump_image,
             dump_records: args.dump_records,
             save_snapshot: args.save_snapshot,
+            then_k: args.then_k,
+            settings_seq_after: None,
             shown: 0,
             requested: false,
             result: Arc::new(Mutex::new(None)),
@@ -298,6 +315,7 @@ impl Viewer {
             dialog_rx,
             paused: false,
             frame_times: std::collections::VecDeque::new(),
+            ui_times: std::collections::VecDeque::new(),
         })
     }
 
@@ -502,6 +520,7 @@ impl Viewer {
         let error = lock(&self.shared.error).clone();
         let idle: Vec<f32> = self.frame_times.iter().rev().take(IDLE_FRAMES as usize - 2).copied().collect();
         let frame_ms = 1e3 * idle.iter().sum::<f32>() / idle.len().max(1) as f32;
+        let ui_ms = 1e3 * self.ui_times.iter().rev().take(idle.len()).sum::<f32>() / idle.len().max(1) as f32;
         let records = self.frame.as_ref().map_or(0, |f| f.records.len());
         let Some(a) = &mut self.automation else { return };
         ctx.request_repaint();
@@ -518,7 +537,7 @@ impl Viewer {
                 (Ok(()), None) => 0,
             };
             eprintln!(
-                "frame time {frame_ms:.1} ms (mean of {} frames with the job idle), {records} records",
+                "frame time {frame_ms:.1} ms, building the UI {ui_ms:.2} ms of it (mean of {} frames, job idle), {records} records",
                 idle.len()
             );
             self.exit.store(code, Ordering::Relaxed);
@@ -534,8 +553,20 @@ impl Viewer {
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
             return;
         }
-        let ready = error.is_some() || self.frame.as_ref().is_some_and(|f| f.passes_done >= a.passes || f.finished);
+        let ready = error.is_some()
+            || self.frame.as_ref().is_some_and(|f| {
+                (f.passes_done >= a.passes || f.finished) && a.settings_seq_after.is_none_or(|s| f.settings_seq > s)
+            });
         if !ready {
+            return;
+        }
+        if let Some(k) = a.then_k.take()
+            && error.is_none()
+        {
+            a.settings_seq_after = self.frame.as_ref().map(|f| f.settings_seq);
+            a.shown = 0;
+            self.prefs.controls.k = k;
+            self.send_controls();
             return;
         }
         a.shown += 1;
@@ -561,6 +592,8 @@ impl Viewer {
                     "passes_done": frame.passes_done,
                     "records": frame.records.len(),
                     "seq": frame.seq,
+                    "k": frame.settings.ic.k,
+                    "rebuild": frame.rebuild,
                 });
                 dumped = frame
                     .image
@@ -977,8 +1010,8 @@ impl Viewer {
             });
             ui.separator();
             ui.label("Drop a scene file or folder on the window to open it.");
-            ui.label("Dots are irradiance records, ellipses their validity discs in the tangent plane;");
-            ui.label("hover over a dot to read its values.");
+            ui.label("Dots are irradiance records, ellipses their validity discs in the tangent plane.");
+            ui.label("Hover over a dot to read its values.");
         });
         self.prefs.show_help = open;
     }
@@ -986,6 +1019,7 @@ impl Viewer {
 
 impl eframe::App for Viewer {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        let started = Instant::now();
         let ctx = ui.ctx().clone();
         let dt = ctx.input(|i| i.unstable_dt);
         if dt.is_finite() && dt > 0.0 {
@@ -1027,6 +1061,10 @@ impl eframe::App for Viewer {
             ctx.request_repaint_after(std::time::Duration::from_millis(100));
         }
         self.automate(&ctx);
+        if self.ui_times.len() == 120 {
+            self.ui_times.pop_front();
+        }
+        self.ui_times.push_back(started.elapsed().as_secs_f32());
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
