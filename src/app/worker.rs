@@ -382,3 +382,71 @@ fn guarded<T>(f: impl FnOnce() -> T) -> Result<T, String> {
         format!("the render job failed after {:.1}s: {msg}", start.elapsed().as_secs_f64())
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    #[test]
+    fn a_panic_becomes_an_error_message() {
+        let r: Result<(), String> = guarded(|| panic!("boom at step 3"));
+        let e = r.unwrap_err();
+        assert!(e.contains("boom at step 3"), "{e}");
+        assert_eq!(guarded(|| 7), Ok(7));
+    }
+
+    /// Waits until `f` holds (polling), at most `secs`.
+    fn wait_for(secs: u64, mut f: impl FnMut() -> bool) -> bool {
+        let start = Instant::now();
+        while start.elapsed() < Duration::from_secs(secs) {
+            if f() {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        false
+    }
+
+    #[test]
+    fn the_render_thread_publishes_frames_and_survives_a_broken_scene() {
+        let shared = Arc::new(Shared::default());
+        let repaints = Arc::new(std::sync::atomic::AtomicU64::new(0));
+        let r = repaints.clone();
+        let tx = spawn(shared.clone(), Arc::new(move || _ = r.fetch_add(1, Ordering::Relaxed))).unwrap();
+        let dir = std::env::temp_dir().join(format!("icpreview-worker-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("bad.obj"), "v 0 0 0\nv 1 0 inf\nv 0 1 0\nf 1 2 3\n").unwrap();
+        let camera =
+            r#"{"eye": [0, 0, 3], "target": [0, 0, 0], "up": [0, 1, 0], "vfov_deg": 40, "width": 8, "height": 8}"#;
+        std::fs::write(dir.join("camera.json"), camera).unwrap();
+        tx.send(Control::Open(SceneSource::Path(dir.join("bad.obj")), Controls::default())).unwrap();
+        assert!(wait_for(30, || lock(&shared.error).is_some()), "the load error is published");
+        let e = lock(&shared.error).clone().unwrap();
+        assert!(e.contains("bad.obj:2"), "the error names the file and line: {e}");
+        assert!(lock(&shared.frame).is_none());
+        // The thread lives on: a good scene renders, and stops after the passes asked.
+        let controls = Controls { photons: 2000, caustic_photons: 0, samples_per_record: 16, ..Controls::default() };
+        tx.send(Control::StopAfter(Some(2))).unwrap();
+        tx.send(Control::Open(SceneSource::Builtin, controls.clone())).unwrap();
+        let done = || lock(&shared.frame).as_ref().is_some_and(|f| f.passes_done >= 2);
+        assert!(wait_for(120, done), "two passes published");
+        assert!(lock(&shared.error).is_none(), "a successful load clears the error");
+        let f = lock(&shared.frame).clone().unwrap();
+        assert!(f.image.is_finite());
+        assert!(!f.records.is_empty(), "the prepass made records");
+        assert_eq!(f.depth.len(), (f.camera.width * f.camera.height) as usize);
+        assert!(repaints.load(Ordering::Relaxed) > 0);
+        // Stopped: no further frames.
+        std::thread::sleep(Duration::from_millis(300));
+        assert_eq!(lock(&shared.frame).as_ref().unwrap().seq, f.seq);
+        // A K change re-interpolates and says so.
+        tx.send(Control::Controls(Controls { k: 2.0, ..controls })).unwrap();
+        let changed = || lock(&shared.frame).as_ref().is_some_and(|g| g.settings_seq > f.settings_seq);
+        assert!(wait_for(60, changed));
+        let g = lock(&shared.frame).clone().unwrap();
+        assert!(g.rebuild.as_deref().unwrap_or("").contains("re-interpolated"), "{:?}", g.rebuild);
+        tx.send(Control::Quit).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
