@@ -187,6 +187,11 @@ fn window_shows_the_render_and_the_record_overlay() {
     );
     assert_eq!(rgb8(&snap.join("image.png")).into_raw(), on_image.to_srgb8(0.0), "image.png is the image as seen");
     assert_eq!(record_pixels(&snap.join("records.csv"), &scene).len(), records.len());
+    // view.png: the image area of the window as seen, overlay included.
+    let view_png = rgb8(&snap.join("view.png"));
+    let r = image_rect(on_dump);
+    let on_crop = image::imageops::crop_imm(&rgb8(on_shot), r.0, r.1, r.2, r.3).to_image();
+    assert_eq!(view_png, on_crop, "view.png is the window's image area");
     for json in ["parameters.json", "stats.json"] {
         let v: serde_json::Value = serde_json::from_slice(&std::fs::read(snap.join(json)).unwrap()).unwrap();
         assert!(v.is_object(), "{json}");

@@ -396,15 +396,22 @@ impl Viewer {
         })
     }
 
-    fn snapshot(&mut self) {
+    fn snapshot(&mut self, ctx: &egui::Context) {
         let Some(frame) = self.frame.clone() else {
             self.message = Some(("nothing to save yet".into(), true));
             return;
         };
+        let dir = match snapshot::create(&self.snapshot_dir) {
+            Ok(d) => d,
+            Err(e) => {
+                self.message = Some((format!("snapshot failed: {e:#}"), true));
+                return;
+            }
+        };
         let parameters = Self::parameters(&self.prefs, &frame);
-        let parent = self.snapshot_dir.clone();
         let (exposure, srgb) = (self.prefs.exposure, self.prefs.srgb);
         let tx = self.jobs_tx.clone();
+        let files_dir = dir.clone();
         let spawned = std::thread::Builder::new().name("snapshot".into()).spawn(move || {
             let snap = snapshot::Snapshot {
                 image: &frame.image,
@@ -414,13 +421,25 @@ impl Viewer {
                 parameters,
                 stats: frame.stats.clone(),
             };
-            let r = snapshot::write(&parent, &snap).map(|d| d.display().to_string()).map_err(|e| format!("{e:#}"));
+            let r = snapshot::write_into(&files_dir, &snap)
+                .map(|_| files_dir.display().to_string())
+                .map_err(|e| format!("{e:#}"));
             let _ = tx.send(r);
         });
         if let Err(e) = spawned {
             self.message = Some((format!("cannot start the snapshot: {e}"), true));
-        } else {
-            self.message = Some(("saving snapshot…".into(), false));
+            return;
+        }
+        self.message = Some(("saving snapshot…".into(), false));
+        // The view as seen (overlay included) from the window's capture.
+        if let Some(rect) = self.image_rect {
+            let px = image_rect_px(rect, ctx.pixels_per_point());
+            let tx = self.jobs_tx.clone();
+            ctx.request_screenshot(move |img| {
+                if let Err(e) = snapshot::write_capture(&dir.join("view.png"), &img, px) {
+                    let _ = tx.send(Err(format!("{e:#}")));
+                }
+            });
         }
     }
 
@@ -466,7 +485,7 @@ impl Viewer {
         let save =
             ctx.input_mut(|i| i.consume_shortcut(&egui::KeyboardShortcut::new(egui::Modifiers::COMMAND, egui::Key::S)));
         if save {
-            self.snapshot();
+            self.snapshot(ctx);
         }
         if ctx.egui_wants_keyboard_input() {
             return;
@@ -577,6 +596,7 @@ impl Viewer {
         }
         a.requested = true;
         let mut dumped: Result<(), String> = Ok(());
+        let mut snapshot_dir = None;
         if let Some(frame) = &self.frame
             && error.is_none()
         {
@@ -621,7 +641,10 @@ impl Viewer {
                     stats: frame.stats.clone(),
                 };
                 match snapshot::write(&self.snapshot_dir, &snap) {
-                    Ok(dir) => println!("snapshot: {}", dir.display()),
+                    Ok(dir) => {
+                        println!("snapshot: {}", dir.display());
+                        snapshot_dir = Some(dir);
+                    }
                     Err(e) => dumped = Err(format!("{e:#}")),
                 }
             }
@@ -629,8 +652,17 @@ impl Viewer {
         let out = a.screenshot.clone();
         let result = a.result.clone();
         let ctx2 = ctx.clone();
+        let view_px = self.image_rect.map(|r| image_rect_px(r, ctx.pixels_per_point()));
         ctx.request_screenshot(move |img| {
-            let r = dumped.and_then(|_| save_color_image(&out, &img).map_err(|e| format!("{e:#}")));
+            let r =
+                dumped.and_then(|_| save_color_image(&out, &img).map_err(|e| format!("{e:#}"))).and_then(|_| {
+                    match (snapshot_dir, view_px) {
+                        (Some(dir), Some(px)) => {
+                            snapshot::write_capture(&dir.join("view.png"), &img, px).map_err(|e| format!("{e:#}"))
+                        }
+                        _ => Ok(()),
+                    }
+                });
             *lock(&result) = Some(r);
             ctx2.request_repaint();
         });
@@ -641,10 +673,12 @@ impl Viewer {
         egui::ScrollArea::vertical().show(ui, |ui| {
             ui.heading("icpreview");
             ui.horizontal(|ui| {
-                if ui.button("Open…").on_hover_text("Open a scene file (.toml, .obj)").clicked() {
+                let portal = "The file dialog needs the XDG desktop portal; without it, drop the file on the \
+                              window or pass it on the command line";
+                if ui.button("Open…").on_hover_text(format!("Open a scene file (.toml, .obj). {portal}")).clicked() {
                     self.dialog(ui.ctx(), false, false);
                 }
-                if ui.button("Open folder…").clicked() {
+                if ui.button("Open folder…").on_hover_text(portal).clicked() {
                     self.dialog(ui.ctx(), false, true);
                 }
                 if ui.button("Cornell box").clicked() {
@@ -653,7 +687,7 @@ impl Viewer {
             });
             ui.horizontal(|ui| {
                 if ui.button("Snapshot").on_hover_text("Ctrl+S").clicked() {
-                    self.snapshot();
+                    self.snapshot(ui.ctx());
                 }
                 if ui.button(if self.paused { "Resume" } else { "Pause" }).clicked() {
                     self.toggle_pause();
@@ -1077,6 +1111,12 @@ impl eframe::App for Viewer {
         let _ = self.tx.send(Control::Quit);
         self.shared.interrupt();
     }
+}
+
+/// A rectangle in points as whole pixels: [x, y, width, height].
+fn image_rect_px(rect: egui::Rect, ppp: f32) -> [u32; 4] {
+    let px = |v: f32| (v * ppp).round().max(0.0) as u32;
+    [px(rect.min.x), px(rect.min.y), px(rect.width()), px(rect.height())]
 }
 
 /// Writes a window capture as PNG (atomically).

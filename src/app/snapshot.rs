@@ -3,7 +3,8 @@
 //! Owns: the folder naming (timestamped, never reusing an existing folder) and the
 //! files of a snapshot — `image.png` (as displayed: exposure and transfer curve),
 //! `image.exr` and `image.hdr` (linear), `records.csv`, `parameters.json`,
-//! `stats.json`. Every file is written atomically. Must not touch: the window or
+//! `stats.json`, and `view.png` (the window's image area with the overlay, written
+//! by the window from its capture). Every file is written atomically. Must not touch: the window or
 //! the render thread; it works on a copy of a published frame.
 
 use super::engine::{self, Record};
@@ -72,10 +73,21 @@ pub fn display_rgb8(image: &Image, exposure: f32, srgb: bool) -> Vec<u8> {
         .collect()
 }
 
+/// A new snapshot folder under `parent`, named by the current time.
+pub fn create(parent: &Path) -> Result<PathBuf> {
+    let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    new_folder(parent, now)
+}
+
 /// Writes the snapshot into a new folder under `parent`; returns the folder.
 pub fn write(parent: &Path, snap: &Snapshot<'_>) -> Result<PathBuf> {
-    let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
-    let dir = new_folder(parent, now)?;
+    let dir = create(parent)?;
+    write_into(&dir, snap)?;
+    Ok(dir)
+}
+
+/// Writes the snapshot's files into `dir`.
+pub fn write_into(dir: &Path, snap: &Snapshot<'_>) -> Result<()> {
     let (w, h) = (snap.image.width, snap.image.height);
     let png =
         image::RgbImage::from_raw(w, h, display_rgb8(snap.image, snap.exposure, snap.srgb)).context("image size")?;
@@ -87,7 +99,27 @@ pub fn write(parent: &Path, snap: &Snapshot<'_>) -> Result<PathBuf> {
     engine::write_records_csv(&dir.join("records.csv"), snap.records)?;
     write_atomic(&dir.join("parameters.json"), &serde_json::to_vec_pretty(&snap.parameters)?)?;
     write_atomic(&dir.join("stats.json"), &serde_json::to_vec_pretty(&snap.stats)?)?;
-    Ok(dir)
+    Ok(())
+}
+
+/// Writes the part `rect_px` (x, y, width, height in pixels) of a window capture
+/// as `path` (PNG, atomically).
+pub fn write_capture(path: &Path, capture: &eframe::egui::ColorImage, rect_px: [u32; 4]) -> Result<()> {
+    let [cw, ch] = capture.size;
+    let [x0, y0, w, h] = rect_px;
+    let (x1, y1) = ((x0 + w).min(cw as u32), (y0 + h).min(ch as u32));
+    anyhow::ensure!(x1 > x0 && y1 > y0, "{}: the image is not on screen", path.display());
+    let mut rgb = Vec::with_capacity(((x1 - x0) * (y1 - y0) * 3) as usize);
+    for y in y0..y1 {
+        for x in x0..x1 {
+            let c = capture.pixels[y as usize * cw + x as usize];
+            rgb.extend([c.r(), c.g(), c.b()]);
+        }
+    }
+    let img = image::RgbImage::from_raw(x1 - x0, y1 - y0, rgb).context("capture size")?;
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut bytes, image::ImageFormat::Png).context("PNG encoding")?;
+    write_atomic(path, bytes.get_ref())
 }
 
 #[cfg(test)]

@@ -134,7 +134,6 @@ struct Worker {
     run: u64,
     seq: u64,
     records_seq: u64,
-    last_records: usize,
     passes: u32,
     finished: bool,
     rebuild: Option<String>,
@@ -156,7 +155,6 @@ impl Worker {
             run: 0,
             seq: 0,
             records_seq: 0,
-            last_records: usize::MAX,
             passes: 0,
             finished: false,
             rebuild: None,
@@ -269,7 +267,6 @@ impl Worker {
         self.finished = false;
         self.rebuild = None;
         self.settings_seq += 1;
-        self.last_records = usize::MAX;
         match guarded(|| Engine::new(scene, settings)) {
             Ok(job) => {
                 *lock(&self.shared.live) = Some((job.progress_reader(), job.cancel_flag()));
@@ -331,14 +328,13 @@ impl Worker {
             Err(e) => return self.fail(e),
         };
         let previous = lock(&self.shared.frame).clone();
-        let records = if records.len() == self.last_records
-            && let Some(prev) = previous.as_ref().filter(|p| p.run == self.run)
-        {
-            prev.records.clone()
-        } else {
-            self.records_seq += 1;
-            self.last_records = records.len();
-            Arc::new(records)
+        // The same records as last published: share them (the overlay keeps its buffer).
+        let records = match previous.as_ref().filter(|p| p.records.as_slice() == records.as_slice()) {
+            Some(prev) => prev.records.clone(),
+            None => {
+                self.records_seq += 1;
+                Arc::new(records)
+            }
         };
         if let Some(d) = depth {
             self.depth = Arc::new(d);
