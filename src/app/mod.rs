@@ -1086,6 +1086,10 @@ impl eframe::App for Viewer {
             if is_image { self.load_reference(&p) } else { self.open(SceneSource::Path(p)) }
         }
         self.shortcuts(&ctx);
+        if self.automation.is_some() {
+            // The automated check compares the image pixel for pixel.
+            self.one_to_one(&ctx);
+        }
         egui::Panel::right("side").resizable(true).default_size(340.0).show(ui, |ui| self.side_panel(ui));
         egui::Panel::bottom("error").resizable(false).show(ui, |ui| self.error_panel(ui));
         egui::CentralPanel::default().show(ui, |ui| self.image_view(ui));

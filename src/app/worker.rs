@@ -216,8 +216,14 @@ impl Worker {
                 if let Some(job) = &mut self.job {
                     let mut s = job.settings().clone();
                     self.controls.apply(&mut s);
+                    if let Err((field, msg)) = s.validate() {
+                        *lock(&self.shared.error) = Some(format!("setting `{field}`: {msg} (not applied)"));
+                        (self.repaint)();
+                        return true;
+                    }
                     match guarded(|| job.set_settings(s)) {
                         Ok(what) => {
+                            *lock(&self.shared.error) = None;
                             self.rebuild = Some(what.unwrap_or("nothing").to_string());
                             if what.is_some() {
                                 // The job went back to its first stage.
@@ -262,6 +268,9 @@ impl Worker {
     fn start(&mut self, scene: Arc<Scene>) {
         let mut settings = scene.settings.clone();
         self.controls.apply(&mut settings);
+        if let Err((field, msg)) = settings.validate() {
+            return self.fail(format!("setting `{field}`: {msg}"));
+        }
         self.run += 1;
         self.passes = 0;
         self.finished = false;
