@@ -279,7 +279,21 @@ fn k_from_the_command_line_and_the_window_gives_the_headless_record_count() {
         let csv = format!("{d}/h{k}.csv");
         let out = Command::new(env!("CARGO_BIN_EXE_icpreview"))
             .current_dir(&dir)
-            .args(["render", "builtin", "--ic", "on", "--k", k, "--spp", "1", "--records", &csv, "-o"])
+            .args([
+                "render",
+                "builtin",
+                "--ic",
+                "on",
+                "--k",
+                k,
+                "--spp",
+                "1",
+                "--threads",
+                "1",
+                "--records",
+                &csv,
+                "-o",
+            ])
             .arg(format!("{d}/h{k}.exr"))
             .output()
             .unwrap();
@@ -287,6 +301,8 @@ fn k_from_the_command_line_and_the_window_gives_the_headless_record_count() {
         headless.insert(k, record_pixels(Path::new(&csv), &scene).len());
     }
     assert!(headless["1"] > 2 * headless["0.3"], "a larger K makes more records: {headless:?}");
+    // (One render thread each: with several, which record is made first decides
+    // whether a neighbour is needed, and the count varies by a few percent.)
     // K from the command line, and K moved in the window after a first render (the
     // slider's path: the job keeps its records, re-interpolates, adds the missing).
     for (name, args, k) in [
@@ -298,7 +314,7 @@ fn k_from_the_command_line_and_the_window_gives_the_headless_record_count() {
         let out = view(
             &dir,
             &[
-                &["builtin", "--screenshot", &shot, "--exit-after-passes", "6"][..],
+                &["builtin", "--threads", "1", "--screenshot", &shot, "--exit-after-passes", "6"][..],
                 &["--dump-records", &recs, "--dump-image", &dump],
                 args,
             ]
@@ -314,9 +330,13 @@ fn k_from_the_command_line_and_the_window_gives_the_headless_record_count() {
         }
         let (w, h) = (record_pixels(Path::new(&recs), &scene).len(), headless[k]);
         eprintln!("{name}: {w} records in the window, {h} headless at K = {k}");
-        // Record creation runs in parallel (which record comes first decides whether a
-        // neighbour is needed) on pools of different sizes (the window leaves a core to
-        // drawing), so counts vary by a few percent run to run (measured: ≤ 4 %).
-        assert!((w as f64 - h as f64).abs() <= 0.08 * h as f64 + 3.0, "{name}: window {w} vs headless {h} records");
+        if name.contains("then") {
+            // Records made at K = 0.3 stay, so the set differs from a fresh render at
+            // K = 1 by the records the sparser set spared or forced (measured: 355 against 342).
+            assert!((w as f64 - h as f64).abs() <= 0.05 * h as f64 + 3.0, "{name}: window {w} vs headless {h}");
+        } else {
+            // On one thread both runs create records in the same order: the same count.
+            assert_eq!(w, h, "{name}: the window and the headless render make the same records");
+        }
     }
 }

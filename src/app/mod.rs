@@ -39,6 +39,9 @@ pub struct ViewArgs {
     /// Parent folder of snapshots.
     #[arg(long, default_value = "snapshots")]
     pub snapshot_dir: PathBuf,
+    /// Render threads (default: all cores but one, which is left to the window).
+    #[arg(long)]
+    pub threads: Option<usize>,
     /// Irradiance-cache accuracy K (overrides the stored preference).
     #[arg(long)]
     pub k: Option<f32>,
@@ -127,6 +130,9 @@ pub fn run(args: ViewArgs) -> Result<i32> {
         && !(k.is_finite() && k > 0.0)
     {
         anyhow::bail!("--then-k: must be a positive number");
+    }
+    if args.threads == Some(0) {
+        anyhow::bail!("--threads: must be at least 1");
     }
     if args.screenshot.is_some() && args.exit_after_passes.is_none() {
         anyhow::bail!("--screenshot needs --exit-after-passes");
@@ -261,7 +267,7 @@ impl Viewer {
         };
         let shared = Arc::new(Shared::default());
         let ctx = cc.egui_ctx.clone();
-        let tx = worker::spawn(shared.clone(), Arc::new(move || ctx.request_repaint()))
+        let tx = worker::spawn(shared.clone(), Arc::new(move || ctx.request_repaint()), args.threads)
             .context("cannot start the render thread")?;
         if let Some(n) = args.exit_after_passes {
             let _ = tx.send(Control::StopAfter(Some(n)));

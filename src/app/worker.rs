@@ -105,12 +105,17 @@ pub fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-/// Starts the render thread; returns the sender its controls go to.
-pub fn spawn(shared: Arc<Shared>, repaint: Arc<dyn Fn() + Send + Sync>) -> std::io::Result<Sender<Control>> {
+/// Starts the render thread; returns the sender its controls go to. The job's
+/// parallel loops run on their own pool of `threads` threads, by default one core
+/// short of all, so the window keeps a core to draw with (on one core they share it).
+pub fn spawn(
+    shared: Arc<Shared>,
+    repaint: Arc<dyn Fn() + Send + Sync>,
+    threads: Option<usize>,
+) -> std::io::Result<Sender<Control>> {
     let (tx, rx) = std::sync::mpsc::channel();
-    // The job's parallel loops run on their own pool, one core short of all, so the
-    // window keeps a core to draw with (on one core they share it).
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).saturating_sub(1).max(1);
+    let threads =
+        threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()).saturating_sub(1)).max(1);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .thread_name(|i| format!("render-{i}"))
@@ -418,7 +423,7 @@ mod tests {
         let shared = Arc::new(Shared::default());
         let repaints = Arc::new(std::sync::atomic::AtomicU64::new(0));
         let r = repaints.clone();
-        let tx = spawn(shared.clone(), Arc::new(move || _ = r.fetch_add(1, Ordering::Relaxed))).unwrap();
+        let tx = spawn(shared.clone(), Arc::new(move || _ = r.fetch_add(1, Ordering::Relaxed)), None).unwrap();
         let dir = std::env::temp_dir().join(format!("icpreview-worker-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         std::fs::write(dir.join("bad.obj"), "v 0 0 0\nv 1 0 inf\nv 0 1 0\nf 1 2 3\n").unwrap();
