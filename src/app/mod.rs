@@ -121,15 +121,13 @@ const AUTOMATION_TIMEOUT_S: f64 = 600.0;
 
 /// Opens the window; returns the process exit code.
 pub fn run(args: ViewArgs) -> Result<i32> {
-    if let Some(k) = args.k
-        && !(k.is_finite() && k > 0.0)
-    {
-        anyhow::bail!("--k: must be a positive number");
-    }
-    if let Some(k) = args.then_k
-        && !(k.is_finite() && k > 0.0)
-    {
-        anyhow::bail!("--then-k: must be a positive number");
+    let (lo, hi) = engine::K_RANGE;
+    for (flag, k) in [("--k", args.k), ("--then-k", args.then_k)] {
+        if let Some(k) = k
+            && !(k.is_finite() && (lo..=hi).contains(&k))
+        {
+            anyhow::bail!("{flag}: must be in [{lo}, {hi}], got {k}");
+        }
     }
     if args.threads == Some(0) {
         anyhow::bail!("--threads: must be at least 1");
