@@ -20,7 +20,12 @@ fn have_display(test: &str) -> bool {
         if std::env::var_os("ICPREVIEW_REQUIRE_WINDOW").is_some() {
             panic!("{test}: ICPREVIEW_REQUIRE_WINDOW is set but there is no DISPLAY");
         }
-        eprintln!("{test}: skipped, no DISPLAY (set ICPREVIEW_REQUIRE_WINDOW=1 to make this a failure)");
+        // Written past the test harness's capture, so the note shows in a passing run.
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "{test}: skipped, no DISPLAY (set ICPREVIEW_REQUIRE_WINDOW=1 to make this a failure)"
+        );
     }
     display
 }
@@ -186,7 +191,8 @@ fn window_shows_the_render_and_the_record_overlay() {
         hdr.pixels.iter().zip(&on_image.pixels).all(|(a, b)| (*a - *b).abs().max_element() <= b.max_element() / 64.0)
     );
     assert_eq!(rgb8(&snap.join("image.png")).into_raw(), on_image.to_srgb8(0.0), "image.png is the image as seen");
-    assert_eq!(record_pixels(&snap.join("records.csv"), &scene).len(), records.len());
+    let reloaded = icpreview::irradiance::read_records_csv(&snap.join("records.csv")).unwrap();
+    assert_eq!(reloaded, icpreview::irradiance::read_records_csv(on_recs).unwrap(), "records.csv reloads");
     // view.png: the image area of the window as seen, overlay included.
     let view_png = rgb8(&snap.join("view.png"));
     let r = image_rect(on_dump);
