@@ -20,6 +20,8 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
+const WARD_PAIR: f32 = 0.9;
+
 /// One run of the sweep.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Row {
@@ -44,10 +46,11 @@ pub struct Report {
     pub photon_seconds: f64,
 }
 
-/// Ward's a paired with each K (a record reaches a·R under Ward, R/K under TL; the
-/// pairs a = 0.3/K give comparable reaches around the defaults).
+/// Ward's a paired with each K: a = 0.9/K gives about the record counts of
+/// Tabellion–Lamorlette at that K (Ward's weight also falls with the normal term, so
+/// its reach a·R is used less fully than TL's R/K).
 fn ward_a(k: f32) -> f32 {
-    (0.3 / k).clamp(crate::irradiance::ACCURACY_RANGE.0, crate::irradiance::ACCURACY_RANGE.1)
+    (WARD_PAIR / k).clamp(crate::irradiance::ACCURACY_RANGE.0, crate::irradiance::ACCURACY_RANGE.1)
 }
 
 /// Runs the sweep on `scene` (at the reference's resolution) against `reference`.
@@ -80,8 +83,12 @@ pub fn run(scene: &Arc<Scene>, reference: &Image, quick: bool, log: &dyn Fn(&str
             integrator: s.integrator.name().to_string(),
             ic: if photon_based && s.ic.enabled { "on" } else { "off" }.to_string(),
             weighting: if photon_based && s.ic.enabled { s.ic.weighting.name() } else { "" }.to_string(),
-            k: if s.ic.weighting == Weighting::Tl { s.ic.k } else { s.ic.accuracy },
-            samples_per_record: s.ic.samples_per_record,
+            k: match (photon_based && s.ic.enabled, s.ic.weighting) {
+                (false, _) => 0.0,
+                (true, Weighting::Tl) => s.ic.k,
+                (true, Weighting::Ward) => s.ic.accuracy,
+            },
+            samples_per_record: if photon_based && s.ic.enabled { s.ic.samples_per_record } else { 0 },
             spp: s.spp,
             seconds,
             rays: st.rays,
@@ -124,7 +131,7 @@ pub fn run(scene: &Arc<Scene>, reference: &Image, quick: bool, log: &dyn Fn(&str
     }
     let mut gather = base.clone();
     gather.ic.enabled = false;
-    for spp in if quick { vec![1, 4] } else { vec![1, 2, 4, 8] } {
+    for spp in if quick { vec![1, 4] } else { vec![1, 4, 16, 32] } {
         go("gather", RenderSettings { spp, ..gather.clone() })?;
     }
     let path = RenderSettings { integrator: IntegratorKind::Path, ..base.clone() };
@@ -220,13 +227,13 @@ pub fn write(dir: &Path, report: &Report) -> Result<()> {
                 r.method == format!("cache-{w}")
                     && r.samples_per_record == crate::irradiance::IcSettings::default().samples_per_record
             })
-            .map(|r| (if *w == "tl" { r.k as f64 } else { 0.3 / r.k as f64 }, r.records.max(1) as f64))
+            .map(|r| (if *w == "tl" { r.k as f64 } else { (WARD_PAIR / r.k) as f64 }, r.records.max(1) as f64))
             .collect();
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
         series.push(Series { name: format!("cache-{w}"), color: COLORS[i + 1], points: pts, lines: true });
     }
     let plot = Plot {
-        title: "records against K (Ward: K = 0.3/a)".into(),
+        title: format!("records against K (Ward: K = {WARD_PAIR}/a)"),
         x_label: "K".into(),
         y_label: "records".into(),
         series,
