@@ -229,10 +229,12 @@ fn window_shows_the_render_and_the_record_overlay() {
     );
     // (A dot is drawn at 0.8 opacity; a disc's fill at a tenth of that changes a pixel by
     // at most ~25 levels, so a difference above 40 is a dot.)
-    // Pixels beyond every disc (its radius in pixels, plus a margin) are unchanged.
+    // Pixels beyond every disc (its support at this K, radius / K in pixels, plus a
+    // margin) are unchanged.
+    let reach = 1.0 / K.parse::<f32>().unwrap();
     let mut near = vec![false; (w * h) as usize];
     for &(cx, cy, r) in &records {
-        let r = r.min(w as f32) + 3.0;
+        let r = (r * reach).max(1.0).min(w as f32) + 3.0;
         let (y0, y1) = (((cy - r).floor().max(0.0)) as u32, ((cy + r).ceil().min(h as f32)) as u32);
         let (x0, x1) = (((cx - r).floor().max(0.0)) as u32, ((cx + r).ceil().min(w as f32)) as u32);
         for y in y0..y1 {

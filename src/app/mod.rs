@@ -182,7 +182,7 @@ struct Automation {
 
 /// A record set ready for the GPU.
 struct InstanceCache {
-    key: (u64, ColorMode),
+    key: (u64, ColorMode, u32),
     gpu_key: u64,
     instances: Arc<Vec<overlay::Instance>>,
     range: (f32, f32),
@@ -371,9 +371,10 @@ impl Viewer {
                 );
             }
         }
-        let ikey = (frame.records_seq, self.prefs.color_mode);
+        let reach = frame.settings.ic.reach();
+        let ikey = (frame.records_seq, self.prefs.color_mode, reach.to_bits());
         if self.instances.as_ref().is_none_or(|c| c.key != ikey) {
-            let (inst, range) = overlay::instances(self.prefs.color_mode, &frame.records);
+            let (inst, range) = overlay::instances(self.prefs.color_mode, &frame.records, reach);
             self.gpu_keys += 1;
             self.instances =
                 Some(InstanceCache { key: ikey, gpu_key: self.gpu_keys, instances: Arc::new(inst), range });
@@ -982,7 +983,8 @@ impl Viewer {
             let raster = (pos - img_rect.min) / self.zoom;
             let (x, y) = ((raster.x as u32).min(frame.image.width - 1), (raster.y as u32).min(frame.image.height - 1));
             let depth = frame.depth.get((y * frame.image.width + x) as usize).copied().unwrap_or(f32::INFINITY);
-            let covering = overlay::covering(&frame.records, &frame.camera, &frame.depth, x, y);
+            let covering =
+                overlay::covering(&frame.records, &frame.camera, &frame.depth, x, y, frame.settings.ic.reach());
             let picked = if self.prefs.overlay {
                 overlay::pick(
                     &frame.records,

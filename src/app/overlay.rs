@@ -9,6 +9,7 @@
 use super::engine::Record;
 use eframe::egui;
 use eframe::egui_wgpu::{self, wgpu};
+use icpreview::irradiance::weight::support;
 use icpreview::scene::Camera;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -109,8 +110,10 @@ pub fn value_range(mode: ColorMode, records: &[Record]) -> (f32, f32) {
     (lo, hi.max(lo * 1.0001))
 }
 
-/// Builds the instances for a colour mode.
-pub fn instances(mode: ColorMode, records: &[Record]) -> (Vec<Instance>, (f32, f32)) {
+/// Builds the instances for a colour mode. Each disc is drawn where the record is
+/// used at the current K (or a): its support, `reach` × radius (at least its pixel),
+/// so moving K grows or shrinks the discs as the cache sees them.
+pub fn instances(mode: ColorMode, records: &[Record], reach: f32) -> (Vec<Instance>, (f32, f32)) {
     let range = value_range(mode, records);
     let (llo, lhi) = (range.0.max(1e-30).ln(), range.1.max(1e-30).ln());
     let inst = records
@@ -122,7 +125,7 @@ pub fn instances(mode: ColorMode, records: &[Record]) -> (Vec<Instance>, (f32, f
                 _ => ramp(if v > 0.0 { (v.ln() - llo) / (lhi - llo).max(1e-6) } else { 0.0 }),
             };
             Instance {
-                p_radius: [r.p.x, r.p.y, r.p.z, r.radius],
+                p_radius: [r.p.x, r.p.y, r.p.z, support(reach, r)],
                 n: [r.n.x, r.n.y, r.n.z, 0.0],
                 color: [c[0], c[1], c[2], 1.0],
             }
@@ -411,16 +414,16 @@ pub fn hit_point(camera: &Camera, depth: &[f32], x: u32, y: u32) -> Option<glam:
     d.is_finite().then(|| camera.eye + camera.direction(raster) * d)
 }
 
-/// The records whose validity disc contains the primary hit of pixel (x, y)
-/// (|p − hit| < radius), nearest first.
-pub fn covering(records: &[Record], camera: &Camera, depth: &[f32], x: u32, y: u32) -> Vec<(usize, f32)> {
+/// The records whose disc at the current K contains the primary hit of pixel (x, y)
+/// (|p − hit| < support), nearest first.
+pub fn covering(records: &[Record], camera: &Camera, depth: &[f32], x: u32, y: u32, reach: f32) -> Vec<(usize, f32)> {
     let Some(hit) = hit_point(camera, depth, x, y) else { return Vec::new() };
     let mut v: Vec<(usize, f32)> = records
         .iter()
         .enumerate()
         .filter_map(|(i, r)| {
             let d = (r.p - hit).length();
-            (d < r.radius).then_some((i, d))
+            (d < support(reach, r)).then_some((i, d))
         })
         .collect();
     v.sort_by(|a, b| a.1.total_cmp(&b.1));
@@ -461,7 +464,7 @@ mod tests {
             })
             .collect();
         let recs = [record(Vec3A::ZERO, 0.1, 0), record(Vec3A::new(0.5, 0.0, 0.0), 0.1, 1)];
-        let c = covering(&recs, &cam, &depth, 32, 32);
+        let c = covering(&recs, &cam, &depth, 32, 32, 1.0);
         assert_eq!(c.len(), 1);
         assert_eq!(c[0].0, 0);
         let q = cam.project(recs[1].p).unwrap();
@@ -477,11 +480,11 @@ mod tests {
         recs[0].pixel_size = 0.0;
         recs[1].grad_t[0] = Vec3A::NAN;
         for mode in ColorMode::ALL {
-            let (inst, range) = instances(mode, &recs);
+            let (inst, range) = instances(mode, &recs, 1.0);
             assert!(range.0.is_finite() && range.1.is_finite());
             assert!(inst.iter().all(|i| i.color.iter().all(|c| c.is_finite() && (0.0..=1.0).contains(c))));
         }
-        let (inst, _) = instances(ColorMode::Pass, &recs);
+        let (inst, _) = instances(ColorMode::Pass, &recs, 1.0);
         assert_eq!(inst[0].color[..3], PASS_COLORS[2]);
         assert_eq!(inst[1].color[..3], PASS_COLORS[5]);
     }
