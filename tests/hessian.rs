@@ -9,28 +9,11 @@ mod common;
 use common::*;
 use glam::{DVec3, Vec3A};
 use icpreview::irradiance::hessian::{HessianKind, Sym2, eigen, hessian};
-use icpreview::photon::gather::{FinalGather, Gather};
-use icpreview::sampling::{Rng, basis};
+use icpreview::photon::gather::FinalGather;
+use icpreview::sampling::basis;
 use icpreview::scene::{Bsdf, Scene};
-use obvhs::ray::Ray;
 
 const LE: f32 = 4.0;
-
-fn oracle_gather(scene: &Scene, fg: &FinalGather, x: Vec3A, n: Vec3A, seed: u64) -> Gather {
-    let mut rng = Rng::new(seed, 0, 0);
-    let alloc = fg.uniform_allocation();
-    fg.gather_with(&alloc, x, Vec3A::ZERO, n, &mut rng, |o, d, _| {
-        match scene.geometry.intersect(&Ray::new(o, d, 0.0, f32::INFINITY)) {
-            None => (Vec3A::ZERO, f32::INFINITY, Vec3A::ZERO, 1),
-            Some(hit) => {
-                let hn = if hit.ng.dot(d) < 0.0 { hit.ng } else { -hit.ng };
-                let mat = scene.material(&hit);
-                let l = if hit.front && mat.is_emitter() { mat.ke } else { Vec3A::ZERO };
-                (l, hit.t, hn, 1)
-            }
-        }
-    })
-}
 
 /// The exact Hessian of E = Le·Ω⊥(polygon) in the frame basis(n), by central
 /// differences (f64, h = 1e-3: truncation O(h²) ≪ the tolerances).

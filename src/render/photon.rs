@@ -8,11 +8,12 @@
 //! Gather rays exclude emitters and caustic paths are only counted through the
 //! caustic map, so every light path is counted exactly once.
 
-use super::path::{direct_diffuse_mis, facing_normals, reflect, sample_glass};
+use super::ic::first_diffuse;
+use super::path::direct_diffuse_mis;
 use super::{Integrator, SampleContext};
 use crate::photon::PhotonMaps;
 use crate::photon::gather::FinalGather;
-use crate::scene::{Bsdf, Scene};
+use crate::scene::Scene;
 use glam::Vec3A;
 use obvhs::ray::Ray;
 use std::f32::consts::FRAC_1_PI;
@@ -29,44 +30,18 @@ pub struct PhotonIntegrator<'a> {
 
 impl Integrator for PhotonIntegrator<'_> {
     fn radiance(&self, scene: &Scene, primary: Ray, ctx: &mut SampleContext) -> Vec3A {
-        let mut ray = primary;
-        let mut beta = Vec3A::ONE;
-        let mut l = Vec3A::ZERO;
-        for _ in 0..=self.max_specular {
-            ctx.rays += 1;
-            let Some(hit) = scene.geometry.intersect(&ray) else { break };
-            let d = ray.direction;
-            let mat = scene.material(&hit);
-            if hit.front && mat.is_emitter() {
-                l += beta * mat.ke;
-            }
-            match mat.bsdf {
-                Bsdf::Diffuse => {
-                    let (n_g, n_s) = facing_normals(&hit, d);
-                    let albedo = mat.albedo(hit.uv);
-                    let mut direct = Vec3A::ZERO;
-                    for _ in 0..self.direct_samples {
-                        direct += direct_diffuse_mis(scene, &hit, n_g, n_s, albedo, ctx);
-                    }
-                    l += beta * direct / self.direct_samples.max(1) as f32;
-                    l += beta * self.maps.caustic_radiance(hit.p, n_g, albedo);
-                    let g = self.gather.gather(scene, self.maps, hit.p, hit.p_err, n_g, &mut ctx.rng);
-                    ctx.rays += g.rays;
-                    ctx.gather_rays += g.rays;
-                    l += beta * albedo * FRAC_1_PI * g.e;
-                    break;
-                }
-                Bsdf::Mirror => {
-                    let (_, n_s) = facing_normals(&hit, d);
-                    ray = hit.spawn(reflect(d, n_s));
-                }
-                Bsdf::Glass { ior } => {
-                    let (wo, scale) = sample_glass(&hit, d, ior, ctx.rng.uniform());
-                    beta *= scale;
-                    ray = hit.spawn(wo);
-                }
-            }
+        let (dh, emitted) = first_diffuse(scene, primary, self.max_specular, ctx);
+        let Some(dh) = dh else { return emitted };
+        let albedo = scene.material(&dh.hit).albedo(dh.hit.uv);
+        let mut direct = Vec3A::ZERO;
+        for _ in 0..self.direct_samples {
+            direct += direct_diffuse_mis(scene, &dh.hit, dh.n_g, dh.n_s, albedo, ctx);
         }
-        l
+        let direct = direct / self.direct_samples.max(1) as f32;
+        let caustic = self.maps.caustic_radiance(dh.hit.p, dh.n_g, albedo);
+        let g = self.gather.gather(scene, self.maps, dh.hit.p, dh.hit.p_err, dh.n_g, &mut ctx.rng);
+        ctx.rays += g.rays;
+        ctx.gather_rays += g.rays;
+        dh.emitted + dh.beta * (direct + caustic + albedo * FRAC_1_PI * g.e)
     }
 }

@@ -100,3 +100,27 @@ pub fn lambert_polygon(x: Vec3A, n: Vec3A, verts: &[Vec3A], le: f32) -> f64 {
     }
     0.5 * le as f64 * sum.abs()
 }
+
+/// A final gather at x whose radiance is the emission of each ray's first hit (front
+/// side), 0 elsewhere: a brute-force oracle that leaves only the estimators' error.
+pub fn oracle_gather(
+    scene: &Scene,
+    fg: &icpreview::photon::gather::FinalGather,
+    x: Vec3A,
+    n: Vec3A,
+    seed: u64,
+) -> icpreview::photon::gather::Gather {
+    let mut rng = icpreview::sampling::Rng::new(seed, 0, 0);
+    let alloc = fg.uniform_allocation();
+    fg.gather_with(&alloc, x, Vec3A::ZERO, n, &mut rng, |o, d, _| {
+        match scene.geometry.intersect(&obvhs::ray::Ray::new(o, d, 0.0, f32::INFINITY)) {
+            None => (Vec3A::ZERO, f32::INFINITY, Vec3A::ZERO, 1),
+            Some(hit) => {
+                let hn = if hit.ng.dot(d) < 0.0 { hit.ng } else { -hit.ng };
+                let mat = scene.material(&hit);
+                let l = if hit.front && mat.is_emitter() { mat.ke } else { Vec3A::ZERO };
+                (l, hit.t, hn, 1)
+            }
+        }
+    })
+}
