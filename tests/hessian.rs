@@ -1,9 +1,7 @@
 //! The irradiance Hessian from the gather's cells (Schwarzhaupt et al. 2012) against
 //! finite differences of the exact irradiance (Lambert's polygon formula) for a
-//! point under an emitting quad. (Beside an emitting wall the estimate is within 6 %
-//! while the wall stays above the tangent plane, but where the wall meets the floor,
-//! an edge on the horizon, it converges slowly along the wall: 102 / 52 / 40 % off
-//! at 1k / 4k / 16k rays. The Hessian does not choose any record radius yet.)
+//! point under an emitting quad and for a point in a corner (the floor beside an
+//! emitting wall). The Hessian does not choose any record radius yet.
 
 mod common;
 use common::*;
@@ -67,4 +65,28 @@ fn hessian_under_an_emitting_quad_matches_finite_differences() {
     // 4096 rays, 8 seeds: measured 6.5 % (the triangles stop one cell short of the
     // emitter's edges, where most of the curvature sits); 15 % allowed.
     assert!(err < 0.15, "relative error {err:.3}");
+}
+
+#[test]
+fn hessian_in_a_corner_converges_to_finite_differences() {
+    // x on the floor 0.3 in front of an emitting wall (the plane y = 0.3 facing −y,
+    // from the floor up to z = 1.5): the corner of floor and wall, the wall's bottom
+    // edge on x's horizon. The triangulation's boundary along the wall's vertical
+    // sides is a staircase of cells, so the error falls only as the cells shrink:
+    // measured 60 / 39 / 28 % at 1k / 4k / 16k rays. The bounds check that it
+    // converges (16k better than 4k) and stays below 35 % at 16k.
+    let v = |x: f32, z: f32| Vec3A::new(x, 0.3, z);
+    let verts = vec![v(-1.0, 0.0), v(1.0, 0.0), v(1.0, 1.5), v(-1.0, 1.5)];
+    let sc = scene(
+        quad(verts[0], verts[1], verts[2], verts[3], 0).to_vec(),
+        vec![material("wall", Bsdf::Diffuse, 0.0, LE)],
+        8,
+        1,
+    );
+    let (x, n) = (Vec3A::ZERO, Vec3A::Z);
+    let want = exact(&verts, x, n);
+    let e4 = rel_err(mean_estimate(&sc, 4096, x, n, 4), want);
+    let e16 = rel_err(mean_estimate(&sc, 16384, x, n, 4), want);
+    eprintln!("corner: error {e4:.3} at 4k rays, {e16:.3} at 16k");
+    assert!(e16 < e4 && e16 < 0.35, "{e4:.3} → {e16:.3}");
 }

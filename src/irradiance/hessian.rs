@@ -1,7 +1,8 @@
 //! The irradiance Hessian from one final gather (Schwarzhaupt, Jensen & Jarosz 2012,
 //! "Practical Hessian-based error control for irradiance caching"): the ground work
-//! of Hessian-based record radii. Not used by the cache yet: it matches finite
-//! differences under an emitter (6.5 %), not yet in a corner.
+//! of Hessian-based record radii. Not used by the cache yet: against finite
+//! differences it is within 6 % under an emitter and 28 % in a corner at 16k rays
+//! (converging as the cells shrink).
 //!
 //! The gather's first-ray hit points, on the M × N grid of cells, are joined into
 //! triangles between adjacent cells (two per grid quad, wrapping in φ). Each triangle
@@ -13,11 +14,13 @@
 //! differences of the closed form (in f64, steps a small fraction of the nearest
 //! vertex distance: the truncation error is O(h²/d²)).
 //!
-//! Occlusion (the paper's §4.2): a triangle that spans a depth discontinuity is not a
-//! piece of any surface; it takes the radiance of its farthest vertex, so what is
-//! seen through the gap counts as the far surface. (Moving its vertices out to that
-//! distance as well breaks the tiling of continuous surfaces, whose triangles'
-//! large second derivatives then stop cancelling: 18× off beside a wall.)
+//! Triangles take the mean radiance of their vertices; a vertex whose ray escaped
+//! sits at the triangle's farthest distance with radiance 0, so the scene's
+//! silhouette is covered partly, not as a staircase (whose edges do not cancel:
+//! twice the error in a corner). Occlusion handling (the paper's §4.2) is still to
+//! come: moving a triangle's vertices out to its farthest distance breaks the tiling
+//! of continuous surfaces, whose triangles' large second derivatives then stop
+//! cancelling (18× off beside a wall).
 
 use crate::photon::gather::Gather;
 use crate::sampling::basis;
@@ -77,7 +80,7 @@ fn fd_hessian(f: impl Fn(DVec3) -> f64, y: DVec3, t: DVec3, b: DVec3, h: f64) ->
 /// Which radiance the triangles carry.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum HessianKind {
-    /// Each triangle the luminance of its farthest vertex: the irradiance Hessian.
+    /// Each triangle the mean luminance of its vertices: the irradiance Hessian.
     Radiance,
     /// Every triangle radiance 1 and the magnitudes of the triangles' Hessians summed
     /// (no cancellation between them): a Hessian of the geometry alone, for
@@ -124,13 +127,27 @@ pub fn hessian(g: &Gather, x: Vec3A, n: Vec3A, kind: HessianKind) -> Sym2 {
                 &[[(row, k), (row + 1, k), (row + 1, k1)], [(row, k), (row + 1, k1), (row, k1)]]
             };
             for tri in tris {
-                let vs = tri.map(|(r, kk)| vertex(r, kk));
-                if vs.iter().any(|v| !v.1.is_finite() || v.1 <= 0.0) {
+                let mut vs = tri.map(|(r, kk)| vertex(r, kk));
+                // An escaped vertex (no hit: radiance 0) is placed at the triangle's
+                // farthest finite distance, so triangles across the silhouette of
+                // the scene count partly, as their mean radiance says, instead of
+                // leaving a staircase boundary whose edges do not cancel.
+                let d_fin = vs.iter().map(|v| v.1).filter(|d| d.is_finite() && *d > 0.0).fold(0.0, f64::max);
+                if d_fin <= 0.0 {
                     continue;
                 }
-                let far = vs.iter().max_by(|a, c| a.1.total_cmp(&c.1)).expect("three vertices");
+                for (v, &(r, kk)) in vs.iter_mut().zip(tri.iter()) {
+                    if !v.1.is_finite() || v.1 <= 0.0 {
+                        let c = cell(r.saturating_sub(1).min(m - 1), kk);
+                        let mut dir = if r == 0 { nd } else { c.dir.as_dvec3() };
+                        if r == m + 1 {
+                            dir = (dir - nd * dir.dot(nd)).normalize_or_zero();
+                        }
+                        *v = (xd + dir * d_fin, d_fin, Vec3A::ZERO);
+                    }
+                }
                 let weight = match kind {
-                    HessianKind::Radiance => crate::scene::luminance(far.2) as f64,
+                    HessianKind::Radiance => vs.iter().map(|v| crate::scene::luminance(v.2) as f64).sum::<f64>() / 3.0,
                     HessianKind::Geometric => 1.0,
                 };
                 if weight == 0.0 {
@@ -138,11 +155,8 @@ pub fn hessian(g: &Gather, x: Vec3A, n: Vec3A, kind: HessianKind) -> Sym2 {
                 }
                 let d_near = vs.iter().map(|v| v.1).fold(f64::INFINITY, f64::min);
                 let pts = vs.map(|v| v.0);
-                // Horizon vertices lie in the tangent plane itself: lift the
-                // evaluation point by a hair so they stay in front of it.
                 let h = 1e-3 * d_near;
-                let y = xd - nd * (2.0 * h);
-                let ht = fd_hessian(|p| projected_solid_angle(p, nd, pts), y, td, bd, h);
+                let ht = fd_hessian(|p| projected_solid_angle(p, nd, pts), xd, td, bd, h);
                 match kind {
                     HessianKind::Radiance => {
                         out.xx += weight * ht.xx;
