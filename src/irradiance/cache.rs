@@ -161,6 +161,17 @@ impl Cache {
         self.read().records.clone()
     }
 
+    /// How many records each pass made (`passes` slots; later passes count in the last),
+    /// counted under the lock without copying the records.
+    pub fn records_per_pass(&self, passes: usize) -> Vec<usize> {
+        let last = passes.max(1) - 1;
+        let mut out = vec![0; last + 1];
+        for r in &self.read().records {
+            out[(r.pass as usize).min(last)] += 1;
+        }
+        out
+    }
+
     /// Re-buckets the octree for a new reach (after a change of K or a). Records are
     /// kept unchanged.
     pub fn set_reach(&self, reach: f32) {

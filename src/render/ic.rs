@@ -16,7 +16,6 @@ use crate::scene::{Bsdf, Hit, Scene};
 use glam::Vec3A;
 use obvhs::ray::Ray;
 use std::f32::consts::FRAC_1_PI;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 /// The first diffuse surface along a camera ray, through mirrors and glass.
 pub struct DiffuseHit {
@@ -84,8 +83,6 @@ pub struct IcIntegrator<'a, D: Discriminator, C: Creator> {
     pub create: bool,
     /// The pass new records are tagged with.
     pub pass: u8,
-    /// Records made by this integrator.
-    pub created: AtomicU64,
 }
 
 impl<D: Discriminator, C: Creator> IcIntegrator<'_, D, C> {
@@ -101,7 +98,6 @@ impl<D: Discriminator, C: Creator> IcIntegrator<'_, D, C> {
             let (rec, rays) = self.creator.create(scene, site, &mut ctx.rng);
             ctx.rays += rays;
             ctx.gather_rays += rays;
-            self.created.fetch_add(1, Ordering::Relaxed);
             let e = crate::irradiance::weight::extrapolate(&rec, x, dh.n_s).0;
             self.cache.insert(rec);
             return e;

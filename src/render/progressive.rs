@@ -301,14 +301,10 @@ impl Job {
     /// Cache statistics (records per pass, lookups, …).
     pub fn ic_stats(&self) -> Option<IcStats> {
         let cache = self.cache.as_ref()?;
-        let records = cache.records();
-        let mut per_pass = vec![0; FINAL_PASS as usize + 1];
-        for r in &records {
-            per_pass[(r.pass as usize).min(FINAL_PASS as usize)] += 1;
-        }
+        let per_pass = cache.records_per_pass(FINAL_PASS as usize + 1);
         let LookupStats { lookups, failures, negative_clamps, neighbor_clamps } = cache.stats();
         Some(IcStats {
-            records: records.len(),
+            records: per_pass.iter().sum(),
             records_per_pass: per_pass,
             cache_lookups: lookups,
             interpolation_failures: failures,
@@ -515,7 +511,6 @@ impl Job {
             max_specular: 16,
             create,
             pass,
-            created: AtomicU64::new(0),
         }
     }
 
