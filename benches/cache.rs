@@ -55,21 +55,25 @@ fn cache(c: &mut Criterion) {
         radius: ic.radius,
         gradients: ic.gradients,
         clamp: PixelClamp { min_px: ic.min_px, max_px: ic.max_px },
+        hessian: false,
     };
+    let hessian = GatherCreator { hessian: true, ..creator };
     let few = &hits[..64];
     g.sample_size(10);
     g.throughput(Throughput::Elements(few.len() as u64));
-    g.bench_function("create_record_256_rays", |b| {
-        b.iter(|| {
-            let mut rng = Rng::from_seed(6);
-            few.iter()
-                .map(|&(x, p_err, n)| {
-                    let site = Site { x, p_err, n, pixel_size: 0.01, pass: 0 };
-                    creator.create(&scene, site, &mut rng).0.e.x
-                })
-                .sum::<f32>()
-        })
-    });
+    for (name, creator) in [("create_record_256_rays", &creator), ("create_record_hessian_256_rays", &hessian)] {
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let mut rng = Rng::from_seed(6);
+                few.iter()
+                    .map(|&(x, p_err, n)| {
+                        let site = Site { x, p_err, n, pixel_size: 0.01, pass: 0 };
+                        creator.create(&scene, site, &mut rng).0.e.x
+                    })
+                    .sum::<f32>()
+            })
+        });
+    }
     g.throughput(Throughput::Elements(hits.len() as u64));
     let k = maps.settings.k_nearest as usize;
     g.bench_function("photon_knn_64", |b| {

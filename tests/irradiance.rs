@@ -58,6 +58,9 @@ fn record(p: Vec3A, e: Vec3A, grad: Vec3A, radius: f32) -> Record {
         radius,
         pixel_size: 0.01,
         pass: 0,
+        radius2: radius,
+        axis: Vec3A::X,
+        corral: 0,
     }
 }
 

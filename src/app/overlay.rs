@@ -446,6 +446,9 @@ mod tests {
             radius,
             pixel_size: 0.01,
             pass,
+            radius2: radius,
+            axis: Vec3A::X,
+            corral: 0,
         }
     }
 

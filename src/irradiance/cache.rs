@@ -105,6 +105,10 @@ pub struct LookupStats {
     pub negative_clamps: u64,
     /// Radii reduced by neighbour clamping.
     pub neighbor_clamps: u64,
+    /// Leak tests traced (Hessian strategy: a lookup from a blocked direction).
+    pub leak_tests: u64,
+    /// Records the leak test rejected (a surface between lookup and record).
+    pub leak_rejections: u64,
 }
 
 /// The irradiance cache.
@@ -115,6 +119,8 @@ pub struct Cache {
     failures: AtomicU64,
     negative: AtomicU64,
     neighbor: AtomicU64,
+    leak_tests: AtomicU64,
+    leak_rejections: AtomicU64,
 }
 
 impl Cache {
@@ -135,6 +141,8 @@ impl Cache {
             failures: AtomicU64::new(0),
             negative: AtomicU64::new(0),
             neighbor: AtomicU64::new(0),
+            leak_tests: AtomicU64::new(0),
+            leak_rejections: AtomicU64::new(0),
         }
     }
 
@@ -212,7 +220,7 @@ impl Cache {
                     continue;
                 }
                 if other.radius + d < rec.radius {
-                    rec.radius = other.radius + d;
+                    rec.scale_radii((other.radius + d) / rec.radius);
                     clamps += 1;
                 }
             }
@@ -223,7 +231,7 @@ impl Cache {
                 }
                 let d = (other.p - rec.p).length();
                 if rec.radius + d < other.radius {
-                    other.radius = rec.radius + d;
+                    other.scale_radii((rec.radius + d) / other.radius);
                     clamps += 1;
                 }
             }
@@ -237,15 +245,24 @@ impl Cache {
     }
 
     /// Calls `f(record index, record, weight)` for every record valid at (x, n) under
-    /// `d` (positive weight, x in front of it).
+    /// `d` (positive weight, x in front of it, and through the discriminator's leak
+    /// test where x lies in the record's corral).
     pub fn for_each_valid<D: Discriminator>(&self, d: &D, x: Vec3A, n: Vec3A, mut f: impl FnMut(usize, &Record, f32)) {
         let g = self.read();
         let mut node = &g.root;
+        let (mut tests, mut rejections) = (0, 0);
         loop {
             for &i in &node.items {
                 let r = &g.records[i as usize];
                 let w = d.weight(r, x, n);
                 if w > 0.0 && in_front(r, x, n) {
+                    if r.corralled(x) && D::LEAK_TEST {
+                        tests += 1;
+                        if d.leaks(r, x, n) {
+                            rejections += 1;
+                            continue;
+                        }
+                    }
                     f(i as usize, r, w);
                 }
             }
@@ -253,6 +270,10 @@ impl Cache {
             let c = node.center;
             let idx = usize::from(x.x >= c.x) | usize::from(x.y >= c.y) << 1 | usize::from(x.z >= c.z) << 2;
             node = &ch[idx];
+        }
+        if tests > 0 {
+            self.leak_tests.fetch_add(tests, Ordering::Relaxed);
+            self.leak_rejections.fetch_add(rejections, Ordering::Relaxed);
         }
     }
 
@@ -295,6 +316,8 @@ impl Cache {
             failures: self.failures.load(Ordering::Relaxed),
             negative_clamps: self.negative.load(Ordering::Relaxed),
             neighbor_clamps: self.neighbor.load(Ordering::Relaxed),
+            leak_tests: self.leak_tests.load(Ordering::Relaxed),
+            leak_rejections: self.leak_rejections.load(Ordering::Relaxed),
         }
     }
 }
@@ -316,6 +339,9 @@ mod tests {
             radius,
             pixel_size: 1e-3,
             pass: 0,
+            radius2: radius,
+            axis: Vec3A::X,
+            corral: 0,
         }
     }
 

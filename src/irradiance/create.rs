@@ -1,12 +1,14 @@
-//! Record creation: one final gather at x, its gradients and R_i, then the radius
-//! control (translation-gradient limit, clamps in screen pixels). Neighbour clamping
+//! Record creation: one final gather at x, its gradients and R_i (or the Hessian's
+//! two radii), then the radius control (translation-gradient limit, clamps in screen
+//! pixels) and the leak test's corral. Neighbour clamping
 //! needs the other records and happens in the cache on insertion.
 
 use super::gradient::{self, WallDistance};
-use super::{Gradients, RadiusMode, Record};
+use super::hessian::{self, HessianKind};
+use super::{CORRAL_SECTORS, Gradients, RadiusMode, Record};
 use crate::photon::PhotonMaps;
 use crate::photon::gather::{FinalGather, Gather};
-use crate::sampling::Rng;
+use crate::sampling::{Rng, basis};
 use crate::scene::Scene;
 use glam::Vec3A;
 
@@ -61,12 +63,130 @@ pub struct GatherCreator<'a, C: RadiusClamp> {
     pub radius: RadiusMode,
     pub gradients: Gradients,
     pub clamp: C,
+    /// Anisotropic radii from the irradiance Hessian (the `hessian` weighting)
+    /// instead of the split-sphere R_i.
+    pub hessian: bool,
 }
 
 impl<C: RadiusClamp> Creator for GatherCreator<'_, C> {
     fn create(&self, scene: &Scene, site: Site, rng: &mut Rng) -> (Record, u64) {
         let g = self.gather.gather(scene, self.maps, site.x, site.p_err, site.n, rng);
-        (record_from_gather(&g, &site, self.radius, self.gradients, &self.clamp), g.rays)
+        let rec = if self.hessian {
+            record_from_gather_hessian(&g, &site, self.radius, self.gradients, &self.clamp, scene.radius())
+        } else {
+            record_from_gather(&g, &site, self.radius, self.gradients, &self.clamp)
+        };
+        (rec, g.rays)
+    }
+}
+
+/// The gradients a record carries, from its gather.
+fn gradients_of(g: &Gather, n: Vec3A, gradients: Gradients) -> ([Vec3A; 3], [Vec3A; 3]) {
+    match gradients {
+        Gradients::None => ([Vec3A::ZERO; 3], [Vec3A::ZERO; 3]),
+        Gradients::Classic => (gradient::rotation(g, n), gradient::translation(g, n, WallDistance::Nearest)),
+        Gradients::Occlusion => (gradient::rotation(g, n), gradient::translation(g, n, WallDistance::OcclusionAware)),
+    }
+}
+
+/// Gather rays within this cosine of the horizon (θ > 70°) make the leak test's corral.
+const CORRAL_COS: f32 = 0.35;
+
+/// The leak test's corral (see [`Record::corral`]): the sectors, measured from `axis`,
+/// of near-horizon gather rays that hit a surface closer than twice the record's
+/// (major) radius. Each blocked ray marks the sectors its cell spans (±½ cell).
+fn corral(g: &Gather, n: Vec3A, axis: Vec3A, radius: f32) -> u32 {
+    let v = n.cross(axis);
+    let half_cell = std::f32::consts::PI / g.n.max(1) as f32;
+    let mut bits = 0u32;
+    for c in &g.cells {
+        if c.dir.dot(n) < CORRAL_COS && c.dist < 2.0 * radius {
+            let phi = c.dir.dot(v).atan2(c.dir.dot(axis));
+            for dphi in [-half_cell, 0.0, half_cell] {
+                let a = (phi + dphi).rem_euclid(std::f32::consts::TAU);
+                let s = ((a / std::f32::consts::TAU * CORRAL_SECTORS as f32) as u32).min(CORRAL_SECTORS - 1);
+                bits |= 1 << s;
+            }
+        }
+    }
+    bits
+}
+
+/// Zero for anything not finite (a record never carries NaN or ∞ into the image).
+fn finite(v: Vec3A) -> Vec3A {
+    if v.is_finite() { v } else { Vec3A::ZERO }
+}
+
+/// Builds a record with the Hessian strategy's anisotropic radii (Schwarzhaupt,
+/// Jensen & Jarosz 2012): the occlusion-aware irradiance Hessian of the gather
+/// ([`hessian::hessian`]; its geometric variant where the surroundings are black),
+/// R_k = (C s² E / |λ_k|)^¼ along the eigenvectors ([`hessian::radii`], 2:1 at most),
+/// then per axis u_k
+/// 1. the translation-gradient limit R_k ≤ E_c / |∇t E_c · u_k| (as Radiance caps its
+///    Hessian radii),
+/// 2. the pixel clamps,
+/// 3. the gradient cap: the gradient's component along u_k scaled by R_k / R±_k
+///    where the clamp raised the radius.
+pub fn record_from_gather_hessian<C: RadiusClamp>(
+    g: &Gather,
+    site: &Site,
+    radius: RadiusMode,
+    gradients: Gradients,
+    clamp: &C,
+    scene_radius: f32,
+) -> Record {
+    let (x, n, pixel_size, pass) = (site.x, site.n, site.pixel_size, site.pass);
+    let (grad_r, grad_t) = gradients_of(g, n, gradients);
+    let r_i = gradient::distance(g, radius);
+    let e_lum = crate::scene::luminance(g.e) as f64;
+    let (h, e) = if e_lum > 0.0 && e_lum.is_finite() {
+        (hessian::hessian(g, x, n, HessianKind::Radiance), e_lum)
+    } else {
+        // Black surroundings: the geometry's own curvature, relative to the
+        // irradiance π of a unit-radiance hemisphere.
+        (hessian::hessian(g, x, n, HessianKind::Geometric), std::f64::consts::PI)
+    };
+    let (major, minor, (c, s)) = hessian::radii(h, e, scene_radius as f64);
+    let (t, b) = basis(n);
+    let mut axis = (t * c as f32 + b * s as f32).normalize_or(t);
+    let mut r = [major as f32, minor as f32];
+    let mut dirs = [axis, n.cross(axis)];
+    for (k, u) in dirs.iter().enumerate() {
+        for (ch, gt) in grad_t.iter().enumerate() {
+            let along = gt.dot(*u).abs();
+            if along > 0.0 && g.e[ch] > 0.0 {
+                r[k] = r[k].min(g.e[ch] / along);
+            }
+        }
+    }
+    // The gradient limit may have made the minor axis the longer one.
+    if r[1] > r[0] {
+        r.swap(0, 1);
+        dirs.swap(0, 1);
+        axis = dirs[0];
+    }
+    r[0] = r[0].min(2.0 * r[1]);
+    let clamped = r.map(|rk| clamp.clamp(rk, pixel_size));
+    let mut grad_t = grad_t;
+    for k in 0..2 {
+        if clamped[k] > r[k] && r[k] > 0.0 {
+            let f = r[k] / clamped[k] - 1.0;
+            grad_t = grad_t.map(|gv| gv + dirs[k] * (gv.dot(dirs[k]) * f));
+        }
+    }
+    Record {
+        p: x,
+        n,
+        e: finite(g.e).max(Vec3A::ZERO),
+        grad_r: grad_r.map(finite),
+        grad_t: grad_t.map(finite),
+        r_i,
+        radius: clamped[0],
+        pixel_size,
+        pass,
+        radius2: clamped[1],
+        axis,
+        corral: corral(g, n, axis, clamped[0]),
     }
 }
 
@@ -85,11 +205,7 @@ pub fn record_from_gather<C: RadiusClamp>(
     clamp: &C,
 ) -> Record {
     let (x, n, pixel_size, pass) = (site.x, site.n, site.pixel_size, site.pass);
-    let (grad_r, mut grad_t) = match gradients {
-        Gradients::None => ([Vec3A::ZERO; 3], [Vec3A::ZERO; 3]),
-        Gradients::Classic => (gradient::rotation(g, n), gradient::translation(g, n, WallDistance::Nearest)),
-        Gradients::Occlusion => (gradient::rotation(g, n), gradient::translation(g, n, WallDistance::OcclusionAware)),
-    };
+    let (grad_r, mut grad_t) = gradients_of(g, n, gradients);
     let r_i = gradient::distance(g, radius);
     let mut r = r_i;
     for (c, gt) in grad_t.iter().enumerate() {
@@ -103,7 +219,7 @@ pub fn record_from_gather<C: RadiusClamp>(
         let s = r / clamped;
         grad_t = grad_t.map(|v| v * s);
     }
-    let finite = |v: Vec3A| if v.is_finite() { v } else { Vec3A::ZERO };
+    let axis = basis(n).0;
     Record {
         p: x,
         n,
@@ -114,5 +230,8 @@ pub fn record_from_gather<C: RadiusClamp>(
         radius: clamped,
         pixel_size,
         pass,
+        radius2: clamped,
+        axis,
+        corral: corral(g, n, axis, clamped),
     }
 }

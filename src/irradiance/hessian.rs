@@ -1,8 +1,6 @@
 //! The irradiance Hessian from one final gather (Schwarzhaupt, Jensen & Jarosz 2012,
-//! "Practical Hessian-based error control for irradiance caching"): the ground work
-//! of Hessian-based record radii. Not used by the cache yet: against finite
-//! differences it is within 6 % under an emitter and 28 % in a corner at 16k rays
-//! (converging as the cells shrink).
+//! "Practical Hessian-based error control for irradiance caching", ACM TOG 31(6)),
+//! and the anisotropic validity radii it gives ([`radii`]).
 //!
 //! The gather's first-ray hit points, on the M × N grid of cells, are joined into
 //! triangles between adjacent cells (two per grid quad, wrapping in φ). Each triangle
@@ -10,17 +8,10 @@
 //! E_t(y) = L_t · Ω⊥_t(y), with Ω⊥_t the projected solid angle given by Lambert's
 //! formula Ω⊥ = ½ Σ_i Θ_i (n · Γ_i) (Θ_i the angle between consecutive vertices seen
 //! from y, Γ_i the unit normal of the plane through y and them). The Hessian of E in
-//! the tangent plane is H = Σ_t L_t ∂²Ω⊥_t/∂y², evaluated here by central second
-//! differences of the closed form (in f64, steps a small fraction of the nearest
-//! vertex distance: the truncation error is O(h²/d²)).
-//!
-//! Triangles take the mean radiance of their vertices; a vertex whose ray escaped
-//! sits at the triangle's farthest distance with radiance 0, so the scene's
-//! silhouette is covered partly, not as a staircase (whose edges do not cancel:
-//! twice the error in a corner). Occlusion handling (the paper's §4.2) is still to
-//! come: moving a triangle's vertices out to its farthest distance breaks the tiling
-//! of continuous surfaces, whose triangles' large second derivatives then stop
-//! cancelling (18× off beside a wall).
+//! the tangent plane is H = Σ_t L_t ∂²Ω⊥_t/∂y², evaluated edge by edge by central
+//! second differences of the closed form (in f64). Against finite differences of
+//! brute-force irradiance (tests/hessian.rs) it is within 15 % under an emitter and
+//! converges in a corner as the cells shrink.
 
 use crate::photon::gather::Gather;
 use crate::sampling::basis;
@@ -51,36 +42,40 @@ pub fn eigen(h: Sym2) -> ((f64, f64), (f64, f64)) {
     if l2.abs() > l1.abs() { ((l2, l1), (-s, c)) } else { ((l1, l2), (c, s)) }
 }
 
-/// Lambert's projected solid angle of the triangle (a, b, c) seen from y with unit
-/// normal n (all vertices above the tangent plane).
-fn projected_solid_angle(y: DVec3, n: DVec3, v: [DVec3; 3]) -> f64 {
-    let mut sum = 0.0;
-    for i in 0..3 {
-        let a = (v[i] - y).normalize();
-        let b = (v[(i + 1) % 3] - y).normalize();
-        let theta = a.dot(b).clamp(-1.0, 1.0).acos();
-        let g = a.cross(b);
-        let len = g.length();
-        if len > 0.0 {
-            sum += theta * n.dot(g / len);
-        }
-    }
-    0.5 * sum.abs()
+/// One directed edge's term of Lambert's formula seen from y (normal n):
+/// f_ab(y) = Θ_ab(y) · n·Γ_ab(y), with Θ_ab the angle between a − y and b − y and
+/// Γ_ab the unit normal of the plane through y, a and b (oriented by a × b). A
+/// triangle's projected solid angle is Ω⊥ = ½ |f_ab + f_bc + f_ca|; reversing an
+/// edge negates its term, so the terms of an edge shared by two triangles of a
+/// consistently oriented mesh cancel.
+#[inline]
+fn edge_term(y: DVec3, n: DVec3, a: DVec3, b: DVec3) -> f64 {
+    let ua = (a - y).normalize();
+    let ub = (b - y).normalize();
+    let g = ua.cross(ub);
+    let len = g.length();
+    if len > 0.0 { ua.dot(ub).clamp(-1.0, 1.0).acos() * n.dot(g) / len } else { 0.0 }
 }
 
-/// Second derivatives of f(y) over the tangent plane (t, b) by central differences.
-fn fd_hessian(f: impl Fn(DVec3) -> f64, y: DVec3, t: DVec3, b: DVec3, h: f64) -> Sym2 {
+/// An edge term's value at y and its tangent-plane Hessian there, by central second
+/// differences in f64 (step h a thousandth of the nearer endpoint's distance:
+/// truncation O(h²/d²) ≈ 1e-6, rounding ≈ 1e-16/1e-6 relative, both far below the
+/// sampling noise).
+fn edge_hessian(y: DVec3, n: DVec3, t: DVec3, b: DVec3, e: (DVec3, DVec3)) -> (f64, Sym2) {
+    let h = 1e-3 * (e.0 - y).length().min((e.1 - y).length());
+    let f = |p: DVec3| edge_term(p, n, e.0, e.1);
     let f0 = f(y);
     let xx = (f(y + t * h) - 2.0 * f0 + f(y - t * h)) / (h * h);
     let yy = (f(y + b * h) - 2.0 * f0 + f(y - b * h)) / (h * h);
     let xy = (f(y + (t + b) * h) - f(y + (t - b) * h) - f(y - (t - b) * h) + f(y - (t + b) * h)) / (4.0 * h * h);
-    Sym2 { xx, xy, yy }
+    (f0, Sym2 { xx, xy, yy })
 }
 
 /// Which radiance the triangles carry.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum HessianKind {
-    /// Each triangle the mean luminance of its vertices: the irradiance Hessian.
+    /// The irradiance Hessian: each triangle carries the luminance of its farthest
+    /// vertex (the occlusion-aware rule, see [`hessian`]).
     Radiance,
     /// Every triangle radiance 1 and the magnitudes of the triangles' Hessians summed
     /// (no cancellation between them): a Hessian of the geometry alone, for
@@ -88,35 +83,80 @@ pub enum HessianKind {
     Geometric,
 }
 
-/// The tangent-plane Hessian at x (normal n) from the gather's cells, in the frame
-/// (t, b) = `basis(n)`. Radiance: per channel summed as luminance.
+/// A vertex of the gather's triangulation: world position, hit distance (∞ on
+/// escape), luminance.
+#[derive(Clone, Copy)]
+struct Vertex {
+    p: DVec3,
+    d: f64,
+    l: f64,
+}
+
+/// The tangent-plane Hessian of irradiance at x (normal n) from the gather's cells,
+/// in the frame (t, b) = `basis(n)` (Schwarzhaupt, Jensen & Jarosz 2012, §4).
+///
+/// The first-ray hits of the M × N cells are the vertices of a triangulation of the
+/// visible scene (two triangles per quad of adjacent cells, wrapping in φ, closed by a
+/// pole vertex and a horizon row so that no artificial boundary is left inside the
+/// hemisphere). Each triangle t is a planar piece of constant radiance L_t, so
+/// E(y) ≈ Σ_t L_t Ω⊥_t(y) (their eq. 6, with Lambert's formula for Ω⊥) and
+/// H_E = Σ_t L_t ∂²Ω⊥_t/∂y² (their eq. 8). Ω⊥_t is the sum of its edges' terms
+/// ([`edge_term`]), so each edge's Hessian is evaluated once and shared by its two
+/// triangles: where neighbouring triangles carry the same radiance their shared
+/// edges cancel exactly, and only the silhouettes and radiance changes remain.
+///
+/// Occlusion (their §4.2): when x moves, a near occluder slides over what lies
+/// behind it, so a triangle that spans an occluding edge is taken to carry the
+/// radiance of its farthest vertex, the background that the motion uncovers
+/// (Radiance's `back_ambval`). The vertices stay where they were hit, so the
+/// triangulation still tiles the scene. A vertex whose ray escaped (no surface, no
+/// radiance) is no occluder: it is placed at its triangle's farthest hit distance and
+/// the triangle carries the mean luminance of its vertices (escapes counting 0), so
+/// the scene's outline is covered partly rather than as a staircase of cells.
 pub fn hessian(g: &Gather, x: Vec3A, n: Vec3A, kind: HessianKind) -> Sym2 {
+    use std::collections::HashMap;
     let (t, b) = basis(n);
     let (xd, nd, td, bd) = (x.as_dvec3(), n.as_dvec3(), t.as_dvec3(), b.as_dvec3());
     let (m, nn) = (g.m, g.n);
-    // The vertices: the first-ray hit of each cell (rows 1..=M), closed by a pole
-    // vertex above x (row 0, at the mean distance of the first ring) and a horizon
-    // row (M + 1: each last-ring direction laid into the tangent plane at its
-    // distance), so that the triangles tile the whole hemisphere and no artificial
-    // boundary (whose edges carry large second derivatives) is left inside it.
+    if m == 0 || nn == 0 || g.cells.len() < m * nn {
+        return Sym2::default();
+    }
     let cell = |j: usize, k: usize| &g.cells[j * nn + k];
+    let lum = |l: Vec3A| crate::scene::luminance(l) as f64;
+    // The pole vertex above x sits at the mean distance of the first ring, with its
+    // mean radiance; the horizon row (M + 1) lays each last-ring direction into the
+    // tangent plane at that cell's distance.
     let ring0: Vec<f64> = (0..nn).map(|k| cell(0, k).dist as f64).filter(|d| d.is_finite()).collect();
     let pole_d = if ring0.len() == nn { ring0.iter().sum::<f64>() / nn as f64 } else { f64::INFINITY };
     let pole_l = (0..nn).map(|k| cell(0, k).l).fold(Vec3A::ZERO, |a, l| a + l) / nn as f32;
-    // (position, distance, radiance) of vertex (row, k).
-    let vertex = |row: usize, k: usize| -> (DVec3, f64, Vec3A) {
+    let dir_of = |row: usize, k: usize| -> DVec3 {
         if row == 0 {
-            return (xd + nd * pole_d, pole_d, pole_l);
+            return nd;
         }
-        let c = cell((row - 1).min(m - 1), k);
-        let d = c.dist as f64;
-        let mut dir = c.dir.as_dvec3();
-        if row == m + 1 {
-            dir = (dir - nd * dir.dot(nd)).normalize_or_zero();
-        }
-        (xd + dir * d, d, c.l)
+        let dir = cell((row - 1).min(m - 1), k).dir.as_dvec3();
+        if row == m + 1 { (dir - nd * dir.dot(nd)).normalize_or_zero() } else { dir }
     };
+    // Vertex ids: 0 the pole, then row r ≥ 1, column k at 1 + (r − 1)·N + k.
+    let id = |row: usize, k: usize| if row == 0 { 0 } else { 1 + (row - 1) * nn + k };
+    let mut verts = vec![Vertex { p: xd, d: f64::INFINITY, l: 0.0 }; 1 + (m + 1) * nn];
+    verts[0] = Vertex { p: xd + nd * pole_d, d: pole_d, l: lum(pole_l) };
+    for row in 1..=m + 1 {
+        for k in 0..nn {
+            let c = cell((row - 1).min(m - 1), k);
+            let d = c.dist as f64;
+            verts[id(row, k)] = Vertex { p: xd + dir_of(row, k) * d, d, l: lum(c.l) };
+        }
+    }
+    let hit = |v: &Vertex| v.d.is_finite() && v.d > 0.0;
+    // Edge terms between hit vertices, keyed by (lower id, higher id) and stored for
+    // the direction lower → higher.
+    let mut edges: HashMap<(usize, usize), (f64, Sym2)> = HashMap::with_capacity(4 * verts.len());
     let mut out = Sym2::default();
+    let add = |out: &mut Sym2, w: f64, h: Sym2| {
+        out.xx += w * h.xx;
+        out.xy += w * h.xy;
+        out.yy += w * h.yy;
+    };
     for row in 0..=m {
         for k in 0..nn {
             let k1 = (k + 1) % nn;
@@ -127,42 +167,56 @@ pub fn hessian(g: &Gather, x: Vec3A, n: Vec3A, kind: HessianKind) -> Sym2 {
                 &[[(row, k), (row + 1, k), (row + 1, k1)], [(row, k), (row + 1, k1), (row, k1)]]
             };
             for tri in tris {
-                let mut vs = tri.map(|(r, kk)| vertex(r, kk));
-                // An escaped vertex (no hit: radiance 0) is placed at the triangle's
-                // farthest finite distance, so triangles across the silhouette of
-                // the scene count partly, as their mean radiance says, instead of
-                // leaving a staircase boundary whose edges do not cancel.
-                let d_fin = vs.iter().map(|v| v.1).filter(|d| d.is_finite() && *d > 0.0).fold(0.0, f64::max);
-                if d_fin <= 0.0 {
+                let ids = tri.map(|(r, kk)| id(r, kk));
+                let vs = ids.map(|i| verts[i]);
+                let all_hit = vs.iter().all(hit);
+                let d_far = vs.iter().filter(|v| hit(v)).map(|v| v.d).fold(0.0, f64::max);
+                if d_far <= 0.0 {
                     continue;
                 }
-                for (v, &(r, kk)) in vs.iter_mut().zip(tri.iter()) {
-                    if !v.1.is_finite() || v.1 <= 0.0 {
-                        let c = cell(r.saturating_sub(1).min(m - 1), kk);
-                        let mut dir = if r == 0 { nd } else { c.dir.as_dvec3() };
-                        if r == m + 1 {
-                            dir = (dir - nd * dir.dot(nd)).normalize_or_zero();
-                        }
-                        *v = (xd + dir * d_fin, d_fin, Vec3A::ZERO);
-                    }
-                }
+                let radiance = if all_hit {
+                    let far = vs.iter().fold(vs[0], |a, v| if v.d > a.d { *v } else { a });
+                    far.l
+                } else {
+                    vs.iter().map(|v| if hit(v) { v.l } else { 0.0 }).sum::<f64>() / 3.0
+                };
                 let weight = match kind {
-                    HessianKind::Radiance => vs.iter().map(|v| crate::scene::luminance(v.2) as f64).sum::<f64>() / 3.0,
+                    HessianKind::Radiance => radiance,
                     HessianKind::Geometric => 1.0,
                 };
                 if weight == 0.0 {
                     continue;
                 }
-                let d_near = vs.iter().map(|v| v.1).fold(f64::INFINITY, f64::min);
-                let pts = vs.map(|v| v.0);
-                let h = 1e-3 * d_near;
-                let ht = fd_hessian(|p| projected_solid_angle(p, nd, pts), xd, td, bd, h);
+                // The three edge terms (value at x, Hessian), each oriented along the
+                // triangle's own vertex order.
+                let mut terms = [(0.0, Sym2::default()); 3];
+                for e in 0..3 {
+                    let (i, j) = (ids[e], ids[(e + 1) % 3]);
+                    terms[e] = if all_hit {
+                        let key = (i.min(j), i.max(j));
+                        let (f0, h) = *edges
+                            .entry(key)
+                            .or_insert_with(|| edge_hessian(xd, nd, td, bd, (verts[key.0].p, verts[key.1].p)));
+                        let s = if i < j { 1.0 } else { -1.0 };
+                        (s * f0, Sym2 { xx: s * h.xx, xy: s * h.xy, yy: s * h.yy })
+                    } else {
+                        // An escaped vertex goes out to the farthest hit distance along
+                        // its own direction (this triangle only, so not shared).
+                        let place = |q: usize| {
+                            let v = verts[ids[q]];
+                            if hit(&v) { v.p } else { xd + dir_of(tri[q].0, tri[q].1) * d_far }
+                        };
+                        edge_hessian(xd, nd, td, bd, (place(e), place((e + 1) % 3)))
+                    };
+                }
+                // Ω⊥ = ½ |Σ f|: the sign of the sum orients the triangle.
+                let sign = 0.5 * (terms[0].0 + terms[1].0 + terms[2].0).signum();
+                let mut ht = Sym2::default();
+                for (_, h) in terms {
+                    add(&mut ht, sign, h);
+                }
                 match kind {
-                    HessianKind::Radiance => {
-                        out.xx += weight * ht.xx;
-                        out.xy += weight * ht.xy;
-                        out.yy += weight * ht.yy;
-                    }
+                    HessianKind::Radiance => add(&mut out, weight, ht),
                     HessianKind::Geometric => {
                         // |H| = V |Λ| Vᵀ.
                         let ((l1, l2), (c, s)) = eigen(ht);
@@ -175,7 +229,34 @@ pub fn hessian(g: &Gather, x: Vec3A, n: Vec3A, kind: HessianKind) -> Sym2 {
             }
         }
     }
-    out
+    if out.xx.is_finite() && out.xy.is_finite() && out.yy.is_finite() { out } else { Sym2::default() }
+}
+
+/// The Hessian strategy's error budget per record, in units of the scene radius s:
+/// R_k⁴ · |λ_k| / E = C · s² (see [`radii`]). Set so that at the same K the strategy
+/// makes about as many records on the Cornell box as Tabellion–Lamorlette (measured
+/// with `icpreview bench`, see the README).
+pub const HESSIAN_BUDGET: f64 = 0.25;
+
+/// Anisotropic validity radii from the irradiance Hessian H (frame (t, b)) of a record
+/// with irradiance (luminance) e, in a scene of radius `scale` (Schwarzhaupt et al.
+/// 2012, §5): extrapolating with the first-order gradients leaves a second-order
+/// error ½ Δᵀ H Δ; integrated over an ellipse with semi-axes R_1, R_2 along H's
+/// eigenvectors it is (π/8) R_1 R_2 (|λ_1| R_1² + |λ_2| R_2²) at most, and the
+/// paper's per-axis balance of a fixed budget ε gives
+/// R_k = (ε / |λ_k|)^¼, here with ε = C · s² · e (relative error, scale-free).
+/// The major axis is capped at twice the minor (anisotropy 2:1, as Radiance does).
+/// Returns (R_major, R_minor, the major axis as (cos α, sin α) in (t, b)); a zero
+/// eigenvalue gives an infinite radius, for the pixel clamps to bound.
+pub fn radii(h: Sym2, e: f64, scale: f64) -> (f64, f64, (f64, f64)) {
+    let ((l1, l2), (c, s)) = eigen(h);
+    let budget = HESSIAN_BUDGET * scale * scale * e.max(1e-300);
+    let r = |l: f64| if l == 0.0 { f64::INFINITY } else { (budget / l.abs()).powf(0.25) };
+    // |λ1| ≥ |λ2|: the first eigenvector is the direction of fastest change, the
+    // minor axis; the major one is its perpendicular.
+    let minor = r(l1);
+    let major = r(l2).min(2.0 * minor);
+    (major, minor, (-s, c))
 }
 
 #[cfg(test)]

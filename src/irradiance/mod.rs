@@ -4,7 +4,8 @@
 //! Owns: the [`Record`] (one final gather at a surface point, with its gradients and
 //! validity radius), the [`Cache`] (an octree of records answering "which records
 //! cover x"), the weighting strategies ([`Discriminator`]: Ward 1988, Tabellion–
-//! Lamorlette 2004), record creation ([`Creator`]: final gather + gradients +
+//! Lamorlette 2004, and the anisotropic Hessian records of Schwarzhaupt, Jensen &
+//! Jarosz 2012 with their leak test), record creation ([`Creator`]: final gather + gradients +
 //! distances + radius clamping), and the record file format (CSV).
 //! Must not touch: the window, the film, scene loading. It reads the photon maps only
 //! through the final gather.
@@ -22,7 +23,7 @@ pub mod weight;
 
 pub use cache::{Cache, LookupStats};
 pub use create::{Creator, GatherCreator, PixelClamp, RadiusClamp, Site};
-pub use weight::{Discriminator, TabellionLamorlette, Ward};
+pub use weight::{Discriminator, HessianWeight, TabellionLamorlette, Ward};
 
 use anyhow::{Context, bail};
 use glam::Vec3A;
@@ -54,13 +55,47 @@ pub struct Record {
     pub pixel_size: f32,
     /// The pass that made it: 0–4 the prepass levels (16, 8, 4, 2, 1 px), 5 the final pass.
     pub pass: u8,
+    /// The second validity radius, along `n × axis` (≤ `radius`). Equal to `radius`
+    /// for the isotropic (split-sphere) records; the Hessian strategy's records are
+    /// ellipses with semi-axes `radius` along `axis` and `radius2` across it.
+    pub radius2: f32,
+    /// Unit tangent of the major axis (the direction `radius` applies along).
+    pub axis: Vec3A,
+    /// The leak test's corral: bit s set when gather rays near the horizon in sector
+    /// s (of 32, azimuth measured from `axis` towards `n × axis`) hit a surface within
+    /// twice the radius, so a lookup from that direction may be behind a wall
+    /// ([`weight::HessianWeight`] traces a short ray to decide).
+    pub corral: u32,
 }
 
 /// Passes a record may come from: the prepass levels, then the final pass.
 pub const PREPASS_SPACINGS: [u32; 5] = [16, 8, 4, 2, 1];
 pub const FINAL_PASS: u8 = PREPASS_SPACINGS.len() as u8;
 
+/// Sectors of [`Record::corral`].
+pub const CORRAL_SECTORS: u32 = 32;
+
 impl Record {
+    /// The sector of [`Record::corral`] that the tangent direction d (from p) falls in.
+    #[inline]
+    pub fn corral_sector(&self, d: Vec3A) -> u32 {
+        let (u, v) = (d.dot(self.axis), d.dot(self.n.cross(self.axis)));
+        let phi = v.atan2(u).rem_euclid(std::f32::consts::TAU);
+        ((phi / std::f32::consts::TAU * CORRAL_SECTORS as f32) as u32).min(CORRAL_SECTORS - 1)
+    }
+
+    /// Whether x lies in a blocked sector of the record's corral.
+    #[inline]
+    pub fn corralled(&self, x: Vec3A) -> bool {
+        self.corral != 0 && self.corral & (1 << self.corral_sector(x - self.p)) != 0
+    }
+
+    /// Scales both radii by f (neighbour clamping keeps the ellipse's shape).
+    pub fn scale_radii(&mut self, f: f32) {
+        self.radius *= f;
+        self.radius2 *= f;
+    }
+
     /// The largest relative translation-gradient magnitude, ‖∇t E_c‖·R / E_c over the
     /// channels: how much the record's value changes across its disc (0 = flat).
     pub fn gradient_magnitude(&self) -> f32 {
@@ -83,6 +118,9 @@ pub enum Weighting {
     Ward,
     /// Tabellion & Lamorlette 2004, K.
     Tl,
+    /// Schwarzhaupt, Jensen & Jarosz 2012: anisotropic radii from the irradiance
+    /// Hessian, TL-style weights over the ellipse, K, and the leak test.
+    Hessian,
 }
 
 /// How R_i is made from the gather rays' hit distances.
@@ -126,7 +164,7 @@ macro_rules! named_enum {
         }
     };
 }
-named_enum!(Weighting, "weighting", Ward => "ward", Tl => "tl");
+named_enum!(Weighting, "weighting", Ward => "ward", Tl => "tl", Hessian => "hessian");
 named_enum!(RadiusMode, "radius mode", Harmonic => "harmonic", Min => "min");
 named_enum!(Gradients, "gradients", None => "none", Classic => "classic", Occlusion => "occlusion");
 
@@ -217,14 +255,24 @@ impl IcSettings {
         match self.weighting {
             Weighting::Tl => TabellionLamorlette { k: self.k }.reach(),
             Weighting::Ward => Ward { a: self.accuracy }.reach(),
+            Weighting::Hessian => 1.0 / self.k,
         }
+    }
+
+    /// Whether records are made with Hessian radii (the weighting decides how records
+    /// are made, not only how they are used).
+    pub fn hessian_radii(&self) -> bool {
+        self.weighting == Weighting::Hessian
     }
 }
 
 /// The CSV header of a record file (one record per following line).
 pub const CSV_HEADER: &str = "px,py,pz,nx,ny,nz,er,eg,eb,\
 grx_r,gry_r,grz_r,grx_g,gry_g,grz_g,grx_b,gry_b,grz_b,\
-gtx_r,gty_r,gtz_r,gtx_g,gty_g,gtz_g,gtx_b,gty_b,gtz_b,r_i,radius,pixel_size,pass";
+gtx_r,gty_r,gtz_r,gtx_g,gty_g,gtz_g,gtx_b,gty_b,gtz_b,r_i,radius,pixel_size,pass,radius2,axis_x,axis_y,axis_z,corral";
+
+/// Fields per CSV line.
+const CSV_FIELDS: usize = 36;
 
 /// Writes records as CSV (header + one line each), atomically.
 pub fn write_records_csv(path: &Path, records: &[Record]) -> anyhow::Result<()> {
@@ -245,7 +293,7 @@ pub fn write_records_csv(path: &Path, records: &[Record]) -> anyhow::Result<()> 
             // `inf` for an unbounded R_i: Rust's float parser reads it back.
             let _ = write!(s, "{x},");
         }
-        let _ = writeln!(s, "{}", r.pass);
+        let _ = writeln!(s, "{},{},{},{},{},{}", r.pass, r.radius2, r.axis.x, r.axis.y, r.axis.z, r.corral);
     }
     crate::render::film::write_atomic(path, s.as_bytes())
 }
@@ -265,18 +313,21 @@ pub fn read_records_csv(path: &Path) -> anyhow::Result<Vec<Record>> {
         }
         let no = i + 2;
         let f: Vec<&str> = line.split(',').collect();
-        if f.len() != 31 {
-            bail!("{}:{no}: expected 31 fields, found {}", path.display(), f.len());
+        if f.len() != CSV_FIELDS {
+            bail!("{}:{no}: expected {CSV_FIELDS} fields, found {}", path.display(), f.len());
         }
-        let mut v = [0f32; 30];
-        for (k, x) in f[..30].iter().enumerate() {
+        let mut v = [0f32; 34];
+        for (k, x) in f[..30].iter().chain(&f[31..35]).enumerate() {
+            let k_field = if k < 30 { k + 1 } else { k + 2 };
             v[k] = x
                 .trim()
                 .parse()
-                .with_context(|| format!("{}:{no}: field {}: `{x}` is not a number", path.display(), k + 1))?;
+                .with_context(|| format!("{}:{no}: field {k_field}: `{x}` is not a number", path.display()))?;
         }
         let pass: u8 =
             f[30].trim().parse().with_context(|| format!("{}:{no}: bad pass `{}`", path.display(), f[30]))?;
+        let corral: u32 =
+            f[35].trim().parse().with_context(|| format!("{}:{no}: bad corral `{}`", path.display(), f[35]))?;
         let v3 = |k: usize| Vec3A::new(v[k], v[k + 1], v[k + 2]);
         out.push(Record {
             p: v3(0),
@@ -288,6 +339,9 @@ pub fn read_records_csv(path: &Path) -> anyhow::Result<Vec<Record>> {
             radius: v[28],
             pixel_size: v[29],
             pass,
+            radius2: v[30],
+            axis: Vec3A::new(v[31], v[32], v[33]),
+            corral,
         });
     }
     Ok(out)

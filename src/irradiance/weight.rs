@@ -3,7 +3,9 @@
 //! over them, so the hot loop dispatches statically.
 
 use super::Record;
+use crate::scene::Scene;
 use glam::Vec3A;
+use std::sync::Arc;
 
 /// A weighting strategy.
 pub trait Discriminator: Sync + Send {
@@ -12,6 +14,16 @@ pub trait Discriminator: Sync + Send {
     /// The largest ‖x − p_i‖ / R_i at which a weight can be positive (for records
     /// whose reach is not raised to a pixel, see [`support`]).
     fn reach(&self) -> f32;
+    /// Whether [`Discriminator::leaks`] can reject anything (lets the lookup skip the
+    /// corral test statically).
+    const LEAK_TEST: bool = false;
+    /// The leak test (Hessian strategy): whether record r must not be used at x
+    /// (normal n) because a surface lies between them. Called only for records valid
+    /// at x whose corral holds x's direction; the default never rejects.
+    #[inline]
+    fn leaks(&self, _r: &Record, _x: Vec3A, _n: Vec3A) -> bool {
+        false
+    }
 }
 
 /// The distance a record reaches at lookup: reach · R±, but never less than its own
@@ -75,6 +87,59 @@ impl Discriminator for TabellionLamorlette {
     }
     fn reach(&self) -> f32 {
         1.0 / self.k
+    }
+}
+
+/// Weights for the anisotropic records of the Hessian strategy (Schwarzhaupt, Jensen
+/// & Jarosz 2012), with the form of Tabellion & Lamorlette over an ellipse:
+/// w_i = 1 − K · max(ε_p, ε_n), where ε_p = √((Δ·u_i / R_1)² + (Δ·v_i / R_2)²) for
+/// Δ = x − p_i, u_i the record's axis and v_i = n_i × u_i (the elliptical distance
+/// Radiance uses since 2014), ε_n as for TL. Each semi-axis reaches at least the
+/// record's pixel (K capped per axis, as [`support`] does).
+///
+/// The leak test: a record that saw a surface close by near its horizon remembers the
+/// blocked directions ([`Record::corral`]); a lookup from such a direction traces one
+/// short occlusion ray from x to p_i and drops the record if it is blocked (counted by
+/// the cache as a leak rejection). Without a scene (`scene: None`) the test is off.
+#[derive(Clone)]
+pub struct HessianWeight {
+    pub k: f32,
+    pub scene: Option<Arc<Scene>>,
+}
+
+impl Discriminator for HessianWeight {
+    const LEAK_TEST: bool = true;
+    #[inline]
+    fn weight(&self, r: &Record, x: Vec3A, n: Vec3A) -> f32 {
+        let reach = 1.0 / self.k;
+        let d = x - r.p;
+        let v = r.n.cross(r.axis);
+        let s1 = (r.radius * reach).max(r.pixel_size);
+        let s2 = (r.radius2 * reach).max(r.pixel_size);
+        let (a, b) = (d.dot(r.axis) / s1, d.dot(v) / s2);
+        // The part of Δ along n_i (off the tangent plane) counts against the minor axis.
+        let c = d.dot(r.n) / s2;
+        let ep = (a * a + b * b + c * c).sqrt();
+        let en = (1.0 - n.dot(r.n)).max(0.0).sqrt() / TL_NORMAL_SCALE / reach_factor(reach, r);
+        1.0 - ep.max(en)
+    }
+    fn reach(&self) -> f32 {
+        1.0 / self.k
+    }
+    #[inline]
+    fn leaks(&self, r: &Record, x: Vec3A, n: Vec3A) -> bool {
+        let Some(scene) = &self.scene else { return false };
+        // Both ends lifted off their surfaces by a hundredth of a pixel (scale-free,
+        // far above a hit point's rounding error) on the side their normals face: the
+        // segment runs just above the surface, so a wall standing on it blocks it.
+        let lift = 0.01 * r.pixel_size;
+        let (a, b) = (x + n * lift, r.p + r.n * lift);
+        let d = b - a;
+        let len = d.length();
+        if !(len > 0.0 && len.is_finite()) {
+            return false;
+        }
+        scene.geometry.occluded(&obvhs::ray::Ray::new(a, d / len, 0.0, len * (1.0 - 1e-4)))
     }
 }
 

@@ -85,7 +85,7 @@ pub fn run(scene: &Arc<Scene>, reference: &Image, quick: bool, log: &dyn Fn(&str
             weighting: if photon_based && s.ic.enabled { s.ic.weighting.name() } else { "" }.to_string(),
             k: match (photon_based && s.ic.enabled, s.ic.weighting) {
                 (false, _) => 0.0,
-                (true, Weighting::Tl) => s.ic.k,
+                (true, Weighting::Tl | Weighting::Hessian) => s.ic.k,
                 (true, Weighting::Ward) => s.ic.accuracy,
             },
             samples_per_record: if photon_based && s.ic.enabled { s.ic.samples_per_record } else { 0 },

@@ -13,7 +13,7 @@
 use super::ic::{IcIntegrator, first_diffuse};
 use super::{Image, PathTracer, PhotonIntegrator, RenderOptions, RenderStats, SampleContext, render_cancellable};
 use crate::irradiance::{
-    Cache, Discriminator, FINAL_PASS, GatherCreator, LookupStats, PREPASS_SPACINGS, PixelClamp, Record,
+    Cache, Discriminator, FINAL_PASS, GatherCreator, HessianWeight, LookupStats, PREPASS_SPACINGS, PixelClamp, Record,
     TabellionLamorlette, Ward, Weighting,
 };
 use crate::photon::gather::FinalGather;
@@ -27,6 +27,28 @@ use serde::Serialize;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
+
+/// Runs `$body` with `$d` bound to the weighting `$ic` selects, so each strategy's
+/// lookup is compiled (and dispatched) statically. `$scene` (an `Arc<Scene>`) feeds
+/// the Hessian strategy's leak test.
+macro_rules! with_discriminator {
+    ($ic:expr, $scene:expr, |$d:ident| $body:expr) => {
+        match $ic.weighting {
+            Weighting::Tl => {
+                let $d = TabellionLamorlette { k: $ic.k };
+                $body
+            }
+            Weighting::Ward => {
+                let $d = Ward { a: $ic.accuracy };
+                $body
+            }
+            Weighting::Hessian => {
+                let $d = HessianWeight { k: $ic.k, scene: Some($scene.clone()) };
+                $body
+            }
+        }
+    };
+}
 
 /// Where the job is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -138,6 +160,10 @@ pub struct IcStats {
     /// Extrapolations clamped at zero in some channel.
     pub negative_extrapolations: u64,
     pub neighbor_clamps: u64,
+    /// Hessian strategy: occlusion rays traced by the leak test, and the records they
+    /// rejected.
+    pub leak_tests: u64,
+    pub leak_rejections: u64,
     /// Wall seconds of each stage: photons, prepass, final passes.
     pub seconds_photons: f64,
     pub seconds_prepass: f64,
@@ -290,10 +316,7 @@ impl Job {
         let mut out = Vec::new();
         if let Some(c) = &self.cache {
             let ic = &self.settings.ic;
-            match ic.weighting {
-                Weighting::Tl => c.for_each_valid(&TabellionLamorlette { k: ic.k }, x, n, |i, _, w| out.push((i, w))),
-                Weighting::Ward => c.for_each_valid(&Ward { a: ic.accuracy }, x, n, |i, _, w| out.push((i, w))),
-            }
+            with_discriminator!(ic, self.scene, |d| c.for_each_valid(&d, x, n, |i, _, w| out.push((i, w))));
         }
         out
     }
@@ -302,7 +325,8 @@ impl Job {
     pub fn ic_stats(&self) -> Option<IcStats> {
         let cache = self.cache.as_ref()?;
         let per_pass = cache.records_per_pass(FINAL_PASS as usize + 1);
-        let LookupStats { lookups, failures, negative_clamps, neighbor_clamps } = cache.stats();
+        let LookupStats { lookups, failures, negative_clamps, neighbor_clamps, leak_tests, leak_rejections } =
+            cache.stats();
         Some(IcStats {
             records: per_pass.iter().sum(),
             records_per_pass: per_pass,
@@ -310,6 +334,8 @@ impl Job {
             interpolation_failures: failures,
             negative_extrapolations: negative_clamps,
             neighbor_clamps,
+            leak_tests,
+            leak_rejections,
             seconds_photons: self.seconds[0],
             seconds_prepass: self.seconds[1],
             seconds_final: self.seconds[2],
@@ -360,6 +386,7 @@ impl Job {
         let (oi, ni) = (&old.ic, &new.ic);
         let photon_changed = old.photons != new.photons || (old.seed != new.seed && self.uses_photons());
         let records_changed = oi.samples_per_record != ni.samples_per_record
+            || oi.hessian_radii() != ni.hessian_radii()
             || oi.radius != ni.radius
             || oi.gradients != ni.gradients
             || oi.min_px != ni.min_px
@@ -471,15 +498,10 @@ impl Job {
     fn prepass_step(&mut self, level: u8) -> bool {
         self.ensure_depth();
         self.ensure_cache();
-        let ok = match self.settings.ic.weighting {
-            Weighting::Tl => self.prepass_level(TabellionLamorlette { k: self.settings.ic.k }, level),
-            Weighting::Ward => self.prepass_level(Ward { a: self.settings.ic.accuracy }, level),
-        };
+        let ic = self.settings.ic;
+        let ok = with_discriminator!(ic, self.scene, |d| self.prepass_level(d, level));
         if ok && self.make_previews && !self.cancel.load(Ordering::Relaxed) {
-            self.preview = match self.settings.ic.weighting {
-                Weighting::Tl => self.ic_pass(TabellionLamorlette { k: self.settings.ic.k }, false, 500 + level as u64),
-                Weighting::Ward => self.ic_pass(Ward { a: self.settings.ic.accuracy }, false, 500 + level as u64),
-            };
+            self.preview = with_discriminator!(ic, self.scene, |d| self.ic_pass(d, false, 500 + level as u64));
         }
         ok
     }
@@ -492,6 +514,7 @@ impl Job {
             radius: ic.radius,
             gradients: ic.gradients,
             clamp: PixelClamp { min_px: ic.min_px, max_px: ic.max_px },
+            hessian: ic.hessian_radii(),
         }
     }
 
@@ -584,10 +607,8 @@ impl Job {
         let stream = 1000 + pass as u64;
         let image = if self.uses_cache() {
             self.ensure_cache();
-            match self.settings.ic.weighting {
-                Weighting::Tl => self.ic_pass(TabellionLamorlette { k: self.settings.ic.k }, true, stream),
-                Weighting::Ward => self.ic_pass(Ward { a: self.settings.ic.accuracy }, true, stream),
-            }
+            let ic = self.settings.ic;
+            with_discriminator!(ic, self.scene, |d| self.ic_pass(d, true, stream))
         } else {
             let total = (cam.width * cam.height) as u64;
             let tiles = total.div_ceil(256).max(1);
