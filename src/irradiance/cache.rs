@@ -256,11 +256,15 @@ impl Cache {
                 let r = &g.records[i as usize];
                 let w = d.weight(r, x, n);
                 if w > 0.0 && in_front(r, x, n) {
-                    if r.corralled(x) && D::LEAK_TEST {
-                        tests += 1;
-                        if d.leaks(r, x, n) {
-                            rejections += 1;
-                            continue;
+                    if D::LEAK_TEST && r.corralled(x) {
+                        match d.leaks(r, x, n) {
+                            Some(true) => {
+                                tests += 1;
+                                rejections += 1;
+                                continue;
+                            }
+                            Some(false) => tests += 1,
+                            None => {}
                         }
                     }
                     f(i as usize, r, w);

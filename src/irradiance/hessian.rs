@@ -152,6 +152,9 @@ pub fn hessian(g: &Gather, x: Vec3A, n: Vec3A, kind: HessianKind) -> Sym2 {
     // the direction lower → higher.
     let mut edges: HashMap<(usize, usize), (f64, Sym2)> = HashMap::with_capacity(4 * verts.len());
     let mut out = Sym2::default();
+    // Σ of the triangles' edge terms at x: twice the signed projected solid angle
+    // they cover, whose sign is the grid's orientation.
+    let mut coverage = 0.0;
     let add = |out: &mut Sym2, w: f64, h: Sym2| {
         out.xx += w * h.xx;
         out.xy += w * h.xy;
@@ -176,7 +179,7 @@ pub fn hessian(g: &Gather, x: Vec3A, n: Vec3A, kind: HessianKind) -> Sym2 {
                 }
                 let radiance = if all_hit {
                     let far = vs.iter().fold(vs[0], |a, v| if v.d > a.d { *v } else { a });
-                    far.l
+                    if std::env::var("HMEAN").is_ok() { vs.iter().map(|v| v.l).sum::<f64>() / 3.0 } else { far.l }
                 } else {
                     vs.iter().map(|v| if hit(v) { v.l } else { 0.0 }).sum::<f64>() / 3.0
                 };
@@ -209,16 +212,20 @@ pub fn hessian(g: &Gather, x: Vec3A, n: Vec3A, kind: HessianKind) -> Sym2 {
                         edge_hessian(xd, nd, td, bd, (place(e), place((e + 1) % 3)))
                     };
                 }
-                // Ω⊥ = ½ |Σ f|: the sign of the sum orients the triangle.
-                let sign = 0.5 * (terms[0].0 + terms[1].0 + terms[2].0).signum();
+                // Ω⊥ = ½ |Σ f|. Every triangle lists its vertices in the same
+                // rotational order of the (θ, φ) grid, so one sign orients them all
+                // (fixed below from the whole hemisphere): a triangle seen edge-on or
+                // folded behind its neighbours then counts with its true sign, as
+                // the tiling needs, instead of flipping with the stencil.
                 let mut ht = Sym2::default();
-                for (_, h) in terms {
-                    add(&mut ht, sign, h);
+                for (f0, h) in terms {
+                    coverage += f0;
+                    add(&mut ht, 0.5, h);
                 }
                 match kind {
                     HessianKind::Radiance => add(&mut out, weight, ht),
                     HessianKind::Geometric => {
-                        // |H| = V |Λ| Vᵀ.
+                        // |H| = V |Λ| Vᵀ (its sign does not matter).
                         let ((l1, l2), (c, s)) = eigen(ht);
                         let (a1, a2) = (l1.abs(), l2.abs());
                         out.xx += a1 * c * c + a2 * s * s;
@@ -228,6 +235,9 @@ pub fn hessian(g: &Gather, x: Vec3A, n: Vec3A, kind: HessianKind) -> Sym2 {
                 }
             }
         }
+    }
+    if kind == HessianKind::Radiance && coverage < 0.0 {
+        out = Sym2 { xx: -out.xx, xy: -out.xy, yy: -out.yy };
     }
     if out.xx.is_finite() && out.xy.is_finite() && out.yy.is_finite() { out } else { Sym2::default() }
 }
@@ -290,5 +300,37 @@ mod tests {
         }
         let ((l1, l2), _) = eigen(Sym2 { xx: 1.0, xy: 5.0, yy: 1.0 });
         assert!((l1 - 6.0).abs() < 1e-12 && (l2 + 4.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn radii_are_ordered_bounded_and_finite_or_unbounded() {
+        let cases = [
+            Sym2 { xx: 0.0, xy: 0.0, yy: 0.0 },
+            Sym2 { xx: 2.0, xy: 0.0, yy: 2.0 },
+            Sym2 { xx: -3.0, xy: 0.0, yy: 1.0 },
+            Sym2 { xx: 1.0, xy: 5.0, yy: 1.0 },
+            Sym2 { xx: -100.0, xy: 0.0, yy: -1e-3 },
+            Sym2 { xx: 1e-30, xy: 1e-30, yy: 0.0 },
+        ];
+        for h in cases {
+            let (major, minor, (c, s)) = radii(h, 2.0, 1.0);
+            assert!(!major.is_nan() && !minor.is_nan() && minor > 0.0, "{h:?}");
+            assert!(major >= minor && major <= 2.0 * minor, "{h:?}: {major} {minor}");
+            assert!(((c * c + s * s) - 1.0).abs() < 1e-12);
+            let ((l1, _), (c1, s1)) = eigen(h);
+            // The major axis is perpendicular to the fastest change.
+            assert!((c * c1 + s * s1).abs() < 1e-12, "{h:?}");
+            if l1 != 0.0 {
+                assert!((minor.powi(4) * l1.abs() / 2.0 - HESSIAN_BUDGET).abs() < 1e-9 * HESSIAN_BUDGET);
+            } else {
+                assert!(major.is_infinite() && minor.is_infinite());
+            }
+        }
+        // Scale-free: the same relative Hessian in a scene twice the size (H/4 in
+        // the new unit) gives radii twice as large.
+        let h = Sym2 { xx: -3.0, xy: 0.5, yy: 1.0 };
+        let (a, b, _) = radii(h, 1.0, 1.0);
+        let (a2, b2, _) = radii(Sym2 { xx: h.xx / 4.0, xy: h.xy / 4.0, yy: h.yy / 4.0 }, 1.0, 2.0);
+        assert!((a2 / a - 2.0).abs() < 1e-12 && (b2 / b - 2.0).abs() < 1e-12);
     }
 }

@@ -18,11 +18,11 @@ pub trait Discriminator: Sync + Send {
     /// corral test statically).
     const LEAK_TEST: bool = false;
     /// The leak test (Hessian strategy): whether record r must not be used at x
-    /// (normal n) because a surface lies between them. Called only for records valid
-    /// at x whose corral holds x's direction; the default never rejects.
+    /// (normal n) because a surface lies between them, or `None` when no test was
+    /// made. Called only for records valid at x whose corral holds x's direction.
     #[inline]
-    fn leaks(&self, _r: &Record, _x: Vec3A, _n: Vec3A) -> bool {
-        false
+    fn leaks(&self, _r: &Record, _x: Vec3A, _n: Vec3A) -> Option<bool> {
+        None
     }
 }
 
@@ -127,8 +127,8 @@ impl Discriminator for HessianWeight {
         1.0 / self.k
     }
     #[inline]
-    fn leaks(&self, r: &Record, x: Vec3A, n: Vec3A) -> bool {
-        let Some(scene) = &self.scene else { return false };
+    fn leaks(&self, r: &Record, x: Vec3A, n: Vec3A) -> Option<bool> {
+        let scene = self.scene.as_ref()?;
         // Both ends lifted off their surfaces by a hundredth of a pixel (scale-free,
         // far above a hit point's rounding error) on the side their normals face: the
         // segment runs just above the surface, so a wall standing on it blocks it.
@@ -137,9 +137,9 @@ impl Discriminator for HessianWeight {
         let d = b - a;
         let len = d.length();
         if !(len > 0.0 && len.is_finite()) {
-            return false;
+            return Some(false);
         }
-        scene.geometry.occluded(&obvhs::ray::Ray::new(a, d / len, 0.0, len * (1.0 - 1e-4)))
+        Some(scene.geometry.occluded(&obvhs::ray::Ray::new(a, d / len, 0.0, len * (1.0 - 1e-4))))
     }
 }
 
