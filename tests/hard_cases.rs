@@ -4,6 +4,7 @@
 
 mod common;
 use common::*;
+use icpreview::irradiance::Weighting;
 use icpreview::metrics::compare;
 use icpreview::render::{Rendered, render_scene};
 use icpreview::scene::{IntegratorKind, Scene};
@@ -20,10 +21,18 @@ fn load(path: &Path) -> Scene {
 /// Renders `path` with the cache on or off; everything else as the scene file says
 /// (K, caustic photons…), with fewer photons and samples to keep the suite short.
 fn render(path: &Path, ic: bool) -> Rendered {
+    render_with(path, ic, None)
+}
+
+/// As [`render`], with the weighting replaced when `weighting` is given.
+fn render_with(path: &Path, ic: bool, weighting: Option<Weighting>) -> Rendered {
     let mut scene = load(path);
     let s = &mut scene.settings;
     s.integrator = IntegratorKind::Photon;
     s.ic.enabled = ic;
+    if let Some(w) = weighting {
+        s.ic.weighting = w;
+    }
     s.spp = 4;
     s.seed = 11;
     s.photons.photons = 100_000;
@@ -73,6 +82,31 @@ fn every_hard_case_is_finite_bounded_and_close_to_the_per_pixel_gather() {
         // Measured ≤ 4.5e-3 (blinds) except K = 0.05 (7.4e-2); bounds 1.5e-2 and 0.15.
         let tol = if name.contains("k-min") { 0.15 } else { 1.5e-2 };
         assert!(c.relmse < tol, "{name}: relMSE {:.3e}", c.relmse);
+
+        // The Hessian strategy on the same case: finite, ellipses no more than 2:1,
+        // and as close to the gather as the split-sphere records (same bounds).
+        let h = render_with(path, true, Some(Weighting::Hessian));
+        assert!(h.image.is_finite(), "{name} (hessian): NaN/inf");
+        assert!(h.image.pixels.iter().all(|p| p.min_element() >= 0.0), "{name} (hessian): negative pixel");
+        for r in &h.records {
+            assert!(
+                r.e.is_finite() && r.radius2 > 0.0 && r.radius2 <= r.radius && r.radius <= 2.0 * r.radius2 * 1.0001
+            );
+            assert!((r.axis.length() - 1.0).abs() < 1e-3 && r.axis.dot(r.n).abs() < 1e-3, "{name}: {r:?}");
+        }
+        assert!(h.records.len() <= bound, "{name} (hessian): {} records", h.records.len());
+        let ch = compare(&h.image, &off.image).unwrap();
+        let ratio = h.image.mean().element_sum() / m_off.element_sum().max(1e-12);
+        eprintln!(
+            "{:32} records {:5}  relMSE vs gather {:.3e}  mean ratio {ratio:.4}",
+            "  hessian",
+            h.records.len(),
+            ch.relmse
+        );
+        let tol = if name.contains("k-min") { 0.25 } else { 0.10 };
+        assert!((ratio - 1.0).abs() < tol, "{name} (hessian): mean ratio {ratio}");
+        let tol = if name.contains("k-min") { 0.15 } else { 1.5e-2 };
+        assert!(ch.relmse < tol, "{name} (hessian): relMSE {:.3e}", ch.relmse);
     }
 }
 

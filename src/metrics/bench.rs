@@ -25,7 +25,8 @@ const WARD_PAIR: f32 = 0.9;
 /// One run of the sweep.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Row {
-    /// The curve it belongs to: `path`, `gather` (cache off), `cache-tl`, `cache-ward`.
+    /// The curve it belongs to: `path`, `gather` (cache off), `cache-tl`, `cache-ward`,
+    /// `cache-hessian` (the sweeps), `cache` (the default over spp).
     pub method: String,
     pub integrator: String,
     pub ic: String,
@@ -106,7 +107,7 @@ pub fn run(scene: &Arc<Scene>, reference: &Image, quick: bool, log: &dyn Fn(&str
     let ks: &[f32] = &[0.3, 0.5, 0.75, 1.0, 1.5, 2.5];
     let sprs: &[u32] = if quick { &[128, 512] } else { &[128, 256, 512] };
     let spp_sweep = if quick { 16 } else { 32 };
-    for w in [Weighting::Tl, Weighting::Ward] {
+    for w in [Weighting::Tl, Weighting::Ward, Weighting::Hessian] {
         let method = format!("cache-{}", w.name());
         for &k in ks {
             let mut s = base.clone();
@@ -169,6 +170,13 @@ pub fn time_to_target(rows: &[Row], method: &str, target: f64) -> Option<f64> {
     None
 }
 
+/// The best run of `method` within a time budget: the lowest relative MSE among its
+/// runs that took at most `seconds` (the lower envelope of its error-vs-time curve
+/// at that time, without interpolation). `None` when none is that fast.
+pub fn best_within<'a>(rows: &'a [Row], method: &str, seconds: f64) -> Option<&'a Row> {
+    rows.iter().filter(|r| r.method == method && r.seconds <= seconds).min_by(|a, b| a.relmse.total_cmp(&b.relmse))
+}
+
 /// The CSV written to `results.csv` (column names are read by other tools).
 pub fn csv(rows: &[Row]) -> String {
     let mut s =
@@ -194,13 +202,14 @@ pub fn csv(rows: &[Row]) -> String {
     s
 }
 
-const COLORS: [[u8; 3]; 5] = [[31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189]];
+const COLORS: [[u8; 3]; 6] =
+    [[31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189], [140, 86, 75]];
 
 /// Writes results.csv, error-vs-time.{svg,png}, records-vs-k.{svg,png} into `dir`.
 pub fn write(dir: &Path, report: &Report) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
     crate::render::film::write_atomic(&dir.join("results.csv"), csv(&report.rows).as_bytes())?;
-    let methods = ["cache", "cache-tl", "cache-ward", "gather", "path"];
+    let methods = ["cache", "cache-tl", "cache-ward", "gather", "path", "cache-hessian"];
     let mut series = Vec::new();
     for (i, m) in methods.iter().enumerate() {
         let mut pts: Vec<(f64, f64)> =
@@ -219,7 +228,7 @@ pub fn write(dir: &Path, report: &Report) -> Result<()> {
     crate::render::film::write_atomic(&dir.join("error-vs-time.svg"), plot.svg(720, 480)?.as_bytes())?;
     save_png(&dir.join("error-vs-time.png"), &plot.png(720, 480)?)?;
     let mut series = Vec::new();
-    for (i, w) in ["tl", "ward"].iter().enumerate() {
+    for (i, w) in ["tl", "ward", "hessian"].iter().enumerate() {
         let mut pts: Vec<(f64, f64)> = report
             .rows
             .iter()
@@ -227,10 +236,11 @@ pub fn write(dir: &Path, report: &Report) -> Result<()> {
                 r.method == format!("cache-{w}")
                     && r.samples_per_record == crate::irradiance::IcSettings::default().samples_per_record
             })
-            .map(|r| (if *w == "tl" { r.k as f64 } else { (WARD_PAIR / r.k) as f64 }, r.records.max(1) as f64))
+            .map(|r| (if *w == "ward" { (WARD_PAIR / r.k) as f64 } else { r.k as f64 }, r.records.max(1) as f64))
             .collect();
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-        series.push(Series { name: format!("cache-{w}"), color: COLORS[i + 1], points: pts, lines: true });
+        let color = if *w == "hessian" { COLORS[5] } else { COLORS[i + 1] };
+        series.push(Series { name: format!("cache-{w}"), color, points: pts, lines: true });
     }
     let plot = Plot {
         title: format!("records against K (Ward: K = {WARD_PAIR}/a)"),
@@ -273,6 +283,45 @@ pub fn table(report: &Report, target: f64) -> String {
             }
             None => {
                 let _ = writeln!(s, "  {m:7}  not reached");
+            }
+        }
+    }
+    for m in ["cache-tl", "cache-ward", "cache-hessian"] {
+        if let Some(v) = t(m) {
+            let _ = writeln!(s, "  {m:13} {v:8.2}s");
+        } else {
+            let _ = writeln!(s, "  {m:13}  not reached");
+        }
+    }
+    // Equal time: each weighting's best run within the time the default takes
+    // (Tabellion–Lamorlette at the default K and samples per record), and within
+    // twice that.
+    let d = crate::irradiance::IcSettings::default();
+    let default_run = report
+        .rows
+        .iter()
+        .find(|r| r.method == "cache-tl" && (r.k - d.k).abs() < 1e-6 && r.samples_per_record == d.samples_per_record);
+    if let Some(base) = default_run {
+        for budget in [base.seconds * 1.05, base.seconds * 2.0] {
+            let _ = writeln!(s, "\nequal time, best run within {budget:.2}s:");
+            for m in ["cache-tl", "cache-ward", "cache-hessian"] {
+                match best_within(&report.rows, m, budget) {
+                    Some(r) => {
+                        let _ = writeln!(
+                            s,
+                            "  {m:13} k|a {:5.3} spr {:4}  {:6.2}s  records {:6}  relMSE {:.3e} ({:.3} × tl default)",
+                            r.k,
+                            r.samples_per_record,
+                            r.seconds,
+                            r.records,
+                            r.relmse,
+                            r.relmse / base.relmse
+                        );
+                    }
+                    None => {
+                        let _ = writeln!(s, "  {m:13}  no run that fast");
+                    }
+                }
             }
         }
     }
