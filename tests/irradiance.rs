@@ -190,21 +190,35 @@ fn one_thread_is_deterministic_for_a_seed() {
 #[test]
 fn record_file_round_trips_and_radii_respect_the_pixel_clamps() {
     let scene = cornell(64);
-    let out = run(&scene, ic_settings(1, 4));
     let dir = temp_dir("records");
     let path = dir.join("records.csv");
-    write_records_csv(&path, &out.records).unwrap();
-    let back = read_records_csv(&path).unwrap();
-    assert_eq!(back.len(), out.records.len());
-    for (a, b) in out.records.iter().zip(&back) {
-        assert_eq!(a, b, "CSV keeps every field exactly (shortest round-trip floats)");
-    }
-    let ic = IcSettings::default();
-    for r in &back {
-        // Neighbour clamping may only shrink a radius, never below a neighbour's
-        // minimum; the pixel clamps bound it above.
-        assert!(r.radius <= ic.max_px * r.pixel_size * (1.0 + 1e-5), "{r:?}");
-        assert!(r.radius > 0.0 && r.e.is_finite() && r.e.min_element() >= 0.0);
+    // Split-sphere records and the Hessian strategy's ellipses (second radius, axis,
+    // corral) alike.
+    let mut hessian = ic_settings(1, 4);
+    hessian.ic.weighting = irradiance::Weighting::Hessian;
+    for settings in [ic_settings(1, 4), hessian] {
+        let is_hessian = settings.ic.weighting == irradiance::Weighting::Hessian;
+        let out = run(&scene, settings);
+        write_records_csv(&path, &out.records).unwrap();
+        let back = read_records_csv(&path).unwrap();
+        assert_eq!(back.len(), out.records.len());
+        for (a, b) in out.records.iter().zip(&back) {
+            assert_eq!(a, b, "CSV keeps every field exactly (shortest round-trip floats)");
+        }
+        let ic = IcSettings::default();
+        for r in &back {
+            // Neighbour clamping may only shrink a radius, never below a neighbour's
+            // minimum; the pixel clamps bound it above.
+            assert!(r.radius <= ic.max_px * r.pixel_size * (1.0 + 1e-5), "{r:?}");
+            assert!(r.radius > 0.0 && r.e.is_finite() && r.e.min_element() >= 0.0);
+            assert!(r.radius2 > 0.0 && r.radius2 <= r.radius, "{r:?}");
+        }
+        if is_hessian {
+            assert!(back.iter().any(|r| r.radius2 < 0.9 * r.radius), "some records are ellipses");
+            assert!(back.iter().any(|r| r.corral != 0), "records by the walls have a corral");
+        } else {
+            assert!(back.iter().all(|r| r.radius2 == r.radius));
+        }
     }
     // A broken file names the line.
     std::fs::write(&path, format!("{}\n1,2,3\n", irradiance::CSV_HEADER)).unwrap();
