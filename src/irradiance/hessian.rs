@@ -58,16 +58,18 @@ fn edge_term(y: DVec3, n: DVec3, a: DVec3, b: DVec3) -> f64 {
 }
 
 /// An edge term's value at y and its tangent-plane Hessian there, by central second
-/// differences in f64 (step h a thousandth of the nearer endpoint's distance:
-/// truncation O(h²/d²) ≈ 1e-6, rounding ≈ 1e-16/1e-6 relative, both far below the
-/// sampling noise).
+/// differences in f64 on a 7-point stencil (f_xx and f_yy from the axes, then
+/// f_xy = (f(+h,+h) + f(−h,−h) − 2f₀)/(2h²) − (f_xx + f_yy)/2); step h a thousandth
+/// of the nearer endpoint's distance: truncation O(h²/d²) ≈ 1e-6, rounding
+/// ≈ 1e-16/1e-6 relative, both far below the sampling noise.
 fn edge_hessian(y: DVec3, n: DVec3, t: DVec3, b: DVec3, e: (DVec3, DVec3)) -> (f64, Sym2) {
     let h = 1e-3 * (e.0 - y).length().min((e.1 - y).length());
     let f = |p: DVec3| edge_term(p, n, e.0, e.1);
     let f0 = f(y);
-    let xx = (f(y + t * h) - 2.0 * f0 + f(y - t * h)) / (h * h);
-    let yy = (f(y + b * h) - 2.0 * f0 + f(y - b * h)) / (h * h);
-    let xy = (f(y + (t + b) * h) - f(y + (t - b) * h) - f(y - (t - b) * h) + f(y - (t + b) * h)) / (4.0 * h * h);
+    let (th, bh) = (t * h, b * h);
+    let xx = (f(y + th) - 2.0 * f0 + f(y - th)) / (h * h);
+    let yy = (f(y + bh) - 2.0 * f0 + f(y - bh)) / (h * h);
+    let xy = (f(y + th + bh) + f(y - th - bh) - 2.0 * f0) / (2.0 * h * h) - 0.5 * (xx + yy);
     (f0, Sym2 { xx, xy, yy })
 }
 
@@ -114,7 +116,6 @@ struct Vertex {
 /// the triangle carries the mean luminance of its vertices (escapes counting 0), so
 /// the scene's outline is covered partly rather than as a staircase of cells.
 pub fn hessian(g: &Gather, x: Vec3A, n: Vec3A, kind: HessianKind) -> Sym2 {
-    use std::collections::HashMap;
     let (t, b) = basis(n);
     let (xd, nd, td, bd) = (x.as_dvec3(), n.as_dvec3(), t.as_dvec3(), b.as_dvec3());
     let (m, nn) = (g.m, g.n);
@@ -148,9 +149,12 @@ pub fn hessian(g: &Gather, x: Vec3A, n: Vec3A, kind: HessianKind) -> Sym2 {
         }
     }
     let hit = |v: &Vertex| v.d.is_finite() && v.d > 0.0;
-    // Edge terms between hit vertices, keyed by (lower id, higher id) and stored for
-    // the direction lower → higher.
-    let mut edges: HashMap<(usize, usize), (f64, Sym2)> = HashMap::with_capacity(4 * verts.len());
+    // Edge terms between hit vertices, stored for the direction lower id → higher
+    // id, in slots by the edge's place in the grid: "vertical" from row r to r + 1 in
+    // column k (row 0: from the pole), "horizontal" in row r from column k to k + 1,
+    // and the quad's diagonal from (r, k) to (r + 1, k + 1).
+    let (vert, horiz, diag) = (0, (m + 1) * nn, 2 * (m + 1) * nn);
+    let mut edges: Vec<Option<(f64, Sym2)>> = vec![None; (3 * m + 2) * nn];
     let mut out = Sym2::default();
     // Σ of the triangles' edge terms at x: twice the signed projected solid angle
     // they cover, whose sign is the grid's orientation.
@@ -163,13 +167,18 @@ pub fn hessian(g: &Gather, x: Vec3A, n: Vec3A, kind: HessianKind) -> Sym2 {
     for row in 0..=m {
         for k in 0..nn {
             let k1 = (k + 1) % nn;
-            // Row 0 is a single pole vertex: one triangle per sector there.
-            let tris: &[[(usize, usize); 3]] = if row == 0 {
-                &[[(0, 0), (1, k), (1, k1)]]
-            } else {
-                &[[(row, k), (row + 1, k), (row + 1, k1)], [(row, k), (row + 1, k1), (row, k1)]]
-            };
-            for tri in tris {
+            // Row 0 is a single pole vertex: one triangle per sector there. Each
+            // triangle lists its vertices and the slots of its edges (i → i + 1).
+            let v_slot = |r: usize, c: usize| vert + r * nn + c;
+            let h_slot = |r: usize, c: usize| horiz + (r - 1) * nn + c;
+            let d_slot = |r: usize, c: usize| diag + (r - 1) * nn + c;
+            let pole = [([(0, 0), (1, k), (1, k1)], [v_slot(0, k), h_slot(1, k), v_slot(0, k1)])];
+            let quad = [
+                ([(row, k), (row + 1, k), (row + 1, k1)], [v_slot(row, k), h_slot(row + 1, k), d_slot(row.max(1), k)]),
+                ([(row, k), (row + 1, k1), (row, k1)], [d_slot(row.max(1), k), v_slot(row, k1), h_slot(row.max(1), k)]),
+            ];
+            let tris: &[([(usize, usize); 3], [usize; 3])] = if row == 0 { &pole } else { &quad };
+            for (tri, slots) in tris {
                 let ids = tri.map(|(r, kk)| id(r, kk));
                 let vs = ids.map(|i| verts[i]);
                 let all_hit = vs.iter().all(hit);
@@ -196,10 +205,9 @@ pub fn hessian(g: &Gather, x: Vec3A, n: Vec3A, kind: HessianKind) -> Sym2 {
                 for e in 0..3 {
                     let (i, j) = (ids[e], ids[(e + 1) % 3]);
                     terms[e] = if all_hit {
-                        let key = (i.min(j), i.max(j));
-                        let (f0, h) = *edges
-                            .entry(key)
-                            .or_insert_with(|| edge_hessian(xd, nd, td, bd, (verts[key.0].p, verts[key.1].p)));
+                        let (lo, hi) = (i.min(j), i.max(j));
+                        let (f0, h) = *edges[slots[e]]
+                            .get_or_insert_with(|| edge_hessian(xd, nd, td, bd, (verts[lo].p, verts[hi].p)));
                         let s = if i < j { 1.0 } else { -1.0 };
                         (s * f0, Sym2 { xx: s * h.xx, xy: s * h.xy, yy: s * h.yy })
                     } else {
