@@ -94,6 +94,10 @@ struct Vertex {
     l: f64,
 }
 
+/// A triangle of the gather's grid: its vertices as (row, column) and the edge slots
+/// of its edges from vertex i to i + 1.
+type GridTriangle = ([(usize, usize); 3], [usize; 3]);
+
 /// The tangent-plane Hessian of irradiance at x (normal n) from the gather's cells,
 /// in the frame (t, b) = `basis(n)` (Schwarzhaupt, Jensen & Jarosz 2012, §4).
 ///
@@ -177,7 +181,7 @@ pub fn hessian(g: &Gather, x: Vec3A, n: Vec3A, kind: HessianKind) -> Sym2 {
                 ([(row, k), (row + 1, k), (row + 1, k1)], [v_slot(row, k), h_slot(row + 1, k), d_slot(row.max(1), k)]),
                 ([(row, k), (row + 1, k1), (row, k1)], [d_slot(row.max(1), k), v_slot(row, k1), h_slot(row.max(1), k)]),
             ];
-            let tris: &[([(usize, usize); 3], [usize; 3])] = if row == 0 { &pole } else { &quad };
+            let tris: &[GridTriangle] = if row == 0 { &pole } else { &quad };
             for (tri, slots) in tris {
                 let ids = tri.map(|(r, kk)| id(r, kk));
                 let vs = ids.map(|i| verts[i]);
