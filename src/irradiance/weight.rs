@@ -165,3 +165,53 @@ pub fn extrapolate(r: &Record, x: Vec3A, n: Vec3A) -> (Vec3A, bool) {
     let clamped = e.cmplt(Vec3A::ZERO).any();
     (e.max(Vec3A::ZERO), clamped)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rec(radius: f32, radius2: f32) -> Record {
+        Record {
+            p: Vec3A::ZERO,
+            n: Vec3A::Z,
+            e: Vec3A::ONE,
+            grad_r: [Vec3A::ZERO; 3],
+            grad_t: [Vec3A::ZERO; 3],
+            r_i: radius,
+            radius,
+            pixel_size: 1e-3,
+            pass: 0,
+            radius2,
+            axis: Vec3A::new(1.0, 1.0, 0.0).normalize(),
+            corral: 0,
+        }
+    }
+
+    #[test]
+    fn hessian_weight_is_positive_exactly_inside_the_ellipse() {
+        let r = rec(2.0, 1.0);
+        let (u, v) = (r.axis, r.n.cross(r.axis));
+        for k in [1.0, 2.0] {
+            let w = HessianWeight { k, scene: None };
+            let (a, b) = (2.0 / k, 1.0 / k);
+            for (dir, semi) in [(u, a), (-u, a), (v, b), (-v, b)] {
+                assert!(w.weight(&r, dir * semi * 0.99, Vec3A::Z) > 0.0, "k {k}");
+                assert!(w.weight(&r, dir * semi * 1.01, Vec3A::Z) <= 0.0, "k {k}");
+            }
+            // Halfway out along a diagonal of the ellipse: ε_p = 0.5 exactly.
+            let x = (u * a + v * b) * std::f32::consts::FRAC_1_SQRT_2 * 0.5;
+            assert!((w.weight(&r, x, Vec3A::Z) - 0.5).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn hessian_weight_on_a_circle_is_tabellion_lamorlette() {
+        let r = rec(0.5, 0.5);
+        let (h, tl) = (HessianWeight { k: 1.5, scene: None }, TabellionLamorlette { k: 1.5 });
+        for x in [Vec3A::new(0.1, 0.05, 0.0), Vec3A::new(-0.2, 0.1, 0.0), Vec3A::new(0.0, 0.4, 0.0)] {
+            for n in [Vec3A::Z, Vec3A::new(0.05, 0.0, 1.0).normalize()] {
+                assert!((h.weight(&r, x, n) - tl.weight(&r, x, n)).abs() < 1e-5, "{x} {n}");
+            }
+        }
+    }
+}
