@@ -349,7 +349,7 @@ fn cmd_bench(scene: &Path, reference: &Path, out: &Path, quick: bool, target: f6
     let report = metrics::bench::run(&scene, &reference_img, quick, &|line| eprintln!("{line}"))?;
     metrics::bench::write(out, &report)?;
     println!("{}", metrics::bench::table(&report, target));
-    println!("wrote {}/results.csv, error-vs-time.png/.svg, records-vs-k.png/.svg", out.display());
+    println!("wrote {}/results.csv, error-vs-time.png/.svg, records-vs-k, error-vs-records .png/.svg", out.display());
     Ok(())
 }
 

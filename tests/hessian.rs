@@ -165,3 +165,45 @@ fn the_leak_test_removes_a_leak_through_a_thin_wall() {
     assert_eq!(cache.stats().leak_rejections, 1);
     eprintln!("leak: {:.3} of the record's {:.3} carried through the wall; removed", leaky.x, rec.e.x);
 }
+
+/// Black surroundings (a wall that emits nothing, seen by the emission oracle): the
+/// radiance Hessian is exactly zero and says nothing, so records fall back on the
+/// geometric variant, which still sees the wall: its curvature falls with distance
+/// from the wall (∝ 1/d² for a wall filling half the horizon), and the radii grow.
+#[test]
+fn the_geometric_hessian_sees_black_walls() {
+    use icpreview::irradiance::create::record_from_gather_hessian;
+    use icpreview::irradiance::{Gradients, PixelClamp, RadiusMode, Site};
+    let v = |x: f32, z: f32| Vec3A::new(x, 0.3, z);
+    let mut tris = quad(v(-3.0, 0.0), v(3.0, 0.0), v(3.0, 3.0), v(-3.0, 3.0), 0).to_vec();
+    // A scene needs an emitter: a small one far behind, facing away (its back is
+    // black to the oracle).
+    let w = |x: f32, z: f32| Vec3A::new(x, -20.0, z);
+    tris.extend(quad(w(-0.1, 1.0), w(0.1, 1.0), w(0.1, 1.2), w(-0.1, 1.2), 1));
+    let sc =
+        scene(tris, vec![material("black", Bsdf::Diffuse, 0.0, 0.0), material("light", Bsdf::Diffuse, 0.0, LE)], 8, 1);
+    let n = Vec3A::Z;
+    let fg = FinalGather::with_rays(1024, false);
+    let norm = |h: Sym2| (h.xx * h.xx + 2.0 * h.xy * h.xy + h.yy * h.yy).sqrt();
+    let mut last = f64::INFINITY;
+    let mut radii = Vec::new();
+    for d in [0.1f32, 0.3, 0.9] {
+        let x = Vec3A::new(0.0, 0.3 - d, 0.0);
+        let g = oracle_gather(&sc, &fg, x, n, 3);
+        assert_eq!(g.e, Vec3A::ZERO);
+        assert_eq!(norm(hessian(&g, x, n, HessianKind::Radiance)), 0.0);
+        let geo = norm(hessian(&g, x, n, HessianKind::Geometric));
+        assert!(geo.is_finite() && geo > 0.0 && geo < last, "d {d}: {geo} after {last}");
+        // ∝ 1/d²: a third of the distance, about nine times the curvature (the
+        // wall's finite extent and the cells' noise allowed for: × 4 at least).
+        assert!(last.is_infinite() || last > 4.0 * geo, "d {d}: {last} vs {geo}");
+        last = geo;
+        // Pixel clamps wide open, so the Hessian decides.
+        let site = Site { x, p_err: Vec3A::ZERO, n, pixel_size: 1e-4, pass: 0 };
+        let clamp = PixelClamp { min_px: 1.0, max_px: 1e5 };
+        let r = record_from_gather_hessian(&g, &site, RadiusMode::Harmonic, Gradients::Occlusion, &clamp, sc.radius());
+        assert!(r.radius.is_finite() && r.radius2 > 0.0 && r.radius2 <= r.radius, "{r:?}");
+        radii.push(r.radius2);
+    }
+    assert!(radii[0] < radii[1] && radii[1] < radii[2], "radii grow away from the wall: {radii:?}");
+}

@@ -205,7 +205,8 @@ pub fn csv(rows: &[Row]) -> String {
 const COLORS: [[u8; 3]; 6] =
     [[31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189], [140, 86, 75]];
 
-/// Writes results.csv, error-vs-time.{svg,png}, records-vs-k.{svg,png} into `dir`.
+/// Writes results.csv, error-vs-time, records-vs-k and error-vs-records (.svg, .png)
+/// into `dir`.
 pub fn write(dir: &Path, report: &Report) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
     crate::render::film::write_atomic(&dir.join("results.csv"), csv(&report.rows).as_bytes())?;
@@ -250,6 +251,33 @@ pub fn write(dir: &Path, report: &Report) -> Result<()> {
     };
     crate::render::film::write_atomic(&dir.join("records-vs-k.svg"), plot.svg(720, 480)?.as_bytes())?;
     save_png(&dir.join("records-vs-k.png"), &plot.png(720, 480)?)?;
+    // Error against records for each weighting (the K sweep at the default samples
+    // per record): how well each strategy places a given number of records,
+    // independent of the machine's timing noise.
+    let mut series = Vec::new();
+    for (i, w) in ["tl", "ward", "hessian"].iter().enumerate() {
+        let mut pts: Vec<(f64, f64)> = report
+            .rows
+            .iter()
+            .filter(|r| {
+                r.method == format!("cache-{w}")
+                    && r.samples_per_record == crate::irradiance::IcSettings::default().samples_per_record
+            })
+            .map(|r| (r.records.max(1) as f64, r.relmse))
+            .collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        pts.dedup_by(|a, b| a.0 == b.0);
+        let color = if *w == "hessian" { COLORS[5] } else { COLORS[i + 1] };
+        series.push(Series { name: format!("cache-{w}"), color, points: pts, lines: true });
+    }
+    let plot = Plot {
+        title: "relative MSE against records (K sweep)".into(),
+        x_label: "records".into(),
+        y_label: "relative MSE".into(),
+        series,
+    };
+    crate::render::film::write_atomic(&dir.join("error-vs-records.svg"), plot.svg(720, 480)?.as_bytes())?;
+    save_png(&dir.join("error-vs-records.png"), &plot.png(720, 480)?)?;
     Ok(())
 }
 
