@@ -544,6 +544,11 @@ impl Viewer {
         let error = lock(&self.shared.error).clone();
         let idle: Vec<f32> = self.frame_times.iter().rev().take(IDLE_FRAMES as usize - 2).copied().collect();
         let frame_ms = 1e3 * idle.iter().sum::<f32>() / idle.len().max(1) as f32;
+        let median_ms = {
+            let mut v = idle.clone();
+            v.sort_by(f32::total_cmp);
+            1e3 * v.get(v.len() / 2).copied().unwrap_or(0.0)
+        };
         let ui_ms = 1e3 * self.ui_times.iter().rev().take(idle.len()).sum::<f32>() / idle.len().max(1) as f32;
         let records = self.frame.as_ref().map_or(0, |f| f.records.len());
         let Some(a) = &mut self.automation else { return };
@@ -561,7 +566,7 @@ impl Viewer {
                 (Ok(()), None) => 0,
             };
             eprintln!(
-                "frame time {frame_ms:.1} ms, building the UI {ui_ms:.2} ms of it (mean of {} frames, job idle), {records} records",
+                "frame time {frame_ms:.1} ms (median {median_ms:.1} ms), building the UI {ui_ms:.2} ms of it (mean of {} frames, job idle), {records} records",
                 idle.len()
             );
             self.exit.store(code, Ordering::Relaxed);
