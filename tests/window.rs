@@ -348,3 +348,139 @@ fn k_from_the_command_line_and_the_window_gives_the_headless_record_count() {
         }
     }
 }
+
+/// The dumped records' ellipses in raster pixels: centre, semi-axes (at `reach`) as
+/// raster vectors from the centre along the major and the minor axis, and whether
+/// the record is elongated (radius2 ≤ 0.8 radius).
+fn ellipse_pixels(
+    records: &[icpreview::irradiance::Record],
+    scene: &Scene,
+    reach: f32,
+) -> Vec<(glam::Vec2, glam::Vec2, glam::Vec2, bool)> {
+    records
+        .iter()
+        .filter_map(|r| {
+            let c = scene.camera.project(r.p)?;
+            let minor = r.n.cross(r.axis);
+            let s1 = (r.radius * reach).max(r.pixel_size);
+            let s2 = (r.radius2 * reach).max(r.pixel_size);
+            let major_px = scene.camera.project(r.p + r.axis * s1)? - c;
+            let minor_px = scene.camera.project(r.p + minor * s2)? - c;
+            Some((c, major_px, minor_px, r.radius2 <= 0.8 * r.radius))
+        })
+        .collect()
+}
+
+#[test]
+fn hessian_records_show_as_ellipses_in_the_overlay() {
+    if !have_display("hessian_records_show_as_ellipses_in_the_overlay") {
+        return;
+    }
+    // Sparse enough that the rims of neighbouring records seldom cross the points
+    // checked below (at larger K they cover most of the wall).
+    const K_HESSIAN: &str = "1";
+    let dir = common::temp_dir("window-hessian");
+    let d = dir.to_str().unwrap();
+    let mut runs = Vec::new();
+    for overlay in ["off", "on"] {
+        let (shot, dump, recs) =
+            (format!("{d}/{overlay}.png"), format!("{d}/{overlay}.exr"), format!("{d}/{overlay}.csv"));
+        let out = view(
+            &dir,
+            &[
+                "builtin",
+                "--weighting",
+                "hessian",
+                "--k",
+                K_HESSIAN,
+                "--threads",
+                "1",
+                "--screenshot",
+                &shot,
+                "--exit-after-passes",
+                PASSES,
+                "--overlay",
+                overlay,
+                "--ellipses",
+                "outline",
+                "--dump-image",
+                &dump,
+                "--dump-records",
+                &recs,
+            ],
+        );
+        assert!(out.status.success(), "the viewer failed (overlay {overlay})");
+        runs.push((PathBuf::from(shot), PathBuf::from(dump), PathBuf::from(recs)));
+    }
+    let scene = Scene::builtin_cornell_box();
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let (on_shot, on_dump, on_recs) = &runs[1];
+    let records = icpreview::irradiance::read_records_csv(on_recs).unwrap();
+    assert!(!records.is_empty(), "the Hessian strategy made no records");
+
+    // 1. The Hessian strategy makes ellipses: some records are clearly anisotropic,
+    //    none has its second radius above the first, every axis is a unit tangent.
+    let elongated = records.iter().filter(|r| r.radius2 <= 0.8 * r.radius).count();
+    assert!(elongated >= 5, "only {elongated} of {} records have radius2 ≤ 0.8 radius", records.len());
+    for r in &records {
+        assert!(r.radius2 <= r.radius * (1.0 + 1e-5) && r.radius2 > 0.0, "radii {} {}", r.radius, r.radius2);
+        assert!((r.axis.length() - 1.0).abs() < 1e-3 && r.axis.dot(r.n).abs() < 1e-3, "axis {}", r.axis);
+    }
+
+    // 2. The overlay marks the records: a dot at (nearly) every centre.
+    let on_image = Image::load(on_dump).unwrap();
+    let diff = crop_diff(&rgb8(on_shot), image_rect(on_dump), &on_image.to_srgb8(0.0));
+    let at = |q: glam::Vec2| -> Option<u8> {
+        let (x, y) = (q.x.floor() as i64, q.y.floor() as i64);
+        (x >= 0 && y >= 0 && x < w as i64 && y < h as i64).then(|| diff[(y as u32 * w + x as u32) as usize])
+    };
+    // The largest difference within a pixel of q (the rim's place is known to about
+    // a pixel: projection and rounding).
+    let near = |q: glam::Vec2| -> Option<u8> {
+        let mut m: Option<u8> = None;
+        for dy in -1..=1 {
+            for dx in -1..=1 {
+                if let Some(v) = at(q + glam::Vec2::new(dx as f32, dy as f32)) {
+                    m = Some(m.map_or(v, |m| m.max(v)));
+                }
+            }
+        }
+        m
+    };
+    let reach = 1.0 / K_HESSIAN.parse::<f32>().unwrap();
+    let ellipses = ellipse_pixels(&records, &scene, reach);
+    let centres: Vec<u8> = ellipses.iter().filter_map(|e| at(e.0)).collect();
+    let dots = centres.iter().filter(|d| **d > 40).count();
+    assert!(dots * 10 >= centres.len() * 8, "only {dots} of {} record centres show a dot", centres.len());
+
+    // 3. Each elongated record's rim (drawn about 1.5 px wide inside the boundary)
+    //    passes just inside the tips of its major axis but not through the points as
+    //    far across it (where a circle of the major radius would be drawn). Other
+    //    records' rims may cross either point, so this compares fractions over the
+    //    elongated records whose minor axis spans at least 3 pixels. (One render
+    //    thread: the same records every run.)
+    let (mut tips, mut tips_marked, mut across, mut across_marked) = (0, 0, 0, 0);
+    for &(c, major, minor, long) in &ellipses {
+        if !long || minor.length() < 3.0 || major.length() < minor.length() + 3.0 {
+            continue;
+        }
+        // 0.75 px inside the rim, along the major axis and across it.
+        let inset = (major.length() - 0.75) / major.length();
+        let across_dir = minor.normalize() * major.length() * inset;
+        for s in [-1.0, 1.0] {
+            if let Some(v) = near(c + s * inset * major) {
+                tips += 1;
+                tips_marked += (v > 20) as usize;
+            }
+            if let Some(v) = near(c + s * across_dir) {
+                across += 1;
+                across_marked += (v > 20) as usize;
+            }
+        }
+    }
+    eprintln!("major-axis tips on a rim: {tips_marked} of {tips}; as far across: {across_marked} of {across}");
+    assert!(tips >= 4, "too few elongated records wide enough to check ({tips} tips)");
+    let (ft, fa) = (tips_marked as f64 / tips as f64, across_marked as f64 / across.max(1) as f64);
+    assert!(ft >= 0.6, "only {tips_marked} of {tips} major-axis tips lie on a drawn rim");
+    assert!(fa + 0.25 <= ft, "points across the minor axis are drawn as often ({fa:.2}) as the tips ({ft:.2})");
+}

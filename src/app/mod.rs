@@ -18,7 +18,7 @@ mod worker;
 use anyhow::{Context as _, Result};
 use eframe::egui;
 use engine::Controls;
-use overlay::ColorMode;
+use overlay::{ColorMode, DiscStyle};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicI32, Ordering};
@@ -45,9 +45,16 @@ pub struct ViewArgs {
     /// Irradiance-cache accuracy K (overrides the stored preference).
     #[arg(long)]
     pub k: Option<f32>,
+    /// Weighting strategy: ward, tl or hessian (elliptical records); overrides the
+    /// stored preference.
+    #[arg(long)]
+    pub weighting: Option<icpreview::irradiance::Weighting>,
     /// Show the record overlay (overrides the stored preference).
     #[arg(long, value_enum)]
     pub overlay: Option<OnOff>,
+    /// How the overlay draws the records' ellipses (overrides the stored preference).
+    #[arg(long, value_enum)]
+    pub ellipses: Option<DiscStyle>,
     /// Automated check: capture the window to this PNG once `--exit-after-passes`
     /// passes are done, then exit (0 on success, 2 when the job or scene failed —
     /// the error is in the window and on stderr).
@@ -91,6 +98,7 @@ struct Prefs {
     opacity: f32,
     dot_px: f32,
     color_mode: ColorMode,
+    disc_style: DiscStyle,
     controls: Controls,
     show_help: bool,
 }
@@ -104,6 +112,7 @@ impl Default for Prefs {
             opacity: 0.8,
             dot_px: 1.5,
             color_mode: ColorMode::Radius,
+            disc_style: DiscStyle::Outline,
             controls: Controls::default(),
             show_help: false,
         }
@@ -193,7 +202,7 @@ struct Hover {
     pixel: (u32, u32),
     radiance: glam::Vec3A,
     depth: f32,
-    covering: Vec<(usize, f32)>,
+    covering: Vec<overlay::Cover>,
     picked: Option<usize>,
 }
 
@@ -253,8 +262,14 @@ impl Viewer {
         if let Some(k) = args.k {
             prefs.controls.k = k;
         }
+        if let Some(w) = args.weighting {
+            prefs.controls.weighting = w.name().into();
+        }
         if let Some(o) = args.overlay {
             prefs.overlay = o == OnOff::On;
+        }
+        if let Some(s) = args.ellipses {
+            prefs.disc_style = s;
         }
         let overlay_ready = match cc.wgpu_render_state.as_ref() {
             Some(rs) => {
@@ -735,6 +750,14 @@ impl Viewer {
                 ui.add(egui::Slider::new(&mut self.prefs.opacity, 0.0..=1.0).text("opacity"));
                 ui.add(egui::Slider::new(&mut self.prefs.dot_px, 0.5..=6.0).text("dot size (pt)"));
                 ui.horizontal(|ui| {
+                    ui.label("ellipses");
+                    for s in DiscStyle::ALL {
+                        ui.radio_value(&mut self.prefs.disc_style, s, s.name());
+                    }
+                })
+                .response
+                .on_hover_text("filled is slow with tens of thousands of overlapping records");
+                ui.horizontal(|ui| {
                     ui.label("colour by");
                     for m in ColorMode::ALL {
                         ui.radio_value(&mut self.prefs.color_mode, m, m.name());
@@ -898,9 +921,12 @@ impl Viewer {
             ui.label("depth: no hit");
         }
         ui.label(format!("covered by {} record(s)", h.covering.len()));
-        for (i, d) in h.covering.iter().take(5) {
-            let r = &f.records[*i];
-            ui.small(format!("#{i}: distance {d:.4} / radius {:.4}, pass {}", r.radius, r.pass));
+        for c in h.covering.iter().take(5) {
+            let r = &f.records[c.index];
+            ui.small(format!(
+                "#{}: distance {:.4} ({:.2} of the ellipse) / radii {:.4} × {:.4}, pass {}",
+                c.index, c.distance, c.ellipse, r.radius, r.radius2, r.pass
+            ));
         }
         if let Some(i) = h.picked {
             let r = &f.records[i];
@@ -909,14 +935,27 @@ impl Viewer {
             ui.small(format!("p = ({:.4}, {:.4}, {:.4})", r.p.x, r.p.y, r.p.z));
             ui.small(format!("n = ({:.3}, {:.3}, {:.3})", r.n.x, r.n.y, r.n.z));
             ui.small(format!("E = ({:.4}, {:.4}, {:.4})", r.e.x, r.e.y, r.e.z));
+            let px = r.pixel_size.max(1e-30);
             ui.small(format!(
                 "R_i {:.4}, radius {:.4} ({:.2} px), pass {}, |∇| {:.4}",
                 r.r_i,
                 r.radius,
-                r.radius / r.pixel_size.max(1e-30),
+                r.radius / px,
                 r.pass,
                 r.gradient_magnitude()
             ));
+            let (_, a, _) = overlay::frame(r);
+            ui.small(format!(
+                "radius2 {:.4} ({:.2} px, {:.2} of radius), axis ({:.3}, {:.3}, {:.3})",
+                r.radius2,
+                r.radius2 / px,
+                r.radius2 / r.radius.max(1e-30),
+                a.x,
+                a.y,
+                a.z
+            ));
+            let (s1, s2) = overlay::semi_axes(f.settings.ic.reach(), r);
+            ui.small(format!("semi-axes at this K: {:.2} × {:.2} px", s1 / px, s2 / px));
         }
     }
 
@@ -1018,6 +1057,7 @@ impl Viewer {
                 viewport: rect,
                 opacity: self.prefs.opacity,
                 dot_px: self.prefs.dot_px,
+                disc: self.prefs.disc_style,
                 picked: self.hover.as_ref().and_then(|h| h.picked),
             };
             painter.add(eframe::egui_wgpu::Callback::new_paint_callback(rect, draw));

@@ -1,10 +1,17 @@
-//! The record overlay: every irradiance record as a dot and its validity disc, drawn
-//! with wgpu inside an egui paint callback, one instanced draw call.
+//! The record overlay: every irradiance record as a dot and its validity ellipse,
+//! drawn with wgpu inside an egui paint callback, one instanced draw call.
 //!
-//! Owns: the overlay's GPU resources (pipeline, instance buffer, the primary-hit
-//! depth texture used to hide occluded discs), the colour modes and the CPU-side
-//! record picking. Must not touch: the job or the render thread; it draws what the
-//! window hands it.
+//! A record's validity region at the current K is an ellipse in its tangent plane:
+//! semi-axes [`semi_axes`] along [`Record::axis`] and along `n × axis` (a circle for
+//! the split-sphere weightings, where `radius2 == radius`). The shader, the cursor
+//! read-out ([`covering`]) and the unit tests use that one definition.
+//!
+//! Owns: the overlay's GPU resources (pipeline, instance buffer, uploaded only when
+//! the records or their colours change, the primary-hit depth texture used to hide
+//! occluded discs), the colour and disc styles, the shader-side culling (records
+//! behind the camera or off the image, and discs smaller than their dot, produce no
+//! fragments), and the CPU-side record picking. Must not touch: the job or the render
+//! thread; it draws what the window hands it.
 
 use super::engine::Record;
 use eframe::egui;
@@ -36,13 +43,86 @@ impl ColorMode {
     }
 }
 
-/// One record on the GPU: position and radius, normal, colour.
+/// How a record's validity ellipse is drawn (its dot is always drawn).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+pub enum DiscStyle {
+    /// No ellipse, dots only.
+    #[value(name = "dots")]
+    Off,
+    /// The rim only: cheap with tens of thousands of overlapping records.
+    Outline,
+    /// The rim over a faint fill (every covered pixel is shaded and blended once
+    /// per record over it: slow with many large, overlapping discs).
+    Filled,
+}
+
+impl DiscStyle {
+    pub const ALL: [DiscStyle; 3] = [DiscStyle::Off, DiscStyle::Outline, DiscStyle::Filled];
+    pub fn name(self) -> &'static str {
+        match self {
+            DiscStyle::Off => "dots",
+            DiscStyle::Outline => "outline",
+            DiscStyle::Filled => "filled",
+        }
+    }
+    /// The value the shader reads (`fwd.w`).
+    fn code(self) -> f32 {
+        match self {
+            DiscStyle::Off => 0.0,
+            DiscStyle::Outline => 1.0,
+            DiscStyle::Filled => 2.0,
+        }
+    }
+}
+
+/// One record on the GPU: the centre and the two semi-axes of its ellipse at the
+/// current reach, its frame, its colour.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct Instance {
-    pub p_radius: [f32; 4],
-    pub n: [f32; 4],
+    /// Centre (world), semi-axis along `axis` (world).
+    pub p_s1: [f32; 4],
+    /// Unit normal, semi-axis along `n × axis` (world).
+    pub n_s2: [f32; 4],
+    /// Unit major axis, orthogonal to `n`; w unused.
+    pub axis: [f32; 4],
     pub color: [f32; 4],
+}
+
+/// The semi-axes of a record's validity ellipse at `reach` (1/K, or Ward's a): along
+/// `axis` and along `n × axis`, each at least the record's pixel, as
+/// [`icpreview::irradiance::HessianWeight`] uses them (equal for circular records).
+pub fn semi_axes(reach: f32, r: &Record) -> (f32, f32) {
+    (support(reach, r), (r.radius2 * reach).max(r.pixel_size))
+}
+
+/// The record's unit normal and the tangent frame of its ellipse: (n, major axis,
+/// minor axis = n × major). The stored axis is re-orthogonalised against n (a
+/// degenerate one, e.g. from an old file, falls back to any tangent).
+pub fn frame(r: &Record) -> (glam::Vec3A, glam::Vec3A, glam::Vec3A) {
+    let n = r.n.normalize_or(glam::Vec3A::Z);
+    let a = (r.axis - n * r.axis.dot(n)).normalize_or(n.any_orthonormal_vector());
+    (n, a, n.cross(a))
+}
+
+/// The ellipse's normalised distance of x from the record: 1 on the rim, < 1 inside.
+/// The offset along n counts against the minor axis, as in the Hessian weight, so a
+/// point off the tangent plane is not covered by a disc it merely projects into.
+pub fn ellipse_distance(reach: f32, r: &Record, x: glam::Vec3A) -> f32 {
+    let (n, a, b) = frame(r);
+    let (s1, s2) = semi_axes(reach, r);
+    let d = x - r.p;
+    glam::Vec3::new(d.dot(a) / s1, d.dot(b) / s2, d.dot(n) / s2).length()
+}
+
+/// The world point on an instance's rim at angle theta from its major axis (what the
+/// shader's disc quad, with uv on the unit circle, maps to).
+#[cfg(test)]
+fn rim_point(inst: &Instance, theta: f32) -> glam::Vec3A {
+    let v = |a: [f32; 4]| glam::Vec3A::new(a[0], a[1], a[2]);
+    let (p, n, a) = (v(inst.p_s1), v(inst.n_s2), v(inst.axis));
+    let b = n.cross(a);
+    p + a * (inst.p_s1[3] * theta.cos()) + b * (inst.n_s2[3] * theta.sin())
 }
 
 #[repr(C)]
@@ -110,9 +190,9 @@ pub fn value_range(mode: ColorMode, records: &[Record]) -> (f32, f32) {
     (lo, hi.max(lo * 1.0001))
 }
 
-/// Builds the instances for a colour mode. Each disc is drawn where the record is
-/// used at the current K (or a): its support, `reach` × radius (at least its pixel),
-/// so moving K grows or shrinks the discs as the cache sees them.
+/// Builds the instances for a colour mode. Each ellipse is drawn where the record is
+/// used at the current K (or a): its [`semi_axes`], `reach` × the radii (at least its
+/// pixel), so moving K grows or shrinks the ellipses as the cache sees them.
 pub fn instances(mode: ColorMode, records: &[Record], reach: f32) -> (Vec<Instance>, (f32, f32)) {
     let range = value_range(mode, records);
     let (llo, lhi) = (range.0.max(1e-30).ln(), range.1.max(1e-30).ln());
@@ -124,9 +204,12 @@ pub fn instances(mode: ColorMode, records: &[Record], reach: f32) -> (Vec<Instan
                 ColorMode::Pass => PASS_COLORS[(r.pass as usize).min(5)],
                 _ => ramp(if v > 0.0 { (v.ln() - llo) / (lhi - llo).max(1e-6) } else { 0.0 }),
             };
+            let (n, a, _) = frame(r);
+            let (s1, s2) = semi_axes(reach, r);
             Instance {
-                p_radius: [r.p.x, r.p.y, r.p.z, support(reach, r)],
-                n: [r.n.x, r.n.y, r.n.z, 0.0],
+                p_s1: [r.p.x, r.p.y, r.p.z, s1],
+                n_s2: [n.x, n.y, n.z, s2],
+                axis: [a.x, a.y, a.z, 0.0],
                 color: [c[0], c[1], c[2], 1.0],
             }
         })
@@ -184,7 +267,7 @@ pub fn init(rs: &egui_wgpu::RenderState) {
         bind_group_layouts: &[Some(&layout)],
         immediate_size: 0,
     });
-    let attrs = wgpu::vertex_attr_array![0 => Float32x4, 1 => Float32x4, 2 => Float32x4];
+    let attrs = wgpu::vertex_attr_array![0 => Float32x4, 1 => Float32x4, 2 => Float32x4, 3 => Float32x4];
     let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some("record overlay"),
         layout: Some(&pipeline_layout),
@@ -257,6 +340,7 @@ pub struct Draw {
     pub viewport: egui::Rect,
     pub opacity: f32,
     pub dot_px: f32,
+    pub disc: DiscStyle,
     pub picked: Option<usize>,
 }
 
@@ -279,7 +363,7 @@ impl Draw {
             eye: [c.eye.x, c.eye.y, c.eye.z, near],
             right: [right.x, right.y, right.z, tan_h],
             up: [up.x, up.y, up.z, tan_v],
-            fwd: [f.x, f.y, f.z, 0.0],
+            fwd: [f.x, f.y, f.z, self.disc.code()],
             image: [c.width as f32, c.height as f32, c.width as f32, c.height as f32],
             img_rect: [img_min.x, img_min.y, sx, sy],
             viewport: [vp.width_px.max(1) as f32, vp.height_px.max(1) as f32, vp.left_px as f32, vp.top_px as f32],
@@ -414,19 +498,35 @@ pub fn hit_point(camera: &Camera, depth: &[f32], x: u32, y: u32) -> Option<glam:
     d.is_finite().then(|| camera.eye + camera.direction(raster) * d)
 }
 
-/// The records whose disc at the current K contains the primary hit of pixel (x, y)
-/// (|p − hit| < support), nearest first.
-pub fn covering(records: &[Record], camera: &Camera, depth: &[f32], x: u32, y: u32, reach: f32) -> Vec<(usize, f32)> {
+/// One record covering the cursor's pixel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cover {
+    pub index: usize,
+    /// World distance from the record to the pixel's primary hit.
+    pub distance: f32,
+    /// The hit's [`ellipse_distance`] (1 on the rim).
+    pub ellipse: f32,
+}
+
+/// The records whose ellipse at the current K contains the primary hit of pixel
+/// (x, y) ([`ellipse_distance`] < 1), nearest first.
+pub fn covering(records: &[Record], camera: &Camera, depth: &[f32], x: u32, y: u32, reach: f32) -> Vec<Cover> {
     let Some(hit) = hit_point(camera, depth, x, y) else { return Vec::new() };
-    let mut v: Vec<(usize, f32)> = records
+    let mut v: Vec<Cover> = records
         .iter()
         .enumerate()
-        .filter_map(|(i, r)| {
-            let d = (r.p - hit).length();
-            (d < support(reach, r)).then_some((i, d))
+        .filter_map(|(index, r)| {
+            // Beyond the major semi-axis no ellipse can hold the hit: skip the frame.
+            let distance = (r.p - hit).length();
+            let (s1, s2) = semi_axes(reach, r);
+            if distance >= s1.max(s2) {
+                return None;
+            }
+            let ellipse = ellipse_distance(reach, r, hit);
+            (ellipse < 1.0).then_some(Cover { index, distance, ellipse })
         })
         .collect();
-    v.sort_by(|a, b| a.1.total_cmp(&b.1));
+    v.sort_by(|a, b| a.distance.total_cmp(&b.distance));
     v
 }
 
@@ -469,12 +569,87 @@ mod tests {
         let recs = [record(Vec3A::ZERO, 0.1, 0), record(Vec3A::new(0.5, 0.0, 0.0), 0.1, 1)];
         let c = covering(&recs, &cam, &depth, 32, 32, 1.0);
         assert_eq!(c.len(), 1);
-        assert_eq!(c[0].0, 0);
+        assert_eq!(c[0].index, 0);
         let q = cam.project(recs[1].p).unwrap();
         assert_eq!(pick(&recs, &cam, &depth, q + glam::Vec2::new(1.0, 0.0), 4.0), Some(1));
         // A record behind the wall is neither visible nor picked.
         let hidden = [record(Vec3A::new(0.0, 0.0, -1.0), 0.1, 0)];
         assert_eq!(pick(&hidden, &cam, &depth, glam::Vec2::new(32.0, 32.0), 4.0), None);
+    }
+
+    /// A Hessian-style record: an ellipse with its major axis at 30° in the z = 0 wall.
+    fn ellipse_record() -> Record {
+        let mut r = record(Vec3A::new(0.1, -0.2, 0.0), 0.4, 5);
+        r.radius2 = 0.1;
+        let phi = 30f32.to_radians();
+        // Stored with a component along n: the overlay must drop it.
+        r.axis = Vec3A::new(phi.cos(), phi.sin(), 0.3).normalize();
+        r
+    }
+
+    #[test]
+    fn ellipse_semi_axes_lie_along_the_axis_and_across_it() {
+        let r = ellipse_record();
+        let reach = 0.5;
+        let (inst, _) = instances(ColorMode::Radius, &[r], reach);
+        let inst = inst[0];
+        assert_eq!((inst.p_s1[3], inst.n_s2[3]), (0.2, 0.05));
+        let phi = 30f32.to_radians();
+        let major = Vec3A::new(phi.cos(), phi.sin(), 0.0);
+        let minor = Vec3A::Z.cross(major);
+        let axis = Vec3A::new(inst.axis[0], inst.axis[1], inst.axis[2]);
+        assert!((axis - major).length() < 1e-5, "axis {axis} re-orthogonalised against n");
+        // The rim: radius·reach along the axis, radius2·reach across it, in the plane.
+        let tip = rim_point(&inst, 0.0) - r.p;
+        let side = rim_point(&inst, std::f32::consts::FRAC_PI_2) - r.p;
+        assert!((tip - 0.2 * major).length() < 1e-5, "tip {tip}");
+        assert!((side - 0.05 * minor).length() < 1e-5, "side {side}");
+        for k in 0..16 {
+            let q = rim_point(&inst, k as f32 * 0.4);
+            assert!((ellipse_distance(reach, &r, q) - 1.0).abs() < 1e-4);
+            assert!(q.z.abs() < 1e-6);
+        }
+        // Projected with the camera, the ellipse is long along the axis and thin across.
+        let cam = camera();
+        let c = cam.project(r.p).unwrap();
+        let (long, short) = (cam.project(r.p + tip).unwrap() - c, cam.project(r.p + side).unwrap() - c);
+        assert!(long.length() > 3.5 * short.length(), "{long} vs {short} px");
+        // The read-out tests the same ellipse: inside along the axis, outside across.
+        assert!(ellipse_distance(reach, &r, r.p + 0.18 * major) < 1.0);
+        assert!(ellipse_distance(reach, &r, r.p + 0.06 * minor) > 1.0);
+        assert!(ellipse_distance(reach, &r, r.p + 0.04 * minor) < 1.0);
+        // Off the tangent plane counts against the minor axis.
+        assert!(ellipse_distance(reach, &r, r.p + 0.06 * Vec3A::Z) > 1.0);
+    }
+
+    #[test]
+    fn covering_tests_the_ellipse() {
+        let cam = camera();
+        let depth: Vec<f32> = (0..64 * 64)
+            .map(|i| {
+                let d = cam.direction(glam::Vec2::new((i % 64) as f32 + 0.5, (i / 64) as f32 + 0.5));
+                3.9 / -d.z
+            })
+            .collect();
+        let mut r = ellipse_record();
+        r.p = Vec3A::ZERO;
+        let phi = 30f32.to_radians();
+        let (major, minor) = (Vec3A::new(phi.cos(), phi.sin(), 0.0), Vec3A::new(-phi.sin(), phi.cos(), 0.0));
+        let pixel_of = |x: Vec3A| {
+            let q = cam.project(x).unwrap();
+            (q.x as u32, q.y as u32)
+        };
+        let covered = |r: &Record, x: Vec3A| {
+            let (px, py) = pixel_of(x);
+            !covering(&[*r], &cam, &depth, px, py, 0.5).is_empty()
+        };
+        // Semi-axes 0.2 and 0.05 (a pixel is about 0.044 here).
+        assert!(covered(&r, 0.15 * major));
+        assert!(!covered(&r, 0.15 * minor));
+        assert!(!covered(&r, 0.3 * major));
+        // A circle of the same radius covers both.
+        r.radius2 = r.radius;
+        assert!(covered(&r, 0.15 * minor));
     }
 
     #[test]

@@ -1,12 +1,15 @@
-// Record overlay: per record (one instance) a disc in the record's tangent plane,
-// projected with the render camera, and a dot of constant screen size at its
-// centre. Fragments behind the primary-hit surface are discarded.
-
+// Record overlay: per record (one instance) its validity ellipse in the record's
+// tangent plane (semi-axes p_s1.w along `axis`, n_s2.w along n × axis), projected
+// with the render camera, and a dot of constant screen size at its centre.
+// Fragments behind the primary-hit surface are discarded. Records behind the camera
+// or off the image, and ellipses that fit inside their dot, are collapsed to a point
+// in the vertex shader, so they cost no rasterisation. The ellipse is drawn as its
+// rim (style 1) or rim and a faint fill (style 2); style 0 draws dots only.
 struct Uniforms {
     eye: vec4<f32>,        // xyz, near distance
     right: vec4<f32>,      // xyz, tan(hfov/2)
     up: vec4<f32>,         // xyz, tan(vfov/2)
-    fwd: vec4<f32>,        // xyz, unused
+    fwd: vec4<f32>,        // xyz, disc style (0 dots only, 1 outline, 2 filled)
     image: vec4<f32>,      // image width, height (pixels), depth texture width, height
     img_rect: vec4<f32>,   // image origin relative to the viewport (px), px per image pixel (x, y)
     viewport: vec4<f32>,   // viewport size (px), viewport origin in the framebuffer (px)
@@ -17,9 +20,10 @@ struct Uniforms {
 @group(0) @binding(1) var depth_tex: texture_2d<f32>;
 
 struct Instance {
-    @location(0) p_radius: vec4<f32>,
-    @location(1) n: vec4<f32>,
-    @location(2) color: vec4<f32>,
+    @location(0) p_s1: vec4<f32>,
+    @location(1) n_s2: vec4<f32>,
+    @location(2) axis: vec4<f32>,
+    @location(3) color: vec4<f32>,
 };
 
 struct VsOut {
@@ -27,7 +31,7 @@ struct VsOut {
     @location(0) uv: vec2<f32>,
     @location(1) world: vec3<f32>,
     @location(2) color: vec4<f32>,
-    @location(3) @interpolate(flat) kind_radius: vec2<f32>,   // 0 disc / 1 dot, world radius
+    @location(3) @interpolate(flat) kind_radius: vec2<f32>,   // 0 disc / 1 dot, world major semi-axis
 };
 
 // Clip position of a world point: x, y through the camera and the image rectangle
@@ -53,37 +57,57 @@ fn corner(i: u32) -> vec2<f32> {
     return c[i];
 }
 
+// Outside the clip volume, all vertices alike: a primitive with no area.
+const COLLAPSED: vec4<f32> = vec4<f32>(-2.0, -2.0, 0.0, 1.0);
+
 @vertex
 fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32, inst: Instance) -> VsOut {
     var out: VsOut;
-    let p = inst.p_radius.xyz;
-    let r = inst.p_radius.w;
-    let n = normalize(inst.n.xyz);
-    var a = vec3<f32>(1.0, 0.0, 0.0);
-    if abs(n.x) > 0.9 {
-        a = vec3<f32>(0.0, 1.0, 0.0);
-    }
-    let t = normalize(cross(n, a));
+    let p = inst.p_s1.xyz;
+    let s1 = inst.p_s1.w;
+    let s2 = inst.n_s2.w;
+    let n = inst.n_s2.xyz;
+    let t = inst.axis.xyz;
     let b = cross(n, t);
     let c = corner(vi % 6u);
     out.uv = c;
     out.color = inst.color;
+    out.world = p;
+    out.kind_radius = vec2<f32>(f32(vi >= 6u), max(s1, s2));
     if i32(ii) == i32(u.params.z) {
         out.color = vec4<f32>(1.0, 1.0, 1.0, 1.0);
     }
+    // Culling from the centre: behind the near plane, or farther off the image than
+    // the ellipse (or dot) reaches.
+    let centre = clip_of(p);
+    let z = centre.w;
+    let dot_px = u.params.y;
+    // Framebuffer pixels per world unit at depth z (image pixels × display scale).
+    let px_per_world = u.image.y / (2.0 * u.up.w * max(z, 1e-30)) * max(u.img_rect.z, u.img_rect.w);
+    let reach_px = max(s1, s2) * px_per_world;
+    let fb = vec2<f32>((centre.x / z + 1.0) * 0.5 * u.viewport.x, (1.0 - centre.y / z) * 0.5 * u.viewport.y);
+    let raster = (fb - u.img_rect.xy) / u.img_rect.zw;
+    let margin = (reach_px + dot_px) / min(u.img_rect.z, u.img_rect.w) + 1.0;
+    let off_image = raster.x < -margin || raster.y < -margin || raster.x > u.image.x + margin
+        || raster.y > u.image.y + margin;
+    if z <= u.eye.w || off_image {
+        out.pos = COLLAPSED;
+        return out;
+    }
     if vi < 6u {
-        let world = p + r * (c.x * t + c.y * b);
+        // No ellipse in style 0, nor where it fits inside the dot.
+        if u.fwd.w < 0.5 || reach_px <= dot_px {
+            out.pos = COLLAPSED;
+            return out;
+        }
+        let world = p + c.x * s1 * t + c.y * s2 * b;
         out.pos = clip_of(world);
         out.world = world;
-        out.kind_radius = vec2<f32>(0.0, r);
     } else {
-        var clip = clip_of(p);
-        let px = u.params.y;
-        clip.x += c.x * px / u.viewport.x * 2.0 * clip.w;
-        clip.y -= c.y * px / u.viewport.y * 2.0 * clip.w;
+        var clip = centre;
+        clip.x += c.x * dot_px / u.viewport.x * 2.0 * clip.w;
+        clip.y -= c.y * dot_px / u.viewport.y * 2.0 * clip.w;
         out.pos = clip;
-        out.world = p;
-        out.kind_radius = vec2<f32>(1.0, r);
     }
     return out;
 }
@@ -93,7 +117,10 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
     let l = length(in.uv);
     // Derivatives first, in uniform control flow.
     let w = max(fwidth(l), 1e-4);
-    if l > 1.0 {
+    // Outline style: the ellipse's interior, beyond its rim of about 1.5 pixels, is
+    // discarded before any other work.
+    let interior = in.kind_radius.x < 0.5 && u.fwd.w < 1.5 && 1.0 - l > 1.5 * w;
+    if l > 1.0 || interior {
         discard;
     }
     // The raster position under this fragment: nothing is drawn outside the image.
@@ -121,7 +148,11 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
         alpha = u.params.x;
     } else {
         let ring = 1.0 - smoothstep(0.0, 1.5 * w, 1.0 - l);
-        alpha = u.params.x * max(ring, 0.12);
+        if u.fwd.w > 1.5 {
+            alpha = u.params.x * max(ring, 0.12);
+        } else {
+            alpha = u.params.x * ring;
+        }
     }
     let a = clamp(alpha * in.color.a, 0.0, 1.0);
     return vec4<f32>(in.color.rgb * a, a);
