@@ -110,7 +110,8 @@ struct RenderArgs {
     /// Gather rays per irradiance record (M × N cells, N ≈ πM).
     #[arg(long)]
     samples_per_record: Option<u32>,
-    /// Record weighting: ward or tl.
+    /// Record weighting: tl (Tabellion–Lamorlette, K), ward (a), or hessian
+    /// (anisotropic radii from the irradiance Hessian, K, with the leak test).
     #[arg(long)]
     weighting: Option<icpreview::irradiance::Weighting>,
     /// R_i from the gather distances: harmonic or min.

@@ -451,7 +451,9 @@ impl egui_wgpu::CallbackTrait for Draw {
         pass.set_pipeline(&res.pipeline);
         pass.set_bind_group(0, bind, &[]);
         pass.set_vertex_buffer(0, res.instances.slice(..));
-        pass.draw(0..12, 0..res.count);
+        // Three vertices for the dot, six more for the ellipse unless only dots are shown.
+        let vertices = if self.disc == DiscStyle::Off { 3 } else { 9 };
+        pass.draw(0..vertices, 0..res.count);
     }
 }
 

@@ -57,6 +57,14 @@ fn corner(i: u32) -> vec2<f32> {
     return c[i];
 }
 
+// The dot: one triangle circumscribing the unit circle (3 vertices instead of a
+// quad's 6: with 10⁵ records the vertex work, not the fill, is what a software
+// rasteriser spends its time on).
+fn dot_corner(i: u32) -> vec2<f32> {
+    var c = array<vec2<f32>, 3>(vec2<f32>(0.0, 2.0), vec2<f32>(-1.7320508, -1.0), vec2<f32>(1.7320508, -1.0));
+    return c[i];
+}
+
 // Outside the clip volume, all vertices alike: a primitive with no area.
 const COLLAPSED: vec4<f32> = vec4<f32>(-2.0, -2.0, 0.0, 1.0);
 
@@ -69,11 +77,13 @@ fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32, ins
     let n = inst.n_s2.xyz;
     let t = inst.axis.xyz;
     let b = cross(n, t);
-    let c = corner(vi % 6u);
+    // Vertices 0–2 draw the dot, 3–8 the ellipse's quad (drawn only in styles 1, 2).
+    let is_dot = vi < 3u;
+    let c = select(corner((vi + 3u) % 6u), dot_corner(vi % 3u), is_dot);
     out.uv = c;
     out.color = inst.color;
     out.world = p;
-    out.kind_radius = vec2<f32>(f32(vi >= 6u), max(s1, s2));
+    out.kind_radius = vec2<f32>(f32(is_dot), max(s1, s2));
     if i32(ii) == i32(u.params.z) {
         out.color = vec4<f32>(1.0, 1.0, 1.0, 1.0);
     }
@@ -94,7 +104,7 @@ fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32, ins
         out.pos = COLLAPSED;
         return out;
     }
-    if vi < 6u {
+    if !is_dot {
         // No ellipse in style 0, nor where it fits inside the dot.
         if u.fwd.w < 0.5 || reach_px <= dot_px {
             out.pos = COLLAPSED;
