@@ -49,6 +49,9 @@ pub struct ViewArgs {
     /// stored preference.
     #[arg(long)]
     pub weighting: Option<icpreview::irradiance::Weighting>,
+    /// Largest record radius in pixels (overrides the stored preference).
+    #[arg(long)]
+    pub max_px: Option<f32>,
     /// Show the record overlay (overrides the stored preference).
     #[arg(long, value_enum)]
     pub overlay: Option<OnOff>,
@@ -264,6 +267,9 @@ impl Viewer {
         }
         if let Some(w) = args.weighting {
             prefs.controls.weighting = w.name().into();
+        }
+        if let Some(m) = args.max_px {
+            prefs.controls.max_px = m;
         }
         if let Some(o) = args.overlay {
             prefs.overlay = o == OnOff::On;
