@@ -61,6 +61,7 @@ fn record(p: Vec3A, e: Vec3A, grad: Vec3A, radius: f32) -> Record {
         radius2: radius,
         axis: Vec3A::X,
         corral: 0,
+        corral_dist: f32::INFINITY,
     }
 }
 

@@ -346,6 +346,7 @@ mod tests {
             radius2: radius,
             axis: Vec3A::X,
             corral: 0,
+            corral_dist: f32::INFINITY,
         }
     }
 

@@ -94,13 +94,17 @@ const CORRAL_COS: f32 = 0.35;
 
 /// The leak test's corral (see [`Record::corral`]): the sectors, measured from `axis`,
 /// of near-horizon gather rays that hit a surface closer than twice the record's
-/// (major) radius. Each blocked ray marks the sectors its cell spans (±½ cell).
-fn corral(g: &Gather, n: Vec3A, axis: Vec3A, radius: f32) -> u32 {
+/// (major) radius, and the nearest such hit's distance along the tangent plane.
+/// Each blocked ray marks the sectors its cell spans (±½ cell).
+fn corral(g: &Gather, n: Vec3A, axis: Vec3A, radius: f32) -> (u32, f32) {
     let v = n.cross(axis);
     let half_cell = std::f32::consts::PI / g.n.max(1) as f32;
     let mut bits = 0u32;
+    let mut nearest = f32::INFINITY;
     for c in &g.cells {
         if c.dir.dot(n) < CORRAL_COS && c.dist < 2.0 * radius {
+            let cos = c.dir.dot(n);
+            nearest = nearest.min(c.dist * (1.0 - cos * cos).max(0.0).sqrt());
             let phi = c.dir.dot(v).atan2(c.dir.dot(axis));
             for dphi in [-half_cell, 0.0, half_cell] {
                 let a = (phi + dphi).rem_euclid(std::f32::consts::TAU);
@@ -109,7 +113,7 @@ fn corral(g: &Gather, n: Vec3A, axis: Vec3A, radius: f32) -> u32 {
             }
         }
     }
-    bits
+    (bits, nearest)
 }
 
 /// Zero for anything not finite (a record never carries NaN or ∞ into the image).
@@ -174,6 +178,7 @@ pub fn record_from_gather_hessian<C: RadiusClamp>(
             grad_t = grad_t.map(|gv| gv + dirs[k] * (gv.dot(dirs[k]) * f));
         }
     }
+    let (corral, corral_dist) = corral(g, n, axis, clamped[0]);
     Record {
         p: x,
         n,
@@ -186,7 +191,8 @@ pub fn record_from_gather_hessian<C: RadiusClamp>(
         pass,
         radius2: clamped[1],
         axis,
-        corral: corral(g, n, axis, clamped[0]),
+        corral,
+        corral_dist,
     }
 }
 
@@ -220,6 +226,7 @@ pub fn record_from_gather<C: RadiusClamp>(
         grad_t = grad_t.map(|v| v * s);
     }
     let axis = basis(n).0;
+    let (corral, corral_dist) = corral(g, n, axis, clamped);
     Record {
         p: x,
         n,
@@ -232,6 +239,7 @@ pub fn record_from_gather<C: RadiusClamp>(
         pass,
         radius2: clamped,
         axis,
-        corral: corral(g, n, axis, clamped),
+        corral,
+        corral_dist,
     }
 }

@@ -66,6 +66,10 @@ pub struct Record {
     /// twice the radius, so a lookup from that direction may be behind a wall
     /// ([`weight::HessianWeight`] traces a short ray to decide).
     pub corral: u32,
+    /// The nearest distance, along the tangent plane, at which a corralled ray hit
+    /// (∞ without corral): a lookup closer to the record than that is in front of
+    /// every blocker and needs no leak test.
+    pub corral_dist: f32,
 }
 
 /// Passes a record may come from: the prepass levels, then the final pass.
@@ -84,10 +88,14 @@ impl Record {
         ((phi / std::f32::consts::TAU * CORRAL_SECTORS as f32) as u32).min(CORRAL_SECTORS - 1)
     }
 
-    /// Whether x lies in a blocked sector of the record's corral.
+    /// Whether x lies in a blocked sector of the record's corral, beyond the nearest
+    /// blocker's half distance (the cells sample the blockers coarsely: a margin).
     #[inline]
     pub fn corralled(&self, x: Vec3A) -> bool {
-        self.corral != 0 && self.corral & (1 << self.corral_sector(x - self.p)) != 0
+        let d = x - self.p;
+        self.corral != 0
+            && d.length_squared() > 0.25 * self.corral_dist * self.corral_dist
+            && self.corral & (1 << self.corral_sector(d)) != 0
     }
 
     /// Scales both radii by f (neighbour clamping keeps the ellipse's shape).
@@ -269,10 +277,10 @@ impl IcSettings {
 /// The CSV header of a record file (one record per following line).
 pub const CSV_HEADER: &str = "px,py,pz,nx,ny,nz,er,eg,eb,\
 grx_r,gry_r,grz_r,grx_g,gry_g,grz_g,grx_b,gry_b,grz_b,\
-gtx_r,gty_r,gtz_r,gtx_g,gty_g,gtz_g,gtx_b,gty_b,gtz_b,r_i,radius,pixel_size,pass,radius2,axis_x,axis_y,axis_z,corral";
+gtx_r,gty_r,gtz_r,gtx_g,gty_g,gtz_g,gtx_b,gty_b,gtz_b,r_i,radius,pixel_size,pass,radius2,axis_x,axis_y,axis_z,corral,corral_dist";
 
 /// Fields per CSV line.
-const CSV_FIELDS: usize = 36;
+const CSV_FIELDS: usize = 37;
 
 /// Writes records as CSV (header + one line each), atomically.
 pub fn write_records_csv(path: &Path, records: &[Record]) -> anyhow::Result<()> {
@@ -293,7 +301,11 @@ pub fn write_records_csv(path: &Path, records: &[Record]) -> anyhow::Result<()> 
             // `inf` for an unbounded R_i: Rust's float parser reads it back.
             let _ = write!(s, "{x},");
         }
-        let _ = writeln!(s, "{},{},{},{},{},{}", r.pass, r.radius2, r.axis.x, r.axis.y, r.axis.z, r.corral);
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{}",
+            r.pass, r.radius2, r.axis.x, r.axis.y, r.axis.z, r.corral, r.corral_dist
+        );
     }
     crate::render::film::write_atomic(path, s.as_bytes())
 }
@@ -328,6 +340,10 @@ pub fn read_records_csv(path: &Path) -> anyhow::Result<Vec<Record>> {
             f[30].trim().parse().with_context(|| format!("{}:{no}: bad pass `{}`", path.display(), f[30]))?;
         let corral: u32 =
             f[35].trim().parse().with_context(|| format!("{}:{no}: bad corral `{}`", path.display(), f[35]))?;
+        let corral_dist: f32 = f[36]
+            .trim()
+            .parse()
+            .with_context(|| format!("{}:{no}: field 37: `{}` is not a number", path.display(), f[36]))?;
         let v3 = |k: usize| Vec3A::new(v[k], v[k + 1], v[k + 2]);
         out.push(Record {
             p: v3(0),
@@ -342,6 +358,7 @@ pub fn read_records_csv(path: &Path) -> anyhow::Result<Vec<Record>> {
             radius2: v[30],
             axis: Vec3A::new(v[31], v[32], v[33]),
             corral,
+            corral_dist,
         });
     }
     Ok(out)

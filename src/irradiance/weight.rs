@@ -184,6 +184,7 @@ mod tests {
             radius2,
             axis: Vec3A::new(1.0, 1.0, 0.0).normalize(),
             corral: 0,
+            corral_dist: f32::INFINITY,
         }
     }
 
