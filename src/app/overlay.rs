@@ -105,14 +105,12 @@ pub fn frame(r: &Record) -> (glam::Vec3A, glam::Vec3A, glam::Vec3A) {
     (n, a, n.cross(a))
 }
 
-/// The ellipse's normalised distance of x from the record: 1 on the rim, < 1 inside.
-/// The offset along n counts against the minor axis, as in the Hessian weight, so a
-/// point off the tangent plane is not covered by a disc it merely projects into.
+/// [`Record::ellipse_distance`] of x in the frame the overlay draws ([`frame`]), so
+/// the read-out agrees with the picture even for a record whose stored axis is off
+/// its tangent plane.
 pub fn ellipse_distance(reach: f32, r: &Record, x: glam::Vec3A) -> f32 {
-    let (n, a, b) = frame(r);
-    let (s1, s2) = semi_axes(reach, r);
-    let d = x - r.p;
-    glam::Vec3::new(d.dot(a) / s1, d.dot(b) / s2, d.dot(n) / s2).length()
+    let (n, axis, _) = frame(r);
+    Record { n, axis, ..*r }.ellipse_distance(reach, x)
 }
 
 /// The world point on an instance's rim at angle theta from its major axis (what the

@@ -98,6 +98,19 @@ impl Record {
             && self.corral & (1 << self.corral_sector(d)) != 0
     }
 
+    /// The normalised elliptical distance of x from the record at `reach` (1/K):
+    /// √((Δ·u / s_1)² + (Δ·v / s_2)² + (Δ·n / s_2)²) for Δ = x − p, u the axis,
+    /// v = n × u, and semi-axes s_k = max(R_k · reach, pixel). 1 on the rim, < 1
+    /// inside; the offset off the tangent plane counts against the minor axis.
+    #[inline]
+    pub fn ellipse_distance(&self, reach: f32, x: Vec3A) -> f32 {
+        let d = x - self.p;
+        let s1 = (self.radius * reach).max(self.pixel_size);
+        let s2 = (self.radius2 * reach).max(self.pixel_size);
+        let (a, b, c) = (d.dot(self.axis) / s1, d.dot(self.n.cross(self.axis)) / s2, d.dot(self.n) / s2);
+        (a * a + b * b + c * c).sqrt()
+    }
+
     /// Scales both radii by f (neighbour clamping keeps the ellipse's shape).
     pub fn scale_radii(&mut self, f: f32) {
         self.radius *= f;

@@ -112,14 +112,7 @@ impl Discriminator for HessianWeight {
     #[inline]
     fn weight(&self, r: &Record, x: Vec3A, n: Vec3A) -> f32 {
         let reach = 1.0 / self.k;
-        let d = x - r.p;
-        let v = r.n.cross(r.axis);
-        let s1 = (r.radius * reach).max(r.pixel_size);
-        let s2 = (r.radius2 * reach).max(r.pixel_size);
-        let (a, b) = (d.dot(r.axis) / s1, d.dot(v) / s2);
-        // The part of Δ along n_i (off the tangent plane) counts against the minor axis.
-        let c = d.dot(r.n) / s2;
-        let ep = (a * a + b * b + c * c).sqrt();
+        let ep = r.ellipse_distance(reach, x);
         let en = (1.0 - n.dot(r.n)).max(0.0).sqrt() / TL_NORMAL_SCALE / reach_factor(reach, r);
         1.0 - ep.max(en)
     }
