@@ -226,59 +226,54 @@ pub fn write(dir: &Path, report: &Report) -> Result<()> {
         y_label: "relative MSE".into(),
         series,
     };
-    crate::render::film::write_atomic(&dir.join("error-vs-time.svg"), plot.svg(720, 480)?.as_bytes())?;
-    save_png(&dir.join("error-vs-time.png"), &plot.png(720, 480)?)?;
-    let mut series = Vec::new();
-    for (i, w) in ["tl", "ward", "hessian"].iter().enumerate() {
-        let mut pts: Vec<(f64, f64)> = report
-            .rows
-            .iter()
-            .filter(|r| {
-                r.method == format!("cache-{w}")
-                    && r.samples_per_record == crate::irradiance::IcSettings::default().samples_per_record
-            })
-            .map(|r| (if *w == "ward" { (WARD_PAIR / r.k) as f64 } else { r.k as f64 }, r.records.max(1) as f64))
-            .collect();
-        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let color = if *w == "hessian" { COLORS[5] } else { COLORS[i + 1] };
-        series.push(Series { name: format!("cache-{w}"), color, points: pts, lines: true });
-    }
+    save_plot(dir, "error-vs-time", &plot)?;
+    let series = k_sweep_series(report, |w, r| {
+        (if w == "ward" { (WARD_PAIR / r.k) as f64 } else { r.k as f64 }, r.records.max(1) as f64)
+    });
     let plot = Plot {
         title: format!("records against K (Ward: K = {WARD_PAIR}/a)"),
         x_label: "K".into(),
         y_label: "records".into(),
         series,
     };
-    crate::render::film::write_atomic(&dir.join("records-vs-k.svg"), plot.svg(720, 480)?.as_bytes())?;
-    save_png(&dir.join("records-vs-k.png"), &plot.png(720, 480)?)?;
-    // Error against records for each weighting (the K sweep at the default samples
-    // per record): how well each strategy places a given number of records,
-    // independent of the machine's timing noise.
-    let mut series = Vec::new();
-    for (i, w) in ["tl", "ward", "hessian"].iter().enumerate() {
-        let mut pts: Vec<(f64, f64)> = report
-            .rows
-            .iter()
-            .filter(|r| {
-                r.method == format!("cache-{w}")
-                    && r.samples_per_record == crate::irradiance::IcSettings::default().samples_per_record
-            })
-            .map(|r| (r.records.max(1) as f64, r.relmse))
-            .collect();
-        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-        pts.dedup_by(|a, b| a.0 == b.0);
-        let color = if *w == "hessian" { COLORS[5] } else { COLORS[i + 1] };
-        series.push(Series { name: format!("cache-{w}"), color, points: pts, lines: true });
-    }
+    save_plot(dir, "records-vs-k", &plot)?;
+    // Error against records for each weighting: how well each strategy places a
+    // given number of records, independent of the machine's timing noise.
+    let series = k_sweep_series(report, |_, r| (r.records.max(1) as f64, r.relmse));
     let plot = Plot {
         title: "relative MSE against records (K sweep)".into(),
         x_label: "records".into(),
         y_label: "relative MSE".into(),
         series,
     };
-    crate::render::film::write_atomic(&dir.join("error-vs-records.svg"), plot.svg(720, 480)?.as_bytes())?;
-    save_png(&dir.join("error-vs-records.png"), &plot.png(720, 480)?)?;
-    Ok(())
+    save_plot(dir, "error-vs-records", &plot)
+}
+
+/// One series per weighting from its K sweep (the runs at the default samples per
+/// record), each point `point(weighting name, run)`, sorted by x, one per x.
+fn k_sweep_series(report: &Report, point: impl Fn(&str, &Row) -> (f64, f64)) -> Vec<Series> {
+    let spr = crate::irradiance::IcSettings::default().samples_per_record;
+    let mut series = Vec::new();
+    for (i, w) in ["tl", "ward", "hessian"].iter().enumerate() {
+        let method = format!("cache-{w}");
+        let mut pts: Vec<(f64, f64)> = report
+            .rows
+            .iter()
+            .filter(|r| r.method == method && r.samples_per_record == spr)
+            .map(|r| point(w, r))
+            .collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        pts.dedup_by(|a, b| a.0 == b.0);
+        let color = if *w == "hessian" { COLORS[5] } else { COLORS[i + 1] };
+        series.push(Series { name: method, color, points: pts, lines: true });
+    }
+    series
+}
+
+/// Writes `plot` as `name`.svg and `name`.png into `dir`.
+fn save_plot(dir: &Path, name: &str, plot: &Plot) -> Result<()> {
+    crate::render::film::write_atomic(&dir.join(format!("{name}.svg")), plot.svg(720, 480)?.as_bytes())?;
+    save_png(&dir.join(format!("{name}.png")), &plot.png(720, 480)?)
 }
 
 fn save_png(path: &Path, img: &image::RgbImage) -> Result<()> {
