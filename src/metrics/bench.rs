@@ -406,4 +406,34 @@ mod tests {
             )
         );
     }
+
+    #[test]
+    fn best_within_takes_the_lowest_error_in_time_and_the_report_is_written() {
+        let mut rows = vec![row("cache-tl", 1.0, 3e-3), row("cache-tl", 2.0, 1e-3), row("cache-tl", 4.0, 5e-4)];
+        assert_eq!(best_within(&rows, "cache-tl", 2.5).map(|r| r.relmse), Some(1e-3));
+        assert!(best_within(&rows, "cache-tl", 0.5).is_none());
+        assert!(best_within(&rows, "cache-ward", 10.0).is_none());
+        // Every weighting's sweep, records growing with K, through the plots.
+        for (i, w) in ["cache-ward", "cache-hessian"].iter().enumerate() {
+            for k in [0.5f32, 1.0, 2.0] {
+                let mut r = row(w, k as f64 + i as f64, 1e-3 / k as f64);
+                r.k = k;
+                r.records = (100.0 * k * k) as usize;
+                rows.push(r);
+            }
+        }
+        for (j, r) in rows.iter_mut().enumerate().take(3) {
+            r.k = [0.5, 1.0, 2.0][j];
+            r.records = 100 * (j + 1);
+        }
+        let dir = std::env::temp_dir().join(format!("icpreview-bench-write-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        write(&dir, &Report { rows, photon_seconds: 0.1 }).unwrap();
+        for name in ["error-vs-time", "records-vs-k", "error-vs-records"] {
+            let svg = std::fs::read_to_string(dir.join(format!("{name}.svg"))).unwrap();
+            assert!(svg.contains("cache-hessian"), "{name}.svg names every weighting");
+            assert!(image::open(dir.join(format!("{name}.png"))).unwrap().width() == 720);
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
