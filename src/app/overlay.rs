@@ -557,16 +557,21 @@ mod tests {
         Camera::new(Vec3A::new(0.0, 0.0, 3.9), Vec3A::ZERO, Vec3A::Y, 39.3077, 64, 64)
     }
 
-    #[test]
-    fn covering_finds_records_whose_disc_holds_the_hit() {
-        let cam = camera();
-        // A wall at z = 0 filling the view: depth is the distance to the plane.
-        let depth: Vec<f32> = (0..64 * 64)
+    /// The primary-hit depth of [`camera`] looking at a wall at z = 0 filling the view:
+    /// the distance to the plane through each pixel centre.
+    fn wall_depth(cam: &Camera) -> Vec<f32> {
+        (0..64 * 64)
             .map(|i| {
                 let d = cam.direction(glam::Vec2::new((i % 64) as f32 + 0.5, (i / 64) as f32 + 0.5));
                 3.9 / -d.z
             })
-            .collect();
+            .collect()
+    }
+
+    #[test]
+    fn covering_finds_records_whose_disc_holds_the_hit() {
+        let cam = camera();
+        let depth = wall_depth(&cam);
         let recs = [record(Vec3A::ZERO, 0.1, 0), record(Vec3A::new(0.5, 0.0, 0.0), 0.1, 1)];
         let c = covering(&recs, &cam, &depth, 32, 32, 1.0);
         assert_eq!(c.len(), 1);
@@ -626,12 +631,7 @@ mod tests {
     #[test]
     fn covering_tests_the_ellipse() {
         let cam = camera();
-        let depth: Vec<f32> = (0..64 * 64)
-            .map(|i| {
-                let d = cam.direction(glam::Vec2::new((i % 64) as f32 + 0.5, (i / 64) as f32 + 0.5));
-                3.9 / -d.z
-            })
-            .collect();
+        let depth = wall_depth(&cam);
         let mut r = ellipse_record();
         r.p = Vec3A::ZERO;
         let phi = 30f32.to_radians();

@@ -256,15 +256,14 @@ impl Cache {
                 let r = &g.records[i as usize];
                 let w = d.weight(r, x, n);
                 if w > 0.0 && in_front(r, x, n) {
-                    if D::LEAK_TEST && r.corralled(x) {
-                        match d.leaks(r, x, n) {
-                            Some(true) => {
-                                tests += 1;
-                                rejections += 1;
-                                continue;
-                            }
-                            Some(false) => tests += 1,
-                            None => {}
+                    if D::LEAK_TEST
+                        && r.corralled(x)
+                        && let Some(blocked) = d.leaks(r, x, n)
+                    {
+                        tests += 1;
+                        if blocked {
+                            rejections += 1;
+                            continue;
                         }
                     }
                     f(i as usize, r, w);
