@@ -1,5 +1,5 @@
 //! Ray throughput of the BVH: closest-hit and occlusion queries, on the Cornell box
-//! and on Šibenik (~74k triangles, `../shared/scenes/sibenik`).
+//! and on Šibenik (~74k triangles, `scenes/sibenik`).
 //!
 //! The rays are those a renderer really traces: primary rays through every pixel,
 //! and incoherent diffuse bounce rays (cosine-distributed) from their hits; the
@@ -56,7 +56,7 @@ fn bench_scene(c: &mut Criterion, name: &str, scene: &Scene) {
 
 fn rays(c: &mut Criterion) {
     bench_scene(c, "cornell-box", &Scene::builtin_cornell_box());
-    let sibenik = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes/sibenik");
+    let sibenik = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/sibenik");
     match Scene::load(&sibenik) {
         Ok(s) => bench_scene(c, "sibenik", &s),
         Err(e) => eprintln!("skipping sibenik: {e}"),

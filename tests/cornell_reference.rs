@@ -1,5 +1,5 @@
 //! The path tracer on the Cornell box against the independent reference render
-//! (`../shared/references/cornell-box/full_256.exr`, Mitsuba, 8192 spp), at the
+//! (`references/cornell-box/full_256.exr`, Mitsuba, 8192 spp), at the
 //! scene's own scale and scaled by 1e-3 and 1e4 (geometry and camera together:
 //! radiance does not depend on scale, so the image must not either).
 
@@ -14,7 +14,7 @@ use icpreview::scene::Scene;
 const REFERENCE_RELMSE: f64 = 3.8e-5;
 
 fn check_against_reference(scene: &Scene, spp_half: u32, label: &str) {
-    let reference = Image::load(&shared().join("references/cornell-box/full_256.exr")).unwrap();
+    let reference = Image::load(&root().join("references/cornell-box/full_256.exr")).unwrap();
     let pt = PathTracer::default();
     // Two independent halves (different seeds). Their difference measures our own
     // noise without any reference: E[(A − B)²] = 2σ², and the average (A + B)/2 has
@@ -51,7 +51,7 @@ fn check_against_reference(scene: &Scene, spp_half: u32, label: &str) {
 
 #[test]
 fn path_tracer_matches_reference() {
-    let scene = Scene::load(&shared().join("scenes/cornell-box")).unwrap();
+    let scene = Scene::load(&root().join("scenes/cornell-box")).unwrap();
     let scene = Scene { camera: scene.camera.with_size(256, 256), ..scene };
     check_against_reference(&scene, 32, "cornell-box");
 }

@@ -121,14 +121,14 @@ fn furnace_cache_is_exact() {
 }
 
 fn cornell(size: u32) -> Scene {
-    let s = Scene::load(&shared().join("scenes/cornell-box")).unwrap();
+    let s = Scene::load(&root().join("scenes/cornell-box")).unwrap();
     Scene { camera: s.camera.with_size(size, size), ..s }
 }
 
 #[test]
 fn cache_matches_the_cornell_reference_with_few_gathers() {
     let scene = cornell(256);
-    let reference = Image::load(&shared().join("references/cornell-box/full_256.exr")).unwrap();
+    let reference = Image::load(&root().join("references/cornell-box/full_256.exr")).unwrap();
     let a = run(&scene, ic_settings(8, 1));
     let b = run(&scene, ic_settings(8, 2));
     let mut avg = a.image.clone();

@@ -1,5 +1,5 @@
 //! Helpers shared by the integration tests: scenes built in code, scene files
-//! written to temporary directories, and the paths of the shared data.
+//! written to temporary directories, the project root, and a path-traced reference.
 #![allow(dead_code)]
 
 use glam::Vec3A;
@@ -9,13 +9,6 @@ use std::path::{Path, PathBuf};
 /// The project root.
 pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// `../shared` beside the project (scenes and reference renders).
-pub fn shared() -> PathBuf {
-    let p = root().join("..").join("shared");
-    assert!(p.join("references").is_dir(), "{} is missing: the reference renders live there", p.display());
-    p
 }
 
 /// A fresh, empty temporary directory for one test.
@@ -123,4 +116,29 @@ pub fn oracle_gather(
             }
         }
     })
+}
+
+/// A path-traced reference of `scene` as its own settings frame it (camera size,
+/// max depth), from two independent halves of `spp_half` samples each (seeds 1 and
+/// 2): their mean image, and per channel the standard error of its image mean.
+///
+/// The image mean is (1/N) Σ_p (A_p + B_p)/2 over N pixels; pixels are independent,
+/// so Var(mean_A − mean_B) = (1/N²) Σ_p Var(A_p − B_p), estimated by Σ_p (A_p − B_p)²,
+/// and the mean of both halves has a quarter of that variance:
+/// SE = √(Σ_p (A_p − B_p)²) / (2N).
+pub fn path_reference(scene: &Scene, spp_half: u32) -> (icpreview::render::Image, [f64; 3]) {
+    use icpreview::render::{PathTracer, RenderOptions, render};
+    let pt = PathTracer { max_depth: scene.settings.max_depth, ..PathTracer::default() };
+    let half = |seed| render(scene, &pt, RenderOptions::new(spp_half, seed), &|_, _| {}).0;
+    let (a, b) = (half(1), half(2));
+    let mut mean = a.clone();
+    let mut sq = [0.0f64; 3];
+    for ((m, p), q) in mean.pixels.iter_mut().zip(&a.pixels).zip(&b.pixels) {
+        *m = 0.5 * (*p + *q);
+        for c in 0..3 {
+            sq[c] += ((p[c] - q[c]) as f64).powi(2);
+        }
+    }
+    let n = a.pixels.len() as f64;
+    (mean, sq.map(|s| s.sqrt() / (2.0 * n)))
 }
