@@ -48,6 +48,22 @@ enum Command {
         #[arg(long, default_value_t = 2e-3)]
         target: f64,
     },
+    /// Merge two independent halves of a converged render (different seeds) into a
+    /// reference: writes their mean to OUT and OUT's .json beside it (noise estimates
+    /// from the halves' difference, means, and the command).
+    Reference {
+        half_a: PathBuf,
+        half_b: PathBuf,
+        /// The merged reference (.exr).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Samples per pixel of each half (recorded in the JSON).
+        #[arg(long)]
+        spp_per_half: u32,
+        /// How the halves were made (recorded in the JSON).
+        #[arg(long, default_value = "")]
+        made_with: String,
+    },
     /// Compare an image against a reference: RMSE, relative MSE, mean ratio per channel.
     Compare {
         test: PathBuf,
@@ -98,6 +114,12 @@ struct RenderArgs {
     /// Photon-guided importance sampling of the final gather.
     #[arg(long)]
     guided: Option<bool>,
+    /// Where a gather ray's radiance comes from: map (the global map at its hit),
+    /// secondary (direct light there plus one bounce that reads the map), short
+    /// (secondary for rays shorter than two photon radii, map otherwise) or path
+    /// (path tracing on from the hit, no map).
+    #[arg(long, value_enum)]
+    gather_radiance: Option<icpreview::photon::gather::GatherRadiance>,
     /// Light samples per diffuse hit (photon integrator).
     #[arg(long)]
     direct_samples: Option<u32>,
@@ -126,6 +148,10 @@ struct RenderArgs {
     /// Neighbour clamping of record radii (Křivánek et al. 2006).
     #[arg(long, value_enum)]
     neighbor_clamp: Option<IcMode>,
+    /// Record refinement: from final pass 16 on, each pass adds one more gather to
+    /// every record, so long renders converge.
+    #[arg(long, value_enum)]
+    refine: Option<IcMode>,
     /// Record gradients: none, classic (Ward–Heckbert) or occlusion (occlusion-aware).
     #[arg(long)]
     gradients: Option<icpreview::irradiance::Gradients>,
@@ -142,6 +168,9 @@ fn main() {
     let result = match cli.command {
         Some(Command::Render(args)) => cmd_render(args),
         Some(Command::Compare { test, reference, json }) => cmd_compare(&test, &reference, json),
+        Some(Command::Reference { half_a, half_b, output, spp_per_half, made_with }) => {
+            cmd_reference(&half_a, &half_b, &output, spp_per_half, &made_with)
+        }
         Some(Command::Bench { scene, reference, out, quick, target }) => {
             cmd_bench(&scene, &reference, &out, quick, target)
         }
@@ -221,6 +250,9 @@ fn cmd_render(args: RenderArgs) -> Result<()> {
     if let Some(v) = args.neighbor_clamp {
         s.ic.neighbor_clamp = v == IcMode::On;
     }
+    if let Some(v) = args.refine {
+        s.ic.refine = v == IcMode::On;
+    }
     if let Some(g) = args.gradients {
         s.ic.gradients = g;
     }
@@ -238,6 +270,9 @@ fn cmd_render(args: RenderArgs) -> Result<()> {
     }
     if let Some(g) = args.guided {
         s.guided = g;
+    }
+    if let Some(g) = args.gather_radiance {
+        s.gather_radiance = g;
     }
     if let Some(n) = args.direct_samples {
         s.direct_samples = n;
@@ -351,6 +386,29 @@ fn cmd_bench(scene: &Path, reference: &Path, out: &Path, quick: bool, target: f6
     metrics::bench::write(out, &report)?;
     println!("{}", metrics::bench::table(&report, target));
     println!("wrote {}/results.csv, error-vs-time.png/.svg, records-vs-k, error-vs-records .png/.svg", out.display());
+    Ok(())
+}
+
+fn cmd_reference(a: &Path, b: &Path, out: &Path, spp_per_half: u32, made_with: &str) -> Result<()> {
+    let (ia, ib) = (Image::load(a)?, Image::load(b)?);
+    let (mean, info) = metrics::reference::merge(&ia, &ib, spp_per_half, made_with)
+        .with_context(|| format!("{} and {}", a.display(), b.display()))?;
+    mean.save(out, 0.0)?;
+    let json = serde_json::to_vec_pretty(&info)?;
+    render::film::write_atomic(&out.with_extension("json"), &json)?;
+    println!(
+        "{}: {} spp, noise RMSE {:.3e}, relMSE {:.3e}, mean {:.4} / {:.4} / {:.4}, halves A/B {:.4} / {:.4} / {:.4}",
+        out.display(),
+        info.spp,
+        info.noise_rmse,
+        info.noise_relmse,
+        info.mean[0],
+        info.mean[1],
+        info.mean[2],
+        info.halves_ratio[0],
+        info.halves_ratio[1],
+        info.halves_ratio[2]
+    );
     Ok(())
 }
 

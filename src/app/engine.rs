@@ -8,6 +8,7 @@
 
 pub use icpreview::irradiance::Record;
 use icpreview::irradiance::{Gradients, IcSettings, RadiusMode, Weighting};
+use icpreview::photon::gather::GatherRadiance;
 use icpreview::render::Image;
 use icpreview::render::progressive::{Job, Stage};
 use icpreview::scene::{Camera, IntegratorKind, RenderSettings, Scene};
@@ -55,6 +56,10 @@ pub struct Controls {
     pub gradients: String,
     pub photons: u32,
     pub caustic_photons: u32,
+    /// Where gather rays take their radiance from (see `GatherRadiance`).
+    pub gather_radiance: String,
+    /// Record refinement in the final passes.
+    pub refine: bool,
 }
 
 impl Default for Controls {
@@ -74,6 +79,8 @@ impl Default for Controls {
             gradients: ic.gradients.name().into(),
             photons: ph.photons,
             caustic_photons: ph.caustic_photons,
+            gather_radiance: GatherRadiance::default().name().into(),
+            refine: ic.refine,
         }
     }
 }
@@ -83,13 +90,15 @@ pub const K_RANGE: (f32, f32) = icpreview::irradiance::K_RANGE;
 /// The range of Ward's a.
 pub const ACCURACY_RANGE: (f32, f32) = icpreview::irradiance::ACCURACY_RANGE;
 
-/// Choices offered for the enum-valued controls: (weighting, radius, gradients).
-pub fn choices() -> (Vec<&'static str>, Vec<&'static str>, Vec<&'static str>) {
-    (
+/// Choices offered for the enum-valued controls: (weighting, radius, gradients,
+/// gather radiance).
+pub fn choices() -> [Vec<&'static str>; 4] {
+    [
         Weighting::ALL.iter().map(|w| w.name()).collect(),
         RadiusMode::ALL.iter().map(|r| r.name()).collect(),
         Gradients::ALL.iter().map(|g| g.name()).collect(),
-    )
+        GatherRadiance::ALL.iter().map(|g| g.name()).collect(),
+    ]
 }
 
 /// Final passes the window accumulates before a job counts as done.
@@ -114,6 +123,10 @@ impl Controls {
         ic.min_px = finite(self.min_px, 3.0).clamp(0.01, 1e4);
         ic.max_px = finite(self.max_px, 20.0).clamp(ic.min_px, 1e5);
         ic.neighbor_clamp = self.neighbor_clamp;
+        ic.refine = self.refine;
+        if let Some(g) = GatherRadiance::ALL.iter().find(|g| g.name() == self.gather_radiance) {
+            s.gather_radiance = *g;
+        }
         s.photons.photons = self.photons.clamp(1, icpreview::photon::MAX_PHOTONS);
         s.photons.caustic_photons = self.caustic_photons.min(icpreview::photon::MAX_PHOTONS);
     }

@@ -867,7 +867,7 @@ impl Viewer {
     }
 
     fn controls_ui(&mut self, ui: &mut egui::Ui) {
-        let (weightings, radii, gradients) = engine::choices();
+        let [weightings, radii, gradients, radiances] = engine::choices();
         let c = &mut self.prefs.controls;
         // Send when a drag ends or on a keyboard / click change, not every frame of a drag.
         let done = |r: egui::Response| r.drag_stopped() || (r.changed() && !r.dragged());
@@ -893,6 +893,8 @@ impl Viewer {
         commit |= combo(ui, "weighting", &mut c.weighting, &weightings);
         commit |= combo(ui, "radius", &mut c.radius, &radii);
         commit |= combo(ui, "gradients", &mut c.gradients, &gradients);
+        commit |= combo(ui, "gather radiance", &mut c.gather_radiance, &radiances);
+        commit |= ui.checkbox(&mut c.refine, "refine records").changed();
         commit |= done(ui.add(egui::Slider::new(&mut c.min_px, 0.25..=64.0).logarithmic(true).text("min radius (px)")));
         commit |=
             done(ui.add(egui::Slider::new(&mut c.max_px, 0.25..=256.0).logarithmic(true).text("max radius (px)")));

@@ -244,6 +244,20 @@ impl Cache {
         id as usize
     }
 
+    /// Replaces the values (irradiance and gradients) of existing records, as
+    /// (index, E, rotation gradient, translation gradient). Positions, normals and
+    /// radii stay, so the octree stays valid. Indices beyond the records are ignored.
+    pub fn update_values(&self, updates: &[(usize, Vec3A, [Vec3A; 3], [Vec3A; 3])]) {
+        let mut g = self.write();
+        for &(i, e, grad_r, grad_t) in updates {
+            if let Some(r) = g.records.get_mut(i) {
+                r.e = e;
+                r.grad_r = grad_r;
+                r.grad_t = grad_t;
+            }
+        }
+    }
+
     /// Calls `f(record index, record, weight)` for every record valid at (x, n) under
     /// `d` (positive weight, x in front of it, and through the discriminator's leak
     /// test where x lies in the record's corral).

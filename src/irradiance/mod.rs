@@ -212,7 +212,16 @@ pub struct IcSettings {
     /// Křivánek et al. 2006 neighbour clamping.
     pub neighbor_clamp: bool,
     pub gradients: Gradients,
+    /// Record refinement: from final pass [`REFINE_FROM`] on, every final pass also
+    /// makes one more independent gather at every record and averages it into the
+    /// record's irradiance and gradients, so the records' noise keeps falling with
+    /// the passes instead of staying fixed at what one gather left.
+    pub refine: bool,
 }
+
+/// The final pass (counted from 0) from which [`IcSettings::refine`] refines records:
+/// the first passes run at the speed of an unrefined cache, a long render converges.
+pub const REFINE_FROM: u32 = 16;
 
 impl Default for IcSettings {
     fn default() -> Self {
@@ -232,6 +241,7 @@ impl Default for IcSettings {
             max_px: 20.0,
             neighbor_clamp: true,
             gradients: Gradients::Occlusion,
+            refine: true,
         }
     }
 }

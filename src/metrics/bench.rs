@@ -39,6 +39,13 @@ pub struct Row {
     pub records: usize,
     pub rmse: f64,
     pub relmse: f64,
+    /// Per-channel mean over the reference's (bias apart from noise: a run whose
+    /// relMSE is low but whose means are off by a percent is biased, not noisy).
+    pub mean_r: f64,
+    pub mean_g: f64,
+    pub mean_b: f64,
+    /// Where the gather rays' radiance came from (blank for the path tracer).
+    pub gather_radiance: String,
 }
 
 /// The sweep's result.
@@ -62,23 +69,39 @@ pub fn run(scene: &Arc<Scene>, reference: &Image, quick: bool, log: &dyn Fn(&str
         s.ic.enabled = true;
         s
     };
-    let t0 = Instant::now();
-    log("photon pass…");
-    let maps = Arc::new(PhotonMaps::build(scene, base.photons, base.seed, &|_, _| {}));
-    let photon_seconds = t0.elapsed().as_secs_f64();
+    // The photon maps, built once for each kind a run needs (global map or not,
+    // precomputed irradiance or not) and their time added to every run that uses
+    // them, as the run would have spent it.
+    let mut built: Vec<((bool, bool), Arc<PhotonMaps>, f64)> = Vec::new();
+    let mut photon_seconds = 0.0f64;
     let mut rows = Vec::new();
     let mut go = |method: &str, s: RenderSettings| -> Result<()> {
         let mut job = Job::new(scene.clone(), s.clone());
         job.set_preview(false);
         let photon_based = s.integrator == IntegratorKind::Photon;
+        let mut own_photons = 0.0;
         if photon_based {
+            let kind = (s.needs_global_map(), s.gather_radiance.reads_map());
+            if !built.iter().any(|b| b.0 == kind) {
+                log(&format!("photon pass (global map {}, irradiance {})…", kind.0, kind.1));
+                let t0 = Instant::now();
+                let mut ps = base.photons;
+                if !kind.0 {
+                    ps.photons = 0;
+                }
+                let maps = PhotonMaps::build_with(scene, ps, base.seed, kind.1, &|_, _| {});
+                built.push((kind, Arc::new(maps), t0.elapsed().as_secs_f64()));
+            }
+            let (_, maps, secs) = built.iter().find(|b| b.0 == kind).expect("built above");
             job.use_maps(maps.clone());
+            own_photons = *secs;
+            photon_seconds = photon_seconds.max(*secs);
         }
         while job.step() {}
         let image = job.image();
         let c: Comparison = compare(&image, reference)?;
         let st = job.render_stats();
-        let seconds = st.seconds + if photon_based { photon_seconds } else { 0.0 };
+        let seconds = st.seconds + own_photons;
         let row = Row {
             method: method.to_string(),
             integrator: s.integrator.name().to_string(),
@@ -96,10 +119,24 @@ pub fn run(scene: &Arc<Scene>, reference: &Image, quick: bool, log: &dyn Fn(&str
             records: st.ic.as_ref().map_or(0, |i| i.records),
             rmse: c.rmse,
             relmse: c.relmse,
+            mean_r: c.mean_ratio[0],
+            mean_g: c.mean_ratio[1],
+            mean_b: c.mean_ratio[2],
+            gather_radiance: if photon_based { s.gather_radiance.name() } else { "" }.to_string(),
         };
         log(&format!(
-            "{:10} k/a {:5.3} spr {:5} spp {:5}: {:7.2}s relMSE {:.3e} records {}",
-            row.method, row.k, row.samples_per_record, row.spp, row.seconds, row.relmse, row.records
+            "{:10} {:9} k/a {:5.3} spr {:5} spp {:5}: {:7.2}s relMSE {:.3e} mean {:.4}/{:.4}/{:.4} records {}",
+            row.method,
+            row.gather_radiance,
+            row.k,
+            row.samples_per_record,
+            row.spp,
+            row.seconds,
+            row.relmse,
+            row.mean_r,
+            row.mean_g,
+            row.mean_b,
+            row.records
         ));
         rows.push(row);
         Ok(())
@@ -124,6 +161,14 @@ pub fn run(scene: &Arc<Scene>, reference: &Image, quick: bool, log: &dyn Fn(&str
             s.ic.samples_per_record = spr;
             s.spp = spp_sweep;
             go(&method, s)?;
+        }
+    }
+    // The remedies for the map's density-estimation bias (issue: 5–12 % dark on
+    // real interiors): where the gather rays' radiance comes from, each with the
+    // default cache at two sample counts. `mean_*` shows the bias apart from noise.
+    for &g in crate::photon::gather::GatherRadiance::ALL {
+        for spp in [spp_sweep, 4 * spp_sweep] {
+            go(&format!("fg-{}", g.name()), RenderSettings { spp, gather_radiance: g, ..base.clone() })?;
         }
     }
     // The default cache over samples per pixel: its error-vs-time curve.
@@ -179,12 +224,13 @@ pub fn best_within<'a>(rows: &'a [Row], method: &str, seconds: f64) -> Option<&'
 
 /// The CSV written to `results.csv` (column names are read by other tools).
 pub fn csv(rows: &[Row]) -> String {
-    let mut s =
-        String::from("method,integrator,ic,weighting,k,samples_per_record,spp,seconds,rays,records,rmse,relmse\n");
+    let mut s = String::from(
+        "method,integrator,ic,weighting,k,samples_per_record,spp,seconds,rays,records,rmse,relmse,mean_r,mean_g,mean_b,gather_radiance\n",
+    );
     for r in rows {
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{:.4},{},{},{:.6e},{:.6e}",
+            "{},{},{},{},{},{},{},{:.4},{},{},{:.6e},{:.6e},{:.5},{:.5},{:.5},{}",
             r.method,
             r.integrator,
             r.ic,
@@ -196,7 +242,11 @@ pub fn csv(rows: &[Row]) -> String {
             r.rays,
             r.records,
             r.rmse,
-            r.relmse
+            r.relmse,
+            r.mean_r,
+            r.mean_g,
+            r.mean_b,
+            r.gather_radiance
         );
     }
     s
@@ -287,18 +337,32 @@ pub fn table(report: &Report, target: f64) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{:10} {:>6} {:>5} {:>6} {:>8} {:>8} {:>11}",
-        "method", "k|a", "spr", "spp", "seconds", "records", "relMSE"
+        "{:10} {:9} {:>6} {:>5} {:>6} {:>8} {:>8} {:>11} {:>20}",
+        "method", "radiance", "k|a", "spr", "spp", "seconds", "records", "relMSE", "mean r/g/b"
     );
     for r in &report.rows {
         let _ = writeln!(
             s,
-            "{:10} {:>6.3} {:>5} {:>6} {:>8.2} {:>8} {:>11.3e}",
-            r.method, r.k, r.samples_per_record, r.spp, r.seconds, r.records, r.relmse
+            "{:10} {:9} {:>6.3} {:>5} {:>6} {:>8.2} {:>8} {:>11.3e} {:.4}/{:.4}/{:.4}",
+            r.method,
+            r.gather_radiance,
+            r.k,
+            r.samples_per_record,
+            r.spp,
+            r.seconds,
+            r.records,
+            r.relmse,
+            r.mean_r,
+            r.mean_g,
+            r.mean_b
         );
     }
     let t = |m: &str| time_to_target(&report.rows, m, target);
-    let _ = writeln!(s, "\ntime to relative MSE {target:e} (photon pass {:.2}s included):", report.photon_seconds);
+    let _ = writeln!(
+        s,
+        "\ntime to relative MSE {target:e} (photon passes included, the longest {:.2}s):",
+        report.photon_seconds
+    );
     for m in ["cache", "gather", "path"] {
         match t(m) {
             Some(v) => {
@@ -385,6 +449,10 @@ mod tests {
             records: 0,
             rmse: 0.0,
             relmse,
+            mean_r: 1.0,
+            mean_g: 1.0,
+            mean_b: 1.0,
+            gather_radiance: String::new(),
         }
     }
 

@@ -8,6 +8,7 @@
 
 pub mod bench;
 pub mod plot;
+pub mod reference;
 
 use crate::render::Image;
 use anyhow::{Result, bail};

@@ -15,10 +15,13 @@
 //! structure (that gradients need) is unchanged; only the variance moves.
 
 use super::PhotonMaps;
-use crate::sampling::{Rng, basis};
-use crate::scene::{Bsdf, Scene};
+use crate::render::SampleContext;
+use crate::render::path::{direct_diffuse, facing_normals, reflect, sample_glass};
+use crate::sampling::{Rng, basis, cosine_hemisphere, power_heuristic, to_world};
+use crate::scene::{Bsdf, Hit, Scene};
 use glam::Vec3A;
-use std::f32::consts::PI;
+use serde::{Deserialize, Serialize};
+use std::f32::consts::{FRAC_1_PI, PI};
 
 /// One cell of the gather hemisphere.
 #[derive(Clone, Copy, Debug, Default)]
@@ -60,16 +63,84 @@ pub struct FinalGather {
     pub guided: bool,
     /// Specular bounces a gather ray may take before it gives up.
     pub max_specular: u32,
+    /// Where a gather ray's radiance comes from.
+    pub radiance: GatherRadiance,
 }
+
+/// Where a gather ray's radiance comes from: how far from the gathering point the
+/// global photon map is read (scene file `gather_radiance`, CLI `--gather-radiance`).
+///
+/// The map's density estimate is biased (k-nearest discs that grow wide in a large
+/// scene lose energy at boundaries, corners and thin geometry: measured 12 % dark on
+/// Šibenik at 200 k photons when read at the gather ray's hit). Each diffuse bounce
+/// before the lookup multiplies that bias by an albedo and blurs it over a
+/// hemisphere, so reading the map later leaves less of it (Jensen 2001, §9.3: the
+/// map serves the secondary bounces).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum GatherRadiance {
+    /// The map at the gather ray's first diffuse hit y: L(y) = ρ/π · E_map(y).
+    Map,
+    /// A secondary final gather of one ray: at y, direct light by light sampling plus
+    /// one cosine-sampled bounce that reads the map at its hit z
+    /// (L(y) = L_direct(y) + ρ(y) · L_map(z), MIS between them for emitters).
+    Secondary,
+    /// As `map` for long gather rays; a ray shorter than [`SHORT_RAY`] photon radii
+    /// continues as `secondary` (YafaRay's `fg_min_pathlen`, LuxCore's usage
+    /// threshold: near corners the map's disc is wider than the ray is long).
+    Short,
+    /// No map at all: the path continues from y by path tracing with next-event
+    /// estimation and MIS, as the reference path tracer does (unbiased).
+    #[default]
+    Path,
+}
+
+impl GatherRadiance {
+    pub const ALL: &'static [GatherRadiance] =
+        &[GatherRadiance::Map, GatherRadiance::Secondary, GatherRadiance::Short, GatherRadiance::Path];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            GatherRadiance::Map => "map",
+            GatherRadiance::Secondary => "secondary",
+            GatherRadiance::Short => "short",
+            GatherRadiance::Path => "path",
+        }
+    }
+
+    /// Whether gathers read the map's radiance (and so need its precomputed
+    /// irradiance); `path` reads only the photons' directions, for guiding.
+    pub fn reads_map(self) -> bool {
+        self != GatherRadiance::Path
+    }
+
+    /// The diffuse vertex of the continuation (1 = the gather ray's hit) whose
+    /// outgoing radiance the map supplies; None: never (path tracing).
+    fn map_vertex(self, short: bool) -> Option<u32> {
+        match self {
+            GatherRadiance::Map => Some(1),
+            GatherRadiance::Secondary => Some(2),
+            GatherRadiance::Short => Some(if short { 2 } else { 1 }),
+            GatherRadiance::Path => None,
+        }
+    }
+}
+
+/// A gather ray shorter than this many photon-search radii (the density estimate's
+/// radius at the nearest precomputed point) counts as short for
+/// [`GatherRadiance::Short`]: there the map's disc spans more than the ray's length,
+/// across the corner the ray came from.
+pub const SHORT_RAY: f32 = 2.0;
 
 impl FinalGather {
     /// M × N cells for about `rays` rays, with N ≈ π M as in Jensen's hemisphere
-    /// (cells roughly square in solid angle): M = round(√(rays/π)).
+    /// (cells roughly square in solid angle): M = round(√(rays/π)). Radiance from
+    /// the map at the first hit ([`GatherRadiance::Map`]); set `radiance` for others.
     pub fn with_rays(rays: usize, guided: bool) -> Self {
         let rays = rays.max(1);
         let m = ((rays as f32 / PI).sqrt().round() as usize).max(1);
         let n = (rays / m).max(1);
-        Self { m, n, rays: rays.max(m * n), guided, max_specular: 8 }
+        Self { m, n, rays: rays.max(m * n), guided, max_specular: 8, radiance: GatherRadiance::Map }
     }
 
     /// Cell index of a local direction (z = normal) in this M × N layout.
@@ -174,10 +245,10 @@ impl FinalGather {
         (0..cells).map(|c| 1 + (extra / cells + usize::from(c < extra % cells)) as u32).collect()
     }
 
-    /// Radiance along one gather ray: the global map's estimate at the first diffuse
-    /// surface, through mirrors and glass; emission is excluded (direct light and
-    /// caustics are computed separately). Returns (radiance, first-hit distance,
-    /// first-hit normal, rays).
+    /// Radiance along one gather ray, emission excluded (direct light and caustics
+    /// are computed separately): through mirrors and glass to the first diffuse
+    /// surface y, then as [`GatherRadiance`] says. Returns (radiance, first-hit
+    /// distance, first-hit normal, rays).
     fn trace(&self, scene: &Scene, maps: &PhotonMaps, o: Vec3A, dir: Vec3A, rng: &mut Rng) -> (Vec3A, f32, Vec3A, u64) {
         let mut ray = obvhs::ray::Ray::new(o, dir, 0.0, f32::INFINITY);
         let mut first = f32::INFINITY;
@@ -195,15 +266,19 @@ impl FinalGather {
             let mat = scene.material(&hit);
             match mat.bsdf {
                 Bsdf::Diffuse => {
-                    let (n_g, _) = crate::render::path::facing_normals(&hit, d);
-                    return (weight * maps.global_radiance(hit.p, n_g, mat.albedo(hit.uv)), first, first_n, rays);
+                    let short = self.radiance == GatherRadiance::Short && {
+                        let n_g = facing_normals(&hit, d).0;
+                        maps.irradiance.nearest(hit.p, n_g, maps.max_radius).is_some_and(|q| first < SHORT_RAY * q.r)
+                    };
+                    let (l, r) = continue_path(scene, maps, &hit, d, self.radiance.map_vertex(short), rng);
+                    return (weight * l, first, first_n, rays + r);
                 }
                 Bsdf::Mirror => {
-                    let (_, n_s) = crate::render::path::facing_normals(&hit, d);
-                    ray = hit.spawn(crate::render::path::reflect(d, n_s));
+                    let (_, n_s) = facing_normals(&hit, d);
+                    ray = hit.spawn(reflect(d, n_s));
                 }
                 Bsdf::Glass { ior } => {
-                    let (wo, scale) = crate::render::path::sample_glass(&hit, d, ior, rng.uniform());
+                    let (wo, scale) = sample_glass(&hit, d, ior, rng.uniform());
                     weight *= scale;
                     ray = hit.spawn(wo);
                 }
@@ -211,4 +286,87 @@ impl FinalGather {
         }
         (Vec3A::ZERO, first, first_n, rays)
     }
+}
+
+/// Bounces of a continuation after which Russian roulette starts.
+const RR_DEPTH: u32 = 2;
+/// Hard cap on a continuation's bounces.
+const MAX_DEPTH: u32 = 256;
+
+/// Radiance leaving the diffuse hit y (reached along `d`) back along −d, y's own
+/// emission excluded, by path tracing as the reference path tracer does: at each
+/// diffuse vertex one light sample and one cosine-sampled continuation, the emitter a
+/// continuation hits weighted by the power heuristic (Veach 1997); Russian roulette
+/// after [`RR_DEPTH`] bounces. At diffuse vertex `map_at` (1 = y) the path ends with
+/// the map's estimate of that vertex's whole outgoing radiance, L = ρ/π · E_map.
+/// Returns the radiance and the rays traced (a map lookup's visibility test counts).
+fn continue_path(
+    scene: &Scene,
+    maps: &PhotonMaps,
+    y: &Hit,
+    d: Vec3A,
+    map_at: Option<u32>,
+    rng: &mut Rng,
+) -> (Vec3A, u64) {
+    let mut ctx = SampleContext::new(std::mem::replace(rng, Rng::new(0, 0, 0)));
+    let mut l = Vec3A::ZERO;
+    let mut beta = Vec3A::ONE;
+    let mut hit = *y;
+    let mut d = d;
+    let mut vertex = 1;
+    for depth in 0..MAX_DEPTH {
+        let mat = scene.material(&hit);
+        let mut pdf_bsdf = None;
+        let wi = match mat.bsdf {
+            Bsdf::Diffuse => {
+                let (n_g, n_s) = facing_normals(&hit, d);
+                let albedo = mat.albedo(hit.uv);
+                if map_at == Some(vertex) {
+                    ctx.rays += 1;
+                    l += beta * maps.global_radiance(scene, hit.p, hit.p_err, n_g, albedo);
+                    break;
+                }
+                l += beta * direct_diffuse(scene, &hit, n_g, n_s, albedo, &mut ctx, true);
+                let wi = to_world(cosine_hemisphere(ctx.rng.uniform2()), n_s);
+                if wi.dot(n_g) <= 0.0 {
+                    break;
+                }
+                // f cos θ / p = albedo.
+                beta *= albedo;
+                vertex += 1;
+                pdf_bsdf = Some(wi.dot(n_s) * FRAC_1_PI);
+                wi
+            }
+            Bsdf::Mirror => reflect(d, facing_normals(&hit, d).1),
+            Bsdf::Glass { ior } => {
+                let (wo, scale) = sample_glass(&hit, d, ior, ctx.rng.uniform());
+                beta *= scale;
+                wo
+            }
+        };
+        if depth >= RR_DEPTH {
+            let q = beta.max_element().min(0.95);
+            if !(ctx.rng.uniform() < q) {
+                break;
+            }
+            beta /= q;
+        }
+        let ray = hit.spawn(wi);
+        ctx.rays += 1;
+        let Some(next) = scene.geometry.intersect(&ray) else { break };
+        let m = scene.material(&next);
+        if next.front && m.is_emitter() {
+            // Emission after a diffuse bounce is shared with that vertex's light
+            // sample (MIS); after a specular one it has no other estimator.
+            let w = pdf_bsdf.map_or(1.0, |p| {
+                let cos_l = -wi.dot(next.ng);
+                power_heuristic(p, scene.lights.pdf_area(next.prim) * next.t * next.t / cos_l)
+            });
+            l += beta * m.ke * w;
+        }
+        hit = next;
+        d = wi;
+    }
+    *rng = ctx.rng;
+    (l, ctx.rays)
 }

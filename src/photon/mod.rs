@@ -55,6 +55,19 @@ pub struct PhotonMap {
 /// thin wall) and would leak their light.
 const NORMAL_AGREEMENT: f32 = 0.9;
 
+/// Photons farther than this fraction of their distance off the query's tangent
+/// plane are rejected: the search disc is flattened (Jensen 2001, §7.2's disc
+/// filter), so a photon on a step, a ledge or a parallel surface just below does not
+/// count as if it had landed on the queried surface.
+const PLANE_TOLERANCE: f32 = 0.25;
+
+/// Whether photon (or point) `q` with normal `qn` may stand for the surface at x, n.
+#[inline]
+fn on_surface(x: Vec3A, n: Vec3A, q: Vec3A, qn: Vec3A) -> bool {
+    let d = q - x;
+    qn.dot(n) > NORMAL_AGREEMENT && d.dot(n).abs() <= PLANE_TOLERANCE * d.length()
+}
+
 impl PhotonMap {
     /// Builds the k-d tree over the photons.
     pub fn new(photons: Vec<Photon>) -> Self {
@@ -77,9 +90,10 @@ impl PhotonMap {
         &self.photons
     }
 
-    /// The (up to) `k` nearest photons to `x` within `max_r` whose normals agree with
-    /// `n`, with the squared distance to the farthest one returned (k-nearest
-    /// density estimation radius; `max_r²` when fewer were found).
+    /// The (up to) `k` nearest photons to `x` within `max_r` that lie on the queried
+    /// surface ([`on_surface`]: normal agreement and the flattened disc), with the
+    /// squared distance to the farthest one found (k-nearest density estimation
+    /// radius; `max_r²` when fewer were found).
     pub fn nearest(&self, x: Vec3A, n: Vec3A, k: usize, max_r: f32) -> (Vec<&Photon>, f32) {
         let Some(tree) = &self.tree else { return (Vec::new(), max_r * max_r) };
         let found = tree.nearest_n_within::<SquaredEuclidean>(
@@ -90,12 +104,12 @@ impl PhotonMap {
         );
         let r2 = if found.len() >= k { found.last().map_or(max_r * max_r, |f| f.distance) } else { max_r * max_r };
         let photons =
-            found.iter().map(|f| &self.photons[f.item as usize]).filter(|p| p.n.dot(n) > NORMAL_AGREEMENT).collect();
+            found.iter().map(|f| &self.photons[f.item as usize]).filter(|p| on_surface(x, n, p.p, p.n)).collect();
         (photons, r2)
     }
 
     /// Irradiance density estimate E(x) ≈ Σ Φ_p / (π r²) over the k nearest photons
-    /// arriving at the front of n (Jensen 2001, eq. 7.6 with a disc kernel).
+    /// on the surface at x arriving at the front of n (Jensen 2001, eq. 7.6 with a disc kernel).
     pub fn irradiance(&self, x: Vec3A, n: Vec3A, k: usize, max_r: f32) -> Vec3A {
         let (photons, r2) = self.nearest(x, n, k, max_r);
         if photons.is_empty() || !(r2 > 0.0) {
@@ -106,23 +120,41 @@ impl PhotonMap {
     }
 }
 
+/// Irradiance precomputed at one global photon.
+#[derive(Clone, Copy, Debug)]
+pub struct Precomputed {
+    pub p: Vec3A,
+    pub n: Vec3A,
+    pub e: Vec3A,
+    /// The density estimate's radius there (the local photon search radius).
+    pub r: f32,
+}
+
 /// Irradiance precomputed at a subset of the global photons (Christensen 1999), so
 /// that a gather ray's lookup is a single nearest-neighbour query.
 pub struct IrradianceMap {
-    points: Vec<(Vec3A, Vec3A, Vec3A)>,
+    points: Vec<Precomputed>,
     tree: Option<Tree>,
 }
 
 impl IrradianceMap {
     fn new(global: &PhotonMap, every: usize, k: usize, max_r: f32) -> Self {
-        let points: Vec<(Vec3A, Vec3A, Vec3A)> = global
+        let points: Vec<Precomputed> = global
             .photons
             .par_iter()
             .step_by(every.max(1))
-            .map(|p| (p.p, p.n, global.irradiance(p.p, p.n, k, max_r)))
+            .map(|p| {
+                let (found, r2) = global.nearest(p.p, p.n, k, max_r);
+                let e = if r2 > 0.0 {
+                    found.iter().filter(|q| q.wi.dot(p.n) > 0.0).map(|q| q.power).sum::<Vec3A>() / (PI * r2)
+                } else {
+                    Vec3A::ZERO
+                };
+                Precomputed { p: p.p, n: p.n, e, r: r2.sqrt() }
+            })
             .collect();
         let tree = (!points.is_empty()).then(|| {
-            let pts: Vec<[f32; 3]> = points.iter().map(|p| p.0.to_array()).collect();
+            let pts: Vec<[f32; 3]> = points.iter().map(|p| p.p.to_array()).collect();
             Tree::new_from_slice(&pts)
         });
         Self { points, tree }
@@ -136,24 +168,20 @@ impl IrradianceMap {
         self.points.is_empty()
     }
 
-    /// The precomputed irradiance of the nearest point (within `max_r`) whose normal
-    /// agrees with n; zero if there is none.
-    pub fn lookup(&self, x: Vec3A, n: Vec3A, max_r: f32) -> Vec3A {
-        let Some(tree) = &self.tree else { return Vec3A::ZERO };
+    /// The nearest precomputed point within `max_r` on the surface at x, n
+    /// ([`on_surface`]); None if there is none.
+    pub fn nearest(&self, x: Vec3A, n: Vec3A, max_r: f32) -> Option<&Precomputed> {
+        let tree = self.tree.as_ref()?;
         // The nearest point almost always agrees (a point on the same surface); only
         // near corners and thin walls is a wider search needed.
         let one = tree.nearest_one::<SquaredEuclidean>(&x.to_array());
         let nearest = &self.points[one.item as usize];
-        if one.distance <= max_r * max_r && nearest.1.dot(n) > NORMAL_AGREEMENT {
-            return nearest.2;
+        if one.distance <= max_r * max_r && on_surface(x, n, nearest.p, nearest.n) {
+            return Some(nearest);
         }
         let found =
             tree.nearest_n_within::<SquaredEuclidean>(&x.to_array(), max_r * max_r, NonZero::new(8).unwrap(), true);
-        found
-            .iter()
-            .map(|f| &self.points[f.item as usize])
-            .find(|(_, pn, _)| pn.dot(n) > NORMAL_AGREEMENT)
-            .map_or(Vec3A::ZERO, |p| p.2)
+        found.iter().map(|f| &self.points[f.item as usize]).find(|q| on_surface(x, n, q.p, q.n))
     }
 }
 
@@ -217,11 +245,17 @@ pub struct PhotonStats {
     pub emitted_power: [f64; 3],
     pub rays: u64,
     pub seconds: f64,
+    /// Of `seconds`, the precomputation of irradiance (0 when it was not needed).
+    pub seconds_irradiance: f64,
 }
 
 /// The photon maps of a scene.
 pub struct PhotonMaps {
     pub global: PhotonMap,
+    /// Whether `irradiance` was built (see [`PhotonMaps::build_with`]).
+    pub has_irradiance: bool,
+    /// Whether the global pass ran (`settings.photons` > 0).
+    pub has_global: bool,
     pub caustic: PhotonMap,
     pub irradiance: IrradianceMap,
     pub settings: PhotonSettings,
@@ -353,10 +387,29 @@ fn photon_pass(
 }
 
 impl PhotonMaps {
-    /// Runs both photon passes and builds the maps. `progress(done, total)` counts
-    /// emitted photons over both passes.
+    /// Runs both photon passes and builds the maps, with the precomputed irradiance.
+    /// `progress(done, total)` counts emitted photons over both passes.
     pub fn build(scene: &Scene, settings: PhotonSettings, seed: u64, progress: &(dyn Fn(u64, u64) + Sync)) -> Self {
+        Self::build_with(scene, settings, seed, true, progress)
+    }
+
+    /// As [`PhotonMaps::build`]; the irradiance is precomputed only when `precompute`
+    /// is set (a gather that never reads the map's radiance, only its photons'
+    /// directions for guiding, does not need it).
+    pub fn build_with(
+        scene: &Scene,
+        settings: PhotonSettings,
+        seed: u64,
+        precompute: bool,
+        progress: &(dyn Fn(u64, u64) + Sync),
+    ) -> Self {
         let start = Instant::now();
+        // Caustic paths (L S⁺ D) need a mirror or glass: without one the caustic pass
+        // would trace its photons to their first diffuse hit and store none.
+        let mut settings = settings;
+        if scene.materials.iter().all(|m| matches!(m.bsdf, Bsdf::Diffuse)) {
+            settings.caustic_photons = 0;
+        }
         let total = settings.photons as u64 + settings.caustic_photons as u64;
         let g = settings.photons as u64;
         let (global, emitted, rays_g) =
@@ -368,8 +421,13 @@ impl PhotonMaps {
         let max_radius = 0.1 * scene.radius();
         let global = PhotonMap::new(global);
         let caustic = PhotonMap::new(caustic);
-        let irradiance =
-            IrradianceMap::new(&global, settings.precompute_every as usize, settings.k_nearest as usize, max_radius);
+        let t_irr = Instant::now();
+        let irradiance = if precompute {
+            IrradianceMap::new(&global, settings.precompute_every as usize, settings.k_nearest as usize, max_radius)
+        } else {
+            IrradianceMap { points: Vec::new(), tree: None }
+        };
+        let seconds_irradiance = t_irr.elapsed().as_secs_f64();
         scene.geometry.add_rays(rays_g + rays_c);
         let stats = PhotonStats {
             emitted_global: settings.photons as u64,
@@ -380,15 +438,40 @@ impl PhotonMaps {
             emitted_power: [emitted.x as f64, emitted.y as f64, emitted.z as f64],
             rays: rays_g + rays_c,
             seconds: start.elapsed().as_secs_f64(),
+            seconds_irradiance,
         };
-        Self { global, caustic, irradiance, settings, max_radius, stats }
+        Self {
+            global,
+            has_irradiance: precompute,
+            has_global: settings.photons > 0,
+            caustic,
+            irradiance,
+            settings,
+            max_radius,
+            stats,
+        }
     }
 
     /// Outgoing radiance of a Lambertian surface of albedo ρ from the global map, via
-    /// the precomputed irradiance: L = ρ/π · E.
+    /// the precomputed irradiance: L = ρ/π · E at the nearest precomputed point on
+    /// the same surface, if nothing stands between them.
+    ///
+    /// The visibility test keeps the lookup on this side of thin geometry: a wall
+    /// thinner than the distance to the nearest point (a closed room with no photons
+    /// of its own, beside a lit one) would otherwise hand over the other side's light.
+    /// Both ends are lifted off their surfaces by 1 % of their distance, so the
+    /// segment does not graze the surface it runs along. Costs one occlusion ray.
     #[inline]
-    pub fn global_radiance(&self, x: Vec3A, n: Vec3A, albedo: Vec3A) -> Vec3A {
-        albedo * (1.0 / PI) * self.irradiance.lookup(x, n, self.max_radius)
+    pub fn global_radiance(&self, scene: &Scene, x: Vec3A, p_err: Vec3A, n: Vec3A, albedo: Vec3A) -> Vec3A {
+        let Some(&Precomputed { p: q, n: qn, e, .. }) = self.irradiance.nearest(x, n, self.max_radius) else {
+            return Vec3A::ZERO;
+        };
+        let lift = 0.01 * (q - x).length();
+        let (a, b) = (x + n * lift, q + qn * lift);
+        if scene.geometry.segment_occluded(a, p_err, n, b, p_err, qn) {
+            return Vec3A::ZERO;
+        }
+        albedo * (1.0 / PI) * e
     }
 
     /// Caustic radiance at a Lambertian surface: L = ρ/π · E_caustic(x), with a k
@@ -399,5 +482,40 @@ impl PhotonMaps {
             return Vec3A::ZERO;
         }
         albedo * (1.0 / PI) * self.caustic.irradiance(x, n, self.settings.k_nearest as usize, self.max_radius)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn photon(p: Vec3A, n: Vec3A) -> Photon {
+        Photon { p, wi: n, power: Vec3A::ONE, n }
+    }
+
+    #[test]
+    fn a_density_estimate_ignores_photons_off_its_surface() {
+        // A floor y = 0 with photons on a 1 cm grid, and a step 3 cm high over x > 0
+        // with photons of the same normal. A lookup on the floor 1 cm from the step
+        // finds the step's photons among its 64 nearest (the nearest are 3.6 cm
+        // away, the disc reaches about 5 cm): the flattened disc must leave them
+        // out, or the step's light would count as the floor's.
+        let mut photons = Vec::new();
+        for i in -30..30 {
+            for j in -30..30 {
+                let (x, z) = (i as f32 * 0.01, j as f32 * 0.01);
+                let y = if x > 0.0 { 0.03 } else { 0.0 };
+                photons.push(photon(Vec3A::new(x, y, z), Vec3A::Y));
+            }
+        }
+        let map = PhotonMap::new(photons);
+        let x = Vec3A::new(-0.01, 0.0, 0.0);
+        let (found, r2) = map.nearest(x, Vec3A::Y, 64, 1.0);
+        assert!(r2.sqrt() > 0.04, "the disc reaches the step's photons: r = {}", r2.sqrt());
+        assert!(found.len() > 32 && found.len() < 64, "{} of 64 used", found.len());
+        assert!(found.iter().all(|p| p.p.y == 0.0), "a photon of the step was used on the floor");
+        // A query on the step itself uses only the step.
+        let (found, _) = map.nearest(Vec3A::new(0.1, 0.03, 0.0), Vec3A::Y, 64, 1.0);
+        assert!(!found.is_empty() && found.iter().all(|p| p.p.y == 0.03));
     }
 }

@@ -13,8 +13,8 @@
 use super::ic::{IcIntegrator, first_diffuse};
 use super::{Image, PathTracer, PhotonIntegrator, RenderOptions, RenderStats, SampleContext, render_cancellable};
 use crate::irradiance::{
-    Cache, Discriminator, FINAL_PASS, GatherCreator, HessianWeight, LookupStats, PREPASS_SPACINGS, PixelClamp, Record,
-    TabellionLamorlette, Ward, Weighting,
+    Cache, Creator, Discriminator, FINAL_PASS, GatherCreator, HessianWeight, LookupStats, PREPASS_SPACINGS, PixelClamp,
+    Record, Site, TabellionLamorlette, Ward, Weighting,
 };
 use crate::photon::gather::FinalGather;
 use crate::photon::{PhotonMaps, PhotonStats};
@@ -49,6 +49,10 @@ macro_rules! with_discriminator {
         }
     };
 }
+
+/// Gather rays per pixel that one round of record refinement may spend (a final
+/// pass traces about 3–4 rays per pixel: camera, light sample, MIS ray).
+const REFINE_RAYS_PER_PIXEL: u64 = 2;
 
 /// Where the job is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -186,6 +190,10 @@ pub struct Job {
     gather_rays: u64,
     discarded: u64,
     seconds: [f64; 3],
+    /// Gathers merged into each record so far (record refinement; index = record's).
+    gathers: Vec<u32>,
+    /// The record the next refinement round starts at (round-robin).
+    refine_next: usize,
     progress: Arc<Progress>,
     cancel: Arc<AtomicBool>,
 }
@@ -210,6 +218,8 @@ impl Job {
             gather_rays: 0,
             discarded: 0,
             seconds: [0.0; 3],
+            gathers: Vec::new(),
+            refine_next: 0,
             progress: Arc::new(Progress::default()),
             cancel: Arc::new(AtomicBool::new(false)),
         };
@@ -365,12 +375,18 @@ impl Job {
 
     /// The per-pixel gather (cache off).
     fn gather(&self) -> FinalGather {
-        FinalGather::with_rays(self.settings.gather_rays as usize, self.settings.guided)
+        FinalGather {
+            radiance: self.settings.gather_radiance,
+            ..FinalGather::with_rays(self.settings.gather_rays as usize, self.settings.guided)
+        }
     }
 
     /// The record gather (cache on): M × N from the samples per record.
     fn record_gather(&self) -> FinalGather {
-        FinalGather::with_rays(self.settings.ic.samples_per_record as usize, self.settings.guided)
+        FinalGather {
+            radiance: self.settings.gather_radiance,
+            ..FinalGather::with_rays(self.settings.ic.samples_per_record as usize, self.settings.guided)
+        }
     }
 
     fn reset_image(&mut self) {
@@ -384,7 +400,10 @@ impl Job {
         let old = std::mem::replace(&mut self.settings, s);
         let new = &self.settings;
         let (oi, ni) = (&old.ic, &new.ic);
-        let photon_changed = old.photons != new.photons || (old.seed != new.seed && self.uses_photons());
+        let lacks = self.maps.as_ref().is_some_and(|m| {
+            (new.gather_radiance.reads_map() && !m.has_irradiance) || (new.needs_global_map() && !m.has_global)
+        });
+        let photon_changed = old.photons != new.photons || (old.seed != new.seed && self.uses_photons()) || lacks;
         let records_changed = oi.samples_per_record != ni.samples_per_record
             || oi.hessian_radii() != ni.hessian_radii()
             || oi.radius != ni.radius
@@ -392,7 +411,8 @@ impl Job {
             || oi.min_px != ni.min_px
             || oi.max_px != ni.max_px
             || oi.neighbor_clamp != ni.neighbor_clamp
-            || old.guided != new.guided;
+            || old.guided != new.guided
+            || old.gather_radiance != new.gather_radiance;
         let lookup_changed = oi.k != ni.k || oi.accuracy != ni.accuracy || oi.weighting != ni.weighting;
         let image_changed = old.integrator != new.integrator
             || oi.enabled != ni.enabled
@@ -477,10 +497,15 @@ impl Job {
     }
 
     fn photon_step(&mut self) -> bool {
-        let total = self.settings.photons.photons as u64 + self.settings.photons.caustic_photons as u64;
+        let mut photons = self.settings.photons;
+        if !self.settings.needs_global_map() {
+            photons.photons = 0;
+        }
+        let total = photons.photons as u64 + photons.caustic_photons as u64;
         self.progress.set(Stage::Photons, total);
         let p = self.progress.clone();
-        let maps = PhotonMaps::build(&self.scene, self.settings.photons, self.settings.seed, &|d, _| {
+        let precompute = self.settings.gather_radiance.reads_map();
+        let maps = PhotonMaps::build_with(&self.scene, photons, self.settings.seed, precompute, &|d, _| {
             p.done.store(d, Ordering::Relaxed);
         });
         self.maps = Some(Arc::new(maps));
@@ -490,6 +515,8 @@ impl Job {
 
     fn ensure_cache(&mut self) {
         if self.cache.is_none() {
+            self.gathers.clear();
+            self.refine_next = 0;
             let ic = &self.settings.ic;
             self.cache = Some(Cache::new(self.scene.bounds, ic.reach(), ic.neighbor_clamp));
         }
@@ -601,6 +628,63 @@ impl Job {
         Some(image)
     }
 
+    /// One round of record refinement (see [`crate::irradiance::IcSettings::refine`]):
+    /// a fresh gather at the next records in turn, each averaged in as
+    /// E ← (c·E + E′)/(c + 1) with c the gathers already merged into it (gradients
+    /// alike). A round spends about as many gather rays as the pass has camera-path
+    /// rays ([`REFINE_RAYS_PER_PIXEL`] per pixel), so refinement at most about
+    /// doubles a pass. Radii stay: they set where a record is used, and changing them
+    /// under a running image would move seams. False when cancelled (nothing is
+    /// merged then).
+    fn refine_records(&mut self, pass: u32) -> bool {
+        let cache = self.cache.as_ref().expect("the cache exists in a final pass");
+        let records = cache.records();
+        if records.is_empty() {
+            return true;
+        }
+        self.gathers.resize(records.len(), 1);
+        let cam = &self.scene.camera;
+        let spr = self.settings.ic.samples_per_record.max(1) as u64;
+        let budget = (REFINE_RAYS_PER_PIXEL * (cam.width * cam.height) as u64).div_ceil(spr) as usize;
+        let ids: Vec<usize> =
+            (0..budget.clamp(1, records.len())).map(|j| (self.refine_next + j) % records.len()).collect();
+        let creator = self.creator();
+        let scene = &*self.scene;
+        let seed = self.settings.seed;
+        let cancel = &*self.cancel;
+        let gathers = &self.gathers;
+        let out: Vec<Option<((usize, Vec3A, [Vec3A; 3], [Vec3A; 3]), u64)>> = ids
+            .par_iter()
+            .map(|&i| {
+                if cancel.load(Ordering::Relaxed) {
+                    return None;
+                }
+                let r = &records[i];
+                let mut rng = Rng::new(seed, i as u64, 1_000_000 + pass as u64);
+                let p_err = r.p.abs() * 1e-5;
+                let site = Site { x: r.p, p_err, n: r.n, pixel_size: r.pixel_size, pass: r.pass };
+                let (new, rays) = creator.create(scene, site, &mut rng);
+                let c = gathers[i] as f32;
+                let mix = |old: Vec3A, new: Vec3A| (old * c + new) / (c + 1.0);
+                let grad = |old: [Vec3A; 3], new: [Vec3A; 3]| std::array::from_fn(|k| mix(old[k], new[k]));
+                Some(((i, mix(r.e, new.e), grad(r.grad_r, new.grad_r), grad(r.grad_t, new.grad_t)), rays))
+            })
+            .collect();
+        if cancel.load(Ordering::Relaxed) || out.iter().any(Option::is_none) {
+            return false;
+        }
+        let (updates, rays): (Vec<_>, Vec<u64>) = out.into_iter().flatten().unzip();
+        let rays: u64 = rays.iter().sum();
+        self.rays += rays;
+        self.gather_rays += rays;
+        cache.update_values(&updates);
+        for &i in &ids {
+            self.gathers[i] += 1;
+        }
+        self.refine_next = (self.refine_next + ids.len()) % records.len();
+        true
+    }
+
     fn final_step(&mut self, pass: u32) -> bool {
         let cam = &self.scene.camera;
         self.progress.set(Stage::Final(pass), (cam.width * cam.height) as u64);
@@ -608,7 +692,11 @@ impl Job {
         let image = if self.uses_cache() {
             self.ensure_cache();
             let ic = self.settings.ic;
-            with_discriminator!(ic, self.scene, |d| self.ic_pass(d, true, stream))
+            let image = with_discriminator!(ic, self.scene, |d| self.ic_pass(d, true, stream));
+            if image.is_some() && ic.refine && pass >= crate::irradiance::REFINE_FROM && !self.refine_records(pass) {
+                return false;
+            }
+            image
         } else {
             let total = (cam.width * cam.height) as u64;
             let tiles = total.div_ceil(256).max(1);

@@ -79,8 +79,14 @@ pub struct RenderSettings {
     pub ic: crate::irradiance::IcSettings,
     /// Final-gather rays per gather (`photon` integrator): M × N cells, M = round(√(rays/π)).
     pub gather_rays: u32,
-    /// Photon-guided importance sampling of the gather (Jensen 1995).
+    /// Photon-guided importance sampling of the gather (Jensen 1995). Off by
+    /// default: with path-traced gather rays it needs a global photon pass of its
+    /// own, which on Šibenik (200 × 150, 16 spp) cost 5 s of 32 for no gain
+    /// (relMSE 8.55e-3 guided, 8.48e-3 not). It pays where the light arrives
+    /// through a small opening (`tests/photon.rs`: variance × 0.26).
     pub guided: bool,
+    /// Where a gather ray's radiance comes from (`map`, `secondary`, `short`, `path`).
+    pub gather_radiance: crate::photon::gather::GatherRadiance,
     /// Light samples per diffuse hit for direct light (`photon` integrator).
     pub direct_samples: u32,
     /// The photon pass (`[render.photons]`).
@@ -104,7 +110,8 @@ impl Default for RenderSettings {
             max_depth: 256,
             ic: crate::irradiance::IcSettings::default(),
             gather_rays: 64,
-            guided: true,
+            guided: false,
+            gather_radiance: crate::photon::gather::GatherRadiance::default(),
             direct_samples: 1,
             photons: crate::photon::PhotonSettings::default(),
         }
@@ -115,6 +122,14 @@ impl Default for RenderSettings {
 pub const MAX_SPP: u32 = 1 << 20;
 
 impl RenderSettings {
+    /// Whether the photon integrator needs the global photon map: to read radiance
+    /// from it, or to guide the gather by its photons' directions. Without either the
+    /// global photon pass is skipped (the caustic map is built where the scene has
+    /// mirrors or glass).
+    pub fn needs_global_map(&self) -> bool {
+        self.gather_radiance.reads_map() || self.guided
+    }
+
     /// Checks the values; on error returns the field name and the reason.
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
         if self.spp == 0 || self.spp > MAX_SPP {

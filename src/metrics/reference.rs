@@ -1,0 +1,86 @@
+//! References made from two independent halves of a converged render.
+//!
+//! Owns: merging the halves A and B (different seeds) into their mean and the noise
+//! that mean still carries. Per pixel and channel the halves differ by
+//! A − B with E[(A − B)²] = 2σ², and the mean (A + B)/2 has variance σ²/2, so
+//! σ_mean² = (A − B)²/4: the reference's RMSE against the truth is
+//! √(mean (A − B)²)/2 and its relative MSE mean((A − B)²/(r² + 0.01))/4.
+
+use super::noise_relmse;
+use crate::render::Image;
+use anyhow::{Result, bail};
+use serde::Serialize;
+
+/// What a merged reference carries beside its pixels.
+#[derive(Clone, Debug, Serialize)]
+pub struct ReferenceInfo {
+    pub width: u32,
+    pub height: u32,
+    /// Samples per pixel of the mean (both halves together).
+    pub spp: u32,
+    /// Expected RMSE of the mean against the converged truth.
+    pub noise_rmse: f64,
+    /// Expected relative MSE of the mean against the converged truth.
+    pub noise_relmse: f64,
+    /// Mean RGB of the reference.
+    pub mean: [f64; 3],
+    /// Per-channel mean of half A over half B (1 ± a few 1e-4 for converged halves).
+    pub halves_ratio: [f64; 3],
+    /// How the halves were made.
+    pub made_with: String,
+}
+
+/// The mean of two halves and its noise estimate; the halves must match in size
+/// and be finite.
+pub fn merge(a: &Image, b: &Image, spp_per_half: u32, made_with: &str) -> Result<(Image, ReferenceInfo)> {
+    if a.width != b.width || a.height != b.height {
+        bail!("the halves' sizes differ: {}×{} and {}×{}", a.width, a.height, b.width, b.height);
+    }
+    if !a.is_finite() || !b.is_finite() {
+        bail!("a half holds NaN or infinite pixels");
+    }
+    let mut mean = a.clone();
+    for (m, q) in mean.pixels.iter_mut().zip(&b.pixels) {
+        *m = 0.5 * (*m + *q);
+    }
+    let mut se = 0.0f64;
+    for (p, q) in a.pixels.iter().zip(&b.pixels) {
+        se += (*p - *q).to_array().iter().map(|d| (*d as f64) * (*d as f64)).sum::<f64>();
+    }
+    let samples = 3.0 * a.pixels.len().max(1) as f64;
+    let (ma, mb, m) = (a.mean(), b.mean(), mean.mean());
+    let ratio = |x: f32, y: f32| if y != 0.0 { x as f64 / y as f64 } else { 1.0 };
+    let info = ReferenceInfo {
+        width: a.width,
+        height: a.height,
+        spp: 2 * spp_per_half,
+        noise_rmse: (se / samples).sqrt() / 2.0,
+        noise_relmse: noise_relmse(a, b, &mean)?,
+        mean: [m.x as f64, m.y as f64, m.z as f64],
+        halves_ratio: [ratio(ma.x, mb.x), ratio(ma.y, mb.y), ratio(ma.z, mb.z)],
+        made_with: made_with.to_string(),
+    };
+    Ok((mean, info))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3A;
+
+    #[test]
+    fn merged_noise_of_two_known_halves() {
+        // Halves 1 ± 0.1 in every channel: the mean is exactly 1, its error
+        // estimate (A − B)/2 = 0.1, so RMSE 0.1 and relMSE 0.01/1.01.
+        let mut a = Image::new(4, 1);
+        a.pixels.iter_mut().for_each(|p| *p = Vec3A::splat(1.1));
+        let mut b = Image::new(4, 1);
+        b.pixels.iter_mut().for_each(|p| *p = Vec3A::splat(0.9));
+        let (m, info) = merge(&a, &b, 8, "test").unwrap();
+        assert!(m.pixels.iter().all(|p| (*p - Vec3A::ONE).abs().max_element() < 1e-6));
+        assert!((info.noise_rmse - 0.1).abs() < 1e-6);
+        assert!((info.noise_relmse - 0.01 / 1.01).abs() < 1e-6);
+        assert_eq!(info.spp, 16);
+        assert!(merge(&a, &Image::new(3, 1), 8, "").is_err());
+    }
+}
