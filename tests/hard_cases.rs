@@ -1,12 +1,13 @@
 //! The hard-case suite (`scenes/hard/`, DESIGN.md "Hard cases"): every scene renders
 //! with the cache without NaN/inf or negative values, with a bounded record count,
-//! and close to the brute-force per-pixel final gather on the same photon map.
+//! and close to the truth: the project's path tracer (two independent halves, so its
+//! own noise is known), never a render sharing the photon map, gather or cache.
 
 mod common;
 use common::*;
 use icpreview::irradiance::Weighting;
 use icpreview::metrics::compare;
-use icpreview::render::{Rendered, render_scene};
+use icpreview::render::{Image, Rendered, render_scene};
 use icpreview::scene::{IntegratorKind, Scene};
 use std::path::Path;
 use std::sync::Arc;
@@ -50,63 +51,63 @@ fn scenes() -> Vec<std::path::PathBuf> {
     v
 }
 
+/// Checks one cached render of `name` against the path-traced `truth` (per-channel
+/// standard error `se` of its mean); `what` names the variant in messages.
+fn check_against_truth(name: &str, what: &str, on: &Rendered, truth: &Image, se: [f64; 3]) {
+    let pixels = (SIZE * SIZE) as usize;
+    assert!(on.image.is_finite(), "{name} ({what}): NaN/inf");
+    assert!(on.image.pixels.iter().all(|p| p.min_element() >= 0.0), "{name} ({what}): negative pixel");
+    assert!(on.records.iter().all(|r| r.e.is_finite() && r.radius.is_finite() && r.radius > 0.0), "{name}");
+    // K = 20 caps each record's reach at its own pixel, so about one record per
+    // pixel at most; every other case stays far below.
+    let bound = if name.contains("k-max") { 2 * pixels } else { pixels / 3 };
+    assert!(on.records.len() <= bound, "{name} ({what}): {} records for {pixels} pixels", on.records.len());
+    let c = compare(&on.image, truth).unwrap();
+    let (m_on, m_truth) = (on.image.mean(), truth.mean());
+    if m_truth.max_element() == 0.0 {
+        // The truth is black (the thin wall's closed room: the path tracer gives
+        // exactly 0 in every pixel). Black it must be: nothing may leak in.
+        let brightest = on.image.pixels.iter().map(|p| p.max_element()).fold(0.0, f32::max);
+        eprintln!("{name:32} {what:8} records {:5}  truth black, brightest pixel {brightest:e}", on.records.len());
+        assert!(brightest == 0.0, "{name} ({what}): light leaks into the black room (brightest pixel {brightest})");
+        return;
+    }
+    let se_rel = (se[0] + se[1] + se[2]) / (m_truth.element_sum() as f64);
+    let ratio = m_on.element_sum() as f64 / m_truth.element_sum() as f64;
+    eprintln!(
+        "{name:32} {what:8} records {:5}  relMSE vs truth {:.3e}  mean ratio {ratio:.4} (truth SE {se_rel:.4})",
+        on.records.len(),
+        c.relmse
+    );
+    // The mean: the cache interpolates an unbiased gather, so what is left is its
+    // interpolation error and the records' noise over 1600 pixels × 4 spp, plus the
+    // truth's own noise. 3 % plus 4 truth SEs; K = 0.05 (the loosest setting)
+    // interpolates across the whole box and may be 25 % off.
+    let tol = if name.contains("k-min") { 0.25 } else { 0.03 + 4.0 * se_rel };
+    assert!((ratio - 1.0).abs() < tol, "{name} ({what}): mean ratio {ratio:.4}, allowed ±{tol:.4}");
+    // Per pixel: noise of both renders (4 spp with 256-ray records; 2 × 128 spp
+    // path tracing) plus interpolation error. Bounds 5e-2, and 0.15 for K = 0.05.
+    let tol = if name.contains("k-min") { 0.15 } else { 5e-2 };
+    assert!(c.relmse < tol, "{name} ({what}): relMSE {:.3e}", c.relmse);
+}
+
 #[test]
-fn every_hard_case_is_finite_bounded_and_close_to_the_per_pixel_gather() {
+fn every_hard_case_is_finite_bounded_and_close_to_the_path_tracer() {
     let all = scenes();
     assert!(all.len() >= 12, "the suite: {all:?}");
-    let pixels = (SIZE * SIZE) as usize;
     for path in &all {
         let name = path.file_name().unwrap().to_string_lossy().to_string();
-        let on = render(path, true);
-        let off = render(path, false);
-        assert!(on.image.is_finite() && off.image.is_finite(), "{name}: NaN/inf");
-        assert!(on.image.pixels.iter().all(|p| p.min_element() >= 0.0), "{name}: negative pixel");
-        assert!(on.records.iter().all(|r| r.e.is_finite() && r.radius.is_finite() && r.radius > 0.0), "{name}");
-        // K = 20 caps each record's reach at its own pixel, so about one record per
-        // pixel at most; every other case stays far below.
-        let bound = if name.contains("k-max") { 2 * pixels } else { pixels / 3 };
-        assert!(on.records.len() <= bound, "{name}: {} records for {pixels} pixels", on.records.len());
-        let c = compare(&on.image, &off.image).unwrap();
-        let (m_on, m_off) = (on.image.mean(), off.image.mean());
-        let ratio = m_on.element_sum() / m_off.element_sum().max(1e-12);
-        eprintln!("{name:32} records {:5}  relMSE vs gather {:.3e}  mean ratio {ratio:.4}", on.records.len(), c.relmse);
-        // Both renders draw the same camera and direct-light samples (same seed and
-        // streams; the gather comes after them), so the difference is the indirect
-        // term alone: cache interpolation against a fresh 64-ray gather. Its noise
-        // averages out in the mean over 1600 pixels × 4 spp; the mean may be off by
-        // 10 % (K = 0.05, the loosest setting, interpolates across the whole box:
-        // measured 11 %, allowed 25 %). Measured elsewhere: within 1.4 %.
-        let tol = if name.contains("k-min") { 0.25 } else { 0.10 };
-        assert!((ratio - 1.0).abs() < tol, "{name}: mean ratio {ratio}");
-        // Per pixel: the gather's noise (64 rays × 4 spp) plus interpolation error.
-        // Measured ≤ 4.5e-3 (blinds) except K = 0.05 (7.4e-2); bounds 1.5e-2 and 0.15.
-        let tol = if name.contains("k-min") { 0.15 } else { 1.5e-2 };
-        assert!(c.relmse < tol, "{name}: relMSE {:.3e}", c.relmse);
-
-        // The Hessian strategy on the same case: finite, ellipses no more than 2:1,
-        // and as close to the gather as the split-sphere records (same bounds).
+        let (truth, se) = path_reference(&load(path), 128);
+        check_against_truth(&name, "tl", &render(path, true), &truth, se);
+        // The Hessian strategy on the same case: also ellipses no more than 2:1.
         let h = render_with(path, true, Some(Weighting::Hessian));
-        assert!(h.image.is_finite(), "{name} (hessian): NaN/inf");
-        assert!(h.image.pixels.iter().all(|p| p.min_element() >= 0.0), "{name} (hessian): negative pixel");
         for r in &h.records {
             assert!(
                 r.e.is_finite() && r.radius2 > 0.0 && r.radius2 <= r.radius && r.radius <= 2.0 * r.radius2 * 1.0001
             );
             assert!((r.axis.length() - 1.0).abs() < 1e-3 && r.axis.dot(r.n).abs() < 1e-3, "{name}: {r:?}");
         }
-        assert!(h.records.len() <= bound, "{name} (hessian): {} records", h.records.len());
-        let ch = compare(&h.image, &off.image).unwrap();
-        let ratio = h.image.mean().element_sum() / m_off.element_sum().max(1e-12);
-        eprintln!(
-            "{:32} records {:5}  relMSE vs gather {:.3e}  mean ratio {ratio:.4}",
-            "  hessian",
-            h.records.len(),
-            ch.relmse
-        );
-        let tol = if name.contains("k-min") { 0.25 } else { 0.10 };
-        assert!((ratio - 1.0).abs() < tol, "{name} (hessian): mean ratio {ratio}");
-        let tol = if name.contains("k-min") { 0.15 } else { 1.5e-2 };
-        assert!(ch.relmse < tol, "{name} (hessian): relMSE {:.3e}", ch.relmse);
+        check_against_truth(&name, "hessian", &h, &truth, se);
     }
 }
 

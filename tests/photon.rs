@@ -90,9 +90,9 @@ fn furnace_holds_with_the_photon_integrator() {
 
 #[test]
 fn photon_integrator_converges_to_the_cornell_reference() {
-    let scene = Scene::load(&shared().join("scenes/cornell-box")).unwrap();
+    let scene = Scene::load(&root().join("scenes/cornell-box")).unwrap();
     let scene = Scene { camera: scene.camera.with_size(128, 128), ..scene };
-    let reference = Image::load(&shared().join("references/cornell-box/full_256.exr")).unwrap();
+    let reference = Image::load(&root().join("references/cornell-box/full_256.exr")).unwrap();
     let reference = downsample(&reference, 2);
     let m = maps(&scene, 400_000, 0);
     let a = photon_render(&scene, &m, 4, 64, 1);
@@ -220,4 +220,24 @@ fn bad_photon_parameters_are_rejected() {
     s.photons.k_nearest = 64;
     s.gather_rays = 0;
     assert_eq!(s.validate().unwrap_err().0, "gather_rays");
+}
+
+#[test]
+fn photons_and_lookups_stay_on_their_side_of_a_thin_wall() {
+    // scenes/hard/thin-wall: a wall 1 cm thick at 0 ≤ x ≤ 0.01 closes off the dark
+    // room x > 0.01 from the lit one. No photon may be stored beyond the wall, and a
+    // map lookup on the dark room's floor, however near the wall, must not hand over
+    // the lit floor's irradiance a centimetre away (before the visibility test it
+    // returned the lit side's value within the map's 0.23 m search radius).
+    let scene = Scene::load(&root().join("scenes/hard/thin-wall")).unwrap();
+    let m = maps(&scene, 100_000, 0);
+    assert!(m.global.len() > 10_000);
+    assert!(m.global.photons().iter().all(|p| p.p.x <= 0.0 + 1e-4), "a photon crossed the wall");
+    let lit = m.global_radiance(&scene, Vec3A::new(-0.05, 0.0, 0.0), Vec3A::ZERO, Vec3A::Y, Vec3A::ONE);
+    assert!(lit.min_element() > 0.0, "the lit floor beside the wall reads light: {lit}");
+    for i in 0..50 {
+        let x = Vec3A::new(0.011 + 0.004 * i as f32, 0.0, -0.9 + 0.036 * i as f32);
+        let l = m.global_radiance(&scene, x, Vec3A::ZERO, Vec3A::Y, Vec3A::ONE);
+        assert_eq!(l, Vec3A::ZERO, "dark floor at {x} reads {l}");
+    }
 }
