@@ -33,7 +33,7 @@ fn cached_mean(radiance: GatherRadiance, spp: u32) -> [f64; 3] {
 
 #[test]
 fn the_default_pipeline_matches_the_path_tracer_where_reading_the_map_at_the_gather_hit_is_dark() {
-    let (reference, se) = path_reference(&interior(), 512);
+    let (reference, se, _) = path_reference(&interior(), 512);
     let r = reference.mean();
     let r = [r.x as f64, r.y as f64, r.z as f64];
     // The reference's own noise must be small beside the bounds below, or they

@@ -120,13 +120,15 @@ pub fn oracle_gather(
 
 /// A path-traced reference of `scene` as its own settings frame it (camera size,
 /// max depth), from two independent halves of `spp_half` samples each (seeds 1 and
-/// 2): their mean image, and per channel the standard error of its image mean.
+/// 2): their mean image, per channel the standard error of its image mean, and the
+/// relative MSE its per-pixel noise adds to any comparison with it
+/// ([`icpreview::metrics::noise_relmse`]).
 ///
 /// The image mean is (1/N) Σ_p (A_p + B_p)/2 over N pixels; pixels are independent,
 /// so Var(mean_A − mean_B) = (1/N²) Σ_p Var(A_p − B_p), estimated by Σ_p (A_p − B_p)²,
 /// and the mean of both halves has a quarter of that variance:
 /// SE = √(Σ_p (A_p − B_p)²) / (2N).
-pub fn path_reference(scene: &Scene, spp_half: u32) -> (icpreview::render::Image, [f64; 3]) {
+pub fn path_reference(scene: &Scene, spp_half: u32) -> (icpreview::render::Image, [f64; 3], f64) {
     use icpreview::render::{PathTracer, RenderOptions, render};
     let pt = PathTracer { max_depth: scene.settings.max_depth, ..PathTracer::default() };
     let half = |seed| render(scene, &pt, RenderOptions::new(spp_half, seed), &|_, _| {}).0;
@@ -140,5 +142,6 @@ pub fn path_reference(scene: &Scene, spp_half: u32) -> (icpreview::render::Image
         }
     }
     let n = a.pixels.len() as f64;
-    (mean, sq.map(|s| s.sqrt() / (2.0 * n)))
+    let noise = icpreview::metrics::noise_relmse(&a, &b, &mean).expect("same sizes");
+    (mean, sq.map(|s| s.sqrt() / (2.0 * n)), noise)
 }
