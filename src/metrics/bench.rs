@@ -470,7 +470,7 @@ mod tests {
         assert!((time_to_target(&rows, "a", 2e-3).unwrap() - 5.0).abs() < 1e-9);
         assert!(
             csv(&rows).starts_with(
-                "method,integrator,ic,weighting,k,samples_per_record,spp,seconds,rays,records,rmse,relmse\n"
+                "method,integrator,ic,weighting,k,samples_per_record,spp,seconds,rays,records,rmse,relmse,mean_r,mean_g,mean_b,gather_radiance\n"
             )
         );
     }
