@@ -51,7 +51,11 @@ fn cache(c: &mut Criterion) {
     });
     let creator = GatherCreator {
         maps: &maps,
-        gather: FinalGather::with_rays(ic.samples_per_record as usize, true),
+        // The default gather: path-traced continuation of the gather rays.
+        gather: FinalGather {
+            radiance: icpreview::photon::gather::GatherRadiance::default(),
+            ..FinalGather::with_rays(ic.samples_per_record as usize, true)
+        },
         radius: ic.radius,
         gradients: ic.gradients,
         clamp: PixelClamp { min_px: ic.min_px, max_px: ic.max_px },
@@ -84,7 +88,11 @@ fn cache(c: &mut Criterion) {
         })
     });
     g.bench_function("photon_irradiance_lookup", |b| {
-        b.iter(|| hits.iter().map(|&(p, _, n)| maps.global_radiance(black_box(p), n, Vec3A::ONE).x).sum::<f32>())
+        b.iter(|| {
+            hits.iter()
+                .map(|&(p, p_err, n)| maps.global_radiance(&scene, black_box(p), p_err, n, Vec3A::ONE).x)
+                .sum::<f32>()
+        })
     });
     g.finish();
 }

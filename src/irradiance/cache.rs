@@ -95,6 +95,9 @@ impl Inner {
     }
 }
 
+/// New values for record `.0`: (index, E, rotation gradient, translation gradient).
+pub type RecordValues = (usize, Vec3A, [Vec3A; 3], [Vec3A; 3]);
+
 /// Counts kept by the cache (read them with [`Cache::stats`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct LookupStats {
@@ -244,10 +247,10 @@ impl Cache {
         id as usize
     }
 
-    /// Replaces the values (irradiance and gradients) of existing records, as
-    /// (index, E, rotation gradient, translation gradient). Positions, normals and
-    /// radii stay, so the octree stays valid. Indices beyond the records are ignored.
-    pub fn update_values(&self, updates: &[(usize, Vec3A, [Vec3A; 3], [Vec3A; 3])]) {
+    /// Replaces the values (irradiance and gradients) of existing records.
+    /// Positions, normals and radii stay, so the octree stays valid. Indices beyond
+    /// the records are ignored.
+    pub fn update_values(&self, updates: &[RecordValues]) {
         let mut g = self.write();
         for &(i, e, grad_r, grad_t) in updates {
             if let Some(r) = g.records.get_mut(i) {

@@ -653,7 +653,7 @@ impl Job {
         let seed = self.settings.seed;
         let cancel = &*self.cancel;
         let gathers = &self.gathers;
-        let out: Vec<Option<((usize, Vec3A, [Vec3A; 3], [Vec3A; 3]), u64)>> = ids
+        let out: Vec<Option<(crate::irradiance::cache::RecordValues, u64)>> = ids
             .par_iter()
             .map(|&i| {
                 if cancel.load(Ordering::Relaxed) {
