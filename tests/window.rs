@@ -393,6 +393,11 @@ fn hessian_records_show_as_ellipses_in_the_overlay() {
                 "hessian",
                 "--k",
                 K_HESSIAN,
+                // Wider ellipses than the 20-pixel default clamp allows: at 20 px
+                // only a few records are elongated enough to check, and the
+                // fractions below rest on a handful of points.
+                "--max-px",
+                "40",
                 "--threads",
                 "1",
                 "--screenshot",

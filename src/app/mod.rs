@@ -52,6 +52,10 @@ pub struct ViewArgs {
     /// Largest record radius in pixels (overrides the stored preference).
     #[arg(long)]
     pub max_px: Option<f32>,
+    /// Where gather rays take their radiance from: path, map, secondary or short
+    /// (overrides the stored preference).
+    #[arg(long, value_enum)]
+    pub gather_radiance: Option<icpreview::photon::gather::GatherRadiance>,
     /// Show the record overlay (overrides the stored preference).
     #[arg(long, value_enum)]
     pub overlay: Option<OnOff>,
@@ -270,6 +274,9 @@ impl Viewer {
         }
         if let Some(m) = args.max_px {
             prefs.controls.max_px = m;
+        }
+        if let Some(g) = args.gather_radiance {
+            prefs.controls.gather_radiance = g.name().into();
         }
         if let Some(o) = args.overlay {
             prefs.overlay = o == OnOff::On;
