@@ -497,10 +497,7 @@ impl Job {
     }
 
     fn photon_step(&mut self) -> bool {
-        let mut photons = self.settings.photons;
-        if !self.settings.needs_global_map() {
-            photons.photons = 0;
-        }
+        let photons = self.settings.photon_pass();
         let total = photons.photons as u64 + photons.caustic_photons as u64;
         self.progress.set(Stage::Photons, total);
         let p = self.progress.clone();

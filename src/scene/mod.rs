@@ -130,6 +130,16 @@ impl RenderSettings {
         self.gather_radiance.reads_map() || self.guided
     }
 
+    /// The photon pass these settings need: `photons` with no global photons when
+    /// nothing reads or is guided by the global map ([`Self::needs_global_map`]).
+    pub fn photon_pass(&self) -> crate::photon::PhotonSettings {
+        let mut p = self.photons;
+        if !self.needs_global_map() {
+            p.photons = 0;
+        }
+        p
+    }
+
     /// Checks the values; on error returns the field name and the reason.
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
         if self.spp == 0 || self.spp > MAX_SPP {
