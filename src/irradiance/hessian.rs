@@ -192,7 +192,7 @@ pub fn hessian(g: &Gather, x: Vec3A, n: Vec3A, kind: HessianKind) -> Sym2 {
                 }
                 let radiance = if all_hit {
                     let far = vs.iter().fold(vs[0], |a, v| if v.d > a.d { *v } else { a });
-                    if std::env::var("HMEAN").is_ok() { vs.iter().map(|v| v.l).sum::<f64>() / 3.0 } else { far.l }
+                    far.l
                 } else {
                     vs.iter().map(|v| if hit(v) { v.l } else { 0.0 }).sum::<f64>() / 3.0
                 };

@@ -428,7 +428,6 @@ impl PhotonMaps {
             IrradianceMap { points: Vec::new(), tree: None }
         };
         let seconds_irradiance = t_irr.elapsed().as_secs_f64();
-        scene.geometry.add_rays(rays_g + rays_c);
         let stats = PhotonStats {
             emitted_global: settings.photons as u64,
             emitted_caustic: settings.caustic_photons as u64,

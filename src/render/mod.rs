@@ -178,7 +178,6 @@ pub fn render_cancellable<I: Integrator>(
         }
     }
     let rays = rays.into_inner();
-    scene.geometry.add_rays(rays);
     let stats = RenderStats {
         seconds: start.elapsed().as_secs_f64(),
         rays,

@@ -20,7 +20,6 @@ use obvhs::{
     ray::{Ray, RayHit},
     triangle::Triangle,
 };
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
 /// γ₇ · 4: error bound of a barycentric interpolation (γ₇ = 7ε/(1−7ε), ε = 2⁻²⁴),
@@ -106,7 +105,6 @@ pub struct Geometry {
     to_frame: f32,
     prims: Vec<Prim>,
     bvh: CwBvh,
-    rays: AtomicU64,
 }
 
 impl Geometry {
@@ -127,7 +125,7 @@ impl Geometry {
         let order: Vec<usize> = bvh.primitive_indices.iter().map(|&i| i as usize).collect();
         let tris = order.iter().map(|&i| tris[i]).collect();
         let prims = order.iter().map(|&i| prims[i].clone()).collect();
-        Self { tris, to_frame, prims, bvh, rays: AtomicU64::new(0) }
+        Self { tris, to_frame, prims, bvh }
     }
 
     /// Number of triangles (in BVH order; a triangle may appear once only, since
@@ -158,17 +156,6 @@ impl Geometry {
     /// All attributes, in BVH order.
     pub fn prims(&self) -> &[Prim] {
         &self.prims
-    }
-
-    /// Rays traced so far (closest-hit and occlusion together).
-    pub fn ray_count(&self) -> u64 {
-        self.rays.load(Ordering::Relaxed)
-    }
-
-    /// Adds `n` to the ray counter; callers batch their counts to keep the shared
-    /// counter off the hot path.
-    pub fn add_rays(&self, n: u64) {
-        self.rays.fetch_add(n, Ordering::Relaxed);
     }
 
     /// The closest intersection along `ray`, if any. Does not count the ray.
