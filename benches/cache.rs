@@ -60,6 +60,7 @@ fn cache(c: &mut Criterion) {
         gradients: ic.gradients,
         clamp: PixelClamp { min_px: ic.min_px, max_px: ic.max_px },
         hessian: false,
+        bounce: icpreview::photon::gather::NoBounceCache,
     };
     let hessian = GatherCreator { hessian: true, ..creator };
     let few = &hits[..64];

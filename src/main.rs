@@ -152,6 +152,10 @@ struct RenderArgs {
     /// every record, so long renders converge.
     #[arg(long, value_enum)]
     refine: Option<IcMode>,
+    /// Gather paths end on the cache's own records where one is valid (Radiance's
+    /// ambient bounces), instead of being traced on.
+    #[arg(long, value_enum)]
+    bounce: Option<IcMode>,
     /// Record gradients: none, classic (Ward–Heckbert) or occlusion (occlusion-aware).
     #[arg(long)]
     gradients: Option<icpreview::irradiance::Gradients>,
@@ -252,6 +256,9 @@ fn cmd_render(args: RenderArgs) -> Result<()> {
     }
     if let Some(v) = args.refine {
         s.ic.refine = v == IcMode::On;
+    }
+    if let Some(v) = args.bounce {
+        s.ic.bounce = v == IcMode::On;
     }
     if let Some(g) = args.gradients {
         s.ic.gradients = g;

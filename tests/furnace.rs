@@ -40,3 +40,48 @@ fn furnace_albedo_high_needs_many_bounces() {
     // which only Russian roulette (unbiased) lets through.
     furnace(0.8, 0.7);
 }
+
+/// Known indirect irradiance everywhere (what a perfect cache would hold).
+struct Known(f32);
+
+impl icpreview::photon::gather::BounceCache for Known {
+    fn indirect(&self, _: glam::Vec3A, _: glam::Vec3A, _: glam::Vec3A) -> Option<glam::Vec3A> {
+        Some(glam::Vec3A::splat(self.0))
+    }
+}
+
+#[test]
+fn gather_paths_that_end_on_known_irradiance_keep_the_furnace_answer() {
+    // In the furnace every point receives E = π L = π Le / (1 − ρ), of which the
+    // emitters' direct share is π Le, so the indirect irradiance a cache would
+    // hold is E_ind = π ρ Le / (1 − ρ), and a gather (emission at its hits
+    // excluded) must return E_ind. With the exact E_ind known at every hit, each
+    // path ends at its first hit with L = L_direct + ρ/π E_ind; a wrong factor
+    // (ρ/π dropped, the direct light left out or shared by MIS with a
+    // continuation that is never traced) moves the answer by ρ or more.
+    use icpreview::photon::gather::{FinalGather, GatherRadiance};
+    use icpreview::photon::{PhotonMaps, PhotonSettings};
+    let (rho, le) = (0.6f32, 1.0f32);
+    let scene = scene(inward_cube(0), vec![material("wall", Bsdf::Diffuse, rho, le)], 8, 1);
+    let settings = PhotonSettings { photons: 1000, caustic_photons: 0, ..PhotonSettings::default() };
+    let maps = PhotonMaps::build(&scene, settings, 3, &|_, _| {});
+    let g = FinalGather { radiance: GatherRadiance::Path, ..FinalGather::with_rays(64, false) };
+    let e_ind = std::f64::consts::PI * (rho * le / (1.0 - rho)) as f64;
+    let known = Known(e_ind as f32);
+    let x = glam::Vec3A::new(0.1, -0.2, -0.999);
+    let mut rng = icpreview::sampling::Rng::from_seed(5);
+    let (mut values, mut rays) = (Vec::new(), 0u64);
+    for _ in 0..1000 {
+        let gather = g.gather_reading(&scene, &maps, &known, x, glam::Vec3A::ZERO, glam::Vec3A::Z, &mut rng);
+        values.push(gather.e.x as f64);
+        rays += gather.rays;
+    }
+    let (mean, se) = mean_and_se(&values);
+    // 1000 independent gathers: 4.5 SE (false failure < 1e-5), the SE under 0.5 %
+    // (measured 0.36 %) so a bias of a few percent is many SE away.
+    assert!(se < 0.005 * e_ind, "se {se}");
+    assert!((mean - e_ind).abs() < 4.5 * se, "mean {mean:.4} vs E_ind {e_ind:.4} (se {se:.4})");
+    // Every path ended at its first hit: the gather ray and one light sample each
+    // (a shadow ray only where the sample faces the point; all of them do here).
+    assert!(rays <= 1000 * 64 * 2, "{rays} rays: the paths went on past the known irradiance");
+}

@@ -6,9 +6,23 @@
 
 use super::Record;
 use super::weight::{Discriminator, extrapolate, in_front};
+use crate::photon::gather::BounceCache;
 use glam::Vec3A;
 use std::sync::RwLock;
 use std::sync::atomic::{AtomicU64, Ordering};
+
+/// The cache read by gather paths (see [`Cache::interpolate_bounce`]).
+pub struct CacheBounce<'a, D: Discriminator> {
+    cache: &'a Cache,
+    d: D,
+}
+
+impl<D: Discriminator> BounceCache for CacheBounce<'_, D> {
+    #[inline]
+    fn indirect(&self, p: Vec3A, n_g: Vec3A, n_s: Vec3A) -> Option<Vec3A> {
+        self.cache.interpolate_bounce(&self.d, p, n_g, n_s)
+    }
+}
 
 /// Deepest octree level.
 const MAX_DEPTH: u32 = 24;
@@ -266,30 +280,38 @@ impl Cache {
     /// test where x lies in the record's corral).
     pub fn for_each_valid<D: Discriminator>(&self, d: &D, x: Vec3A, n: Vec3A, mut f: impl FnMut(usize, &Record, f32)) {
         let g = self.read();
-        let mut node = &g.root;
         let (mut tests, mut rejections) = (0, 0);
-        loop {
-            for &i in &node.items {
-                let r = &g.records[i as usize];
-                let w = d.weight(r, x, n);
-                if w > 0.0 && in_front(r, x, n) {
-                    if D::LEAK_TEST
-                        && r.corralled(x)
-                        && let Some(blocked) = d.leaks(r, x, n)
-                    {
-                        tests += 1;
-                        if blocked {
-                            rejections += 1;
-                            continue;
-                        }
+        let mut visit = |i: u32| {
+            let r = &g.records[i as usize];
+            let w = d.weight(r, x, n);
+            if w > 0.0 && in_front(r, x, n) {
+                if D::LEAK_TEST
+                    && r.corralled(x)
+                    && let Some(blocked) = d.leaks(r, x, n)
+                {
+                    tests += 1;
+                    if blocked {
+                        rejections += 1;
+                        return;
                     }
-                    f(i as usize, r, w);
                 }
+                f(i as usize, r, w);
             }
-            let Some(ch) = &node.children else { break };
-            let c = node.center;
-            let idx = usize::from(x.x >= c.x) | usize::from(x.y >= c.y) << 1 | usize::from(x.z >= c.z) << 2;
-            node = &ch[idx];
+        };
+        if d.reach() > g.reach {
+            // The octree holds a record only in the nodes its support at the
+            // bucketing reach overlaps; a looser discriminator (the preview's
+            // fallback K) reaches beyond them, so every record is tested.
+            (0..g.records.len() as u32).for_each(&mut visit);
+        } else {
+            let mut node = &g.root;
+            loop {
+                node.items.iter().for_each(|&i| visit(i));
+                let Some(ch) = &node.children else { break };
+                let c = node.center;
+                let idx = usize::from(x.x >= c.x) | usize::from(x.y >= c.y) << 1 | usize::from(x.z >= c.z) << 2;
+                node = &ch[idx];
+            }
         }
         if tests > 0 {
             self.leak_tests.fetch_add(tests, Ordering::Relaxed);
@@ -310,6 +332,25 @@ impl Cache {
     /// Heckbert 1992 suggest for bump maps: E_i(x, n_s) = E_i + (n_i × n_s)·∇r + ….
     pub fn interpolate_shaded<D: Discriminator>(&self, d: &D, x: Vec3A, n: Vec3A, n_s: Vec3A) -> Option<Vec3A> {
         self.lookups.fetch_add(1, Ordering::Relaxed);
+        let (e, negative) = self.weighted_mean(d, x, n, n_s);
+        if negative > 0 {
+            self.negative.fetch_add(negative, Ordering::Relaxed);
+        }
+        if e.is_none() {
+            self.failures.fetch_add(1, Ordering::Relaxed);
+        }
+        e
+    }
+
+    /// [`Cache::interpolate_shaded`] for a gather path's vertex (see
+    /// [`crate::irradiance::IcSettings::bounce`]): the same estimate, left out of
+    /// the lookup statistics, which count what the image's pixels did.
+    pub fn interpolate_bounce<D: Discriminator>(&self, d: &D, x: Vec3A, n: Vec3A, n_s: Vec3A) -> Option<Vec3A> {
+        self.weighted_mean(d, x, n, n_s).0
+    }
+
+    /// Σ w_i E_i(x, n_s) / Σ w_i and the extrapolations clamped at zero.
+    fn weighted_mean<D: Discriminator>(&self, d: &D, x: Vec3A, n: Vec3A, n_s: Vec3A) -> (Option<Vec3A>, u64) {
         let mut sum = Vec3A::ZERO;
         let mut wsum = 0.0f32;
         let mut negative = 0;
@@ -319,15 +360,13 @@ impl Cache {
             sum += w * e;
             wsum += w;
         });
-        if negative > 0 {
-            self.negative.fetch_add(negative, Ordering::Relaxed);
-        }
-        if wsum > 0.0 && (sum / wsum).is_finite() {
-            Some(sum / wsum)
-        } else {
-            self.failures.fetch_add(1, Ordering::Relaxed);
-            None
-        }
+        let e = sum / wsum;
+        ((wsum > 0.0 && e.is_finite()).then_some(e), negative)
+    }
+
+    /// The cache as a gather path's [`BounceCache`], read with weighting `d`.
+    pub fn as_bounce<D: Discriminator>(&self, d: D) -> CacheBounce<'_, D> {
+        CacheBounce { cache: self, d }
     }
 
     pub fn stats(&self) -> LookupStats {
@@ -379,9 +418,11 @@ mod tests {
             cache.insert(rec(p, r));
             all.push(rec(p, r));
         }
-        for k in [1.0, 0.1, 3.0] {
+        // Each K with the octree bucketed for it, then K = 0.1 over the octree
+        // bucketed for K = 1 (the preview's loosest-K fallback).
+        for (k, bucket) in [(1.0, 1.0), (0.1, 0.1), (3.0, 3.0), (0.1, 1.0)] {
             let d = TabellionLamorlette { k };
-            cache.set_reach(d.reach());
+            cache.set_reach(TabellionLamorlette { k: bucket }.reach());
             for _ in 0..500 {
                 let x = Vec3A::new(rng.uniform() * 2.0 - 1.0, rng.uniform() * 2.0 - 1.0, 0.0);
                 let mut got = Vec::new();
@@ -389,7 +430,7 @@ mod tests {
                 got.sort_unstable();
                 got.dedup();
                 let want: Vec<usize> = (0..all.len()).filter(|&i| d.weight(&all[i], x, Vec3A::Z) > 0.0).collect();
-                assert_eq!(got, want, "k = {k}, x = {x}");
+                assert_eq!(got, want, "k = {k} over an octree for {bucket}, x = {x}");
             }
         }
     }

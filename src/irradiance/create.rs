@@ -7,7 +7,7 @@ use super::gradient::{self, WallDistance};
 use super::hessian::{self, HessianKind};
 use super::{CORRAL_SECTORS, Gradients, RadiusMode, Record};
 use crate::photon::PhotonMaps;
-use crate::photon::gather::{FinalGather, Gather};
+use crate::photon::gather::{BounceCache, FinalGather, Gather, NoBounceCache};
 use crate::sampling::{Rng, basis};
 use crate::scene::Scene;
 use glam::Vec3A;
@@ -57,7 +57,7 @@ pub trait Creator: Sync {
 }
 
 /// Creates records from the photon-map final gather.
-pub struct GatherCreator<'a, C: RadiusClamp> {
+pub struct GatherCreator<'a, C: RadiusClamp, B: BounceCache = NoBounceCache> {
     pub maps: &'a PhotonMaps,
     pub gather: FinalGather,
     pub radius: RadiusMode,
@@ -66,11 +66,14 @@ pub struct GatherCreator<'a, C: RadiusClamp> {
     /// Anisotropic radii from the irradiance Hessian (the `hessian` weighting)
     /// instead of the split-sphere R_i.
     pub hessian: bool,
+    /// Where the gather's paths may end early on known irradiance (the cache
+    /// itself, see [`super::IcSettings::bounce`]).
+    pub bounce: B,
 }
 
-impl<C: RadiusClamp> Creator for GatherCreator<'_, C> {
+impl<C: RadiusClamp, B: BounceCache> Creator for GatherCreator<'_, C, B> {
     fn create(&self, scene: &Scene, site: Site, rng: &mut Rng) -> (Record, u64) {
-        let g = self.gather.gather(scene, self.maps, site.x, site.p_err, site.n, rng);
+        let g = self.gather.gather_reading(scene, self.maps, &self.bounce, site.x, site.p_err, site.n, rng);
         let rec = if self.hessian {
             record_from_gather_hessian(&g, &site, self.radius, self.gradients, &self.clamp, scene.radius())
         } else {

@@ -8,7 +8,7 @@ use glam::Vec3A;
 use std::sync::Arc;
 
 /// A weighting strategy.
-pub trait Discriminator: Sync + Send {
+pub trait Discriminator: Sync + Send + Clone {
     /// Weight of record `r` at point x with unit normal n; ≤ 0 means "not valid here".
     fn weight(&self, r: &Record, x: Vec3A, n: Vec3A) -> f32;
     /// The largest ‖x − p_i‖ / R_i at which a weight can be positive (for records

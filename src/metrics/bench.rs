@@ -167,6 +167,13 @@ pub fn run(scene: &Arc<Scene>, reference: &Image, quick: bool, log: &dyn Fn(&str
             go(&format!("fg-{}", g.name()), RenderSettings { spp, gather_radiance: g, ..base.clone() })?;
         }
     }
+    // Gather paths that end on the cache's own records (`IcSettings::bounce`),
+    // against `fg-path` (the default: traced to their end).
+    for spp in [spp_sweep, 4 * spp_sweep] {
+        let mut s = RenderSettings { spp, ..base.clone() };
+        s.ic.bounce = true;
+        go("bounce-on", s)?;
+    }
     // The default cache over samples per pixel: its error-vs-time curve.
     for spp in if quick { vec![4, 8, 32] } else { vec![4, 8, 16, 64] } {
         go("cache", RenderSettings { spp, ..base.clone() })?;
@@ -209,6 +216,27 @@ pub fn time_to_target(rows: &[Row], method: &str, target: f64) -> Option<f64> {
         prev = Some((t, e));
     }
     None
+}
+
+/// The relative MSE of `method` at `seconds`: its runs sorted by time, interpolated
+/// linearly in log–log between the two that bracket `seconds` (relMSE ∝ 1/t for an
+/// unbiased Monte Carlo method, a straight line there), extrapolated from the nearest
+/// two outside them. `None` with fewer than two runs.
+pub fn error_at_time(rows: &[Row], method: &str, seconds: f64) -> Option<f64> {
+    let mut pts: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| r.method == method && r.seconds > 0.0 && r.relmse > 0.0)
+        .map(|r| (r.seconds.ln(), r.relmse.ln()))
+        .collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    if pts.len() < 2 {
+        return None;
+    }
+    let x = seconds.ln();
+    let i = pts.iter().position(|p| p.0 >= x).unwrap_or(pts.len() - 1).clamp(1, pts.len() - 1);
+    let ((t0, e0), (t1, e1)) = (pts[i - 1], pts[i]);
+    let f = if t1 > t0 { (x - t0) / (t1 - t0) } else { 0.0 };
+    Some((e0 + f * (e1 - e0)).exp())
 }
 
 /// The best run of `method` within a time budget: the lowest relative MSE among its
@@ -384,6 +412,19 @@ pub fn table(report: &Report, target: f64) -> String {
         .rows
         .iter()
         .find(|r| r.method == "cache-tl" && (r.k - d.k).abs() < 1e-6 && r.samples_per_record == d.samples_per_record);
+    if let Some(base) = default_run
+        && let Some(p) = error_at_time(&report.rows, "path", base.seconds)
+    {
+        let _ = writeln!(
+            s,
+            "\nequal time against the path tracer: the default cache {:.2}s relMSE {:.3e}, path {:.3e} \
+             (log–log between its runs): {:.2}× lower",
+            base.seconds,
+            base.relmse,
+            p,
+            p / base.relmse
+        );
+    }
     if let Some(base) = default_run {
         for budget in [base.seconds * 1.05, base.seconds * 2.0] {
             let _ = writeln!(s, "\nequal time, best run within {budget:.2}s:");
@@ -469,6 +510,17 @@ mod tests {
                 "method,integrator,ic,weighting,k,samples_per_record,spp,seconds,rays,records,rmse,relmse,mean_r,mean_g,mean_b,gather_radiance\n"
             )
         );
+    }
+
+    #[test]
+    fn error_at_time_follows_the_log_log_line() {
+        // relMSE = 0.4 / t at 1, 4 and 16 s: exact on the line between and beyond.
+        let rows = vec![row("path", 16.0, 0.025), row("path", 1.0, 0.4), row("path", 4.0, 0.1), row("c", 1.0, 1.0)];
+        for t in [2.0, 8.0, 0.5, 32.0] {
+            let e = error_at_time(&rows, "path", t).unwrap();
+            assert!((e - 0.4 / t).abs() < 1e-9 * e.max(1.0), "{t}: {e}");
+        }
+        assert_eq!(error_at_time(&rows, "c", 1.0), None);
     }
 
     #[test]

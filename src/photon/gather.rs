@@ -126,6 +126,35 @@ impl GatherRadiance {
     }
 }
 
+/// The indirect irradiance already known at a diffuse point of a gather path: the
+/// irradiance cache's records, read where they are valid (Ward, Rubinstein & Clear
+/// 1988: Radiance's ambient bounces read the one cache they fill). A path that
+/// reaches such a point ends there with L = L_direct + ρ/π · E_known. The trait
+/// keeps the photon module below the cache (the irradiance module implements it).
+pub trait BounceCache: Sync {
+    /// Indirect irradiance at p (geometric normal `n_g`, shading normal `n_s`, both
+    /// facing the arriving ray), or None where nothing valid is known.
+    fn indirect(&self, p: Vec3A, n_g: Vec3A, n_s: Vec3A) -> Option<Vec3A>;
+}
+
+impl<B: BounceCache> BounceCache for Option<B> {
+    #[inline]
+    fn indirect(&self, p: Vec3A, n_g: Vec3A, n_s: Vec3A) -> Option<Vec3A> {
+        self.as_ref().and_then(|b| b.indirect(p, n_g, n_s))
+    }
+}
+
+/// Nothing is known: every gather path is traced to its end.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoBounceCache;
+
+impl BounceCache for NoBounceCache {
+    #[inline]
+    fn indirect(&self, _: Vec3A, _: Vec3A, _: Vec3A) -> Option<Vec3A> {
+        None
+    }
+}
+
 /// A gather ray shorter than this many photon-search radii (the density estimate's
 /// radius at the nearest precomputed point) counts as short for
 /// [`GatherRadiance::Short`]: there the map's disc spans more than the ray's length,
@@ -192,8 +221,24 @@ impl FinalGather {
     /// Gathers irradiance at x (normal n facing the hemisphere to gather; `p_err` the
     /// point's error bound for ray offsets), radiance from the global photon map.
     pub fn gather(&self, scene: &Scene, maps: &PhotonMaps, x: Vec3A, p_err: Vec3A, n: Vec3A, rng: &mut Rng) -> Gather {
+        self.gather_reading(scene, maps, &NoBounceCache, x, p_err, n, rng)
+    }
+
+    /// [`FinalGather::gather`] whose paths end where `known` has the indirect
+    /// irradiance (used with [`GatherRadiance::Path`]; the map modes end at the map).
+    #[allow(clippy::too_many_arguments)]
+    pub fn gather_reading<B: BounceCache>(
+        &self,
+        scene: &Scene,
+        maps: &PhotonMaps,
+        known: &B,
+        x: Vec3A,
+        p_err: Vec3A,
+        n: Vec3A,
+        rng: &mut Rng,
+    ) -> Gather {
         let alloc = self.allocation(maps, x, n);
-        self.gather_with(&alloc, x, p_err, n, rng, |o, dir, rng| self.trace(scene, maps, o, dir, rng))
+        self.gather_with(&alloc, x, p_err, n, rng, |o, dir, rng| self.trace(scene, maps, known, o, dir, rng))
     }
 
     /// The stratified gather with any radiance oracle: `trace(origin, dir, rng)`
@@ -249,7 +294,15 @@ impl FinalGather {
     /// are computed separately): through mirrors and glass to the first diffuse
     /// surface y, then as [`GatherRadiance`] says. Returns (radiance, first-hit
     /// distance, first-hit normal, rays).
-    fn trace(&self, scene: &Scene, maps: &PhotonMaps, o: Vec3A, dir: Vec3A, rng: &mut Rng) -> (Vec3A, f32, Vec3A, u64) {
+    fn trace<B: BounceCache>(
+        &self,
+        scene: &Scene,
+        maps: &PhotonMaps,
+        known: &B,
+        o: Vec3A,
+        dir: Vec3A,
+        rng: &mut Rng,
+    ) -> (Vec3A, f32, Vec3A, u64) {
         let mut ray = obvhs::ray::Ray::new(o, dir, 0.0, f32::INFINITY);
         let mut first = f32::INFINITY;
         let mut first_n = Vec3A::ZERO;
@@ -270,7 +323,7 @@ impl FinalGather {
                         let n_g = facing_normals(&hit, d).0;
                         maps.irradiance.nearest(hit.p, n_g, maps.max_radius).is_some_and(|q| first < SHORT_RAY * q.r)
                     };
-                    let (l, r) = continue_path(scene, maps, &hit, d, self.radiance.map_vertex(short), rng);
+                    let (l, r) = continue_path(scene, maps, known, &hit, d, self.radiance.map_vertex(short), rng);
                     return (weight * l, first, first_n, rays + r);
                 }
                 Bsdf::Mirror => {
@@ -299,10 +352,14 @@ const MAX_DEPTH: u32 = 256;
 /// continuation hits weighted by the power heuristic (Veach 1997); Russian roulette
 /// after [`RR_DEPTH`] bounces. At diffuse vertex `map_at` (1 = y) the path ends with
 /// the map's estimate of that vertex's whole outgoing radiance, L = ρ/π · E_map.
+/// At a diffuse vertex where `known` holds the indirect irradiance E_known, the path
+/// ends with L = L_direct + ρ/π · E_known (the light sample then carries all of the
+/// direct light: there is no continuation to share it with).
 /// Returns the radiance and the rays traced (a map lookup's visibility test counts).
-fn continue_path(
+fn continue_path<B: BounceCache>(
     scene: &Scene,
     maps: &PhotonMaps,
+    known: &B,
     y: &Hit,
     d: Vec3A,
     map_at: Option<u32>,
@@ -324,6 +381,11 @@ fn continue_path(
                 if map_at == Some(vertex) {
                     ctx.rays += 1;
                     l += beta * maps.global_radiance(scene, hit.p, hit.p_err, n_g, albedo);
+                    break;
+                }
+                if let Some(e) = known.indirect(hit.p, n_g, n_s) {
+                    let direct = direct_diffuse(scene, &hit, n_g, n_s, albedo, &mut ctx, false);
+                    l += beta * (direct + albedo * FRAC_1_PI * e);
                     break;
                 }
                 l += beta * direct_diffuse(scene, &hit, n_g, n_s, albedo, &mut ctx, true);

@@ -14,7 +14,7 @@ use super::ic::{IcIntegrator, first_diffuse};
 use super::{Image, PathTracer, PhotonIntegrator, RenderOptions, RenderStats, SampleContext, render_cancellable};
 use crate::irradiance::{
     Cache, Creator, Discriminator, FINAL_PASS, GatherCreator, HessianWeight, LookupStats, PREPASS_SPACINGS, PixelClamp,
-    Record, Site, TabellionLamorlette, Ward, Weighting,
+    Record, Site, TabellionLamorlette, Ward, Weighting, cache::CacheBounce,
 };
 use crate::photon::gather::FinalGather;
 use crate::photon::{PhotonMaps, PhotonStats};
@@ -411,6 +411,7 @@ impl Job {
             || oi.min_px != ni.min_px
             || oi.max_px != ni.max_px
             || oi.neighbor_clamp != ni.neighbor_clamp
+            || oi.bounce != ni.bounce
             || old.guided != new.guided
             || old.gather_radiance != new.gather_radiance;
         let lookup_changed = oi.k != ni.k || oi.accuracy != ni.accuracy || oi.weighting != ni.weighting;
@@ -530,8 +531,11 @@ impl Job {
         ok
     }
 
-    fn creator(&self) -> GatherCreator<'_, PixelClamp> {
+    /// The record creator; with [`crate::irradiance::IcSettings::bounce`] its gather
+    /// paths end on the cache's own records, read with weighting `d`.
+    fn creator<D: Discriminator>(&self, d: D) -> GatherCreator<'_, PixelClamp, Option<CacheBounce<'_, D>>> {
         let ic = &self.settings.ic;
+        let cache = self.cache.as_ref().expect("the cache exists before records are made");
         GatherCreator {
             maps: self.maps.as_deref().expect("photon maps are built before the prepass"),
             gather: self.record_gather(),
@@ -539,16 +543,17 @@ impl Job {
             gradients: ic.gradients,
             clamp: PixelClamp { min_px: ic.min_px, max_px: ic.max_px },
             hessian: ic.hessian_radii(),
+            bounce: ic.bounce.then(|| cache.as_bounce(d)),
         }
     }
 
     fn integrator<'a, D: Discriminator>(
         &'a self,
-        creator: &'a GatherCreator<'a, PixelClamp>,
+        creator: &'a GatherCreator<'a, PixelClamp, Option<CacheBounce<'a, D>>>,
         d: D,
         create: bool,
         pass: u8,
-    ) -> IcIntegrator<'a, D, GatherCreator<'a, PixelClamp>> {
+    ) -> IcIntegrator<'a, D, GatherCreator<'a, PixelClamp, Option<CacheBounce<'a, D>>>> {
         IcIntegrator {
             maps: self.maps.as_deref().expect("photon maps are built before the cache is used"),
             cache: self.cache.as_ref().expect("the cache exists before it is used"),
@@ -574,7 +579,7 @@ impl Job {
             .filter(|&(x, y)| coarser.is_none_or(|c| x % c != 0 || y % c != 0))
             .collect();
         self.progress.set(Stage::Prepass(level), pixels.len() as u64);
-        let creator = self.creator();
+        let creator = self.creator(d.clone());
         let integrator = self.integrator(&creator, d, true, level);
         let scene = &*self.scene;
         let seed = self.settings.seed;
@@ -613,7 +618,7 @@ impl Job {
         let total = (cam.width * cam.height) as u64;
         let tiles = total.div_ceil(256).max(1);
         let pass = if create { FINAL_PASS } else { 0 };
-        let creator = self.creator();
+        let creator = self.creator(d.clone());
         let integrator = self.integrator(&creator, d, create, pass);
         let progress = &*self.progress;
         let opts = RenderOptions { spp: 1, seed: self.settings.seed, stream };
@@ -633,7 +638,7 @@ impl Job {
     /// doubles a pass. Radii stay: they set where a record is used, and changing them
     /// under a running image would move seams. False when cancelled (nothing is
     /// merged then).
-    fn refine_records(&mut self, pass: u32) -> bool {
+    fn refine_records<D: Discriminator>(&mut self, d: D, pass: u32) -> bool {
         let cache = self.cache.as_ref().expect("the cache exists in a final pass");
         let records = cache.records();
         if records.is_empty() {
@@ -645,7 +650,7 @@ impl Job {
         let budget = (REFINE_RAYS_PER_PIXEL * (cam.width * cam.height) as u64).div_ceil(spr) as usize;
         let ids: Vec<usize> =
             (0..budget.clamp(1, records.len())).map(|j| (self.refine_next + j) % records.len()).collect();
-        let creator = self.creator();
+        let creator = self.creator(d);
         let scene = &*self.scene;
         let seed = self.settings.seed;
         let cancel = &*self.cancel;
@@ -690,7 +695,8 @@ impl Job {
             self.ensure_cache();
             let ic = self.settings.ic;
             let image = with_discriminator!(ic, self.scene, |d| self.ic_pass(d, true, stream));
-            if image.is_some() && ic.refine && pass >= crate::irradiance::REFINE_FROM && !self.refine_records(pass) {
+            let refine = image.is_some() && ic.refine && pass >= crate::irradiance::REFINE_FROM;
+            if refine && !with_discriminator!(ic, self.scene, |d| self.refine_records(d, pass)) {
                 return false;
             }
             image
