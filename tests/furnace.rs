@@ -51,6 +51,32 @@ impl icpreview::photon::gather::BounceCache for Known {
 }
 
 #[test]
+fn gather_paths_traced_to_their_end_give_the_furnace_answer() {
+    // As below, with nothing known: each gather path is path-traced to its end
+    // (next-event estimation + MIS, Russian roulette) and must still return the
+    // indirect irradiance E_ind = π ρ Le / (1 − ρ).
+    use icpreview::photon::gather::{FinalGather, GatherRadiance, NoBounceCache};
+    use icpreview::photon::{PhotonMaps, PhotonSettings};
+    let (rho, le) = (0.6f32, 1.0f32);
+    let scene = scene(inward_cube(0), vec![material("wall", Bsdf::Diffuse, rho, le)], 8, 1);
+    let settings = PhotonSettings { photons: 1000, caustic_photons: 0, ..PhotonSettings::default() };
+    let maps = PhotonMaps::build(&scene, settings, 3, &|_, _| {});
+    let g = FinalGather { radiance: GatherRadiance::Path, ..FinalGather::with_rays(64, false) };
+    let e_ind = std::f64::consts::PI * (rho * le / (1.0 - rho)) as f64;
+    let x = glam::Vec3A::new(0.1, -0.2, -0.999);
+    let mut rng = icpreview::sampling::Rng::from_seed(9);
+    let values: Vec<f64> = (0..1000)
+        .map(|_| {
+            g.gather_reading(&scene, &maps, &NoBounceCache, x, glam::Vec3A::ZERO, glam::Vec3A::Z, &mut rng).e.x as f64
+        })
+        .collect();
+    let (mean, se) = mean_and_se(&values);
+    // 1000 independent gathers, 4.5 SE; the SE must stay under 1 % to mean much.
+    assert!(se < 0.01 * e_ind, "se {se}");
+    assert!((mean - e_ind).abs() < 4.5 * se, "mean {mean:.4} vs E_ind {e_ind:.4} (se {se:.4})");
+}
+
+#[test]
 fn gather_paths_that_end_on_known_irradiance_keep_the_furnace_answer() {
     // In the furnace every point receives E = π L = π Le / (1 − ρ), of which the
     // emitters' direct share is π Le, so the indirect irradiance a cache would

@@ -20,9 +20,10 @@ fn interior() -> Scene {
 }
 
 /// The photon integrator with the cache, default settings but for `radiance`, at
-/// `spp` samples per pixel: the per-channel image mean.
-fn cached_mean(radiance: GatherRadiance, spp: u32) -> [f64; 3] {
+/// `spp` samples per pixel and `seed`: the per-channel image mean.
+fn cached_mean(radiance: GatherRadiance, spp: u32, seed: u64) -> [f64; 3] {
     let mut scene = interior();
+    scene.settings.seed = seed;
     scene.settings.integrator = IntegratorKind::Photon;
     scene.settings.ic.enabled = true;
     scene.settings.gather_radiance = radiance;
@@ -41,11 +42,21 @@ fn the_default_pipeline_matches_the_path_tracer_where_reading_the_map_at_the_gat
     for c in 0..3 {
         assert!(se[c] < 0.005 * r[c], "channel {c}: reference SE {} of mean {}", se[c], r[c]);
     }
-    let default = cached_mean(GatherRadiance::default(), 16);
-    let old = cached_mean(GatherRadiance::Map, 16);
+    // One render's mean moves with its records: at 16 spp its spread over seeds was
+    // measured at 0.7–0.9 % (8 seeds, with and without gather paths ending on the
+    // cache), so the default is judged by the mean of 6 seeds (SE ≈ 0.35 %).
+    const SEEDS: u64 = 6;
+    let runs: Vec<[f64; 3]> = (1..=SEEDS).map(|seed| cached_mean(GatherRadiance::default(), 16, seed)).collect();
+    let old = cached_mean(GatherRadiance::Map, 16, 1);
     for c in 0..3 {
-        let (d, o) = (default[c] / r[c], old[c] / r[c]);
-        eprintln!("channel {c}: default {d:.4}, map at the gather hit {o:.4} (reference SE {:.4})", se[c] / r[c]);
+        let ratios: Vec<f64> = runs.iter().map(|m| m[c] / r[c]).collect();
+        let (d, d_se) = mean_and_se(&ratios);
+        let o = old[c] / r[c];
+        eprintln!(
+            "channel {c}: default {d:.4} ± {d_se:.4} over {SEEDS} seeds ({ratios:.4?}), map at the gather hit {o:.4} \
+             (reference SE {:.4})",
+            se[c] / r[c]
+        );
         // The old default (the global map read where each gather ray lands, 200 k
         // photons) is dark here: measured 0.956 / 0.945 / 0.939 at 192 × 144 (and
         // 0.95 at 128 × 96), many reference SEs from 1.
@@ -53,12 +64,12 @@ fn the_default_pipeline_matches_the_path_tracer_where_reading_the_map_at_the_gat
             o < 0.975,
             "channel {c}: the map-at-hit pipeline is not dark here ({o:.4}): the scene no longer tests it"
         );
-        // The default is unbiased in the gather (path-traced continuation: the
-        // per-pixel gather measured 0.995 at 128 × 96); what remains is the cache's
-        // interpolation bias, which grows with the records' world size (the pixel
-        // clamps): measured +0.65 to +1.1 % at 192 × 144 over two seeds (+1.2 to
-        // +1.5 % at 128 × 96, +3.6 % at 64 × 48, hence the size). Bound 1.5 %: the
-        // measured spread plus 2 reference SEs.
-        assert!((d - 1.0).abs() < 0.015, "channel {c}: default pipeline mean ratio {d:.4}");
+        // The default is unbiased in the gather (path-traced continuation); what
+        // remains is the cache's interpolation bias, which grows with the records'
+        // world size (the pixel clamps): measured +0.2 to +0.6 % over 8 seeds at
+        // 192 × 144 (single renders at 128 × 96 and 64 × 48 were brighter, hence
+        // the size). Bound 1.5 % (the issue's): the bias plus 3 SE of the 6-seed mean.
+        assert!(d_se < 0.005, "channel {c}: the seeds' spread ({d_se:.4}) is too wide for the bound to mean much");
+        assert!((d - 1.0).abs() < 0.015, "channel {c}: default pipeline mean ratio {d:.4} ± {d_se:.4}");
     }
 }

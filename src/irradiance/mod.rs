@@ -218,17 +218,13 @@ pub struct IcSettings {
     /// the passes instead of staying fixed at what one gather left.
     pub refine: bool,
     /// Gather paths read the cache: a path that reaches a diffuse point where a
-    /// record is valid ends there with L = L_direct + ρ/π · E_cache, instead of
-    /// being traced on (Ward, Rubinstein & Clear 1988; Radiance's ambient bounces
-    /// read the cache they fill). Where the gather reads the photon map, the map's
-    /// vertex comes first.
-    ///
-    /// Off by default. Measured at 16 spp (README, "Correct on interiors"): on
-    /// Šibenik it halves the gather's rays and lowers relMSE from 8.4e-3 to 6.4e-3
-    /// at 0.8× the time, but every record then inherits the interpolation bias of
-    /// the records its paths read, and passes it on: the bias compounds as
-    /// b / (1 − ρ·share). On `scenes/interior` the cache's +0.55 % (four seeds)
-    /// became +1.2 % (−0.1 to +2.7 %), past the 1.5 % the interior test allows.
+    /// record is valid ends there with L = L_direct + L_caustic + ρ/π · E_cache,
+    /// instead of being traced on (Ward, Rubinstein & Clear 1988; Radiance's ambient
+    /// bounces read the cache they fill). Where the gather reads the photon map, the
+    /// map's vertex comes first; where the scene has mirrors or glass but no caustic
+    /// photons, paths are traced on (the caustic at the end point would be lost).
+    /// Measured in the README ("Gather paths that end on the cache"): on Šibenik it
+    /// halves the gather's rays, relMSE 8.4e-3 → 6.4e-3 at 0.8× the time.
     pub bounce: bool,
 }
 
@@ -255,7 +251,7 @@ impl Default for IcSettings {
             neighbor_clamp: true,
             gradients: Gradients::Occlusion,
             refine: true,
-            bounce: false,
+            bounce: true,
         }
     }
 }

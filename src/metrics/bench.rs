@@ -167,12 +167,12 @@ pub fn run(scene: &Arc<Scene>, reference: &Image, quick: bool, log: &dyn Fn(&str
             go(&format!("fg-{}", g.name()), RenderSettings { spp, gather_radiance: g, ..base.clone() })?;
         }
     }
-    // Gather paths that end on the cache's own records (`IcSettings::bounce`),
-    // against `fg-path` (the default: traced to their end).
+    // Gather paths traced to their end instead of ending on the cache's own
+    // records (`IcSettings::bounce` off), against `fg-path` (the default).
     for spp in [spp_sweep, 4 * spp_sweep] {
         let mut s = RenderSettings { spp, ..base.clone() };
-        s.ic.bounce = true;
-        go("bounce-on", s)?;
+        s.ic.bounce = false;
+        go("bounce-off", s)?;
     }
     // The default cache over samples per pixel: its error-vs-time curve.
     for spp in if quick { vec![4, 8, 32] } else { vec![4, 8, 16, 64] } {

@@ -129,7 +129,9 @@ impl GatherRadiance {
 /// The indirect irradiance already known at a diffuse point of a gather path: the
 /// irradiance cache's records, read where they are valid (Ward, Rubinstein & Clear
 /// 1988: Radiance's ambient bounces read the one cache they fill). A path that
-/// reaches such a point ends there with L = L_direct + ρ/π · E_known. The trait
+/// reaches such a point ends there with L = L_direct + L_caustic + ρ/π · E_known
+/// (so the caustic map must hold the scene's caustics: see
+/// [`PhotonMaps::caustics_mapped`]). The trait
 /// keeps the photon module below the cache (the irradiance module implements it).
 pub trait BounceCache: Sync {
     /// Indirect irradiance at p (geometric normal `n_g`, shading normal `n_s`, both
@@ -353,8 +355,9 @@ const MAX_DEPTH: u32 = 256;
 /// after [`RR_DEPTH`] bounces. At diffuse vertex `map_at` (1 = y) the path ends with
 /// the map's estimate of that vertex's whole outgoing radiance, L = ρ/π · E_map.
 /// At a diffuse vertex where `known` holds the indirect irradiance E_known, the path
-/// ends with L = L_direct + ρ/π · E_known (the light sample then carries all of the
-/// direct light: there is no continuation to share it with).
+/// ends with L = L_direct + L_caustic + ρ/π · E_known (the light sample then carries
+/// all of the direct light: there is no continuation to share it with; the caustic
+/// comes from the caustic map, as at the camera's first hit).
 /// Returns the radiance and the rays traced (a map lookup's visibility test counts).
 fn continue_path<B: BounceCache>(
     scene: &Scene,
@@ -385,7 +388,8 @@ fn continue_path<B: BounceCache>(
                 }
                 if let Some(e) = known.indirect(hit.p, n_g, n_s) {
                     let direct = direct_diffuse(scene, &hit, n_g, n_s, albedo, &mut ctx, false);
-                    l += beta * (direct + albedo * FRAC_1_PI * e);
+                    let caustic = maps.caustic_radiance(hit.p, n_g, albedo);
+                    l += beta * (direct + caustic + albedo * FRAC_1_PI * e);
                     break;
                 }
                 l += beta * direct_diffuse(scene, &hit, n_g, n_s, albedo, &mut ctx, true);

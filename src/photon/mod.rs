@@ -473,6 +473,14 @@ impl PhotonMaps {
         albedo * (1.0 / PI) * e
     }
 
+    /// Whether the caustic map holds the scene's caustics: it has photons, or the
+    /// scene has no mirror or glass to make any. A path may end at a diffuse point
+    /// on known indirect irradiance only when this holds (the caustic there, light
+    /// through specular surfaces straight to it, comes from the map).
+    pub fn caustics_mapped(&self, scene: &Scene) -> bool {
+        !self.caustic.is_empty() || scene.materials.iter().all(|m| matches!(m.bsdf, Bsdf::Diffuse))
+    }
+
     /// Caustic radiance at a Lambertian surface: L = ρ/π · E_caustic(x), with a k
     /// nearest estimate over the caustic map.
     #[inline]

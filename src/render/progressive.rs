@@ -536,14 +536,16 @@ impl Job {
     fn creator<D: Discriminator>(&self, d: D) -> GatherCreator<'_, PixelClamp, Option<CacheBounce<'_, D>>> {
         let ic = &self.settings.ic;
         let cache = self.cache.as_ref().expect("the cache exists before records are made");
+        let maps = self.maps.as_deref().expect("photon maps are built before the prepass");
+        let bounce = ic.bounce && maps.caustics_mapped(&self.scene);
         GatherCreator {
-            maps: self.maps.as_deref().expect("photon maps are built before the prepass"),
+            maps,
             gather: self.record_gather(),
             radius: ic.radius,
             gradients: ic.gradients,
             clamp: PixelClamp { min_px: ic.min_px, max_px: ic.max_px },
             hessian: ic.hessian_radii(),
-            bounce: ic.bounce.then(|| cache.as_bounce(d)),
+            bounce: bounce.then(|| cache.as_bounce(d)),
         }
     }
 
