@@ -6,6 +6,7 @@
 //! - [`scene`]: loading OBJ/MTL/TOML/camera files, geometry and BVH, materials,
 //!   lights, camera;
 //! - [`sampling`]: random streams and sampling warps;
+//! - [`output`]: output files, checked before the work and written atomically;
 //! - [`photon`]: photon maps and the final gather;
 //! - [`irradiance`]: the irradiance cache: records, gradients, weighting, the octree;
 //! - [`render`]: integrators (the reference path tracer, photon mapping), the film,
@@ -18,6 +19,7 @@
 
 pub mod irradiance;
 pub mod metrics;
+pub mod output;
 pub mod photon;
 pub mod render;
 pub mod sampling;

@@ -213,6 +213,9 @@ fn cmd_render(args: RenderArgs) -> Result<()> {
             scene.source.display()
         );
     }
+    for w in &scene.report.warnings {
+        eprintln!("warning: {w}");
+    }
     let s = &mut scene.settings;
     if let Some(i) = args.integrator {
         s.integrator = i;
@@ -266,6 +269,39 @@ fn cmd_render(args: RenderArgs) -> Result<()> {
     if s.ic.enabled && s.integrator != IntegratorKind::Photon {
         bail!("--ic on: the irradiance cache needs --integrator photon");
     }
+    // A flag for a part that does not run is an error, as `--ic on` with the path
+    // tracer is: silently ignoring it would surprise.
+    let cache_flags = [
+        ("--k", args.k.is_some()),
+        ("--accuracy", args.accuracy.is_some()),
+        ("--samples-per-record", args.samples_per_record.is_some()),
+        ("--weighting", args.weighting.is_some()),
+        ("--radius", args.radius.is_some()),
+        ("--min-px", args.min_px.is_some()),
+        ("--max-px", args.max_px.is_some()),
+        ("--neighbor-clamp", args.neighbor_clamp.is_some()),
+        ("--refine", args.refine.is_some()),
+        ("--bounce", args.bounce.is_some()),
+        ("--gradients", args.gradients.is_some()),
+        ("--records", args.records.is_some()),
+    ];
+    if let Some((flag, _)) = cache_flags.iter().find(|f| f.1)
+        && !s.ic.enabled
+    {
+        bail!("{flag}: a setting of the irradiance cache, which is off here (it needs --integrator photon --ic on)");
+    }
+    let photon_flags = [
+        ("--photons", args.photons.is_some()),
+        ("--caustic-photons", args.caustic_photons.is_some()),
+        ("--gather-rays", args.gather_rays.is_some()),
+        ("--guided", args.guided.is_some()),
+        ("--gather-radiance", args.gather_radiance.is_some()),
+    ];
+    if let Some((flag, _)) = photon_flags.iter().find(|f| f.1)
+        && s.integrator != IntegratorKind::Photon
+    {
+        bail!("{flag}: a setting of the photon integrator; the path tracer has no photons (--integrator photon)");
+    }
     if let Some(n) = args.photons {
         s.photons.photons = n;
     }
@@ -294,15 +330,23 @@ fn cmd_render(args: RenderArgs) -> Result<()> {
         }
     }
     scene.camera = scene.camera.with_size(w, h);
-    match args.threads {
-        Some(0) => bail!("--threads: must be at least 1"),
-        Some(t) => rayon::ThreadPoolBuilder::new().num_threads(t).build_global().context("thread pool")?,
-        None => {}
+    if let Some(t) = args.threads {
+        render::check_threads(t).map_err(|e| anyhow::anyhow!("--threads: {e}"))?;
+        rayon::ThreadPoolBuilder::new().num_threads(t).build_global().context("thread pool")?;
+    }
+    if !args.exposure.is_finite() {
+        bail!("--exposure: must be a finite number of stops, got {}", args.exposure);
     }
     let ext = args.output.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     if !matches!(ext.as_str(), "exr" | "hdr" | "png") {
         bail!("{}: unknown image format (use .exr, .hdr or .png)", args.output.display());
     }
+    // Every output is checked before the render: writable, not a device or a
+    // folder, and no two of them the same file.
+    let mut outputs = vec![("-o", args.output.as_path())];
+    outputs.extend(args.stats.as_deref().map(|p| ("--stats", p)));
+    outputs.extend(args.records.as_deref().map(|p| ("--records", p)));
+    icpreview::output::check_files(&outputs)?;
     eprintln!(
         "{}: {} triangles, {} emitters, {}×{}, {} spp, integrator {} (loaded in {:.2}s)",
         scene.name,
@@ -365,7 +409,7 @@ fn cmd_render(args: RenderArgs) -> Result<()> {
     }
     if let Some(path) = &args.stats {
         let json = serde_json::to_vec_pretty(&stats)?;
-        render::film::write_atomic(path, &json)?;
+        icpreview::output::write_atomic(path, &json)?;
     }
     Ok(())
 }
@@ -380,6 +424,9 @@ fn cmd_bench(scene: &Path, reference: &Path, out: &Path, quick: bool, target: f6
     if !(target.is_finite() && target > 0.0) {
         bail!("--target: must be a positive number, got {target}");
     }
+    icpreview::output::check_dir(out).context("--out")?;
+    let files = metrics::bench::files(out);
+    icpreview::output::check_files(&files.iter().map(|f| ("--out", f.as_path())).collect::<Vec<_>>())?;
     let scene = std::sync::Arc::new(scene);
     eprintln!(
         "bench {} at {}×{} on {} threads{}",
@@ -400,9 +447,10 @@ fn cmd_reference(a: &Path, b: &Path, out: &Path, spp_per_half: u32, made_with: &
     let (ia, ib) = (Image::load(a)?, Image::load(b)?);
     let (mean, info) = metrics::reference::merge(&ia, &ib, spp_per_half, made_with)
         .with_context(|| format!("{} and {}", a.display(), b.display()))?;
+    icpreview::output::check_files(&[("-o", out), ("-o (its .json)", &out.with_extension("json"))])?;
     mean.save(out, 0.0)?;
     let json = serde_json::to_vec_pretty(&info)?;
-    render::film::write_atomic(&out.with_extension("json"), &json)?;
+    icpreview::output::write_atomic(&out.with_extension("json"), &json)?;
     println!(
         "{}: {} spp, noise RMSE {:.3e}, relMSE {:.3e}, mean {:.4} / {:.4} / {:.4}, halves A/B {:.4} / {:.4} / {:.4}",
         out.display(),
@@ -429,7 +477,8 @@ fn cmd_compare(test: &Path, reference: &Path, json: bool) -> Result<()> {
         println!("size        {}×{}", c.width, c.height);
         println!("rmse        {:.6}", c.rmse);
         println!("relmse      {:.6e}", c.relmse);
-        println!("mean ratio  {:.4} {:.4} {:.4}", c.mean_ratio[0], c.mean_ratio[1], c.mean_ratio[2]);
+        let r = c.mean_ratio.map(|r| r.map_or("undefined".to_string(), |v| format!("{v:.4}")));
+        println!("mean ratio  {} {} {}", r[0], r[1], r[2]);
         if c.non_finite > 0 {
             println!("non-finite  {}", c.non_finite);
         }

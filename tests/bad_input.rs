@@ -157,3 +157,186 @@ fn compare_rejects_size_mismatch() {
     assert_eq!(code, 1);
     assert!(err.contains("sizes differ"), "{err}");
 }
+
+#[test]
+fn one_number_colours_are_grey_and_two_name_the_line() {
+    // `Kd 0.5` is legal MTL (grey); tobj alone would panic on it.
+    let d = scene_dir("kd-grey", OBJ_OK, &MTL_OK.replace("Kd 0.8 0.8 0.8", "Kd 0.8"), CAMERA_JSON);
+    let (code, err) = run(&["render", ".", "--spp", "1", "-o", "out.exr"], &d);
+    assert_eq!(code, 0, "{err}");
+    for (bad, line) in [("Kd 0.5 0.5", 2), ("Ke 18 13", 3), ("Kd 0.5 0.5 0.5 0.5", 2)] {
+        let key = &bad[..2];
+        let mtl = MTL_OK.replacen(&format!("{key} "), &format!("{bad}\n#{key} "), 1);
+        let d = scene_dir("kd-two", OBJ_OK, &mtl, CAMERA_JSON);
+        expect_error(&d, ".", &[], &[&format!("s.mtl:{line}:"), "1 number (grey) or 3"]);
+    }
+}
+
+#[test]
+fn materials_that_do_not_exist_are_named() {
+    // A usemtl typo would silently give the default material.
+    let d = scene_dir("usemtl-typo", &OBJ_OK.replace("usemtl white", "usemtl whiet"), MTL_OK, CAMERA_JSON);
+    expect_error(&d, ".", &[], &["s.obj:12:", "whiet", "no such material", "white"]);
+    // A bare usemtl / newmtl, an empty MTL, a file that is not an MTL.
+    let d = scene_dir("usemtl-bare", &OBJ_OK.replace("usemtl white", "usemtl"), MTL_OK, CAMERA_JSON);
+    expect_error(&d, ".", &[], &["s.obj:12:", "needs a name"]);
+    let d = scene_dir("newmtl-bare", OBJ_OK, &MTL_OK.replace("newmtl white", "newmtl"), CAMERA_JSON);
+    expect_error(&d, ".", &[], &["s.mtl:4:", "needs a name"]);
+    for (what, mtl) in [("empty", ""), ("not-mtl", "{\"eye\": [0, 0, 3]}\n")] {
+        let d = scene_dir(&format!("mtl-{what}"), OBJ_OK, mtl, CAMERA_JSON);
+        expect_error(&d, ".", &[], &["s.mtl", "no materials"]);
+    }
+}
+
+#[test]
+fn tabs_are_whitespace_and_unknown_statements_warn() {
+    let obj = OBJ_OK.replace("mtllib s.mtl", "mtllib\ts.mtl").replace("usemtl white", "usemtl\twhite") + "vv 1 2 3\n";
+    let d = scene_dir("tabs", &obj, &MTL_OK.replace("Kd 0.8 0.8 0.8", "Kd\t0.8\t0.8\t0.8"), CAMERA_JSON);
+    let (code, err) = run(&["render", ".", "--spp", "1", "-o", "out.exr"], &d);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("warning:") && err.contains("1 line(s) with unknown statements") && err.contains("'vv'"),
+        "{err}"
+    );
+}
+
+#[test]
+fn emitters_lost_to_degeneracy_are_named() {
+    // The light's two triangles collapse to zero area: say so, not just "no emitters".
+    let obj = OBJ_OK.replace("v 1 1 -1\nv 1 1 1\n", "v -1 1 -1\nv -1 1 -1\n");
+    let d = scene_dir("light-degenerate", &obj, MTL_OK, CAMERA_JSON);
+    expect_error(&d, ".", &[], &["no emitters", "degenerate", "light"]);
+    // An emissive material no triangle uses.
+    let obj = OBJ_OK.replace("usemtl light", "usemtl white");
+    let d = scene_dir("light-unused", &obj, MTL_OK, CAMERA_JSON);
+    expect_error(&d, ".", &[], &["no emitters", "no triangle uses an emissive material (light)"]);
+}
+
+#[test]
+fn threads_are_bounded() {
+    let d = scene_dir("threads", OBJ_OK, MTL_OK, CAMERA_JSON);
+    expect_error(&d, ".", &["--threads", "100000"], &["--threads", "too many", "per core"]);
+}
+
+#[test]
+fn outputs_are_checked_before_the_render_and_never_replace_what_is_not_a_file() {
+    let d = scene_dir("targets", OBJ_OK, MTL_OK, CAMERA_JSON);
+    // A folder, and a named pipe, where a file would go: refused, left as they were.
+    std::fs::create_dir(d.join("dir.exr")).unwrap();
+    let (code, err) = run(&["render", ".", "--spp", "1", "-o", "dir.exr"], &d);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("dir.exr") && err.contains("a folder") && err.contains("refusing"), "{err}");
+    assert!(d.join("dir.exr").is_dir());
+    let fifo = Command::new("mkfifo").arg(d.join("pipe.json")).status().unwrap();
+    assert!(fifo.success());
+    expect_error(&d, ".", &["--stats", "pipe.json"], &["pipe.json", "a pipe", "refusing"]);
+    {
+        use std::os::unix::fs::FileTypeExt;
+        assert!(std::fs::symlink_metadata(d.join("pipe.json")).unwrap().file_type().is_fifo());
+    }
+    // Two outputs naming one file, and a folder that does not exist.
+    expect_error(&d, ".", &["--stats", "./out.png"], &["--stats", "-o", "name the same file"]);
+    expect_error(&d, ".", &["--ic", "on", "--records", "nowhere/r.csv"], &["nowhere", "does not exist"]);
+    // A link is written through: its target gets the image, the link stays.
+    write(&d, "real.exr", "old");
+    std::os::unix::fs::symlink("real.exr", d.join("link.exr")).unwrap();
+    let (code, err) = run(&["render", ".", "--spp", "1", "-o", "link.exr"], &d);
+    assert_eq!(code, 0, "{err}");
+    assert!(std::fs::symlink_metadata(d.join("link.exr")).unwrap().file_type().is_symlink());
+    assert!(std::fs::read(d.join("real.exr")).unwrap().len() > 3, "the link's target holds the image");
+    // bench checks its folder before the sweep.
+    let (code, err) = run(&["bench", ".", "--reference", "real.exr", "--out", "real.exr/x"], &d);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("--out") && err.contains("real.exr"), "{err}");
+}
+
+#[test]
+fn a_failed_render_leaves_existing_outputs_intact() {
+    // The outputs exist; the render then fails (its MTL is bad): all three stay.
+    let d = scene_dir("intact", OBJ_OK, &MTL_OK.replace("Ke 10 10 10", "Ke 10 x 10"), CAMERA_JSON);
+    for f in ["out.exr", "stats.json", "records.csv"] {
+        write(&d, f, "precious");
+    }
+    let (code, err) =
+        run(&["render", ".", "--ic", "on", "-o", "out.exr", "--stats", "stats.json", "--records", "records.csv"], &d);
+    assert_eq!(code, 1, "{err}");
+    for f in ["out.exr", "stats.json", "records.csv"] {
+        assert_eq!(std::fs::read_to_string(d.join(f)).unwrap(), "precious", "{f}");
+    }
+}
+
+#[test]
+fn scene_file_fields_name_the_real_cause() {
+    let d = scene_dir("toml-cause", OBJ_OK, MTL_OK, CAMERA_JSON);
+    std::fs::create_dir(d.join("sub")).unwrap();
+    // `obj` names a folder: the folder is blamed, not a camera.json beside it.
+    write(&d, "dir.toml", "obj = \"sub\"\n");
+    expect_error(&d, "dir.toml", &[], &["dir.toml", "field `obj`", "is a folder"]);
+    write(&d, "gone.toml", "obj = \"gone.obj\"\n");
+    expect_error(&d, "gone.toml", &[], &["gone.toml", "field `obj`", "not found"]);
+    for scale in ["1e30", "1e-30"] {
+        write(&d, "scale.toml", &format!("obj = \"s.obj\"\nscale = {scale}\n"));
+        expect_error(&d, "scale.toml", &[], &["scale.toml", "field `scale`", "between"]);
+    }
+    // An hfov that square pixels contradict.
+    let cam = CAMERA_JSON.replace("\"vfov_deg\": 40", "\"vfov_deg\": 40, \"hfov_deg\": 60");
+    let d = scene_dir("hfov", OBJ_OK, MTL_OK, &cam);
+    expect_error(&d, ".", &[], &["camera.json", "hfov_deg", "square pixels make it 40"]);
+    let cam = CAMERA_JSON.replace("\"vfov_deg\": 40", "\"vfov_deg\": 40, \"hfov_deg\": 40");
+    let d = scene_dir("hfov-ok", OBJ_OK, MTL_OK, &cam);
+    assert_eq!(run(&["render", ".", "--spp", "1", "-o", "out.exr"], &d).0, 0);
+}
+
+#[test]
+fn flags_for_parts_that_do_not_run_are_errors() {
+    let d = scene_dir("flags", OBJ_OK, MTL_OK, CAMERA_JSON);
+    expect_error(&d, ".", &["--integrator", "path", "--k", "2"], &["--k", "irradiance cache", "off"]);
+    expect_error(&d, ".", &["--integrator", "path", "--gather-rays", "8"], &["--gather-rays", "photon"]);
+    expect_error(&d, ".", &["--exposure", "NaN"], &["--exposure", "finite"]);
+    // An extreme exposure saturates: the emitter and the lit wall are white, not black.
+    let (code, err) = run(&["render", ".", "--spp", "1", "--exposure", "1e30", "-o", "bright.png"], &d);
+    assert_eq!(code, 0, "{err}");
+    let png = image::open(d.join("bright.png")).unwrap().to_rgb8();
+    assert!(png.pixels().any(|p| p.0 == [255, 255, 255]), "nothing saturated");
+}
+
+#[test]
+fn compare_decodes_png_refuses_nan_and_says_undefined() {
+    let d = scene_dir("cmp-png", OBJ_OK, MTL_OK, CAMERA_JSON);
+    // A mid-grey PNG (sRGB 188 ≈ linear 0.5) against a linear 0.5 EXR: ratio ≈ 1.
+    let grey = image::RgbImage::from_pixel(4, 4, image::Rgb([188, 188, 188]));
+    grey.save(d.join("grey.png")).unwrap();
+    let half = image::Rgb32FImage::from_pixel(4, 4, image::Rgb([0.5f32, 0.5, 0.5]));
+    image::DynamicImage::ImageRgb32F(half).save(d.join("half.exr")).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_icpreview"))
+        .args(["compare", "grey.png", "half.exr"])
+        .current_dir(&d)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let ratio: f64 =
+        text.lines().find(|l| l.starts_with("mean ratio")).unwrap().split_whitespace().nth(2).unwrap().parse().unwrap();
+    assert!((ratio - 1.0).abs() < 0.01, "PNG read as sRGB: ratio {ratio}\n{text}");
+    // A black reference: the ratio is undefined, said so.
+    let black = image::Rgb32FImage::from_pixel(4, 4, image::Rgb([0.0f32; 3]));
+    image::DynamicImage::ImageRgb32F(black).save(d.join("black.exr")).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_icpreview"))
+        .args(["compare", "half.exr", "black.exr"])
+        .current_dir(&d)
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&out.stdout).contains("mean ratio  undefined undefined undefined"));
+    // A reference with NaN is refused; a file that is no image is named once.
+    let nan = image::Rgb32FImage::from_pixel(4, 4, image::Rgb([f32::NAN, 0.0, 0.0]));
+    image::DynamicImage::ImageRgb32F(nan).save(d.join("nan.exr")).unwrap();
+    let (code, err) = run(&["compare", "half.exr", "nan.exr"], &d);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("NaN"), "{err}");
+    write(&d, "junk.exr", "not an image");
+    let (code, err) = run(&["compare", "junk.exr", "half.exr"], &d);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("junk.exr: cannot read image"), "{err}");
+    let words: Vec<&str> = err.split_whitespace().collect();
+    let unique: std::collections::HashSet<&&str> = words.iter().filter(|w| w.len() > 5).collect();
+    assert_eq!(unique.len(), words.iter().filter(|w| w.len() > 5).count(), "a message said twice: {err}");
+}

@@ -29,7 +29,7 @@ fn check_against_reference(scene: &Scene, spp_half: u32, label: &str) {
     }
     let noise = noise_relmse(&a, &b, &reference).unwrap();
     let c = compare(&avg, &reference).unwrap();
-    for (ch, r) in c.mean_ratio.iter().enumerate() {
+    for (ch, r) in c.mean_ratio.map(|r| r.expect("the reference is not black")).iter().enumerate() {
         // The bound: per-channel mean within 1% (the mean over 65k pixels
         // has a noise of ~0.05% here, so 1% catches any real bias).
         assert!((r - 1.0).abs() < 0.01, "{label}: channel {ch} mean ratio {r:.4}");

@@ -147,7 +147,7 @@ fn cache_matches_the_cornell_reference_with_few_gathers() {
     // per-pixel gather meets); records: far fewer gathers than the 65 536 pixels.
     assert!(bias < 1e-3, "bias {bias:.3e}");
     assert!(records < 65_536 / 20, "{records} records");
-    for r in &c.mean_ratio {
+    for r in &c.mean_ratio.map(|r| r.expect("the reference is not black")) {
         assert!((r - 1.0).abs() < 0.02, "mean ratios {:?}", c.mean_ratio);
     }
     let s = a.stats.ic.as_ref().unwrap();
@@ -171,7 +171,7 @@ fn cache_agrees_with_the_per_pixel_gather_on_the_same_photon_map() {
     // Both images carry 16 spp of direct-light noise (relMSE ≈ 1e-3 each at 64² with
     // these settings); 5e-3 bounds noise plus a visible interpolation error.
     assert!(c.relmse < 5e-3, "relMSE {:.3e}", c.relmse);
-    for r in &c.mean_ratio {
+    for r in &c.mean_ratio.map(|r| r.expect("the reference is not black")) {
         assert!((r - 1.0).abs() < 0.02, "mean ratios {:?}", c.mean_ratio);
     }
 }

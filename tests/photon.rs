@@ -115,7 +115,7 @@ fn photon_integrator_converges_to_the_cornell_reference() {
     // percent of the dim indirect term near edges. Measured: −1.2e-4, i.e. within
     // the noise; the bound 1e-3 is half the project's error target (2e-3).
     assert!(bias < 1e-3, "photon integrator bias {bias:.3e} (relMSE {:.3e}, noise {noise:.3e})", c.relmse);
-    for (ch, r) in c.mean_ratio.iter().enumerate() {
+    for (ch, r) in c.mean_ratio.map(|r| r.expect("the reference is not black")).iter().enumerate() {
         assert!((r - 1.0).abs() < 0.02, "channel {ch} mean ratio {r}");
     }
 }
@@ -163,7 +163,7 @@ fn caustics_match_the_path_traced_reference() {
     let (ours, theirs) = (region(&img), region(&reference));
     assert!((ours / theirs - 1.0).abs() < 0.10, "caustic region: {ours:.4} vs reference {theirs:.4}");
     let c = compare(&img, &reference).unwrap();
-    for (ch, r) in c.mean_ratio.iter().enumerate() {
+    for (ch, r) in c.mean_ratio.map(|r| r.expect("the reference is not black")).iter().enumerate() {
         assert!((r - 1.0).abs() < 0.03, "channel {ch} mean ratio {r}");
     }
     // Without the caustic map the region loses its caustic: it must be clearly darker.

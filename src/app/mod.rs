@@ -136,6 +136,9 @@ const IDLE_FRAMES: u32 = 20;
 const AUTOMATION_TIMEOUT_S: f64 = 600.0;
 
 /// Opens the window; returns the process exit code.
+/// What to do without a window, for the errors that say there is none.
+const HEADLESS: &str = ". To render without a window: icpreview render SCENE -o out.exr";
+
 pub fn run(args: ViewArgs) -> Result<i32> {
     let (lo, hi) = engine::K_RANGE;
     for (flag, k) in [("--k", args.k), ("--then-k", args.then_k)] {
@@ -145,8 +148,8 @@ pub fn run(args: ViewArgs) -> Result<i32> {
             anyhow::bail!("{flag}: must be in [{lo}, {hi}], got {k}");
         }
     }
-    if args.threads == Some(0) {
-        anyhow::bail!("--threads: must be at least 1");
+    if let Some(t) = args.threads {
+        icpreview::render::check_threads(t).map_err(|e| anyhow::anyhow!("--threads: {e}"))?;
     }
     if args.screenshot.is_some() && args.exit_after_passes.is_none() {
         anyhow::bail!("--screenshot needs --exit-after-passes");
@@ -158,6 +161,13 @@ pub fn run(args: ViewArgs) -> Result<i32> {
     let automated = args.screenshot.is_some();
     let exit = Arc::new(AtomicI32::new(0));
     let exit_app = exit.clone();
+    if cfg!(target_os = "linux")
+        && ["DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET"].iter().all(|v| std::env::var_os(v).is_none())
+    {
+        anyhow::bail!(
+            "no display: the window needs X11 or Wayland, and neither DISPLAY nor WAYLAND_DISPLAY is set{HEADLESS}"
+        );
+    }
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_title("icpreview")
@@ -175,7 +185,7 @@ pub fn run(args: ViewArgs) -> Result<i32> {
             Ok(Box::new(app))
         }),
     )
-    .map_err(|e| anyhow::anyhow!("the window failed: {e}"))?;
+    .map_err(|e| anyhow::anyhow!("the window failed: {e}{HEADLESS}"))?;
     Ok(exit.load(Ordering::Relaxed))
 }
 
@@ -657,10 +667,7 @@ impl Viewer {
                     .image
                     .save(p, 0.0)
                     .and_then(|_| {
-                        icpreview::render::film::write_atomic(
-                            &p.with_extension("json"),
-                            &serde_json::to_vec_pretty(&meta)?,
-                        )
+                        icpreview::output::write_atomic(&p.with_extension("json"), &serde_json::to_vec_pretty(&meta)?)
                     })
                     .map_err(|e| format!("{e:#}"));
             }
@@ -1196,7 +1203,7 @@ fn save_color_image(path: &Path, img: &egui::ColorImage) -> Result<()> {
     let buf = image::RgbImage::from_raw(w as u32, h as u32, rgb).context("screenshot size")?;
     let mut bytes = std::io::Cursor::new(Vec::new());
     buf.write_to(&mut bytes, image::ImageFormat::Png).context("PNG encoding")?;
-    icpreview::render::film::write_atomic(path, bytes.get_ref())
+    icpreview::output::write_atomic(path, bytes.get_ref())
 }
 
 /// Resident memory of this process (Linux `/proc/self/statm`).

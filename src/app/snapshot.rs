@@ -9,8 +9,8 @@
 
 use super::engine::{self, Record};
 use anyhow::{Context, Result};
+use icpreview::output::write_atomic;
 use icpreview::render::Image;
-use icpreview::render::film::write_atomic;
 use std::path::{Path, PathBuf};
 
 /// Everything a snapshot holds.
@@ -68,7 +68,7 @@ pub fn display_rgb8(image: &Image, exposure: f32, srgb: bool) -> Vec<u8> {
         .pixels
         .iter()
         .flat_map(|p| {
-            (*p * scale).to_array().map(|c| if c.is_finite() { (c.clamp(0.0, 1.0) * 255.0 + 0.5) as u8 } else { 0 })
+            (*p * scale).to_array().map(|c| if c.is_nan() { 0 } else { (c.clamp(0.0, 1.0) * 255.0 + 0.5) as u8 })
         })
         .collect()
 }

@@ -340,7 +340,7 @@ pub fn write_records_csv(path: &Path, records: &[Record]) -> anyhow::Result<()> 
             r.pass, r.radius2, r.axis.x, r.axis.y, r.axis.z, r.corral, r.corral_dist
         );
     }
-    crate::render::film::write_atomic(path, s.as_bytes())
+    crate::output::write_atomic(path, s.as_bytes())
 }
 
 /// Reads a record file written by [`write_records_csv`]; errors name the line.

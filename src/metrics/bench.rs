@@ -63,6 +63,10 @@ fn ward_a(k: f32) -> f32 {
 
 /// Runs the sweep on `scene` (at the reference's resolution) against `reference`.
 pub fn run(scene: &Arc<Scene>, reference: &Image, quick: bool, log: &dyn Fn(&str)) -> Result<Report> {
+    let m = reference.mean();
+    if !(m.min_element() > 0.0) {
+        anyhow::bail!("the reference is black in some channel (mean {m}): the bench's mean ratios would be undefined");
+    }
     let base = {
         let mut s = scene.settings.clone();
         s.integrator = IntegratorKind::Photon;
@@ -115,9 +119,10 @@ pub fn run(scene: &Arc<Scene>, reference: &Image, quick: bool, log: &dyn Fn(&str
             records: st.ic.as_ref().map_or(0, |i| i.records),
             rmse: c.rmse,
             relmse: c.relmse,
-            mean_r: c.mean_ratio[0],
-            mean_g: c.mean_ratio[1],
-            mean_b: c.mean_ratio[2],
+            // Defined: `run` refuses a reference with a black channel.
+            mean_r: c.mean_ratio[0].unwrap_or(0.0),
+            mean_g: c.mean_ratio[1].unwrap_or(0.0),
+            mean_b: c.mean_ratio[2].unwrap_or(0.0),
             gather_radiance: if photon_based { s.gather_radiance.name() } else { "" }.to_string(),
         };
         log(&format!(
@@ -279,11 +284,23 @@ pub fn csv(rows: &[Row]) -> String {
 const COLORS: [[u8; 3]; 6] =
     [[31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189], [140, 86, 75]];
 
+/// The plots [`write`] makes, each as .svg and .png.
+const PLOTS: [&str; 3] = ["error-vs-time", "records-vs-k", "error-vs-records"];
+
+/// Every file [`write`] writes into `dir` (to check them before the sweep runs).
+pub fn files(dir: &Path) -> Vec<std::path::PathBuf> {
+    let mut v = vec![dir.join("results.csv")];
+    for p in PLOTS {
+        v.extend(["svg", "png"].map(|e| dir.join(format!("{p}.{e}"))));
+    }
+    v
+}
+
 /// Writes results.csv, error-vs-time, records-vs-k and error-vs-records (.svg, .png)
 /// into `dir`.
 pub fn write(dir: &Path, report: &Report) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
-    crate::render::film::write_atomic(&dir.join("results.csv"), csv(&report.rows).as_bytes())?;
+    crate::output::write_atomic(&dir.join("results.csv"), csv(&report.rows).as_bytes())?;
     let methods = ["cache", "cache-tl", "cache-ward", "gather", "path", "cache-hessian"];
     let mut series = Vec::new();
     for (i, m) in methods.iter().enumerate() {
@@ -300,7 +317,7 @@ pub fn write(dir: &Path, report: &Report) -> Result<()> {
         y_label: "relative MSE".into(),
         series,
     };
-    save_plot(dir, "error-vs-time", &plot)?;
+    save_plot(dir, PLOTS[0], &plot)?;
     let series = k_sweep_series(report, |w, r| {
         (if w == "ward" { (WARD_PAIR / r.k) as f64 } else { r.k as f64 }, r.records.max(1) as f64)
     });
@@ -310,7 +327,7 @@ pub fn write(dir: &Path, report: &Report) -> Result<()> {
         y_label: "records".into(),
         series,
     };
-    save_plot(dir, "records-vs-k", &plot)?;
+    save_plot(dir, PLOTS[1], &plot)?;
     // Error against records for each weighting: how well each strategy places a
     // given number of records, independent of the machine's timing noise.
     let series = k_sweep_series(report, |_, r| (r.records.max(1) as f64, r.relmse));
@@ -320,7 +337,7 @@ pub fn write(dir: &Path, report: &Report) -> Result<()> {
         y_label: "relative MSE".into(),
         series,
     };
-    save_plot(dir, "error-vs-records", &plot)
+    save_plot(dir, PLOTS[2], &plot)
 }
 
 /// One series per weighting from its K sweep (the runs at the default samples per
@@ -346,14 +363,14 @@ fn k_sweep_series(report: &Report, point: impl Fn(&str, &Row) -> (f64, f64)) -> 
 
 /// Writes `plot` as `name`.svg and `name`.png into `dir`.
 fn save_plot(dir: &Path, name: &str, plot: &Plot) -> Result<()> {
-    crate::render::film::write_atomic(&dir.join(format!("{name}.svg")), plot.svg(720, 480)?.as_bytes())?;
+    crate::output::write_atomic(&dir.join(format!("{name}.svg")), plot.svg(720, 480)?.as_bytes())?;
     save_png(&dir.join(format!("{name}.png")), &plot.png(720, 480)?)
 }
 
 fn save_png(path: &Path, img: &image::RgbImage) -> Result<()> {
     let mut bytes = Vec::new();
     img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)?;
-    crate::render::film::write_atomic(path, &bytes)
+    crate::output::write_atomic(path, &bytes)
 }
 
 /// The table printed at the end.

@@ -23,9 +23,9 @@ pub struct Comparison {
     pub rmse: f64,
     /// Mean over pixels and channels of (t − r)² / (r² + 0.01).
     pub relmse: f64,
-    /// Per channel: mean(t) / mean(r) (1 where the reference channel is all zero
-    /// and so is the test's).
-    pub mean_ratio: [f64; 3],
+    /// Per channel: mean(t) / mean(r); 1 where both are all zero, `None`
+    /// (undefined: JSON null) where only the reference's is.
+    pub mean_ratio: [Option<f64>; 3],
     pub mean_test: [f64; 3],
     pub mean_reference: [f64; 3],
     /// Non-finite values found in the test image (counted as errors of size 0 in
@@ -33,8 +33,13 @@ pub struct Comparison {
     pub non_finite: usize,
 }
 
-/// Compares `test` against `reference`; an error when the sizes differ.
+/// Compares `test` against `reference`; an error when the sizes differ or the
+/// reference holds NaN or ∞ (it is the truth: nothing can be measured against it).
 pub fn compare(test: &Image, reference: &Image) -> Result<Comparison> {
+    let bad = reference.pixels.iter().filter(|p| !p.is_finite()).count();
+    if bad > 0 {
+        bail!("the reference has {bad} pixel(s) with NaN or infinite values");
+    }
     if test.width != reference.width || test.height != reference.height {
         bail!(
             "image sizes differ: test is {}×{}, reference is {}×{}",
@@ -67,11 +72,11 @@ pub fn compare(test: &Image, reference: &Image) -> Result<Comparison> {
     let samples = 3.0 * n;
     let ratio = |c: usize| {
         if sum_r[c] != 0.0 {
-            sum_t[c] / sum_r[c]
+            Some(sum_t[c] / sum_r[c])
         } else if sum_t[c] == 0.0 {
-            1.0
+            Some(1.0)
         } else {
-            f64::MAX
+            None
         }
     };
     Ok(Comparison {
@@ -121,7 +126,15 @@ mod tests {
         // One pixel off by 0.1 in all channels out of two pixels.
         assert!((c.rmse - (0.01f64 / 2.0).sqrt()).abs() < 1e-6);
         assert!((c.relmse - 0.01 / 1.01 / 2.0).abs() < 1e-6);
-        assert!((c.mean_ratio[0] - 1.1).abs() < 1e-6);
+        assert!((c.mean_ratio[0].unwrap() - 1.1).abs() < 1e-6);
         assert!(compare(&Image::new(3, 1), &r).is_err());
+        // Against a black reference the ratio is undefined, and a reference with
+        // NaN is refused.
+        let black = Image::new(2, 1);
+        assert_eq!(compare(&t, &black).unwrap().mean_ratio, [None; 3]);
+        assert_eq!(compare(&black, &black).unwrap().mean_ratio, [Some(1.0); 3]);
+        let mut nan = r.clone();
+        nan.pixels[1].y = f32::NAN;
+        assert!(compare(&t, &nan).unwrap_err().to_string().contains("NaN"));
     }
 }

@@ -2,13 +2,11 @@
 //!
 //! Files keep linear radiance: `.exr` (f32 RGB) and `.hdr` (Radiance RGBE); `.png` is
 //! for looking and is tone-mapped (exposure, then the sRGB transfer curve, clipped).
-//! Row 0 is the top row. Every file is written atomically: to a temporary file in the
-//! same directory, then renamed over the target, so a crash never leaves half a file.
+//! Row 0 is the top row. Every file is written atomically ([`crate::output`]).
 
 use anyhow::{Context, Result, bail};
 use glam::Vec3A;
 use image::{ImageBuffer, Rgb};
-use std::io::Write;
 use std::path::Path;
 
 /// A linear RGB image, row 0 on top.
@@ -46,11 +44,17 @@ impl Image {
     /// Reads an image file (EXR, HDR or PNG; PNG is taken as sRGB and linearised by
     /// the `image` crate's conversion only where it is linear data already, so only
     /// EXR and HDR are meant for numbers).
+    /// EXR and HDR hold linear values and are read as they are; 8- and 16-bit files
+    /// (PNG, …) hold sRGB-encoded values and are decoded to linear
+    /// ([`srgb_to_linear`]), so a PNG compares on the same scale as an EXR.
     pub fn load(path: &Path) -> Result<Self> {
-        let img = image::open(path).with_context(|| format!("{}: cannot read image", path.display()))?;
+        // The decoder's message already carries its causes: one error, said once.
+        let img = image::open(path).map_err(|e| anyhow::anyhow!("{}: cannot read image: {e}", path.display()))?;
+        let encoded = !matches!(img, image::DynamicImage::ImageRgb32F(_) | image::DynamicImage::ImageRgba32F(_));
         let rgb = img.to_rgb32f();
         let (width, height) = rgb.dimensions();
-        let pixels = rgb.pixels().map(|p| Vec3A::new(p[0], p[1], p[2])).collect();
+        let decode = |v: f32| if encoded { srgb_to_linear(v) } else { v };
+        let pixels = rgb.pixels().map(|p| Vec3A::new(decode(p[0]), decode(p[1]), decode(p[2]))).collect();
         Ok(Self { width, height, pixels })
     }
 
@@ -67,7 +71,7 @@ impl Image {
             "png" => self.encode_png(exposure)?,
             _ => bail!("{}: unknown image format (use .exr, .hdr or .png)", path.display()),
         };
-        write_atomic(path, &bytes)
+        crate::output::write_atomic(path, &bytes)
     }
 
     fn encode_exr(&self) -> Result<Vec<u8>> {
@@ -104,35 +108,41 @@ impl Image {
     }
 }
 
+/// The sRGB decoding curve (IEC 61966-2-1), the inverse of [`linear_to_srgb`]:
+/// c/12.92 up to 0.04045, ((c + 0.055)/1.055)^2.4 above.
+#[inline]
+pub fn srgb_to_linear(c: f32) -> f32 {
+    if c <= 0.040_45 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
+}
+
 /// The sRGB transfer curve (IEC 61966-2-1), input clipped to [0, 1].
 #[inline]
 pub fn linear_to_srgb(c: f32) -> f32 {
-    let c = if c.is_finite() { c.clamp(0.0, 1.0) } else { 0.0 };
+    // NaN is black; +∞ (an extreme exposure) saturates like any value above 1.
+    let c = if c.is_nan() { 0.0 } else { c.clamp(0.0, 1.0) };
     if c <= 0.003_130_8 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 }
-}
-
-/// Writes `bytes` to `path` atomically: a temporary file in the same directory,
-/// flushed to disk, then renamed over the target.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().with_context(|| format!("{}: not a file path", path.display()))?;
-    let tmp = dir.join(format!(".{}.tmp{}", name.to_string_lossy(), std::process::id()));
-    let result = (|| -> Result<()> {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)?;
-        Ok(())
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.with_context(|| format!("{}: cannot write", path.display()))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn png_is_read_back_through_the_srgb_curve() {
+        for c in [0.0f32, 0.002, 0.01, 0.18, 0.5, 1.0] {
+            assert!((srgb_to_linear(linear_to_srgb(c)) - c).abs() < 1e-5, "{c}");
+        }
+        let dir = std::env::temp_dir().join(format!("icpreview-film-png-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut img = Image::new(2, 1);
+        img.pixels = vec![Vec3A::splat(0.18), Vec3A::splat(0.5)];
+        img.save(&dir.join("a.png"), 0.0).unwrap();
+        let back = Image::load(&dir.join("a.png")).unwrap();
+        // 8 bits of sRGB: under 1 % of the value at mid-grey.
+        for (a, b) in back.pixels.iter().zip(&img.pixels) {
+            assert!(((*a - *b).abs() / *b).max_element() < 0.01, "{a} vs {b}");
+        }
+    }
 
     #[test]
     fn exr_and_hdr_round_trip_linear_values() {

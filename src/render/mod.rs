@@ -95,6 +95,23 @@ impl RenderOptions {
 /// Tile edge in pixels.
 const TILE: u32 = 16;
 
+/// Worker threads a run may ask for per core. Beyond a few per core threads only
+/// add start-up time and contention (a pool of 10 000 took 42 s to start).
+pub const THREADS_PER_CORE: usize = 4;
+
+/// Checks a `--threads` value: at least 1, at most [`THREADS_PER_CORE`] per core.
+pub fn check_threads(threads: usize) -> Result<(), String> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let max = THREADS_PER_CORE * cores;
+    match threads {
+        0 => Err("must be at least 1".into()),
+        t if t > max => {
+            Err(format!("{t} is too many: at most {max} ({THREADS_PER_CORE} per core, {cores} cores here)"))
+        }
+        _ => Ok(()),
+    }
+}
+
 /// Renders the scene's camera view with `integrator`: `spp` jittered samples per
 /// pixel averaged with a box filter (each pixel is the mean radiance over its
 /// square). Calls `progress(done_tiles, total_tiles)` as tiles finish. Runs on the

@@ -4,12 +4,13 @@
 //! Owns: parsing and validating OBJ, MTL, camera JSON and scene TOML, with errors
 //! that name the file and the line or field. Must not touch: rendering.
 //!
-//! tobj does the actual OBJ/MTL parsing; a light line-by-line pass before it checks
-//! numbers and indices so that a bad file is reported with its line number (tobj's
-//! own errors carry none).
+//! tobj does the actual OBJ/MTL parsing; the line-by-line pass before it
+//! ([`super::prepass`]) reports a bad file with its line number and gives tobj only
+//! text it can take.
 
 use super::camera::Camera;
 use super::material::{Bsdf, Material, Texture};
+use super::prepass;
 use super::{RenderSettings, Scene, SceneError, TriangleInput};
 use glam::{Vec2, Vec3A};
 use serde::Deserialize;
@@ -58,17 +59,22 @@ pub(crate) fn builtin_source() -> (PathBuf, Source) {
 }
 
 /// The camera of `scenes/*/camera.json` and of a TOML scene's `[camera]` table
-/// (other fields, such as `notes` or `hfov_deg`, are ignored: square pixels imply
-/// the horizontal field of view).
+/// (other fields, such as `notes`, are ignored). `hfov_deg` is optional: square
+/// pixels imply it, tan(hfov/2) = tan(vfov/2)·W/H, and one that disagrees is an
+/// error.
 #[derive(Clone, Copy, Deserialize)]
 struct CameraSpec {
     eye: [f32; 3],
     target: [f32; 3],
     up: [f32; 3],
     vfov_deg: f32,
+    hfov_deg: Option<f32>,
     width: u32,
     height: u32,
 }
+
+/// How far (degrees) a given `hfov_deg` may be from the one square pixels imply.
+const HFOV_TOLERANCE_DEG: f32 = 0.05;
 
 /// A TOML scene file.
 #[derive(Deserialize)]
@@ -87,6 +93,10 @@ struct SceneFile {
     render: RenderSettings,
 }
 
+/// The scale factors a scene file may give: beyond them f32 coordinates overflow,
+/// underflow or lose the precision ray offsets need.
+pub const SCALE_RANGE: (f32, f32) = (1e-6, 1e6);
+
 fn one() -> f32 {
     1.0
 }
@@ -95,7 +105,7 @@ fn one() -> f32 {
 pub const MAX_IMAGE_SIDE: u32 = 16_384;
 
 fn validate_camera(path: &Path, c: &CameraSpec, scale: f32) -> Result<Camera, SceneError> {
-    let CameraSpec { eye, target, up, vfov_deg, width, height } = *c;
+    let CameraSpec { eye, target, up, vfov_deg, hfov_deg, width, height } = *c;
     let field = |f: &str, m: &str| SceneError::field(path, f, m);
     for (name, v) in [("eye", eye), ("target", target), ("up", up)] {
         if v.iter().any(|x| !x.is_finite()) {
@@ -116,6 +126,15 @@ fn validate_camera(path: &Path, c: &CameraSpec, scale: f32) -> Result<Camera, Sc
     for (name, v) in [("width", width), ("height", height)] {
         if v == 0 || v > MAX_IMAGE_SIDE {
             return Err(field(name, &format!("must be between 1 and {MAX_IMAGE_SIDE}")));
+        }
+    }
+    if let Some(h) = hfov_deg {
+        let implied = 2.0 * ((vfov_deg.to_radians() / 2.0).tan() * width as f32 / height as f32).atan().to_degrees();
+        if !((h - implied).abs() <= HFOV_TOLERANCE_DEG) {
+            let msg = format!(
+                "{h}° disagrees with vfov_deg {vfov_deg}° at {width}×{height}: square pixels make it {implied:.4}°"
+            );
+            return Err(field("hfov_deg", &msg));
         }
     }
     Ok(Camera::new(eye, target, up, vfov_deg, width, height))
@@ -188,12 +207,22 @@ fn load_toml(path: &Path) -> Result<Scene, SceneError> {
         let line = e.span().map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1).unwrap_or(0);
         SceneError::line(path, line, e.message().to_string())
     })?;
-    if !(file.scale.is_finite() && file.scale > 0.0) {
-        return Err(SceneError::field(path, "scale", "must be a positive finite number"));
+    if !(file.scale >= SCALE_RANGE.0 && file.scale <= SCALE_RANGE.1) {
+        let (lo, hi) = SCALE_RANGE;
+        let msg =
+            format!("must be between {lo:e} and {hi:e}, got {} (f32 geometry loses its precision beyond)", file.scale);
+        return Err(SceneError::field(path, "scale", &msg));
     }
     file.render.validate().map_err(|(f, m)| SceneError::field(path, &format!("render.{f}"), &m))?;
     let base = path.parent().unwrap_or(Path::new("."));
     let obj = base.join(&file.obj);
+    if obj.is_dir() {
+        let msg = format!("'{}' is a folder: name the .obj file in it", obj.display());
+        return Err(SceneError::field(path, "obj", &msg));
+    }
+    if !obj.is_file() {
+        return Err(SceneError::field(path, "obj", &format!("'{}' not found", obj.display())));
+    }
     let camera = match (&file.camera, &file.camera_file) {
         (Some(c), None) => validate_camera(path, c, file.scale)?,
         (None, Some(f)) => read_camera_json(&Source::Disk, &base.join(f), file.scale)?,
@@ -203,136 +232,6 @@ fn load_toml(path: &Path) -> Result<Scene, SceneError> {
         }
     };
     load_obj_scene(&Source::Disk, &obj, camera, file.render, file.scale, scene_name(path))
-}
-
-fn parse_numbers(path: &Path, line_no: usize, words: &[&str], min: usize, what: &str) -> Result<Vec<f32>, SceneError> {
-    if words.len() < min {
-        return Err(SceneError::line(path, line_no, format!("{what} needs {min} numbers, found {}", words.len())));
-    }
-    words
-        .iter()
-        .map(|w| {
-            let x: f32 = w
-                .parse()
-                .map_err(|_| SceneError::line(path, line_no, format!("{what}: cannot read '{w}' as a number")))?;
-            if x.is_finite() {
-                Ok(x)
-            } else {
-                Err(SceneError::line(path, line_no, format!("{what}: '{w}' is not a finite number")))
-            }
-        })
-        .collect()
-}
-
-/// Checks the OBJ line by line: finite numbers, face indices in range, MTL files
-/// present. Returns the MTL files named by `mtllib`.
-fn validate_obj(source: &Source, path: &Path, text: &str) -> Result<Vec<PathBuf>, SceneError> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let (mut nv, mut nvt, mut nvn) = (0i64, 0i64, 0i64);
-    let mut mtls = Vec::new();
-    for (i, raw) in text.lines().enumerate() {
-        let line_no = i + 1;
-        let line = raw.split('#').next().unwrap_or("").trim();
-        let mut words = line.split_whitespace();
-        let Some(key) = words.next() else { continue };
-        let rest: Vec<&str> = words.collect();
-        match key {
-            "v" => {
-                parse_numbers(path, line_no, &rest[..rest.len().min(3)], 3, "vertex")?;
-                nv += 1;
-            }
-            "vt" => {
-                parse_numbers(path, line_no, &rest[..rest.len().min(2)], 1, "texture coordinate")?;
-                nvt += 1;
-            }
-            "vn" => {
-                parse_numbers(path, line_no, &rest, 3, "normal")?;
-                nvn += 1;
-            }
-            "f" => {
-                if rest.len() < 3 {
-                    return Err(SceneError::line(
-                        path,
-                        line_no,
-                        format!("a face needs at least 3 vertices, found {}", rest.len()),
-                    ));
-                }
-                for corner in &rest {
-                    for (k, (idx, count, what)) in corner
-                        .split('/')
-                        .zip([(nv, "vertex"), (nvt, "texture coordinate"), (nvn, "normal")])
-                        .map(|(s, (c, w))| (s, c, w))
-                        .enumerate()
-                    {
-                        if idx.is_empty() && k > 0 {
-                            continue;
-                        }
-                        let j: i64 = idx.parse().map_err(|_| {
-                            SceneError::line(path, line_no, format!("face: cannot read '{corner}' as vertex indices"))
-                        })?;
-                        let resolved = if j < 0 { count + j + 1 } else { j };
-                        if j == 0 || resolved < 1 || resolved > count {
-                            return Err(SceneError::line(
-                                path,
-                                line_no,
-                                format!("face: {what} index {j} is out of range (1..={count} defined so far)"),
-                            ));
-                        }
-                    }
-                }
-            }
-            "mtllib" => {
-                let name = line["mtllib".len()..].trim();
-                let mtl = dir.join(name);
-                if !source.exists(&mtl) {
-                    return Err(SceneError::line(
-                        path,
-                        line_no,
-                        format!("material library '{}' not found", mtl.display()),
-                    ));
-                }
-                mtls.push(mtl);
-            }
-            _ => {}
-        }
-    }
-    if nv == 0 {
-        return Err(SceneError::file(path, "the OBJ file defines no vertices"));
-    }
-    Ok(mtls)
-}
-
-/// Checks an MTL file line by line: colours are finite and in range, `Ni` positive.
-fn validate_mtl(path: &Path, text: &str) -> Result<(), SceneError> {
-    for (i, raw) in text.lines().enumerate() {
-        let line_no = i + 1;
-        let line = raw.split('#').next().unwrap_or("").trim();
-        let mut words = line.split_whitespace();
-        let Some(key) = words.next() else { continue };
-        let rest: Vec<&str> = words.collect();
-        match key {
-            "Kd" | "Ke" | "Ka" | "Ks" | "Tf" => {
-                let v = parse_numbers(path, line_no, &rest, 1, key)?;
-                if v.iter().any(|x| *x < 0.0) {
-                    return Err(SceneError::line(path, line_no, format!("{key} must not be negative")));
-                }
-                if key == "Kd" && v.iter().any(|x| *x > 1.0) {
-                    return Err(SceneError::line(path, line_no, "Kd (diffuse albedo) must be within [0, 1]"));
-                }
-            }
-            "Ni" => {
-                let v = parse_numbers(path, line_no, &rest, 1, key)?;
-                if !(v[0] > 0.0) {
-                    return Err(SceneError::line(path, line_no, "Ni (index of refraction) must be positive"));
-                }
-            }
-            "illum" if rest.first().and_then(|w| w.parse::<u8>().ok()).is_none() => {
-                return Err(SceneError::line(path, line_no, "illum needs an integer illumination model"));
-            }
-            _ => {}
-        }
-    }
-    Ok(())
 }
 
 fn convert_material(source: &Source, dir: &Path, mtl_path: &Path, m: &tobj::Material) -> Result<Material, SceneError> {
@@ -373,25 +272,27 @@ pub(crate) fn load_obj_scene(
     name: String,
 ) -> Result<Scene, SceneError> {
     let text = source.read_text(obj_path)?;
-    let mtls = validate_obj(source, obj_path, &text)?;
-    for mtl in &mtls {
-        validate_mtl(mtl, &source.read_text(mtl)?)?;
+    let pass = prepass::obj(obj_path, &text, |p| source.exists(p))?;
+    let mut mtl_texts = HashMap::new();
+    let mut defined = Vec::new();
+    for mtl in &pass.mtls {
+        let m = prepass::mtl(mtl, &source.read_text(mtl)?)?;
+        defined.extend(m.names);
+        mtl_texts.insert(mtl.clone(), m.text);
     }
+    prepass::check_usemtl(obj_path, &pass.usemtl, &defined)?;
+    let mtls = pass.mtls;
     let dir = obj_path.parent().unwrap_or(Path::new(".")).to_path_buf();
     let opts = tobj::LoadOptions { triangulate: true, single_index: true, ignore_points: true, ignore_lines: true };
-    let mut reader = BufReader::new(text.as_bytes());
-    let (models, materials) = tobj::load_obj_buf(&mut reader, &opts, |p| {
-        let full = dir.join(p);
-        let bytes = source.read(&full).map_err(|_| tobj::LoadError::OpenFileFailed)?;
-        tobj::load_mtl_buf(&mut BufReader::new(bytes.as_slice()))
+    let mut reader = BufReader::new(pass.text.as_bytes());
+    let (models, materials) = tobj::load_obj_buf(&mut reader, &opts, |p| match mtl_texts.get(&dir.join(p)) {
+        Some(t) => tobj::load_mtl_buf(&mut BufReader::new(t.as_bytes())),
+        None => Err(tobj::LoadError::OpenFileFailed),
     })
     .map_err(|e| SceneError::file(obj_path, format!("OBJ parse error: {e}")))?;
     let materials = match materials {
         Ok(m) => m,
-        Err(e) if mtls.is_empty() => {
-            let _ = e;
-            Vec::new()
-        }
+        Err(_) if mtls.is_empty() => Vec::new(),
         Err(e) => return Err(SceneError::file(&mtls[0], format!("MTL parse error: {e}"))),
     };
     let mtl_path = mtls.first().cloned().unwrap_or_else(|| obj_path.to_path_buf());
@@ -426,5 +327,7 @@ pub(crate) fn load_obj_scene(
             tris.push(TriangleInput { v: f.map(pos), normals, uvs, material });
         }
     }
-    Scene::build(name, obj_path.to_path_buf(), tris, mats, camera, settings)
+    let mut scene = Scene::build(name, obj_path.to_path_buf(), tris, mats, camera, settings)?;
+    scene.report.warnings = pass.warnings;
+    Ok(scene)
 }

@@ -11,6 +11,7 @@ pub mod geometry;
 pub mod light;
 mod load;
 pub mod material;
+mod prepass;
 
 pub use camera::Camera;
 pub use geometry::{Geometry, Hit, Prim};
@@ -186,6 +187,27 @@ pub struct TriangleInput {
     pub material: u32,
 }
 
+/// Why a scene has no emitters, for the error: its emissive triangles were all
+/// degenerate, or no triangle uses an emissive material, or none is defined.
+fn no_emitters(input: &[TriangleInput], materials: &[Material]) -> String {
+    let emissive: Vec<&str> = materials.iter().filter(|m| m.ke.max_element() > 0.0).map(|m| m.name.as_str()).collect();
+    let used = input.iter().filter(|t| materials[t.material as usize].ke.max_element() > 0.0).count();
+    if used > 0 {
+        format!(
+            "the scene has no emitters: the {used} triangle(s) with an emissive material ({}) are degenerate \
+             (zero area at this scale) and were dropped",
+            emissive.join(", ")
+        )
+    } else if !emissive.is_empty() {
+        format!(
+            "the scene has no emitters: no triangle uses an emissive material ({}); check the usemtl lines",
+            emissive.join(", ")
+        )
+    } else {
+        "the scene has no emitters: no material has a positive Ke".to_string()
+    }
+}
+
 /// What loading found worth reporting.
 #[derive(Clone, Debug, Default)]
 pub struct LoadReport {
@@ -193,6 +215,8 @@ pub struct LoadReport {
     /// Degenerate (zero-area or non-finite) triangles that were dropped.
     pub dropped_degenerate: usize,
     pub emitters: usize,
+    /// What the loader skipped or doubted (printed as warnings).
+    pub warnings: Vec<String>,
 }
 
 /// A scene ready to render.
@@ -270,14 +294,15 @@ impl Scene {
             return Err(SceneError::file(&source, "the scene has no (non-degenerate) triangles"));
         }
         let geometry = Geometry::new(tris, prims);
-        let lights = Lights::new(&geometry, &materials).ok_or_else(|| {
-            SceneError::file(
-                &source,
-                "the scene has no emitters: no material with a positive Ke is used by any triangle",
-            )
-        })?;
+        let lights = Lights::new(&geometry, &materials)
+            .ok_or_else(|| SceneError::file(&source, no_emitters(&input, &materials)))?;
         settings.validate().map_err(|(f, m)| SceneError::field(&source, f, &m))?;
-        let report = LoadReport { triangles: geometry.len(), dropped_degenerate: dropped, emitters: lights.len() };
+        let report = LoadReport {
+            triangles: geometry.len(),
+            dropped_degenerate: dropped,
+            emitters: lights.len(),
+            warnings: Vec::new(),
+        };
         Ok(Self { name, source, geometry, materials, lights, camera, settings, report, bounds: (lo, hi) })
     }
 

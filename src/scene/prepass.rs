@@ -1,0 +1,298 @@
+//! The line-by-line pass over OBJ and MTL text before tobj parses it.
+//!
+//! Owns: every check that needs a line number (tobj's errors carry none, and some
+//! inputs make it panic), and the normalised text tobj is given. Must not touch:
+//! building the scene.
+//!
+//! - Numbers are finite, face indices in range, MTL files present.
+//! - Colours (`Kd Ke Ka Ks Tf`) have one number (grey, legal MTL: written out as
+//!   three for tobj, which would panic on one) or three; two or four are errors.
+//! - `newmtl` and `usemtl` name something, every `usemtl` names a material the MTL
+//!   files define (a typo would silently give the default material), and every MTL
+//!   defines at least one material.
+//! - Tabs are whitespace: they are turned into spaces before tobj sees the text.
+//! - Unknown OBJ statements are counted for one warning.
+
+use super::SceneError;
+use std::path::{Path, PathBuf};
+
+/// What the OBJ pass found.
+pub(crate) struct ObjPass {
+    /// The text for tobj (tabs made spaces).
+    pub text: String,
+    /// MTL files named by `mtllib`.
+    pub mtls: Vec<PathBuf>,
+    /// Each `usemtl`: (line, material name).
+    pub usemtl: Vec<(usize, String)>,
+    /// Warnings (unknown statements).
+    pub warnings: Vec<String>,
+}
+
+/// What the MTL pass found.
+pub(crate) struct MtlPass {
+    /// The text for tobj (tabs made spaces, one-number colours written as three).
+    pub text: String,
+    /// The materials it defines.
+    pub names: Vec<String>,
+}
+
+/// OBJ statements of the format (Wavefront's specification, appendix B1) that are
+/// not errors; tobj reads the first few and skips the rest.
+const OBJ_KEYWORDS: &[&str] = &[
+    "v",
+    "vt",
+    "vn",
+    "vp",
+    "f",
+    "l",
+    "p",
+    "g",
+    "o",
+    "s",
+    "mg",
+    "mtllib",
+    "usemtl",
+    "maplib",
+    "usemap",
+    "cstype",
+    "deg",
+    "bmat",
+    "step",
+    "curv",
+    "curv2",
+    "surf",
+    "parm",
+    "trim",
+    "hole",
+    "scrv",
+    "sp",
+    "end",
+    "con",
+    "bevel",
+    "c_interp",
+    "d_interp",
+    "lod",
+    "shadow_obj",
+    "trace_obj",
+    "ctech",
+    "stech",
+    "call",
+    "csh",
+];
+
+/// The words of a line, comments removed.
+fn words(raw: &str) -> Vec<&str> {
+    raw.split('#').next().unwrap_or("").split_whitespace().collect()
+}
+
+/// The rest of a line after its keyword (a name may contain spaces), trimmed.
+fn name_after<'a>(raw: &'a str, key: &str) -> &'a str {
+    let line = raw.split('#').next().unwrap_or("").trim_start();
+    line[key.len()..].trim()
+}
+
+pub(crate) fn parse_numbers(
+    path: &Path,
+    line_no: usize,
+    words: &[&str],
+    min: usize,
+    what: &str,
+) -> Result<Vec<f32>, SceneError> {
+    if words.len() < min {
+        return Err(SceneError::line(path, line_no, format!("{what} needs {min} numbers, found {}", words.len())));
+    }
+    words
+        .iter()
+        .map(|w| {
+            let x: f32 = w
+                .parse()
+                .map_err(|_| SceneError::line(path, line_no, format!("{what}: cannot read '{w}' as a number")))?;
+            if x.is_finite() {
+                Ok(x)
+            } else {
+                Err(SceneError::line(path, line_no, format!("{what}: '{w}' is not a finite number")))
+            }
+        })
+        .collect()
+}
+
+/// One face corner `v/vt/vn`: each index present must be in range.
+fn check_corner(path: &Path, line_no: usize, corner: &str, counts: [i64; 3]) -> Result<(), SceneError> {
+    let what = ["vertex", "texture coordinate", "normal"];
+    for (k, idx) in corner.split('/').enumerate().take(3) {
+        if idx.is_empty() && k > 0 {
+            continue;
+        }
+        let j: i64 = idx
+            .parse()
+            .map_err(|_| SceneError::line(path, line_no, format!("face: cannot read '{corner}' as vertex indices")))?;
+        let resolved = if j < 0 { counts[k] + j + 1 } else { j };
+        if j == 0 || resolved < 1 || resolved > counts[k] {
+            return Err(SceneError::line(
+                path,
+                line_no,
+                format!("face: {} index {j} is out of range (1..={} defined so far)", what[k], counts[k]),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The OBJ pass; `exists` says whether an MTL file is there.
+pub(crate) fn obj(path: &Path, text: &str, exists: impl Fn(&Path) -> bool) -> Result<ObjPass, SceneError> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut counts = [0i64; 3];
+    let (mut mtls, mut usemtl) = (Vec::new(), Vec::new());
+    let mut unknown: Vec<(usize, String)> = Vec::new();
+    for (i, raw) in text.lines().enumerate() {
+        let line_no = i + 1;
+        let w = words(raw);
+        let Some(&key) = w.first() else { continue };
+        let rest = &w[1..];
+        match key {
+            "v" => {
+                parse_numbers(path, line_no, &rest[..rest.len().min(3)], 3, "vertex")?;
+                counts[0] += 1;
+            }
+            "vt" => {
+                parse_numbers(path, line_no, &rest[..rest.len().min(2)], 1, "texture coordinate")?;
+                counts[1] += 1;
+            }
+            "vn" => {
+                parse_numbers(path, line_no, rest, 3, "normal")?;
+                counts[2] += 1;
+            }
+            "f" => {
+                if rest.len() < 3 {
+                    let msg = format!("a face needs at least 3 vertices, found {}", rest.len());
+                    return Err(SceneError::line(path, line_no, msg));
+                }
+                for corner in rest {
+                    check_corner(path, line_no, corner, counts)?;
+                }
+            }
+            "mtllib" | "usemtl" if rest.is_empty() => {
+                return Err(SceneError::line(path, line_no, format!("{key} needs a name")));
+            }
+            "mtllib" => {
+                let mtl = dir.join(name_after(raw, key));
+                if !exists(&mtl) {
+                    let msg = format!("material library '{}' not found", mtl.display());
+                    return Err(SceneError::line(path, line_no, msg));
+                }
+                mtls.push(mtl);
+            }
+            "usemtl" => usemtl.push((line_no, name_after(raw, key).to_string())),
+            k if OBJ_KEYWORDS.contains(&k) => {}
+            k => unknown.push((line_no, k.to_string())),
+        }
+    }
+    if counts[0] == 0 {
+        return Err(SceneError::file(path, "the OBJ file defines no vertices"));
+    }
+    let warnings = match unknown.first() {
+        None => Vec::new(),
+        Some((line, key)) => vec![format!(
+            "{}: {} line(s) with unknown statements were skipped (the first: line {line}, '{key}')",
+            path.display(),
+            unknown.len()
+        )],
+    };
+    Ok(ObjPass { text: text.replace('\t', " "), mtls, usemtl, warnings })
+}
+
+/// The MTL pass.
+pub(crate) fn mtl(path: &Path, text: &str) -> Result<MtlPass, SceneError> {
+    let mut out = String::with_capacity(text.len() + 64);
+    let mut names = Vec::new();
+    for (i, raw) in text.lines().enumerate() {
+        let line_no = i + 1;
+        let w = words(raw);
+        let mut line = raw.replace('\t', " ");
+        if let Some(&key) = w.first() {
+            let rest = &w[1..];
+            match key {
+                "newmtl" if rest.is_empty() => return Err(SceneError::line(path, line_no, "newmtl needs a name")),
+                "newmtl" => names.push(name_after(raw, key).to_string()),
+                "Kd" | "Ke" | "Ka" | "Ks" | "Tf" => {
+                    let v = parse_numbers(path, line_no, rest, 1, key)?;
+                    if v.len() != 1 && v.len() != 3 {
+                        let msg = format!("{key} needs 1 number (grey) or 3 (r g b), found {}", v.len());
+                        return Err(SceneError::line(path, line_no, msg));
+                    }
+                    if v.iter().any(|x| *x < 0.0) {
+                        return Err(SceneError::line(path, line_no, format!("{key} must not be negative")));
+                    }
+                    if key == "Kd" && v.iter().any(|x| *x > 1.0) {
+                        return Err(SceneError::line(path, line_no, "Kd (diffuse albedo) must be within [0, 1]"));
+                    }
+                    if v.len() == 1 {
+                        line = format!("{key} {0} {0} {0}", rest[0]);
+                    }
+                }
+                "Ni" => {
+                    let v = parse_numbers(path, line_no, rest, 1, key)?;
+                    if !(v[0] > 0.0) {
+                        return Err(SceneError::line(path, line_no, "Ni (index of refraction) must be positive"));
+                    }
+                }
+                "illum" if rest.first().and_then(|w| w.parse::<u8>().ok()).is_none() => {
+                    return Err(SceneError::line(path, line_no, "illum needs an integer illumination model"));
+                }
+                _ => {}
+            }
+        }
+        out.push_str(&line);
+        out.push('\n');
+    }
+    if names.is_empty() {
+        return Err(SceneError::file(path, "defines no materials (no newmtl line): is it an MTL file?"));
+    }
+    Ok(MtlPass { text: out, names })
+}
+
+/// Every `usemtl` must name a material of the MTL files (`defined`).
+pub(crate) fn check_usemtl(obj: &Path, usemtl: &[(usize, String)], defined: &[String]) -> Result<(), SceneError> {
+    for (line, name) in usemtl {
+        if !defined.iter().any(|d| d == name) {
+            let known = if defined.is_empty() {
+                "no MTL file is named by mtllib".to_string()
+            } else {
+                format!("defined: {}", defined.join(", "))
+            };
+            return Err(SceneError::line(obj, *line, format!("usemtl '{name}': no such material ({known})")));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_number_colours_become_grey_and_two_are_errors() {
+        let p = Path::new("m.mtl");
+        let m = mtl(p, "newmtl a\nKd\t0.5\nKe 1 2 3\n").unwrap();
+        assert_eq!(m.text, "newmtl a\nKd 0.5 0.5 0.5\nKe 1 2 3\n");
+        assert_eq!(m.names, ["a"]);
+        for bad in ["Kd 0.5 0.5", "Ke 18 13", "Ks 0.5 0.1 0.2 0.3"] {
+            let e = mtl(p, &format!("newmtl a\n{bad}\n")).err().unwrap().to_string();
+            assert!(e.contains("m.mtl:2:") && e.contains("1 number"), "{e}");
+        }
+        assert!(mtl(p, "").err().unwrap().to_string().contains("no materials"));
+        assert!(mtl(p, "newmtl\n").err().unwrap().to_string().contains("m.mtl:1:"));
+    }
+
+    #[test]
+    fn usemtl_must_name_a_material_and_unknown_statements_warn() {
+        let p = Path::new("s.obj");
+        let o = obj(p, "v 0 0 0\nusemtl\twhite\nvv 1 2 3\nvv 4\n", |_| true).unwrap();
+        assert_eq!(o.usemtl, [(2, "white".to_string())]);
+        assert!(o.warnings[0].contains("2 line(s)") && o.warnings[0].contains("line 3"), "{:?}", o.warnings);
+        assert!(!o.text.contains('\t'));
+        let e = check_usemtl(p, &[(7, "whiet".into())], &["white".into()]).unwrap_err().to_string();
+        assert!(e.contains("s.obj:7:") && e.contains("whiet") && e.contains("white"), "{e}");
+        assert!(obj(p, "v 0 0 0\nusemtl\n", |_| true).err().unwrap().to_string().contains("s.obj:2:"));
+    }
+}
