@@ -140,6 +140,24 @@ pub fn check_dir(dir: &Path) -> Result<()> {
     check_file(&dir.join(".icpreview-probe")).map(|_| ())
 }
 
+/// Checks that a folder files may go into later (the window's snapshots) will take
+/// them, without making it now: if it exists it must be a folder that takes a file;
+/// if not, its nearest existing ancestor must be a folder.
+pub fn check_dir_later(dir: &Path) -> Result<()> {
+    if std::fs::metadata(dir).is_ok() {
+        return check_dir(dir);
+    }
+    let mut up = dir.parent();
+    while let Some(p) = up.filter(|p| !p.as_os_str().is_empty()) {
+        match std::fs::metadata(p) {
+            Ok(m) if m.is_dir() => return Ok(()),
+            Ok(m) => bail!("{}: {} is {}, not a folder", dir.display(), p.display(), kind(m.file_type())),
+            Err(_) => up = p.parent(),
+        }
+    }
+    Ok(())
+}
+
 /// Writes `bytes` to `path` atomically (see the module doc): through links, never
 /// over anything but a regular file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
@@ -234,5 +252,9 @@ mod tests {
         let e = format!("{:#}", check_dir(&a).unwrap_err());
         assert!(e.contains("is a file, not a folder"), "{e}");
         assert!(check_dir(&d.join("new/deeper")).is_ok() && d.join("new/deeper").is_dir());
+        // Later: nothing is made now, and a file in the way is found.
+        assert!(check_dir_later(&d.join("later/snaps")).is_ok() && !d.join("later").exists());
+        let e = format!("{:#}", check_dir_later(&a.join("snaps")).unwrap_err());
+        assert!(e.contains("is a file, not a folder"), "{e}");
     }
 }

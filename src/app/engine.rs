@@ -60,6 +60,8 @@ pub struct Controls {
     pub gather_radiance: String,
     /// Record refinement in the final passes.
     pub refine: bool,
+    /// Gather paths end on the cache's records where one is valid.
+    pub bounce: bool,
 }
 
 impl Default for Controls {
@@ -81,6 +83,7 @@ impl Default for Controls {
             caustic_photons: ph.caustic_photons,
             gather_radiance: GatherRadiance::default().name().into(),
             refine: ic.refine,
+            bounce: ic.bounce,
         }
     }
 }
@@ -124,6 +127,7 @@ impl Controls {
         ic.max_px = finite(self.max_px, 20.0).clamp(ic.min_px, 1e5);
         ic.neighbor_clamp = self.neighbor_clamp;
         ic.refine = self.refine;
+        ic.bounce = self.bounce;
         if let Some(g) = GatherRadiance::ALL.iter().find(|g| g.name() == self.gather_radiance) {
             s.gather_radiance = *g;
         }

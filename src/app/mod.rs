@@ -154,6 +154,12 @@ pub fn run(args: ViewArgs) -> Result<i32> {
     if args.screenshot.is_some() && args.exit_after_passes.is_none() {
         anyhow::bail!("--screenshot needs --exit-after-passes");
     }
+    // Outputs are checked before the window opens (snapshots are written later,
+    // into a folder made then).
+    icpreview::output::check_dir_later(&args.snapshot_dir).context("--snapshot-dir")?;
+    if let Some(p) = &args.screenshot {
+        icpreview::output::check_files(&[("--screenshot", p)])?;
+    }
     let reference = match &args.reference {
         Some(p) => Some(plot::Reference { path: p.clone(), image: icpreview::render::Image::load(p)? }),
         None => None,
@@ -909,6 +915,12 @@ impl Viewer {
         commit |= combo(ui, "gradients", &mut c.gradients, &gradients);
         commit |= combo(ui, "gather radiance", &mut c.gather_radiance, &radiances);
         commit |= ui.checkbox(&mut c.refine, "refine records").changed();
+        commit |= ui
+            .checkbox(&mut c.bounce, "gathers end on records")
+            .on_hover_text(
+                "a gather path ends where a record is valid, reading its irradiance (Radiance's ambient bounces)",
+            )
+            .changed();
         commit |= done(ui.add(egui::Slider::new(&mut c.min_px, 0.25..=64.0).logarithmic(true).text("min radius (px)")));
         commit |=
             done(ui.add(egui::Slider::new(&mut c.max_px, 0.25..=256.0).logarithmic(true).text("max radius (px)")));
