@@ -13,6 +13,21 @@ use std::f32::consts::PI;
 /// One independent stream of uniform numbers in [0, 1).
 pub struct Rng(Pcg32);
 
+/// Per-sample state handed to an estimator: its random stream and the rays it traced.
+pub struct SampleContext {
+    pub rng: Rng,
+    /// All rays traced for this sample.
+    pub rays: u64,
+    /// Of those, final-gather rays.
+    pub gather_rays: u64,
+}
+
+impl SampleContext {
+    pub fn new(rng: Rng) -> Self {
+        Self { rng, rays: 0, gather_rays: 0 }
+    }
+}
+
 impl Rng {
     /// A stream identified by a seed and two stream coordinates (e.g. pixel index and
     /// pass), so that every pixel of every pass draws the same numbers regardless of

@@ -15,10 +15,10 @@
 //! structure (that gradients need) is unchanged; only the variance moves.
 
 use super::PhotonMaps;
-use crate::render::SampleContext;
-use crate::render::path::{direct_diffuse, facing_normals, reflect, sample_glass};
-use crate::sampling::{Rng, basis, cosine_hemisphere, power_heuristic, to_world};
-use crate::scene::{Bsdf, Hit, Scene};
+use crate::sampling::{Rng, SampleContext, basis, cosine_hemisphere, power_heuristic, to_world};
+use crate::scene::bsdf::{facing_normals, scatter_specular};
+use crate::scene::light::direct_diffuse;
+use crate::scene::{Hit, Scene};
 use glam::Vec3A;
 use serde::{Deserialize, Serialize};
 use std::f32::consts::{FRAC_1_PI, PI};
@@ -319,25 +319,16 @@ impl FinalGather {
             }
             let d = ray.direction;
             let mat = scene.material(&hit);
-            match mat.bsdf {
-                Bsdf::Diffuse => {
-                    let short = self.radiance == GatherRadiance::Short && {
-                        let n_g = facing_normals(&hit, d).0;
-                        maps.irradiance.nearest(hit.p, n_g, maps.max_radius).is_some_and(|q| first < SHORT_RAY * q.r)
-                    };
-                    let (l, r) = continue_path(scene, maps, known, &hit, d, self.radiance.map_vertex(short), rng);
-                    return (weight * l, first, first_n, rays + r);
-                }
-                Bsdf::Mirror => {
-                    let (_, n_s) = facing_normals(&hit, d);
-                    ray = hit.spawn(reflect(d, n_s));
-                }
-                Bsdf::Glass { ior } => {
-                    let (wo, scale) = sample_glass(&hit, d, ior, rng.uniform());
-                    weight *= scale;
-                    ray = hit.spawn(wo);
-                }
-            }
+            let Some((wo, scale)) = scatter_specular(mat.bsdf, &hit, d, rng) else {
+                let short = self.radiance == GatherRadiance::Short && {
+                    let n_g = facing_normals(&hit, d).0;
+                    maps.irradiance.nearest(hit.p, n_g, maps.max_radius).is_some_and(|q| first < SHORT_RAY * q.r)
+                };
+                let (l, r) = continue_path(scene, maps, known, &hit, d, self.radiance.map_vertex(short), rng);
+                return (weight * l, first, first_n, rays + r);
+            };
+            weight *= scale;
+            ray = hit.spawn(wo);
         }
         (Vec3A::ZERO, first, first_n, rays)
     }
@@ -377,38 +368,33 @@ fn continue_path<B: BounceCache>(
     for depth in 0..MAX_DEPTH {
         let mat = scene.material(&hit);
         let mut pdf_bsdf = None;
-        let wi = match mat.bsdf {
-            Bsdf::Diffuse => {
-                let (n_g, n_s) = facing_normals(&hit, d);
-                let albedo = mat.albedo(hit.uv);
-                if map_at == Some(vertex) {
-                    ctx.rays += 1;
-                    l += beta * maps.global_radiance(scene, hit.p, hit.p_err, n_g, albedo);
-                    break;
-                }
-                if let Some(e) = known.indirect(hit.p, n_g, n_s) {
-                    let direct = direct_diffuse(scene, &hit, n_g, n_s, albedo, &mut ctx, false);
-                    let caustic = maps.caustic_radiance(hit.p, n_g, albedo);
-                    l += beta * (direct + caustic + albedo * FRAC_1_PI * e);
-                    break;
-                }
-                l += beta * direct_diffuse(scene, &hit, n_g, n_s, albedo, &mut ctx, true);
-                let wi = to_world(cosine_hemisphere(ctx.rng.uniform2()), n_s);
-                if wi.dot(n_g) <= 0.0 {
-                    break;
-                }
-                // f cos θ / p = albedo.
-                beta *= albedo;
-                vertex += 1;
-                pdf_bsdf = Some(wi.dot(n_s) * FRAC_1_PI);
-                wi
+        let wi = if let Some((wo, scale)) = scatter_specular(mat.bsdf, &hit, d, &mut ctx.rng) {
+            beta *= scale;
+            wo
+        } else {
+            let (n_g, n_s) = facing_normals(&hit, d);
+            let albedo = mat.albedo(hit.uv);
+            if map_at == Some(vertex) {
+                ctx.rays += 1;
+                l += beta * maps.global_radiance(scene, hit.p, hit.p_err, n_g, albedo);
+                break;
             }
-            Bsdf::Mirror => reflect(d, facing_normals(&hit, d).1),
-            Bsdf::Glass { ior } => {
-                let (wo, scale) = sample_glass(&hit, d, ior, ctx.rng.uniform());
-                beta *= scale;
-                wo
+            if let Some(e) = known.indirect(hit.p, n_g, n_s) {
+                let direct = direct_diffuse(scene, &hit, n_g, n_s, albedo, &mut ctx, false);
+                let caustic = maps.caustic_radiance(hit.p, n_g, albedo);
+                l += beta * (direct + caustic + albedo * FRAC_1_PI * e);
+                break;
             }
+            l += beta * direct_diffuse(scene, &hit, n_g, n_s, albedo, &mut ctx, true);
+            let wi = to_world(cosine_hemisphere(ctx.rng.uniform2()), n_s);
+            if wi.dot(n_g) <= 0.0 {
+                break;
+            }
+            // f cos θ / p = albedo.
+            beta *= albedo;
+            vertex += 1;
+            pdf_bsdf = Some(wi.dot(n_s) * FRAC_1_PI);
+            wi
         };
         if depth >= RR_DEPTH {
             let q = beta.max_element().min(0.95);

@@ -16,8 +16,8 @@
 
 pub mod gather;
 
-use crate::render::path::{facing_normals, reflect, sample_glass};
 use crate::sampling::{Rng, cosine_hemisphere, to_world};
+use crate::scene::bsdf::{facing_normals, scatter_specular};
 use crate::scene::{Bsdf, Scene};
 use glam::Vec3A;
 use kiddo::SquaredEuclidean;
@@ -290,41 +290,33 @@ fn trace_photon(
         let Some(hit) = scene.geometry.intersect(&ray) else { break };
         let d = ray.direction;
         let mat = scene.material(&hit);
-        match mat.bsdf {
-            Bsdf::Diffuse => {
-                let (n_g, n_s) = facing_normals(&hit, d);
-                let photon = Photon { p: hit.p, wi: -d, power, n: n_g };
-                match pass {
-                    Pass::Global => out.push(photon),
-                    Pass::Caustic => {
-                        if specular_chain && bounced {
-                            out.push(photon);
-                        }
-                        break;
+        // Photons carry flux, not radiance: the 1/η² of a refraction is not applied.
+        if let Some((wo, _)) = scatter_specular(mat.bsdf, &hit, d, rng) {
+            ray = hit.spawn(wo);
+        } else {
+            let (n_g, n_s) = facing_normals(&hit, d);
+            let photon = Photon { p: hit.p, wi: -d, power, n: n_g };
+            match pass {
+                Pass::Global => out.push(photon),
+                Pass::Caustic => {
+                    if specular_chain && bounced {
+                        out.push(photon);
                     }
-                }
-                let albedo = mat.albedo(hit.uv);
-                let q = (albedo.x + albedo.y + albedo.z) / 3.0;
-                if !(rng.uniform() < q) {
                     break;
                 }
-                power *= albedo / q;
-                specular_chain = false;
-                let wi = to_world(cosine_hemisphere(rng.uniform2()), n_s);
-                if wi.dot(n_g) <= 0.0 {
-                    break;
-                }
-                ray = hit.spawn(wi);
             }
-            Bsdf::Mirror => {
-                let (_, n_s) = facing_normals(&hit, d);
-                ray = hit.spawn(reflect(d, n_s));
+            let albedo = mat.albedo(hit.uv);
+            let q = (albedo.x + albedo.y + albedo.z) / 3.0;
+            if !(rng.uniform() < q) {
+                break;
             }
-            Bsdf::Glass { ior } => {
-                // Photons carry flux, not radiance: no 1/η² scaling on refraction.
-                let (wo, _) = sample_glass(&hit, d, ior, rng.uniform());
-                ray = hit.spawn(wo);
+            power *= albedo / q;
+            specular_chain = false;
+            let wi = to_world(cosine_hemisphere(rng.uniform2()), n_s);
+            if wi.dot(n_g) <= 0.0 {
+                break;
             }
+            ray = hit.spawn(wi);
         }
         if pass == Pass::Caustic && !specular_chain {
             break;

@@ -8,68 +8,15 @@
 //! a preview pass, the loosest K the slider allows fills the hole until the prepass
 //! reaches it.
 
-use super::path::{direct_diffuse_mis, facing_normals, reflect, sample_glass};
 use super::{Integrator, SampleContext};
 use crate::irradiance::{Cache, Creator, Discriminator, Site, TabellionLamorlette};
 use crate::photon::PhotonMaps;
-use crate::scene::{Bsdf, Hit, Scene};
+use crate::scene::Scene;
+use crate::scene::bsdf::{DiffuseHit, first_diffuse};
+use crate::scene::light::direct_diffuse_mis;
 use glam::Vec3A;
 use obvhs::ray::Ray;
 use std::f32::consts::FRAC_1_PI;
-
-/// The first diffuse surface along a camera ray, through mirrors and glass.
-pub struct DiffuseHit {
-    pub hit: Hit,
-    /// Geometric normal facing the ray (the cache's key).
-    pub n_g: Vec3A,
-    /// Shading normal facing the ray.
-    pub n_s: Vec3A,
-    /// Path length from the eye (for the pixel footprint).
-    pub path_length: f32,
-    /// Emission picked up on the way (including at the hit).
-    pub emitted: Vec3A,
-    /// Throughput of the specular chain.
-    pub beta: Vec3A,
-}
-
-/// Follows a camera ray through mirrors and glass to its first diffuse hit.
-pub fn first_diffuse(
-    scene: &Scene,
-    primary: Ray,
-    max_specular: u32,
-    ctx: &mut SampleContext,
-) -> (Option<DiffuseHit>, Vec3A) {
-    let mut ray = primary;
-    let mut beta = Vec3A::ONE;
-    let mut emitted = Vec3A::ZERO;
-    let mut length = 0.0;
-    for _ in 0..=max_specular {
-        ctx.rays += 1;
-        let Some(hit) = scene.geometry.intersect(&ray) else { break };
-        length += hit.t;
-        let d = ray.direction;
-        let mat = scene.material(&hit);
-        if hit.front && mat.is_emitter() {
-            emitted += beta * mat.ke;
-        }
-        match mat.bsdf {
-            Bsdf::Diffuse => {
-                let (n_g, n_s) = facing_normals(&hit, d);
-                return (Some(DiffuseHit { hit, n_g, n_s, path_length: length, emitted, beta }), emitted);
-            }
-            Bsdf::Mirror => {
-                let (_, n_s) = facing_normals(&hit, d);
-                ray = hit.spawn(reflect(d, n_s));
-            }
-            Bsdf::Glass { ior } => {
-                let (wo, scale) = sample_glass(&hit, d, ior, ctx.rng.uniform());
-                beta *= scale;
-                ray = hit.spawn(wo);
-            }
-        }
-    }
-    (None, emitted)
-}
 
 /// The cached integrator.
 pub struct IcIntegrator<'a, D: Discriminator, C: Creator> {

@@ -29,20 +29,7 @@ use serde::Serialize;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::Instant;
 
-/// Per-sample state handed to an integrator: its random stream and the rays it traced.
-pub struct SampleContext {
-    pub rng: Rng,
-    /// All rays traced for this sample.
-    pub rays: u64,
-    /// Of those, final-gather rays.
-    pub gather_rays: u64,
-}
-
-impl SampleContext {
-    pub fn new(rng: Rng) -> Self {
-        Self { rng, rays: 0, gather_rays: 0 }
-    }
-}
+pub use crate::sampling::SampleContext;
 
 /// An estimator of the radiance arriving along a camera ray. Called once per sample
 /// in the hot loop: implementors are concrete types and [`render`] is generic over

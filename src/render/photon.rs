@@ -8,12 +8,12 @@
 //! Gather rays exclude emitters and caustic paths are only counted through the
 //! caustic map, so every light path is counted exactly once.
 
-use super::ic::first_diffuse;
-use super::path::direct_diffuse_mis;
 use super::{Integrator, SampleContext};
 use crate::photon::PhotonMaps;
 use crate::photon::gather::FinalGather;
 use crate::scene::Scene;
+use crate::scene::bsdf::first_diffuse;
+use crate::scene::light::direct_diffuse_mis;
 use glam::Vec3A;
 use obvhs::ray::Ray;
 use std::f32::consts::FRAC_1_PI;

@@ -10,7 +10,7 @@
 //! finds none (counted as pass 5). This removes the order dependence of a single pass
 //! and gives the preview: after each level a cheap interpolation-only image.
 
-use super::ic::{IcIntegrator, first_diffuse};
+use super::ic::IcIntegrator;
 use super::{Image, PathTracer, PhotonIntegrator, RenderOptions, RenderStats, SampleContext, render_cancellable};
 use crate::irradiance::{
     Cache, Creator, Discriminator, FINAL_PASS, GatherCreator, HessianWeight, LookupStats, PREPASS_SPACINGS, PixelClamp,
@@ -19,6 +19,7 @@ use crate::irradiance::{
 use crate::photon::gather::FinalGather;
 use crate::photon::{PhotonMaps, PhotonStats};
 use crate::sampling::Rng;
+use crate::scene::bsdf::first_diffuse;
 use crate::scene::{IntegratorKind, RenderSettings, Scene};
 use glam::{Vec2, Vec3A};
 use obvhs::ray::Ray;

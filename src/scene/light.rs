@@ -2,7 +2,9 @@
 //!
 //! Owns: the list of emitters, the choice of an emitter by power and of a point on it
 //! by area, and the densities of those choices (for multiple importance sampling and
-//! for photon emission). Must not touch: ray queries, materials other than reading Ke.
+//! for photon emission); next-event estimation at a Lambertian surface (a light
+//! sample, its shadow ray, MIS against cosine sampling), which every estimator uses.
+//! Must not touch: materials other than reading Ke and the albedo it is given.
 //!
 //! Each emitter triangle i has power Φᵢ = π Aᵢ Ke,ᵢ (a one-sided Lambertian emitter of
 //! radiance Ke emits π·Ke per unit area); it is chosen with probability
@@ -11,8 +13,10 @@
 
 use super::geometry::{Geometry, interpolation_error};
 use super::material::Material;
-use crate::sampling::{Distribution1D, uniform_triangle};
+use super::{Hit, Scene};
+use crate::sampling::{Distribution1D, SampleContext, cosine_hemisphere, power_heuristic, to_world, uniform_triangle};
 use glam::{Vec2, Vec3A};
+use std::f32::consts::FRAC_1_PI;
 
 /// Rec. 709 luminance of a linear RGB value.
 #[inline]
@@ -111,4 +115,71 @@ impl Lights {
             prim,
         }
     }
+}
+
+/// Light-sampling estimate of direct radiance scattered by a Lambertian surface,
+/// MIS-weighted against cosine sampling:
+/// L = f Le cos θ_s cos θ_l / (d² p_A) · w_light, with f = albedo/π.
+/// `n_g`, `n_s` face the viewer. Counts the shadow ray.
+#[inline]
+pub fn direct_diffuse(
+    scene: &Scene,
+    hit: &Hit,
+    n_g: Vec3A,
+    n_s: Vec3A,
+    albedo: Vec3A,
+    ctx: &mut SampleContext,
+    mis: bool,
+) -> Vec3A {
+    let ls = scene.lights.sample(&scene.geometry, &scene.materials, ctx.rng.uniform(), ctx.rng.uniform2());
+    let to = ls.p - hit.p;
+    let dist2 = to.length_squared();
+    if !(dist2 > 0.0) {
+        return Vec3A::ZERO;
+    }
+    let dist = dist2.sqrt();
+    let wi = to / dist;
+    let cos_l = -ls.n.dot(wi);
+    let cos_s = n_s.dot(wi);
+    if cos_l <= 0.0 || cos_s <= 0.0 || n_g.dot(wi) <= 0.0 {
+        return Vec3A::ZERO;
+    }
+    ctx.rays += 1;
+    if scene.geometry.segment_occluded(hit.p, hit.p_err, n_g, ls.p, ls.p_err, ls.n) {
+        return Vec3A::ZERO;
+    }
+    let pdf_light = ls.pdf_area * dist2 / cos_l;
+    let w = if mis { power_heuristic(pdf_light, cos_s * FRAC_1_PI) } else { 1.0 };
+    albedo * FRAC_1_PI * ls.le * (cos_s * w / pdf_light)
+}
+
+/// Direct light at a Lambertian surface by both strategies, combined with the power
+/// heuristic (Veach 1997; pbrt's direct-lighting integrator): one light sample (see
+/// [`direct_diffuse`]) and one cosine-sampled ray that counts the emitter it hits
+/// with weight w_bsdf = p_bsdf²/(p_bsdf² + p_light²) and throughput f cos/p = albedo.
+/// Robust where an emitter is large or close (its light-sampling estimate alone has
+/// unbounded variance near the emitter's edge). Counts both rays.
+pub fn direct_diffuse_mis(
+    scene: &Scene,
+    hit: &Hit,
+    n_g: Vec3A,
+    n_s: Vec3A,
+    albedo: Vec3A,
+    ctx: &mut SampleContext,
+) -> Vec3A {
+    let mut l = direct_diffuse(scene, hit, n_g, n_s, albedo, ctx, true);
+    let wi = to_world(cosine_hemisphere(ctx.rng.uniform2()), n_s);
+    if wi.dot(n_g) <= 0.0 {
+        return l;
+    }
+    ctx.rays += 1;
+    if let Some(h) = scene.geometry.intersect(&hit.spawn(wi)) {
+        let mat = scene.material(&h);
+        if h.front && mat.is_emitter() {
+            let cos_l = -wi.dot(h.ng);
+            let pdf_light = scene.lights.pdf_area(h.prim) * h.t * h.t / cos_l;
+            l += albedo * mat.ke * power_heuristic(wi.dot(n_s) * FRAC_1_PI, pdf_light);
+        }
+    }
+    l
 }

@@ -100,42 +100,9 @@ impl Material {
     }
 }
 
-/// Unpolarised Fresnel reflectance of a smooth dielectric (exact, not Schlick):
-/// R = ½ (r_s² + r_p²), r_s = (η_i cos θ_i − η_t cos θ_t)/(η_i cos θ_i + η_t cos θ_t),
-/// r_p = (η_t cos θ_i − η_i cos θ_t)/(η_t cos θ_i + η_i cos θ_t).
-/// `eta` = η_t/η_i; returns (R, cos θ_t), with R = 1 under total internal reflection.
-#[inline]
-pub fn fresnel_dielectric(cos_i: f32, eta: f32) -> (f32, f32) {
-    let cos_i = cos_i.clamp(0.0, 1.0);
-    let sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
-    if sin2_t >= 1.0 {
-        return (1.0, 0.0);
-    }
-    let cos_t = (1.0 - sin2_t).sqrt();
-    let rs = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
-    let rp = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
-    (0.5 * (rs * rs + rp * rp), cos_t)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn fresnel_known_values() {
-        // Normal incidence: ((η−1)/(η+1))² = 0.04 for η = 1.5.
-        let (r, ct) = fresnel_dielectric(1.0, 1.5);
-        assert!((r - 0.04).abs() < 1e-6 && (ct - 1.0).abs() < 1e-6);
-        // Brewster's angle tan θ = η: r_p = 0, so R = r_s²/2.
-        let tb = 1.5f32.atan();
-        let (r, ct) = fresnel_dielectric(tb.cos(), 1.5);
-        let st = tb.sin() / 1.5;
-        assert!((ct - (1.0 - st * st).sqrt()).abs() < 1e-6);
-        let rs = (tb.cos() - 1.5 * ct) / (tb.cos() + 1.5 * ct);
-        assert!((r - 0.5 * rs * rs).abs() < 1e-6);
-        // Total internal reflection from inside glass beyond the critical angle.
-        assert_eq!(fresnel_dielectric(0.3, 1.0 / 1.5).0, 1.0);
-    }
 
     #[test]
     fn srgb_texture_is_linearised() {

@@ -6,6 +6,7 @@
 //! BVH wrapper ([`geometry`]), materials ([`material`]), area lights ([`light`]) and
 //! the camera ([`camera`]). Must not touch: integrators, films, the window.
 
+pub mod bsdf;
 pub mod camera;
 pub mod geometry;
 pub mod light;
