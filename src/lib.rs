@@ -13,10 +13,6 @@
 //!   the tiled job;
 //! - [`metrics`]: error against a reference image.
 
-// `!(x > 0.0)` is how this code rejects NaN together with the out-of-range values;
-// the rewrite clippy suggests would let NaN through.
-#![allow(clippy::neg_cmp_op_on_partial_ord)]
-
 pub mod irradiance;
 pub mod metrics;
 pub mod output;

@@ -11,7 +11,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use icpreview::metrics;
 use icpreview::render::{self, Image};
-use icpreview::scene::{IcMode, IntegratorKind, Scene};
+use icpreview::scene::{IntegratorKind, OnOff, Scene};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -101,7 +101,7 @@ struct RenderArgs {
     stats: Option<PathBuf>,
     /// Irradiance cache: `off` = a fresh final gather at every pixel sample.
     #[arg(long, value_enum)]
-    ic: Option<IcMode>,
+    ic: Option<OnOff>,
     /// Photon paths emitted for the global map (photon integrator).
     #[arg(long)]
     photons: Option<u32>,
@@ -147,15 +147,15 @@ struct RenderArgs {
     max_px: Option<f32>,
     /// Neighbour clamping of record radii (Křivánek et al. 2006).
     #[arg(long, value_enum)]
-    neighbor_clamp: Option<IcMode>,
+    neighbor_clamp: Option<OnOff>,
     /// Record refinement: from final pass 16 on, each pass adds one more gather to
     /// every record, so long renders converge.
     #[arg(long, value_enum)]
-    refine: Option<IcMode>,
+    refine: Option<OnOff>,
     /// Gather paths end on the cache's own records where one is valid (Radiance's
     /// ambient bounces), instead of being traced on.
     #[arg(long, value_enum)]
-    bounce: Option<IcMode>,
+    bounce: Option<OnOff>,
     /// Record gradients: none, classic (Ward–Heckbert) or occlusion (occlusion-aware).
     #[arg(long)]
     gradients: Option<icpreview::irradiance::Gradients>,
@@ -227,7 +227,7 @@ fn cmd_render(args: RenderArgs) -> Result<()> {
         s.seed = seed;
     }
     if let Some(ic) = args.ic {
-        s.ic.enabled = ic == IcMode::On;
+        s.ic.enabled = ic == OnOff::On;
         if s.ic.enabled && args.integrator.is_none() {
             // The cache lives in the photon integrator.
             s.integrator = IntegratorKind::Photon;
@@ -255,13 +255,13 @@ fn cmd_render(args: RenderArgs) -> Result<()> {
         s.ic.max_px = v;
     }
     if let Some(v) = args.neighbor_clamp {
-        s.ic.neighbor_clamp = v == IcMode::On;
+        s.ic.neighbor_clamp = v == OnOff::On;
     }
     if let Some(v) = args.refine {
-        s.ic.refine = v == IcMode::On;
+        s.ic.refine = v == OnOff::On;
     }
     if let Some(v) = args.bounce {
-        s.ic.bounce = v == IcMode::On;
+        s.ic.bounce = v == OnOff::On;
     }
     if let Some(g) = args.gradients {
         s.ic.gradients = g;
@@ -394,9 +394,9 @@ fn cmd_render(args: RenderArgs) -> Result<()> {
             "irradiance cache: {} records (per pass {:?}), {} lookups, {} failures, {} negative extrapolations clamped; prepass {:.2}s, final {:.2}s",
             ic.records,
             ic.records_per_pass,
-            ic.cache_lookups,
-            ic.interpolation_failures,
-            ic.negative_extrapolations,
+            ic.lookups.lookups,
+            ic.lookups.failures,
+            ic.lookups.negative_clamps,
             ic.seconds_prepass,
             ic.seconds_final
         );

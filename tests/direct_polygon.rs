@@ -8,9 +8,19 @@
 mod common;
 use common::*;
 use glam::Vec3A;
-use icpreview::render::direct_irradiance;
-use icpreview::sampling::Rng;
-use icpreview::scene::Bsdf;
+use icpreview::sampling::{Rng, SampleContext};
+use icpreview::scene::geometry::Hit;
+use icpreview::scene::light::direct_diffuse;
+use icpreview::scene::{Bsdf, Scene};
+
+/// The renderers' own light-sampling estimate (`direct_diffuse`, no MIS weight) at
+/// a point x with normal n, as irradiance: with albedo π the scattered radiance
+/// (albedo/π)·E is E. `samples` light samples averaged.
+fn irradiance(scene: &Scene, x: Vec3A, n: Vec3A, samples: u32, ctx: &mut SampleContext) -> f64 {
+    let hit = Hit { t: 1.0, p: x, p_err: Vec3A::ZERO, ng: n, ns: n, uv: None, prim: 0, material: 0, front: true };
+    let albedo = Vec3A::splat(std::f32::consts::PI);
+    (0..samples).map(|_| direct_diffuse(scene, &hit, n, n, albedo, ctx, false).x as f64).sum::<f64>() / samples as f64
+}
 
 #[test]
 fn light_sampled_irradiance_matches_lambert_formula() {
@@ -33,12 +43,11 @@ fn light_sampled_irradiance_matches_lambert_formula() {
         (Vec3A::new(-0.2, 0.7, 0.0), Vec3A::new(0.1, 1.0, 0.0).normalize()),
         (Vec3A::new(0.0, -3.0, 4.0), Vec3A::new(0.0, 0.8, -0.6)),
     ];
-    let mut rng = Rng::from_seed(11);
+    let mut ctx = SampleContext::new(Rng::from_seed(11));
     for (x, n) in cases {
         let exact = lambert_polygon(x, n, &verts, le);
         // 64 independent batch means: their spread gives the standard error.
-        let batches: Vec<f64> =
-            (0..64).map(|_| direct_irradiance(&s, x, Vec3A::ZERO, n, 2000, &mut rng).x as f64).collect();
+        let batches: Vec<f64> = (0..64).map(|_| irradiance(&s, x, n, 2000, &mut ctx)).collect();
         let (mean, se) = mean_and_se(&batches);
         // 4.5σ of the Monte Carlo estimate (false failure < 1e-5), plus 1e-4
         // relative for f32 accumulation.

@@ -48,21 +48,7 @@ fn triangles_of(scene: &Scene) -> Vec<TriangleInput> {
 }
 
 fn record(p: Vec3A, e: Vec3A, grad: Vec3A, radius: f32) -> Record {
-    Record {
-        p,
-        n: Vec3A::Z,
-        e,
-        grad_r: [Vec3A::ZERO; 3],
-        grad_t: [grad; 3],
-        r_i: radius,
-        radius,
-        pixel_size: 0.01,
-        pass: 0,
-        radius2: radius,
-        axis: Vec3A::X,
-        corral: 0,
-        corral_dist: f32::INFINITY,
-    }
+    Record { grad_t: [grad; 3], axis: Vec3A::X, ..Record::isotropic(p, Vec3A::Z, e, radius, 0.01) }
 }
 
 #[test]

@@ -18,24 +18,10 @@ use std::str::FromStr;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-/// The job's progress as the window shows it.
-#[derive(Clone, Debug, Default)]
-pub struct ProgressInfo {
-    pub stage: String,
-    pub level_or_pass: u32,
-    pub done: u64,
-    pub total: u64,
-}
-
-impl ProgressInfo {
-    /// Fraction of the current stage done, in [0, 1].
-    pub fn fraction(&self) -> f32 {
-        if self.total == 0 { 0.0 } else { (self.done as f64 / self.total as f64).clamp(0.0, 1.0) as f32 }
-    }
-}
+pub use icpreview::render::progressive::ProgressSnapshot;
 
 /// Reads the progress of a running step from another thread.
-pub type ProgressReader = Arc<dyn Fn() -> ProgressInfo + Send + Sync>;
+pub type ProgressReader = Arc<dyn Fn() -> ProgressSnapshot + Send + Sync>;
 
 /// The irradiance-cache and photon controls the window offers; persisted between
 /// runs. Enum choices are kept by name so a stored value that the engine no longer
@@ -159,10 +145,7 @@ impl Engine {
 
     pub fn progress_reader(&self) -> ProgressReader {
         let p = self.job.progress();
-        Arc::new(move || {
-            let s = p.snapshot();
-            ProgressInfo { stage: s.stage, level_or_pass: s.level_or_pass, done: s.done, total: s.total }
-        })
+        Arc::new(move || p.snapshot())
     }
 
     /// Whether the step about to run is the photon pass (not counted as a pass by

@@ -18,6 +18,7 @@ mod worker;
 use anyhow::{Context as _, Result};
 use eframe::egui;
 use engine::Controls;
+use icpreview::scene::OnOff;
 use overlay::{ColorMode, DiscStyle};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -87,12 +88,6 @@ pub struct ViewArgs {
     /// and print its folder on stdout.
     #[arg(long, requires = "screenshot")]
     pub save_snapshot: bool,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum OnOff {
-    On,
-    Off,
 }
 
 /// What persists between runs.

@@ -537,19 +537,10 @@ mod tests {
 
     fn record(p: Vec3A, radius: f32, pass: u8) -> Record {
         Record {
-            p,
-            n: Vec3A::Z,
-            e: Vec3A::ONE,
-            grad_r: [Vec3A::ZERO; 3],
             grad_t: [Vec3A::X; 3],
-            r_i: radius,
-            radius,
-            pixel_size: 0.01,
             pass,
-            radius2: radius,
             axis: Vec3A::X,
-            corral: 0,
-            corral_dist: f32::INFINITY,
+            ..Record::isotropic(p, Vec3A::Z, Vec3A::ONE, radius, 0.01)
         }
     }
 

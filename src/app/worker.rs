@@ -7,7 +7,7 @@
 //! context it was given. The window never waits on this thread: it reads the latest
 //! [`Frame`] from a mutex held only for an `Arc` swap.
 
-use super::engine::{Controls, Engine, ProgressInfo, ProgressReader, Record};
+use super::engine::{Controls, Engine, ProgressReader, ProgressSnapshot, Record};
 use icpreview::render::Image;
 use icpreview::scene::{Camera, RenderSettings, Scene};
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -88,7 +88,7 @@ pub struct Shared {
 }
 
 impl Shared {
-    pub fn progress(&self) -> Option<ProgressInfo> {
+    pub fn progress(&self) -> Option<ProgressSnapshot> {
         lock(&self.live).as_ref().map(|(p, _)| p())
     }
 

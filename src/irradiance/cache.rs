@@ -112,13 +112,18 @@ impl Inner {
 /// New values for record `.0`: (index, E, rotation gradient, translation gradient).
 pub type RecordValues = (usize, Vec3A, [Vec3A; 3], [Vec3A; 3]);
 
-/// Counts kept by the cache (read them with [`Cache::stats`]).
+/// Counts kept by the cache (read them with [`Cache::stats`]); in the render's
+/// `--stats` JSON under the names given.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct LookupStats {
+    #[serde(rename = "cache_lookups")]
     pub lookups: u64,
-    /// Lookups that found no valid record.
+    /// Lookups that found no valid record (each made a record or, in a preview,
+    /// fell back).
+    #[serde(rename = "interpolation_failures")]
     pub failures: u64,
     /// Record extrapolations that went negative in some channel and were clamped.
+    #[serde(rename = "negative_extrapolations")]
     pub negative_clamps: u64,
     /// Radii reduced by neighbour clamping.
     pub neighbor_clamps: u64,
@@ -388,21 +393,7 @@ mod tests {
     use crate::sampling::Rng;
 
     fn rec(p: Vec3A, radius: f32) -> Record {
-        Record {
-            p,
-            n: Vec3A::Z,
-            e: Vec3A::ONE,
-            grad_r: [Vec3A::ZERO; 3],
-            grad_t: [Vec3A::ZERO; 3],
-            r_i: radius,
-            radius,
-            pixel_size: 1e-3,
-            pass: 0,
-            radius2: radius,
-            axis: Vec3A::X,
-            corral: 0,
-            corral_dist: f32::INFINITY,
-        }
+        Record { axis: Vec3A::X, ..Record::isotropic(p, Vec3A::Z, Vec3A::ONE, radius, 1e-3) }
     }
 
     /// The octree finds exactly the records a brute-force scan finds, for random

@@ -80,6 +80,27 @@ pub const FINAL_PASS: u8 = PREPASS_SPACINGS.len() as u8;
 pub const CORRAL_SECTORS: u32 = 32;
 
 impl Record {
+    /// An isotropic record of irradiance `e` at p (normal n) with validity radius
+    /// `radius` and pixel size `pixel_size`: no gradients, no corral, made by pass 0,
+    /// R_i = radius. The one constructor the tests' fixtures start from.
+    pub fn isotropic(p: Vec3A, n: Vec3A, e: Vec3A, radius: f32, pixel_size: f32) -> Self {
+        Self {
+            p,
+            n,
+            e,
+            grad_r: [Vec3A::ZERO; 3],
+            grad_t: [Vec3A::ZERO; 3],
+            r_i: radius,
+            radius,
+            pixel_size,
+            pass: 0,
+            radius2: radius,
+            axis: crate::sampling::basis(n).0,
+            corral: 0,
+            corral_dist: f32::INFINITY,
+        }
+    }
+
     /// The sector of [`Record::corral`] that the tangent direction d (from p) falls in.
     #[inline]
     pub fn corral_sector(&self, d: Vec3A) -> u32 {

@@ -165,19 +165,9 @@ mod tests {
 
     fn rec(radius: f32, radius2: f32) -> Record {
         Record {
-            p: Vec3A::ZERO,
-            n: Vec3A::Z,
-            e: Vec3A::ONE,
-            grad_r: [Vec3A::ZERO; 3],
-            grad_t: [Vec3A::ZERO; 3],
-            r_i: radius,
-            radius,
-            pixel_size: 1e-3,
-            pass: 0,
             radius2,
             axis: Vec3A::new(1.0, 1.0, 0.0).normalize(),
-            corral: 0,
-            corral_dist: f32::INFINITY,
+            ..Record::isotropic(Vec3A::ZERO, Vec3A::Z, Vec3A::ONE, radius, 1e-3)
         }
     }
 

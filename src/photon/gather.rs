@@ -228,7 +228,10 @@ impl FinalGather {
 
     /// [`FinalGather::gather`] whose paths end where `known` has the indirect
     /// irradiance (used with [`GatherRadiance::Path`]; the map modes end at the map).
-    #[allow(clippy::too_many_arguments)]
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "the gather's inputs: scene, maps, cache, point, bound, normal, stream"
+    )]
     pub fn gather_reading<B: BounceCache>(
         &self,
         scene: &Scene,

@@ -200,29 +200,6 @@ pub fn render_cancellable<I: Integrator>(
     Some((image, stats))
 }
 
-/// Direct irradiance at a point from the area lights, by light sampling:
-/// E(x) ≈ (1/N) Σ Le cos θ_s cos θ_l / (‖y − x‖² p_A(y)), with shadow rays.
-/// `n` is the unit normal on the side that receives light; `p_err` the point's
-/// error bound (zero for a point not on a surface).
-pub fn direct_irradiance(scene: &Scene, p: Vec3A, p_err: Vec3A, n: Vec3A, samples: u32, rng: &mut Rng) -> Vec3A {
-    let mut e = Vec3A::ZERO;
-    for _ in 0..samples {
-        let ls = scene.lights.sample(&scene.geometry, &scene.materials, rng.uniform(), rng.uniform2());
-        let to = ls.p - p;
-        let d2 = to.length_squared();
-        let wi = to / d2.sqrt();
-        let (cos_s, cos_l) = (n.dot(wi), -ls.n.dot(wi));
-        if cos_s <= 0.0 || cos_l <= 0.0 || !(d2 > 0.0) {
-            continue;
-        }
-        if scene.geometry.segment_occluded(p, p_err, n, ls.p, ls.p_err, ls.n) {
-            continue;
-        }
-        e += ls.le * (cos_s * cos_l / (d2 * ls.pdf_area));
-    }
-    e / samples.max(1) as f32
-}
-
 /// What a headless render produced.
 pub struct Rendered {
     pub image: Image,

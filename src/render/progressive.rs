@@ -96,6 +96,13 @@ pub struct ProgressSnapshot {
     pub total: u64,
 }
 
+impl ProgressSnapshot {
+    /// Fraction of the current stage done, in [0, 1].
+    pub fn fraction(&self) -> f32 {
+        if self.total == 0 { 0.0 } else { (self.done as f64 / self.total as f64).clamp(0.0, 1.0) as f32 }
+    }
+}
+
 impl Progress {
     fn set(&self, stage: Stage, total: u64) {
         let n = match stage {
@@ -159,16 +166,9 @@ pub struct IcStats {
     pub records: usize,
     /// Records made in each pass: prepass levels 16, 8, 4, 2, 1 px, then the final passes.
     pub records_per_pass: Vec<usize>,
-    pub cache_lookups: u64,
-    /// Lookups that found no valid record (each made a record or, in a preview, fell back).
-    pub interpolation_failures: u64,
-    /// Extrapolations clamped at zero in some channel.
-    pub negative_extrapolations: u64,
-    pub neighbor_clamps: u64,
-    /// Hessian strategy: occlusion rays traced by the leak test, and the records they
-    /// rejected.
-    pub leak_tests: u64,
-    pub leak_rejections: u64,
+    /// The cache's lookup counts.
+    #[serde(flatten)]
+    pub lookups: LookupStats,
     /// Wall seconds of each stage: photons, prepass, final passes.
     pub seconds_photons: f64,
     pub seconds_prepass: f64,
@@ -322,31 +322,14 @@ impl Job {
         self.cache.as_ref().map(|c| c.records()).unwrap_or_default()
     }
 
-    /// Records covering (x, n) under the current weighting, with their weights.
-    pub fn records_at(&self, x: Vec3A, n: Vec3A) -> Vec<(usize, f32)> {
-        let mut out = Vec::new();
-        if let Some(c) = &self.cache {
-            let ic = &self.settings.ic;
-            with_discriminator!(ic, self.scene, |d| c.for_each_valid(&d, x, n, |i, _, w| out.push((i, w))));
-        }
-        out
-    }
-
     /// Cache statistics (records per pass, lookups, …).
     pub fn ic_stats(&self) -> Option<IcStats> {
         let cache = self.cache.as_ref()?;
         let per_pass = cache.records_per_pass(FINAL_PASS as usize + 1);
-        let LookupStats { lookups, failures, negative_clamps, neighbor_clamps, leak_tests, leak_rejections } =
-            cache.stats();
         Some(IcStats {
             records: per_pass.iter().sum(),
             records_per_pass: per_pass,
-            cache_lookups: lookups,
-            interpolation_failures: failures,
-            negative_extrapolations: negative_clamps,
-            neighbor_clamps,
-            leak_tests,
-            leak_rejections,
+            lookups: cache.stats(),
             seconds_photons: self.seconds[0],
             seconds_prepass: self.seconds[1],
             seconds_final: self.seconds[2],

@@ -95,10 +95,10 @@ pub struct RenderSettings {
     pub photons: crate::photon::PhotonSettings,
 }
 
-/// Irradiance cache on or off (the CLI's `--ic`).
+/// A switch on the command line (`--ic`, `--refine`, `--overlay`, …): on or off.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
-pub enum IcMode {
+pub enum OnOff {
     Off,
     On,
 }

@@ -1,5 +1,6 @@
 //! Helpers shared by the integration tests: scenes built in code, scene files
 //! written to temporary directories, the project root, and a path-traced reference.
+// Each test binary uses its own part of these helpers.
 #![allow(dead_code)]
 
 use glam::Vec3A;
