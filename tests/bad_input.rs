@@ -340,3 +340,19 @@ fn compare_decodes_png_refuses_nan_and_says_undefined() {
     let unique: std::collections::HashSet<&&str> = words.iter().filter(|w| w.len() > 5).collect();
     assert_eq!(unique.len(), words.iter().filter(|w| w.len() > 5).count(), "a message said twice: {err}");
 }
+
+#[test]
+fn the_window_without_a_display_says_so_and_names_the_headless_command() {
+    let d = temp_dir("no-display");
+    let out = Command::new(env!("CARGO_BIN_EXE_icpreview"))
+        .args(["view"])
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("WAYLAND_SOCKET")
+        .current_dir(&d)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("no display") && err.contains("icpreview render"), "{err}");
+}

@@ -112,6 +112,63 @@ pub fn render<I: Integrator>(
     render_cancellable(scene, integrator, opts, progress, &AtomicBool::new(false)).expect("never cancelled")
 }
 
+/// What [`for_pixels`] returns: one value per pixel, in the order given, and the
+/// rays the pixels traced.
+pub struct PixelRun<T> {
+    pub values: Vec<T>,
+    pub rays: u64,
+    pub gather_rays: u64,
+}
+
+/// The one cancellable pixel loop (the final passes and the prepass both run on it):
+/// `f(x, y, ctx)` for every pixel of `pixels`, in parallel chunks of `chunk`, each
+/// pixel with its own stream `Rng::new(seed, y·width + x, stream)` so a result does
+/// not depend on the thread that made it. `tick(pixels done)` after each chunk.
+/// `None` once `cancel` is set (chunks not yet started are skipped).
+#[expect(clippy::too_many_arguments, reason = "the loop's inputs: pixels, layout, streams, cancel, progress, body")]
+pub fn for_pixels<T: Send>(
+    width: u32,
+    pixels: &[(u32, u32)],
+    chunk: usize,
+    seed: u64,
+    stream: u64,
+    cancel: &AtomicBool,
+    tick: &(dyn Fn(usize) + Sync),
+    f: impl Fn(u32, u32, &mut SampleContext) -> T + Sync,
+) -> Option<PixelRun<T>> {
+    let rays = AtomicU64::new(0);
+    let gather = AtomicU64::new(0);
+    let chunks: Vec<Option<Vec<T>>> = pixels
+        .par_chunks(chunk.max(1))
+        .map(|px| {
+            if cancel.load(Ordering::Relaxed) {
+                return None;
+            }
+            let (mut r, mut g) = (0, 0);
+            let out = px
+                .iter()
+                .map(|&(x, y)| {
+                    let pixel = y as u64 * width as u64 + x as u64;
+                    let mut ctx = SampleContext::new(Rng::new(seed, pixel, stream));
+                    let v = f(x, y, &mut ctx);
+                    r += ctx.rays;
+                    g += ctx.gather_rays;
+                    v
+                })
+                .collect();
+            rays.fetch_add(r, Ordering::Relaxed);
+            gather.fetch_add(g, Ordering::Relaxed);
+            tick(px.len());
+            Some(out)
+        })
+        .collect();
+    if cancel.load(Ordering::Relaxed) {
+        return None;
+    }
+    let values = chunks.into_iter().collect::<Option<Vec<_>>>()?.into_iter().flatten().collect();
+    Some(PixelRun { values, rays: rays.into_inner(), gather_rays: gather.into_inner() })
+}
+
 /// [`render`] that gives up (returns `None`) soon after `cancel` is set: tiles not
 /// yet started are skipped.
 pub fn render_cancellable<I: Integrator>(
@@ -124,64 +181,41 @@ pub fn render_cancellable<I: Integrator>(
     let start = Instant::now();
     let cam = &scene.camera;
     let (w, h) = (cam.width, cam.height);
-    let tiles: Vec<(u32, u32)> =
-        (0..h.div_ceil(TILE)).flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx, ty))).collect();
-    let done = AtomicUsize::new(0);
-    let rays = AtomicU64::new(0);
-    let discarded = AtomicU64::new(0);
-    let gather = AtomicU64::new(0);
-    let results: Vec<(u32, u32, Vec<Vec3A>)> = tiles
-        .par_iter()
-        .map(|&(tx, ty)| {
-            if cancel.load(Ordering::Relaxed) {
-                return (tx, ty, Vec::new());
-            }
+    // Pixels tile by tile (TILE × TILE, for coherence); the loop's chunks are
+    // TILE² pixels, a tile where the image is a whole number of tiles wide.
+    let mut pixels = Vec::with_capacity((w * h) as usize);
+    for ty in 0..h.div_ceil(TILE) {
+        for tx in 0..w.div_ceil(TILE) {
             let (x0, y0) = (tx * TILE, ty * TILE);
-            let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
-            let mut out = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
-            let mut tile_rays = 0;
-            let mut tile_discarded = 0;
-            let mut tile_gather = 0;
-            for y in y0..y1 {
-                for x in x0..x1 {
-                    let pixel = (y as u64) * (w as u64) + x as u64;
-                    let mut ctx = SampleContext::new(Rng::new(opts.seed, pixel, opts.stream));
-                    let mut sum = Vec3A::ZERO;
-                    for _ in 0..opts.spp {
-                        let raster = Vec2::new(x as f32, y as f32) + ctx.rng.uniform2();
-                        let ray = Ray::new(cam.eye, cam.direction(raster), 0.0, f32::INFINITY);
-                        let l = integrator.radiance(scene, ray, &mut ctx);
-                        if l.is_finite() {
-                            sum += l;
-                        } else {
-                            tile_discarded += 1;
-                        }
-                    }
-                    tile_rays += ctx.rays;
-                    tile_gather += ctx.gather_rays;
-                    out.push(sum / opts.spp as f32);
-                }
-            }
-            rays.fetch_add(tile_rays, Ordering::Relaxed);
-            discarded.fetch_add(tile_discarded, Ordering::Relaxed);
-            gather.fetch_add(tile_gather, Ordering::Relaxed);
-            progress(done.fetch_add(1, Ordering::Relaxed) + 1, tiles.len());
-            (tx, ty, out)
-        })
-        .collect();
-    if cancel.load(Ordering::Relaxed) {
-        return None;
-    }
-    let mut image = Image::new(w, h);
-    for (tx, ty, px) in results {
-        let (x0, y0) = (tx * TILE, ty * TILE);
-        let tw = (x0 + TILE).min(w) - x0;
-        for (i, p) in px.into_iter().enumerate() {
-            let (x, y) = (x0 + i as u32 % tw, y0 + i as u32 / tw);
-            image.pixels[(y * w + x) as usize] = p;
+            pixels.extend((y0..(y0 + TILE).min(h)).flat_map(|y| (x0..(x0 + TILE).min(w)).map(move |x| (x, y))));
         }
     }
-    let rays = rays.into_inner();
+    let chunk = (TILE * TILE) as usize;
+    let chunks = pixels.len().div_ceil(chunk);
+    let done = AtomicUsize::new(0);
+    let tick = |_: usize| progress(done.fetch_add(1, Ordering::Relaxed) + 1, chunks);
+    let run = for_pixels(w, &pixels, chunk, opts.seed, opts.stream, cancel, &tick, |x, y, ctx| {
+        let mut sum = Vec3A::ZERO;
+        let mut discarded = 0u64;
+        for _ in 0..opts.spp {
+            let raster = Vec2::new(x as f32, y as f32) + ctx.rng.uniform2();
+            let ray = Ray::new(cam.eye, cam.direction(raster), 0.0, f32::INFINITY);
+            let l = integrator.radiance(scene, ray, ctx);
+            if l.is_finite() {
+                sum += l;
+            } else {
+                discarded += 1;
+            }
+        }
+        (sum / opts.spp as f32, discarded)
+    })?;
+    let mut image = Image::new(w, h);
+    let mut discarded = 0;
+    for (&(x, y), &(p, d)) in pixels.iter().zip(&run.values) {
+        image.pixels[(y * w + x) as usize] = p;
+        discarded += d;
+    }
+    let rays = run.rays;
     let stats = RenderStats {
         seconds: start.elapsed().as_secs_f64(),
         rays,
@@ -191,9 +225,9 @@ pub fn render_cancellable<I: Integrator>(
         integrator: String::new(),
         threads: rayon::current_num_threads(),
         seed: opts.seed,
-        discarded_samples: discarded.into_inner(),
+        discarded_samples: discarded,
         photons: None,
-        gather_rays: gather.into_inner(),
+        gather_rays: run.gather_rays,
         gather_rays_per_gather: None,
         ic: None,
     };

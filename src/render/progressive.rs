@@ -11,7 +11,7 @@
 //! and gives the preview: after each level a cheap interpolation-only image.
 
 use super::ic::IcIntegrator;
-use super::{Image, PathTracer, PhotonIntegrator, RenderOptions, RenderStats, SampleContext, render_cancellable};
+use super::{Image, PathTracer, PhotonIntegrator, RenderOptions, RenderStats, render_cancellable};
 use crate::irradiance::{
     Cache, Creator, Discriminator, FINAL_PASS, GatherCreator, HessianWeight, LookupStats, PREPASS_SPACINGS, PixelClamp,
     Record, Site, TabellionLamorlette, Ward, Weighting, cache::CacheBounce,
@@ -568,34 +568,28 @@ impl Job {
         let creator = self.creator(d.clone());
         let integrator = self.integrator(&creator, d, true, level);
         let scene = &*self.scene;
-        let seed = self.settings.seed;
-        let cancel = &*self.cancel;
         let progress = &*self.progress;
-        let (rays, gather): (u64, u64) = pixels
-            .par_chunks(64)
-            .map(|chunk| {
-                if cancel.load(Ordering::Relaxed) {
-                    return (0, 0);
+        let tick = |n: usize| progress.add(n as u64);
+        let run = super::for_pixels(
+            w,
+            &pixels,
+            64,
+            self.settings.seed,
+            100 + level as u64,
+            &self.cancel,
+            &tick,
+            |x, y, ctx| {
+                let ray =
+                    Ray::new(cam.eye, cam.direction(Vec2::new(x as f32 + 0.5, y as f32 + 0.5)), 0.0, f32::INFINITY);
+                if let (Some(dh), _) = first_diffuse(scene, ray, integrator.max_specular, ctx) {
+                    integrator.irradiance(scene, &dh, ctx);
                 }
-                let (mut rays, mut gather) = (0, 0);
-                for &(x, y) in chunk {
-                    let pixel = y as u64 * w as u64 + x as u64;
-                    let mut ctx = SampleContext::new(Rng::new(seed, pixel, 100 + level as u64));
-                    let ray =
-                        Ray::new(cam.eye, cam.direction(Vec2::new(x as f32 + 0.5, y as f32 + 0.5)), 0.0, f32::INFINITY);
-                    if let (Some(dh), _) = first_diffuse(scene, ray, integrator.max_specular, &mut ctx) {
-                        integrator.irradiance(scene, &dh, &mut ctx);
-                    }
-                    rays += ctx.rays;
-                    gather += ctx.gather_rays;
-                }
-                progress.add(chunk.len() as u64);
-                (rays, gather)
-            })
-            .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
-        self.rays += rays;
-        self.gather_rays += gather;
-        !cancel.load(Ordering::Relaxed)
+            },
+        );
+        let Some(run) = run else { return false };
+        self.rays += run.rays;
+        self.gather_rays += run.gather_rays;
+        true
     }
 
     /// One sample per pixel with the cached integrator (`create`: make missing records).
