@@ -311,13 +311,15 @@ impl IcSettings {
         Ok(())
     }
 
-    /// How far a record reaches at lookup, in units of its radius: 1/K for
-    /// Tabellion–Lamorlette, a for Ward.
+    /// How far a record reaches at lookup, in units of its radius (1/K for
+    /// Tabellion–Lamorlette and the Hessian weights, a for Ward): always the reach of
+    /// the discriminator these settings make, so the octree's bucketing and the
+    /// lookup cannot disagree.
     pub fn reach(&self) -> f32 {
         match self.weighting {
             Weighting::Tl => TabellionLamorlette { k: self.k }.reach(),
             Weighting::Ward => Ward { a: self.accuracy }.reach(),
-            Weighting::Hessian => 1.0 / self.k,
+            Weighting::Hessian => HessianWeight { k: self.k, scene: None }.reach(),
         }
     }
 

@@ -11,6 +11,7 @@
 
 pub mod film;
 pub mod ic;
+pub mod invalidation;
 pub mod path;
 pub mod photon;
 pub mod progressive;

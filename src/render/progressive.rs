@@ -11,6 +11,7 @@
 //! and gives the preview: after each level a cheap interpolation-only image.
 
 use super::ic::IcIntegrator;
+pub use super::invalidation::{Built, Rebuild, invalidation};
 use super::{Image, PathTracer, PhotonIntegrator, RenderOptions, RenderStats, render_cancellable};
 use crate::irradiance::{
     Cache, Creator, Discriminator, FINAL_PASS, GatherCreator, HessianWeight, LookupStats, PREPASS_SPACINGS, PixelClamp,
@@ -126,36 +127,6 @@ impl Progress {
             level_or_pass: n,
             done: self.done.load(Ordering::Relaxed),
             total: self.total.load(Ordering::Relaxed),
-        }
-    }
-}
-
-/// What a settings change made the job rebuild, least to most.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Rebuild {
-    /// Nothing to redo (e.g. more samples per pixel: the job just goes on).
-    Nothing,
-    /// The image restarts; photon maps and records are kept.
-    Restart,
-    /// K, a or the weighting changed: every record is kept, the octree is re-bucketed,
-    /// the prepass adds only the records now missing, the image re-interpolates.
-    Reinterpolate,
-    /// The records depend on what changed (samples per record, radius, gradients,
-    /// clamps): the cache is cleared.
-    Records,
-    /// The photon maps depend on what changed: maps, cache and image are rebuilt.
-    Photons,
-}
-
-impl Rebuild {
-    pub fn name(self) -> &'static str {
-        match self {
-            Rebuild::Nothing => "nothing",
-            Rebuild::Restart => "image restarted",
-            Rebuild::Reinterpolate => "re-interpolated (records kept)",
-            Rebuild::Records => "cache rebuilt",
-            Rebuild::Photons => "photon maps rebuilt",
         }
     }
 }
@@ -381,51 +352,29 @@ impl Job {
 
     /// Applies new settings between steps and says what had to be rebuilt.
     pub fn set_settings(&mut self, s: RenderSettings) -> Rebuild {
-        let old = std::mem::replace(&mut self.settings, s);
-        let new = &self.settings;
-        let (oi, ni) = (&old.ic, &new.ic);
-        let lacks = self.maps.as_ref().is_some_and(|m| {
-            (new.gather_radiance.reads_map() && !m.has_irradiance) || (new.needs_global_map() && !m.has_global)
-        });
-        let photon_changed = old.photons != new.photons || (old.seed != new.seed && self.uses_photons()) || lacks;
-        let records_changed = oi.samples_per_record != ni.samples_per_record
-            || oi.hessian_radii() != ni.hessian_radii()
-            || oi.radius != ni.radius
-            || oi.gradients != ni.gradients
-            || oi.min_px != ni.min_px
-            || oi.max_px != ni.max_px
-            || oi.neighbor_clamp != ni.neighbor_clamp
-            || oi.bounce != ni.bounce
-            || old.guided != new.guided
-            || old.gather_radiance != new.gather_radiance;
-        let lookup_changed = oi.k != ni.k || oi.accuracy != ni.accuracy || oi.weighting != ni.weighting;
-        let image_changed = old.integrator != new.integrator
-            || oi.enabled != ni.enabled
-            || old.seed != new.seed
-            || old.max_depth != new.max_depth
-            || old.direct_samples != new.direct_samples
-            || old.gather_rays != new.gather_rays;
-        let rebuild = if photon_changed {
-            self.maps = None;
-            self.cache = None;
-            Rebuild::Photons
-        } else if records_changed {
-            self.cache = None;
-            Rebuild::Records
-        } else if lookup_changed {
-            if let Some(c) = &self.cache {
-                c.set_reach(self.settings.ic.reach());
+        let built = self.maps.as_ref().map(|m| Built { irradiance: m.has_irradiance, global: m.has_global });
+        let rebuild = invalidation(&self.settings, &s, built);
+        self.settings = s;
+        match rebuild {
+            Rebuild::Photons => {
+                self.maps = None;
+                self.cache = None;
             }
-            Rebuild::Reinterpolate
-        } else if image_changed {
-            Rebuild::Restart
-        } else {
-            // Only the sample count may have changed: go on, or stop earlier.
-            if matches!(self.stage, Stage::Final(_) | Stage::Done) {
-                self.stage = if self.passes >= self.settings.spp { Stage::Done } else { Stage::Final(self.passes) };
+            Rebuild::Records => self.cache = None,
+            Rebuild::Reinterpolate => {
+                if let Some(c) = &self.cache {
+                    c.set_reach(self.settings.ic.reach());
+                }
             }
-            return Rebuild::Nothing;
-        };
+            Rebuild::Restart => {}
+            Rebuild::Nothing => {
+                // Only the sample count may have changed: go on, or stop earlier.
+                if matches!(self.stage, Stage::Final(_) | Stage::Done) {
+                    self.stage = if self.passes >= self.settings.spp { Stage::Done } else { Stage::Final(self.passes) };
+                }
+                return rebuild;
+            }
+        }
         self.reset_image();
         self.stage = self.first_stage();
         rebuild
