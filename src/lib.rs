@@ -20,3 +20,4 @@ pub mod photon;
 pub mod render;
 pub mod sampling;
 pub mod scene;
+pub mod settings;

@@ -11,7 +11,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use icpreview::metrics;
 use icpreview::render::{self, Image};
-use icpreview::scene::{IntegratorKind, OnOff, Scene};
+use icpreview::scene::Scene;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -47,6 +47,9 @@ enum Command {
         /// The error target the times are read at.
         #[arg(long, default_value_t = 2e-3)]
         target: f64,
+        /// The settings every run starts from (the sweep then varies its own).
+        #[command(flatten)]
+        settings: icpreview::settings::Overrides,
     },
     /// Merge two independent halves of a converged render (different seeds) into a
     /// reference: writes their mean to OUT and OUT's .json beside it (noise estimates
@@ -82,83 +85,19 @@ struct RenderArgs {
     /// Output image; the extension picks the format (.exr, .hdr, .png).
     #[arg(short, long, default_value = "render.exr")]
     output: PathBuf,
-    #[arg(long, value_enum)]
-    integrator: Option<IntegratorKind>,
-    /// Samples per pixel.
-    #[arg(long)]
-    spp: Option<u32>,
     #[arg(long)]
     width: Option<u32>,
     #[arg(long)]
     height: Option<u32>,
-    #[arg(long)]
-    seed: Option<u64>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
     /// Write render statistics as JSON to this file.
     #[arg(long)]
     stats: Option<PathBuf>,
-    /// Irradiance cache: `off` = a fresh final gather at every pixel sample.
-    #[arg(long, value_enum)]
-    ic: Option<OnOff>,
-    /// Photon paths emitted for the global map (photon integrator).
-    #[arg(long)]
-    photons: Option<u32>,
-    /// Photon paths emitted for the caustic map (0 disables caustics from photons).
-    #[arg(long)]
-    caustic_photons: Option<u32>,
-    /// Final-gather rays per gather (photon integrator).
-    #[arg(long)]
-    gather_rays: Option<u32>,
-    /// Photon-guided importance sampling of the final gather.
-    #[arg(long)]
-    guided: Option<bool>,
-    /// Where a gather ray's radiance comes from: map (the global map at its hit),
-    /// secondary (direct light there plus one bounce that reads the map), short
-    /// (secondary for rays shorter than two photon radii, map otherwise) or path
-    /// (path tracing on from the hit, no map).
-    #[arg(long, value_enum)]
-    gather_radiance: Option<icpreview::photon::gather::GatherRadiance>,
-    /// Light samples per diffuse hit (photon integrator).
-    #[arg(long)]
-    direct_samples: Option<u32>,
-    /// Tabellion–Lamorlette accuracy K (records reach R/K; smaller = fewer records).
-    #[arg(long)]
-    k: Option<f32>,
-    /// Ward 1988 accuracy a (records are used where 1/w < a).
-    #[arg(long)]
-    accuracy: Option<f32>,
-    /// Gather rays per irradiance record (M × N cells, N ≈ πM).
-    #[arg(long)]
-    samples_per_record: Option<u32>,
-    /// Record weighting: tl (Tabellion–Lamorlette, K), ward (a), or hessian
-    /// (anisotropic radii from the irradiance Hessian, K, with the leak test).
-    #[arg(long)]
-    weighting: Option<icpreview::irradiance::Weighting>,
-    /// R_i from the gather distances: harmonic or min.
-    #[arg(long)]
-    radius: Option<icpreview::irradiance::RadiusMode>,
-    /// Smallest validity radius in pixels.
-    #[arg(long)]
-    min_px: Option<f32>,
-    /// Largest validity radius in pixels.
-    #[arg(long)]
-    max_px: Option<f32>,
-    /// Neighbour clamping of record radii (Křivánek et al. 2006).
-    #[arg(long, value_enum)]
-    neighbor_clamp: Option<OnOff>,
-    /// Record refinement: from final pass 16 on, each pass adds one more gather to
-    /// every record, so long renders converge.
-    #[arg(long, value_enum)]
-    refine: Option<OnOff>,
-    /// Gather paths end on the cache's own records where one is valid (Radiance's
-    /// ambient bounces), instead of being traced on.
-    #[arg(long, value_enum)]
-    bounce: Option<OnOff>,
-    /// Record gradients: none, classic (Ward–Heckbert) or occlusion (occlusion-aware).
-    #[arg(long)]
-    gradients: Option<icpreview::irradiance::Gradients>,
+    /// The render settings the scene file gives, overridden.
+    #[command(flatten)]
+    settings: icpreview::settings::Overrides,
     /// Write the cache's records to this CSV file.
     #[arg(long)]
     records: Option<PathBuf>,
@@ -175,8 +114,8 @@ fn main() {
         Some(Command::Reference { half_a, half_b, output, spp_per_half, made_with }) => {
             cmd_reference(&half_a, &half_b, &output, spp_per_half, &made_with)
         }
-        Some(Command::Bench { scene, reference, out, quick, target }) => {
-            cmd_bench(&scene, &reference, &out, quick, target)
+        Some(Command::Bench { scene, reference, out, quick, target, settings }) => {
+            cmd_bench(&scene, &reference, &out, quick, target, &settings)
         }
         Some(Command::View(args)) => run_viewer(args),
         None => run_viewer(app::ViewArgs { snapshot_dir: "snapshots".into(), ..Default::default() }),
@@ -216,112 +155,11 @@ fn cmd_render(args: RenderArgs) -> Result<()> {
     for w in &scene.report.warnings {
         eprintln!("warning: {w}");
     }
-    let s = &mut scene.settings;
-    if let Some(i) = args.integrator {
-        s.integrator = i;
-    }
-    if let Some(n) = args.spp {
-        s.spp = n;
-    }
-    if let Some(seed) = args.seed {
-        s.seed = seed;
-    }
-    if let Some(ic) = args.ic {
-        s.ic.enabled = ic == OnOff::On;
-        if s.ic.enabled && args.integrator.is_none() {
-            // The cache lives in the photon integrator.
-            s.integrator = IntegratorKind::Photon;
-        }
-    }
-    if let Some(k) = args.k {
-        s.ic.k = k;
-    }
-    if let Some(a) = args.accuracy {
-        s.ic.accuracy = a;
-    }
-    if let Some(n) = args.samples_per_record {
-        s.ic.samples_per_record = n;
-    }
-    if let Some(w) = args.weighting {
-        s.ic.weighting = w;
-    }
-    if let Some(r) = args.radius {
-        s.ic.radius = r;
-    }
-    if let Some(v) = args.min_px {
-        s.ic.min_px = v;
-    }
-    if let Some(v) = args.max_px {
-        s.ic.max_px = v;
-    }
-    if let Some(v) = args.neighbor_clamp {
-        s.ic.neighbor_clamp = v == OnOff::On;
-    }
-    if let Some(v) = args.refine {
-        s.ic.refine = v == OnOff::On;
-    }
-    if let Some(v) = args.bounce {
-        s.ic.bounce = v == OnOff::On;
-    }
-    if let Some(g) = args.gradients {
-        s.ic.gradients = g;
-    }
-    if s.ic.enabled && s.integrator != IntegratorKind::Photon {
-        bail!("--ic on: the irradiance cache needs --integrator photon");
-    }
-    // A flag for a part that does not run is an error, as `--ic on` with the path
-    // tracer is: silently ignoring it would surprise.
-    let cache_flags = [
-        ("--k", args.k.is_some()),
-        ("--accuracy", args.accuracy.is_some()),
-        ("--samples-per-record", args.samples_per_record.is_some()),
-        ("--weighting", args.weighting.is_some()),
-        ("--radius", args.radius.is_some()),
-        ("--min-px", args.min_px.is_some()),
-        ("--max-px", args.max_px.is_some()),
-        ("--neighbor-clamp", args.neighbor_clamp.is_some()),
-        ("--refine", args.refine.is_some()),
-        ("--bounce", args.bounce.is_some()),
-        ("--gradients", args.gradients.is_some()),
-        ("--records", args.records.is_some()),
-    ];
-    if let Some((flag, _)) = cache_flags.iter().find(|f| f.1)
-        && !s.ic.enabled
-    {
-        bail!("{flag}: a setting of the irradiance cache, which is off here (it needs --integrator photon --ic on)");
-    }
-    let photon_flags = [
-        ("--photons", args.photons.is_some()),
-        ("--caustic-photons", args.caustic_photons.is_some()),
-        ("--gather-rays", args.gather_rays.is_some()),
-        ("--guided", args.guided.is_some()),
-        ("--gather-radiance", args.gather_radiance.is_some()),
-    ];
-    if let Some((flag, _)) = photon_flags.iter().find(|f| f.1)
-        && s.integrator != IntegratorKind::Photon
-    {
-        bail!("{flag}: a setting of the photon integrator; the path tracer has no photons (--integrator photon)");
-    }
-    if let Some(n) = args.photons {
-        s.photons.photons = n;
-    }
-    if let Some(n) = args.caustic_photons {
-        s.photons.caustic_photons = n;
-    }
-    if let Some(n) = args.gather_rays {
-        s.gather_rays = n;
-    }
-    if let Some(g) = args.guided {
-        s.guided = g;
-    }
-    if let Some(g) = args.gather_radiance {
-        s.gather_radiance = g;
-    }
-    if let Some(n) = args.direct_samples {
-        s.direct_samples = n;
-    }
-    if let Err((field, msg)) = s.validate() {
-        bail!("--{}: {msg}", field.trim_start_matches("ic.").replace('_', "-"));
+    args.settings.apply(&mut scene.settings)?;
+    if args.records.is_some() && !scene.settings.ic.enabled {
+        bail!(
+            "--records: the irradiance cache's records, and the cache is off here (it needs --integrator photon --ic on)"
+        );
     }
     let (w, h) = (args.width.unwrap_or(scene.camera.width), args.height.unwrap_or(scene.camera.height));
     for (name, v) in [("width", w), ("height", h)] {
@@ -414,13 +252,22 @@ fn cmd_render(args: RenderArgs) -> Result<()> {
     Ok(())
 }
 
-fn cmd_bench(scene: &Path, reference: &Path, out: &Path, quick: bool, target: f64) -> Result<()> {
+fn cmd_bench(
+    scene: &Path,
+    reference: &Path,
+    out: &Path,
+    quick: bool,
+    target: f64,
+    overrides: &icpreview::settings::Overrides,
+) -> Result<()> {
     let reference_img = Image::load(reference)?;
     let mut scene = load_scene(Some(scene))?;
     scene.camera = scene.camera.with_size(reference_img.width, reference_img.height);
-    if let Err((field, msg)) = scene.settings.validate() {
-        bail!("{}: {field}: {msg}", scene.source.display());
-    }
+    // The bench's runs use the photon integrator with the cache (its path-tracer
+    // and per-pixel-gather runs are derived from them), so its flags apply to that.
+    scene.settings.integrator = icpreview::scene::IntegratorKind::Photon;
+    scene.settings.ic.enabled = true;
+    overrides.apply(&mut scene.settings)?;
     if !(target.is_finite() && target > 0.0) {
         bail!("--target: must be a positive number, got {target}");
     }

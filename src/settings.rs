@@ -1,0 +1,196 @@
+//! The render settings' command-line overrides: one set of flags (`--spp`, `--k`,
+//! `--ic`, …) that `render` and `bench` share, applied over what the scene file says
+//! and validated together. Owns: which flag sets which field, and the rules between
+//! flags (a flag for a part that does not run is an error).
+
+use crate::irradiance::{Gradients, RadiusMode, Weighting};
+use crate::photon::gather::GatherRadiance;
+use crate::scene::{IntegratorKind, OnOff, RenderSettings};
+use anyhow::{Result, bail};
+
+/// Overrides of [`RenderSettings`], each flag optional (absent: the scene file's
+/// value, or the default).
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct Overrides {
+    #[arg(long, value_enum)]
+    pub integrator: Option<IntegratorKind>,
+    /// Samples per pixel.
+    #[arg(long)]
+    pub spp: Option<u32>,
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Irradiance cache: `off` = a fresh final gather at every pixel sample.
+    #[arg(long, value_enum)]
+    pub ic: Option<OnOff>,
+    /// Photon paths emitted for the global map (photon integrator).
+    #[arg(long)]
+    pub photons: Option<u32>,
+    /// Photon paths emitted for the caustic map (0 disables caustics from photons).
+    #[arg(long)]
+    pub caustic_photons: Option<u32>,
+    /// Final-gather rays per gather (photon integrator).
+    #[arg(long)]
+    pub gather_rays: Option<u32>,
+    /// Photon-guided importance sampling of the final gather.
+    #[arg(long)]
+    pub guided: Option<bool>,
+    /// Where a gather ray's radiance comes from: map (the global map at its hit),
+    /// secondary (direct light there plus one bounce that reads the map), short
+    /// (secondary for rays shorter than two photon radii, map otherwise) or path
+    /// (path tracing on from the hit, no map).
+    #[arg(long, value_enum)]
+    pub gather_radiance: Option<GatherRadiance>,
+    /// Light samples per diffuse hit (photon integrator).
+    #[arg(long)]
+    pub direct_samples: Option<u32>,
+    /// Tabellion–Lamorlette accuracy K (records reach R/K; smaller = fewer records).
+    #[arg(long)]
+    pub k: Option<f32>,
+    /// Ward 1988 accuracy a (records are used where 1/w < a).
+    #[arg(long)]
+    pub accuracy: Option<f32>,
+    /// Gather rays per irradiance record (M × N cells, N ≈ πM).
+    #[arg(long)]
+    pub samples_per_record: Option<u32>,
+    /// Record weighting: tl (Tabellion–Lamorlette, K), ward (a), or hessian
+    /// (anisotropic radii from the irradiance Hessian, K, with the leak test).
+    #[arg(long)]
+    pub weighting: Option<Weighting>,
+    /// R_i from the gather distances: harmonic or min.
+    #[arg(long)]
+    pub radius: Option<RadiusMode>,
+    /// Smallest validity radius in pixels.
+    #[arg(long)]
+    pub min_px: Option<f32>,
+    /// Largest validity radius in pixels.
+    #[arg(long)]
+    pub max_px: Option<f32>,
+    /// Neighbour clamping of record radii (Křivánek et al. 2006).
+    #[arg(long, value_enum)]
+    pub neighbor_clamp: Option<OnOff>,
+    /// Record refinement: from final pass 16 on, each pass adds one more gather to
+    /// every record, so long renders converge.
+    #[arg(long, value_enum)]
+    pub refine: Option<OnOff>,
+    /// Gather paths end on the cache's own records where one is valid (Radiance's
+    /// ambient bounces), instead of being traced on.
+    #[arg(long, value_enum)]
+    pub bounce: Option<OnOff>,
+    /// Record gradients: none, classic (Ward–Heckbert) or occlusion (occlusion-aware).
+    #[arg(long)]
+    pub gradients: Option<Gradients>,
+}
+
+impl Overrides {
+    /// Applies the flags given to `s` and validates the result; errors name the flag.
+    pub fn apply(&self, s: &mut RenderSettings) -> Result<()> {
+        if let Some(i) = self.integrator {
+            s.integrator = i;
+        }
+        if let Some(n) = self.spp {
+            s.spp = n;
+        }
+        if let Some(seed) = self.seed {
+            s.seed = seed;
+        }
+        if let Some(ic) = self.ic {
+            s.ic.enabled = ic == OnOff::On;
+            if s.ic.enabled && self.integrator.is_none() {
+                // The cache lives in the photon integrator.
+                s.integrator = IntegratorKind::Photon;
+            }
+        }
+        if let Some(k) = self.k {
+            s.ic.k = k;
+        }
+        if let Some(a) = self.accuracy {
+            s.ic.accuracy = a;
+        }
+        if let Some(n) = self.samples_per_record {
+            s.ic.samples_per_record = n;
+        }
+        if let Some(w) = self.weighting {
+            s.ic.weighting = w;
+        }
+        if let Some(r) = self.radius {
+            s.ic.radius = r;
+        }
+        if let Some(v) = self.min_px {
+            s.ic.min_px = v;
+        }
+        if let Some(v) = self.max_px {
+            s.ic.max_px = v;
+        }
+        if let Some(v) = self.neighbor_clamp {
+            s.ic.neighbor_clamp = v == OnOff::On;
+        }
+        if let Some(v) = self.refine {
+            s.ic.refine = v == OnOff::On;
+        }
+        if let Some(v) = self.bounce {
+            s.ic.bounce = v == OnOff::On;
+        }
+        if let Some(g) = self.gradients {
+            s.ic.gradients = g;
+        }
+        if s.ic.enabled && s.integrator != IntegratorKind::Photon {
+            bail!("--ic on: the irradiance cache needs --integrator photon");
+        }
+        // A flag for a part that does not run is an error, as `--ic on` with the path
+        // tracer is: silently ignoring it would surprise.
+        let cache_flags = [
+            ("--k", self.k.is_some()),
+            ("--accuracy", self.accuracy.is_some()),
+            ("--samples-per-record", self.samples_per_record.is_some()),
+            ("--weighting", self.weighting.is_some()),
+            ("--radius", self.radius.is_some()),
+            ("--min-px", self.min_px.is_some()),
+            ("--max-px", self.max_px.is_some()),
+            ("--neighbor-clamp", self.neighbor_clamp.is_some()),
+            ("--refine", self.refine.is_some()),
+            ("--bounce", self.bounce.is_some()),
+            ("--gradients", self.gradients.is_some()),
+        ];
+        if let Some((flag, _)) = cache_flags.iter().find(|f| f.1)
+            && !s.ic.enabled
+        {
+            bail!(
+                "{flag}: a setting of the irradiance cache, which is off here (it needs --integrator photon --ic on)"
+            );
+        }
+        let photon_flags = [
+            ("--photons", self.photons.is_some()),
+            ("--caustic-photons", self.caustic_photons.is_some()),
+            ("--gather-rays", self.gather_rays.is_some()),
+            ("--guided", self.guided.is_some()),
+            ("--gather-radiance", self.gather_radiance.is_some()),
+        ];
+        if let Some((flag, _)) = photon_flags.iter().find(|f| f.1)
+            && s.integrator != IntegratorKind::Photon
+        {
+            bail!("{flag}: a setting of the photon integrator; the path tracer has no photons (--integrator photon)");
+        }
+        if let Some(n) = self.photons {
+            s.photons.photons = n;
+        }
+        if let Some(n) = self.caustic_photons {
+            s.photons.caustic_photons = n;
+        }
+        if let Some(n) = self.gather_rays {
+            s.gather_rays = n;
+        }
+        if let Some(g) = self.guided {
+            s.guided = g;
+        }
+        if let Some(g) = self.gather_radiance {
+            s.gather_radiance = g;
+        }
+        if let Some(n) = self.direct_samples {
+            s.direct_samples = n;
+        }
+        if let Err((field, msg)) = s.validate() {
+            bail!("--{}: {msg}", field.trim_start_matches("ic.").replace('_', "-"));
+        }
+        Ok(())
+    }
+}
