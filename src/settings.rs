@@ -86,6 +86,11 @@ impl Overrides {
     pub fn apply(&self, s: &mut RenderSettings) -> Result<()> {
         if let Some(i) = self.integrator {
             s.integrator = i;
+            if i == IntegratorKind::Path && self.ic.is_none() {
+                // The path tracer has no cache: a scene file's `ic.enabled` does not
+                // apply to it (as `--ic on` alone picks the photon integrator).
+                s.ic.enabled = false;
+            }
         }
         if let Some(n) = self.spp {
             s.spp = n;
