@@ -5,6 +5,7 @@
 //! - `render`: render a scene headless to an image file;
 //! - `compare`: error metrics of an image against a reference.
 
+#[cfg(feature = "gui")]
 mod app;
 
 use anyhow::{Context, Result, bail};
@@ -26,6 +27,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Open a scene in the interactive viewer (the default without a subcommand).
+    #[cfg(feature = "gui")]
     View(app::ViewArgs),
     /// Render a scene headless to an image file (.exr, .hdr or .png).
     Render(RenderArgs),
@@ -117,8 +119,14 @@ fn main() {
         Some(Command::Bench { scene, reference, out, quick, target, settings }) => {
             cmd_bench(&scene, &reference, &out, quick, target, &settings)
         }
+        #[cfg(feature = "gui")]
         Some(Command::View(args)) => run_viewer(args),
+        #[cfg(feature = "gui")]
         None => run_viewer(app::ViewArgs { snapshot_dir: "snapshots".into(), ..Default::default() }),
+        #[cfg(not(feature = "gui"))]
+        None => Err(anyhow::anyhow!(
+            "this icpreview was built without the window (the `gui` feature); use a subcommand: icpreview render SCENE -o out.exr"
+        )),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
@@ -126,6 +134,7 @@ fn main() {
     }
 }
 
+#[cfg(feature = "gui")]
 fn run_viewer(args: app::ViewArgs) -> Result<()> {
     let code = app::run(args)?;
     if code != 0 {

@@ -341,6 +341,7 @@ fn compare_decodes_png_refuses_nan_and_says_undefined() {
     assert_eq!(unique.len(), words.iter().filter(|w| w.len() > 5).count(), "a message said twice: {err}");
 }
 
+#[cfg(feature = "gui")]
 #[test]
 fn the_window_without_a_display_says_so_and_names_the_headless_command() {
     let d = temp_dir("no-display");

@@ -4,6 +4,7 @@
 //! Needs a display (`DISPLAY`; `.ci/run` starts Xvfb with the software Vulkan
 //! driver). Without one the tests print a note and pass, unless
 //! `ICPREVIEW_REQUIRE_WINDOW` is set, in which case they fail.
+#![cfg(feature = "gui")]
 
 mod common;
 
