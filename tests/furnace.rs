@@ -50,26 +50,44 @@ impl icpreview::photon::gather::BounceCache for Known {
     }
 }
 
-#[test]
-fn gather_paths_traced_to_their_end_give_the_furnace_answer() {
-    // As below, with nothing known: each gather path is path-traced to its end
-    // (next-event estimation + MIS, Russian roulette) and must still return the
-    // indirect irradiance E_ind = π ρ Le / (1 − ρ).
-    use icpreview::photon::gather::{FinalGather, GatherRadiance, NoBounceCache};
+/// The furnace's albedo and emission for the gather tests, and the indirect
+/// irradiance a gather there must return: every point receives E = π L =
+/// π Le / (1 − ρ), of which the emitters' direct share is π Le, so
+/// E_ind = π ρ Le / (1 − ρ) (a gather excludes the emission at its hits).
+const GATHER_FURNACE: (f32, f32) = (0.6, 1.0);
+
+fn furnace_e_ind() -> f64 {
+    let (rho, le) = GATHER_FURNACE;
+    std::f64::consts::PI * (rho * le / (1.0 - rho)) as f64
+}
+
+/// 1000 independent 64-ray path-traced gathers at a floor point of the furnace,
+/// paths ending where `known` has the irradiance: their E values and the rays.
+fn furnace_gathers<B: icpreview::photon::gather::BounceCache>(known: &B, seed: u64) -> (Vec<f64>, u64) {
+    use icpreview::photon::gather::{FinalGather, GatherRadiance};
     use icpreview::photon::{PhotonMaps, PhotonSettings};
-    let (rho, le) = (0.6f32, 1.0f32);
+    let (rho, le) = GATHER_FURNACE;
     let scene = scene(inward_cube(0), vec![material("wall", Bsdf::Diffuse, rho, le)], 8, 1);
     let settings = PhotonSettings { photons: 1000, caustic_photons: 0, ..PhotonSettings::default() };
     let maps = PhotonMaps::build(&scene, settings, 3, &|_, _| {});
     let g = FinalGather { radiance: GatherRadiance::Path, ..FinalGather::with_rays(64, false) };
-    let e_ind = std::f64::consts::PI * (rho * le / (1.0 - rho)) as f64;
     let x = glam::Vec3A::new(0.1, -0.2, -0.999);
-    let mut rng = icpreview::sampling::Rng::from_seed(9);
-    let values: Vec<f64> = (0..1000)
-        .map(|_| {
-            g.gather_reading(&scene, &maps, &NoBounceCache, x, glam::Vec3A::ZERO, glam::Vec3A::Z, &mut rng).e.x as f64
-        })
-        .collect();
+    let mut rng = icpreview::sampling::Rng::from_seed(seed);
+    let (mut values, mut rays) = (Vec::new(), 0u64);
+    for _ in 0..1000 {
+        let gather = g.gather_reading(&scene, &maps, known, x, glam::Vec3A::ZERO, glam::Vec3A::Z, &mut rng);
+        values.push(gather.e.x as f64);
+        rays += gather.rays;
+    }
+    (values, rays)
+}
+
+#[test]
+fn gather_paths_traced_to_their_end_give_the_furnace_answer() {
+    // Nothing known: each gather path is path-traced to its end (next-event
+    // estimation + MIS, Russian roulette) and must return E_ind.
+    let e_ind = furnace_e_ind();
+    let (values, _) = furnace_gathers(&icpreview::photon::gather::NoBounceCache, 9);
     let (mean, se) = mean_and_se(&values);
     // 1000 independent gathers, 4.5 SE; the SE must stay under 1 % to mean much.
     assert!(se < 0.01 * e_ind, "se {se}");
@@ -78,30 +96,12 @@ fn gather_paths_traced_to_their_end_give_the_furnace_answer() {
 
 #[test]
 fn gather_paths_that_end_on_known_irradiance_keep_the_furnace_answer() {
-    // In the furnace every point receives E = π L = π Le / (1 − ρ), of which the
-    // emitters' direct share is π Le, so the indirect irradiance a cache would
-    // hold is E_ind = π ρ Le / (1 − ρ), and a gather (emission at its hits
-    // excluded) must return E_ind. With the exact E_ind known at every hit, each
-    // path ends at its first hit with L = L_direct + ρ/π E_ind; a wrong factor
-    // (ρ/π dropped, the direct light left out or shared by MIS with a
-    // continuation that is never traced) moves the answer by ρ or more.
-    use icpreview::photon::gather::{FinalGather, GatherRadiance};
-    use icpreview::photon::{PhotonMaps, PhotonSettings};
-    let (rho, le) = (0.6f32, 1.0f32);
-    let scene = scene(inward_cube(0), vec![material("wall", Bsdf::Diffuse, rho, le)], 8, 1);
-    let settings = PhotonSettings { photons: 1000, caustic_photons: 0, ..PhotonSettings::default() };
-    let maps = PhotonMaps::build(&scene, settings, 3, &|_, _| {});
-    let g = FinalGather { radiance: GatherRadiance::Path, ..FinalGather::with_rays(64, false) };
-    let e_ind = std::f64::consts::PI * (rho * le / (1.0 - rho)) as f64;
-    let known = Known(e_ind as f32);
-    let x = glam::Vec3A::new(0.1, -0.2, -0.999);
-    let mut rng = icpreview::sampling::Rng::from_seed(5);
-    let (mut values, mut rays) = (Vec::new(), 0u64);
-    for _ in 0..1000 {
-        let gather = g.gather_reading(&scene, &maps, &known, x, glam::Vec3A::ZERO, glam::Vec3A::Z, &mut rng);
-        values.push(gather.e.x as f64);
-        rays += gather.rays;
-    }
+    // With the exact E_ind known at every hit, each path ends at its first hit with
+    // L = L_direct + ρ/π E_ind; a wrong factor (ρ/π dropped, the direct light left
+    // out or shared by MIS with a continuation that is never traced) moves the
+    // answer by ρ or more.
+    let e_ind = furnace_e_ind();
+    let (values, rays) = furnace_gathers(&Known(e_ind as f32), 5);
     let (mean, se) = mean_and_se(&values);
     // 1000 independent gathers: 4.5 SE (false failure < 1e-5), the SE under 0.5 %
     // (measured 0.36 %) so a bias of a few percent is many SE away.
