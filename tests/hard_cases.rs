@@ -1,4 +1,4 @@
-//! The hard-case suite (`scenes/hard/`, DESIGN.md "Hard cases"): every scene renders
+//! The hard-case suite (`scenes/hard/`, see its README): every scene renders
 //! with the cache without NaN/inf or negative values, with a bounded record count,
 //! and close to the truth: the project's path tracer (two independent halves, so its
 //! own noise is known), never a render sharing the photon map, gather or cache.

@@ -14,6 +14,7 @@ pub mod ic;
 pub mod invalidation;
 pub mod path;
 pub mod photon;
+pub mod progress;
 pub mod progressive;
 
 pub use film::Image;

@@ -1,5 +1,5 @@
 //! The progressive job: photon pass → coarse-to-fine prepass → accumulating final
-//! passes (DESIGN.md, "Progressive job"). The window's render thread and the headless
+//! passes. The window's render thread and the headless
 //! `render` run this same code; each [`Job::step`] is one work unit, and parameter
 //! changes enter between steps ([`Job::set_settings`]) keeping what they can.
 //!
@@ -12,6 +12,7 @@
 
 use super::ic::IcIntegrator;
 pub use super::invalidation::{Built, Rebuild, invalidation};
+pub use super::progress::{Progress, ProgressSnapshot, Stage};
 use super::{Image, PathTracer, PhotonIntegrator, RenderOptions, RenderStats, render_cancellable};
 use crate::irradiance::{
     Cache, Creator, Discriminator, FINAL_PASS, GatherCreator, HessianWeight, LookupStats, PREPASS_SPACINGS, PixelClamp,
@@ -26,8 +27,8 @@ use glam::{Vec2, Vec3A};
 use obvhs::ray::Ray;
 use rayon::prelude::*;
 use serde::Serialize;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// Runs `$body` with `$d` bound to the weighting `$ic` selects, so each strategy's
@@ -55,81 +56,6 @@ macro_rules! with_discriminator {
 /// Gather rays per pixel that one round of record refinement may spend (a final
 /// pass traces about 3–4 rays per pixel: camera, light sample, MIS ray).
 const REFINE_RAYS_PER_PIXEL: u64 = 2;
-
-/// Where the job is.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Stage {
-    Photons,
-    /// Prepass level (index into [`PREPASS_SPACINGS`]).
-    Prepass(u8),
-    /// Final pass number (0-based).
-    Final(u32),
-    Done,
-}
-
-impl Stage {
-    pub fn name(self) -> &'static str {
-        match self {
-            Stage::Photons => "photons",
-            Stage::Prepass(_) => "prepass",
-            Stage::Final(_) => "final",
-            Stage::Done => "done",
-        }
-    }
-}
-
-/// Progress readable from other threads while a step runs.
-#[derive(Debug, Default)]
-pub struct Progress {
-    stage: Mutex<(String, u32)>,
-    done: AtomicU64,
-    total: AtomicU64,
-}
-
-/// A copy of [`Progress`].
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
-pub struct ProgressSnapshot {
-    /// "photons", "prepass", "final" or "done".
-    pub stage: String,
-    /// The prepass level or final pass number.
-    pub level_or_pass: u32,
-    pub done: u64,
-    pub total: u64,
-}
-
-impl ProgressSnapshot {
-    /// Fraction of the current stage done, in [0, 1].
-    pub fn fraction(&self) -> f32 {
-        if self.total == 0 { 0.0 } else { (self.done as f64 / self.total as f64).clamp(0.0, 1.0) as f32 }
-    }
-}
-
-impl Progress {
-    fn set(&self, stage: Stage, total: u64) {
-        let n = match stage {
-            Stage::Prepass(l) => l as u32,
-            Stage::Final(p) => p,
-            _ => 0,
-        };
-        *self.stage.lock().unwrap_or_else(|e| e.into_inner()) = (stage.name().to_string(), n);
-        self.done.store(0, Ordering::Relaxed);
-        self.total.store(total, Ordering::Relaxed);
-    }
-
-    fn add(&self, n: u64) {
-        self.done.fetch_add(n, Ordering::Relaxed);
-    }
-
-    pub fn snapshot(&self) -> ProgressSnapshot {
-        let (stage, n) = self.stage.lock().unwrap_or_else(|e| e.into_inner()).clone();
-        ProgressSnapshot {
-            stage,
-            level_or_pass: n,
-            done: self.done.load(Ordering::Relaxed),
-            total: self.total.load(Ordering::Relaxed),
-        }
-    }
-}
 
 /// Cache statistics (flattened into the render's `--stats` JSON).
 #[derive(Clone, Debug, Default, Serialize)]
@@ -437,7 +363,7 @@ impl Job {
         let p = self.progress.clone();
         let precompute = self.settings.gather_radiance.reads_map();
         let maps = PhotonMaps::build_with(&self.scene, photons, self.settings.seed, precompute, &|d, _| {
-            p.done.store(d, Ordering::Relaxed);
+            p.set_done(d);
         });
         self.maps = Some(Arc::new(maps));
         self.ensure_depth();

@@ -1,4 +1,4 @@
-//! Materials: only what the scenes need (DESIGN.md, "The renderer").
+//! Materials: only what the scenes need.
 //!
 //! - Lambertian diffuse, f = Kd/π, `Kd` optionally textured by `map_Kd`;
 //! - ideal mirror (`illum 3`), reflectance 1, no Fresnel;
