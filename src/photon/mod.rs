@@ -18,7 +18,7 @@ pub mod gather;
 
 use crate::sampling::{Rng, cosine_hemisphere, to_world};
 use crate::scene::bsdf::{facing_normals, scatter_specular};
-use crate::scene::{Bsdf, Scene};
+use crate::scene::Scene;
 use glam::Vec3A;
 use kiddo::SquaredEuclidean;
 use kiddo::immutable::float::kdtree::ImmutableKdTree;
@@ -399,7 +399,7 @@ impl PhotonMaps {
         // Caustic paths (L S⁺ D) need a mirror or glass: without one the caustic pass
         // would trace its photons to their first diffuse hit and store none.
         let mut settings = settings;
-        if scene.materials.iter().all(|m| matches!(m.bsdf, Bsdf::Diffuse)) {
+        if !scene.has_specular() {
             settings.caustic_photons = 0;
         }
         let total = settings.photons as u64 + settings.caustic_photons as u64;
@@ -470,7 +470,7 @@ impl PhotonMaps {
     /// on known indirect irradiance only when this holds (the caustic there, light
     /// through specular surfaces straight to it, comes from the map).
     pub fn caustics_mapped(&self, scene: &Scene) -> bool {
-        !self.caustic.is_empty() || scene.materials.iter().all(|m| matches!(m.bsdf, Bsdf::Diffuse))
+        !self.caustic.is_empty() || !scene.has_specular()
     }
 
     /// Caustic radiance at a Lambertian surface: L = ρ/π · E_caustic(x), with a k

@@ -317,4 +317,10 @@ impl Scene {
     pub fn radius(&self) -> f32 {
         0.5 * (self.bounds.1 - self.bounds.0).length()
     }
+
+    /// Whether any material is a mirror or glass: only then can light take a
+    /// caustic path (L S⁺ D).
+    pub fn has_specular(&self) -> bool {
+        self.materials.iter().any(|m| !matches!(m.bsdf, Bsdf::Diffuse))
+    }
 }
