@@ -17,8 +17,8 @@
 pub mod gather;
 
 use crate::sampling::{Rng, cosine_hemisphere, to_world};
-use crate::scene::bsdf::{facing_normals, scatter_specular};
 use crate::scene::Scene;
+use crate::scene::bsdf::{facing_normals, scatter_specular};
 use glam::Vec3A;
 use kiddo::SquaredEuclidean;
 use kiddo::immutable::float::kdtree::ImmutableKdTree;
