@@ -9,17 +9,20 @@ use icpreview::irradiance::{Cache, Creator, GatherCreator, IcSettings, PixelClam
 use icpreview::photon::gather::FinalGather;
 use icpreview::render::progressive::Job;
 use icpreview::sampling::Rng;
-use icpreview::scene::{IntegratorKind, Scene};
+use icpreview::scene::Scene;
+use icpreview::settings::IntegratorKind;
 use obvhs::ray::Ray;
 use std::hint::black_box;
 use std::sync::Arc;
 
 fn cache(c: &mut Criterion) {
     let scene = Scene::builtin_cornell_box();
-    let mut settings = scene.settings.clone();
-    settings.integrator = IntegratorKind::Photon;
-    settings.ic = IcSettings { enabled: true, ..IcSettings::default() };
-    settings.spp = 1;
+    let settings = icpreview::settings::RenderSettings {
+        integrator: IntegratorKind::Photon,
+        ic: IcSettings { enabled: true, ..IcSettings::default() },
+        spp: 1,
+        ..Default::default()
+    };
     let scene = Arc::new(scene);
     let mut job = Job::new(scene.clone(), settings.clone());
     job.set_preview(false);
@@ -27,8 +30,9 @@ fn cache(c: &mut Criterion) {
     let records = job.records();
     let maps = job.maps().expect("photon maps").clone();
     let ic = settings.ic;
-    let tl = TabellionLamorlette { k: ic.k };
-    let cache = Cache::new(scene.bounds, 1.0 / ic.k, ic.neighbor_clamp);
+    let k = ic.weighting.k().expect("the default weighting takes K");
+    let tl = TabellionLamorlette { k };
+    let cache = Cache::new(scene.bounds, ic.reach(), ic.neighbor_clamp);
     for r in &records {
         cache.insert(*r);
     }

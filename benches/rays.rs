@@ -57,8 +57,8 @@ fn bench_scene(c: &mut Criterion, name: &str, scene: &Scene) {
 fn rays(c: &mut Criterion) {
     bench_scene(c, "cornell-box", &Scene::builtin_cornell_box());
     let sibenik = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/sibenik");
-    match Scene::load(&sibenik) {
-        Ok(s) => bench_scene(c, "sibenik", &s),
+    match icpreview::settings::load(&sibenik) {
+        Ok((s, _)) => bench_scene(c, "sibenik", &s),
         Err(e) => eprintln!("skipping sibenik: {e}"),
     }
 }

@@ -13,6 +13,7 @@ use clap::{Args, Parser, Subcommand};
 use icpreview::metrics;
 use icpreview::render::{self, Image};
 use icpreview::scene::Scene;
+use icpreview::settings::RenderSettings;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -143,17 +144,17 @@ fn run_viewer(args: app::ViewArgs) -> Result<()> {
     Ok(())
 }
 
-fn load_scene(path: Option<&Path>) -> Result<Scene> {
+fn load_scene(path: Option<&Path>) -> Result<(Scene, RenderSettings)> {
     match path {
-        None => Ok(Scene::builtin_cornell_box()),
-        Some(p) if p.as_os_str() == "builtin" => Ok(Scene::builtin_cornell_box()),
-        Some(p) => Ok(Scene::load(p)?),
+        None => Ok((Scene::builtin_cornell_box(), RenderSettings::default())),
+        Some(p) if p.as_os_str() == "builtin" => Ok((Scene::builtin_cornell_box(), RenderSettings::default())),
+        Some(p) => Ok(icpreview::settings::load(p)?),
     }
 }
 
 fn cmd_render(args: RenderArgs) -> Result<()> {
     let load_start = Instant::now();
-    let mut scene = load_scene(args.scene.as_deref())?;
+    let (mut scene, mut settings) = load_scene(args.scene.as_deref())?;
     if scene.report.dropped_degenerate > 0 {
         eprintln!(
             "warning: dropped {} degenerate triangle(s) from {}",
@@ -164,8 +165,8 @@ fn cmd_render(args: RenderArgs) -> Result<()> {
     for w in &scene.report.warnings {
         eprintln!("warning: {w}");
     }
-    args.settings.apply(&mut scene.settings)?;
-    if args.records.is_some() && !scene.settings.ic.enabled {
+    args.settings.apply(&mut settings)?;
+    if args.records.is_some() && !settings.ic.enabled {
         bail!(
             "--records: the irradiance cache's records, and the cache is off here (it needs --integrator photon --ic on)"
         );
@@ -201,8 +202,8 @@ fn cmd_render(args: RenderArgs) -> Result<()> {
         scene.report.emitters,
         w,
         h,
-        scene.settings.spp,
-        scene.settings.integrator.name(),
+        settings.spp,
+        settings.integrator.name(),
         load_start.elapsed().as_secs_f64()
     );
     let bar = ProgressBar::new(0);
@@ -212,14 +213,15 @@ fn cmd_render(args: RenderArgs) -> Result<()> {
             .progress_chars("=> "),
     );
     let scene = std::sync::Arc::new(scene);
-    let render::Rendered { image, stats, records } = render::render_scene(scene.clone(), &|stage, done, total| {
-        if bar.message() != stage {
-            bar.set_message(stage.to_string());
-            bar.reset_eta();
-        }
-        bar.set_length(total);
-        bar.set_position(done);
-    });
+    let render::Rendered { image, stats, records } =
+        render::render_scene(scene.clone(), settings, &|stage, done, total| {
+            if bar.message() != stage {
+                bar.set_message(stage.to_string());
+                bar.reset_eta();
+            }
+            bar.set_length(total);
+            bar.set_position(done);
+        });
     bar.finish_and_clear();
     image.save(&args.output, args.exposure)?;
     eprintln!(
@@ -270,13 +272,13 @@ fn cmd_bench(
     overrides: &icpreview::settings::Overrides,
 ) -> Result<()> {
     let reference_img = Image::load(reference)?;
-    let mut scene = load_scene(Some(scene))?;
+    let (mut scene, mut settings) = load_scene(Some(scene))?;
     scene.camera = scene.camera.with_size(reference_img.width, reference_img.height);
     // The bench's runs use the photon integrator with the cache (its path-tracer
     // and per-pixel-gather runs are derived from them), so its flags apply to that.
-    scene.settings.integrator = icpreview::scene::IntegratorKind::Photon;
-    scene.settings.ic.enabled = true;
-    overrides.apply(&mut scene.settings)?;
+    settings.integrator = icpreview::settings::IntegratorKind::Photon;
+    settings.ic.enabled = true;
+    overrides.apply(&mut settings)?;
     if !(target.is_finite() && target > 0.0) {
         bail!("--target: must be a positive number, got {target}");
     }
@@ -292,7 +294,7 @@ fn cmd_bench(
         rayon::current_num_threads(),
         if quick { " (quick)" } else { "" }
     );
-    let report = metrics::bench::run(&scene, &reference_img, quick, &|line| eprintln!("{line}"))?;
+    let report = metrics::bench::run(&scene, &settings, &reference_img, quick, &|line| eprintln!("{line}"))?;
     metrics::bench::write(out, &report)?;
     println!("{}", metrics::bench::table(&report, target));
     println!("wrote {}/results.csv, error-vs-time.png/.svg, records-vs-k, error-vs-records .png/.svg", out.display());

@@ -51,7 +51,7 @@ fn check_against_reference(scene: &Scene, spp_half: u32, label: &str) {
 
 #[test]
 fn path_tracer_matches_reference() {
-    let scene = Scene::load(&root().join("scenes/cornell-box")).unwrap();
+    let scene = icpreview::settings::load(&root().join("scenes/cornell-box")).unwrap().0;
     let scene = Scene { camera: scene.camera.with_size(256, 256), ..scene };
     check_against_reference(&scene, 32, "cornell-box");
 }
@@ -64,7 +64,7 @@ fn scaled(scale: f32) -> Scene {
         cb.join("cornell-box.obj").display().to_string(),
         cb.join("camera_256.json").display().to_string()
     );
-    let s = Scene::load(&write(&dir, "scaled.toml", &toml)).unwrap();
+    let s = icpreview::settings::load(&write(&dir, "scaled.toml", &toml)).unwrap().0;
     std::fs::remove_dir_all(&dir).ok();
     let extent = (s.bounds.1 - s.bounds.0).max_element();
     assert!((extent / (2.01 * scale) - 1.0).abs() < 1e-3, "scale not applied: extent {extent}");

@@ -34,7 +34,7 @@ fn light_sampled_irradiance_matches_lambert_formula() {
     ];
     let le = 5.0;
     let tris = quad(verts[0], verts[1], verts[2], verts[3], 0).to_vec();
-    let s = scene(tris, vec![material("light", Bsdf::Diffuse, 0.0, le)], 8, 1);
+    let s = scene(tris, vec![material("light", Bsdf::Diffuse, 0.0, le)], 8);
     assert!(s.lights.pdf_area(0) > 0.0, "the quad must face down and emit");
     let cases = [
         (Vec3A::new(0.0, 0.0, 0.0), Vec3A::Y),

@@ -7,7 +7,7 @@ use icpreview::render::{PathTracer, RenderOptions, render};
 use icpreview::scene::Bsdf;
 
 fn furnace(rho: f32, le: f32) {
-    let scene = scene(inward_cube(0), vec![material("wall", Bsdf::Diffuse, rho, le)], 24, 16);
+    let scene = scene(inward_cube(0), vec![material("wall", Bsdf::Diffuse, rho, le)], 24);
     let (image, _) = render(&scene, &PathTracer::default(), RenderOptions::new(16, 7), &|_, _| {});
     assert!(image.is_finite());
     let expected = (le / (1.0 - rho)) as f64;
@@ -67,7 +67,7 @@ fn furnace_gathers<B: icpreview::photon::gather::BounceCache>(known: &B, seed: u
     use icpreview::photon::gather::{FinalGather, GatherRadiance};
     use icpreview::photon::{PhotonMaps, PhotonSettings};
     let (rho, le) = GATHER_FURNACE;
-    let scene = scene(inward_cube(0), vec![material("wall", Bsdf::Diffuse, rho, le)], 8, 1);
+    let scene = scene(inward_cube(0), vec![material("wall", Bsdf::Diffuse, rho, le)], 8);
     let settings = PhotonSettings { photons: 1000, caustic_photons: 0, ..PhotonSettings::default() };
     let maps = PhotonMaps::build(&scene, settings, 3, &|_, _| {});
     let g = FinalGather { radiance: GatherRadiance::Path, ..FinalGather::with_rays(64, false) };

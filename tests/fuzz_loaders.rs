@@ -4,7 +4,6 @@
 
 mod common;
 use common::*;
-use icpreview::scene::Scene;
 use proptest::prelude::*;
 
 const OBJ: &str = "mtllib s.mtl\nv -1 1 -1\nv 1 1 -1\nv 1 1 1\nv -1 1 1\nv -1 -1 -1\nv 1 -1 -1\nv 1 -1 1\nvt 0 0\nvn 0 1 0\nusemtl light\nf 1 2 3\nf 1 3 4\nusemtl white\nf 5/1/1 7/1/1 6/1/1\n";
@@ -61,7 +60,7 @@ fn load(case: &str, obj: &str, mtl: &str, camera: &str, toml: &str) {
     write(&d, "s.mtl", mtl);
     write(&d, "camera.json", camera);
     write(&d, "scene.toml", toml);
-    if let Err(e) = Scene::load(&d.join("scene.toml")) {
+    if let Err(e) = icpreview::settings::load(&d.join("scene.toml")) {
         let msg = e.to_string();
         assert!(
             ["s.obj", "s.mtl", "camera.json", "scene.toml"].iter().any(|f| msg.contains(f)),

@@ -41,7 +41,7 @@ fn emitter_scene() -> (Scene, Vec<Vec3A>) {
     let v = |x: f32, y: f32| Vec3A::new(x, y, 1.0);
     let verts = vec![v(-0.2, -0.5), v(-0.2, 0.6), v(0.9, 0.6), v(0.9, -0.5)];
     let tris = quad(verts[0], verts[1], verts[2], verts[3], 0).to_vec();
-    (scene(tris, vec![material("light", Bsdf::Diffuse, 0.0, LE)], 8, 1), verts)
+    (scene(tris, vec![material("light", Bsdf::Diffuse, 0.0, LE)], 8), verts)
 }
 
 fn fd_translation(verts: &[Vec3A], x: Vec3A, n: Vec3A) -> Vec3A {
@@ -96,7 +96,7 @@ fn near_an_occluding_wall_the_occlusion_aware_gradient_is_right() {
     let mut tris = quad(verts[0], verts[1], verts[2], verts[3], 0).to_vec();
     tris.extend(quad(v(-3.0, 0.1, 0.0), v(3.0, 0.1, 0.0), v(3.0, 0.1, 1.0), v(-3.0, 0.1, 1.0), 1));
     let scene =
-        scene(tris, vec![material("light", Bsdf::Diffuse, 0.0, LE), material("wall", Bsdf::Diffuse, 0.0, 0.0)], 8, 1);
+        scene(tris, vec![material("light", Bsdf::Diffuse, 0.0, LE), material("wall", Bsdf::Diffuse, 0.0, 0.0)], 8);
     let (x, n) = (Vec3A::ZERO, Vec3A::Z);
     let want = fd_translation(&verts, x, n);
     let (_, classic, _) = mean_gradients(&scene, 256, x, n, 64, WallDistance::Nearest);
@@ -119,12 +119,8 @@ fn under_a_floating_occluder_both_gradients_hold() {
     let occ = vec![v(0.0, -0.1, 0.5), v(0.0, 0.1, 0.5), v(0.2, 0.1, 0.5), v(0.2, -0.1, 0.5)];
     let mut tris = quad(em[0], em[1], em[2], em[3], 0).to_vec();
     tris.extend(quad(occ[0], occ[1], occ[2], occ[3], 1));
-    let scene = scene(
-        tris,
-        vec![material("light", Bsdf::Diffuse, 0.0, LE), material("occluder", Bsdf::Diffuse, 0.0, 0.0)],
-        8,
-        1,
-    );
+    let scene =
+        scene(tris, vec![material("light", Bsdf::Diffuse, 0.0, LE), material("occluder", Bsdf::Diffuse, 0.0, 0.0)], 8);
     let (x, n) = (Vec3A::ZERO, Vec3A::Z);
     let want = fd_translation(&em, x, n) - fd_translation(&occ, x, n);
     for mode in [WallDistance::Nearest, WallDistance::OcclusionAware] {
@@ -144,7 +140,7 @@ fn in_a_furnace_gradients_vanish_and_e_is_exact() {
     // inside): E = πL exactly with any stratification, and every wall of the gather
     // separates equal radiances, so both gradients are zero up to float rounding;
     // Σ_k v(φ_k) = 0 makes the rotation gradient vanish too.
-    let s = scene(inward_cube(0), vec![material("glow", Bsdf::Diffuse, 0.0, LE)], 8, 1);
+    let s = scene(inward_cube(0), vec![material("glow", Bsdf::Diffuse, 0.0, LE)], 8);
     for x in [Vec3A::new(0.0, -0.999, 0.0), Vec3A::new(0.9, -0.999, -0.95)] {
         let n = Vec3A::Y;
         let fg = FinalGather::with_rays(256, false);

@@ -5,18 +5,19 @@
 
 mod common;
 use common::*;
-use icpreview::irradiance::Weighting;
+use icpreview::irradiance::WeightingKind;
 use icpreview::metrics::compare;
 use icpreview::render::{Image, Rendered, render_scene};
-use icpreview::scene::{IntegratorKind, Scene};
+use icpreview::scene::Scene;
+use icpreview::settings::{IntegratorKind, RenderSettings};
 use std::path::Path;
 use std::sync::Arc;
 
 const SIZE: u32 = 40;
 
-fn load(path: &Path) -> Scene {
-    let s = Scene::load(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    Scene { camera: s.camera.with_size(SIZE, SIZE), ..s }
+fn load(path: &Path) -> (Scene, RenderSettings) {
+    let (s, settings) = icpreview::settings::load(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    (Scene { camera: s.camera.with_size(SIZE, SIZE), ..s }, settings)
 }
 
 /// Renders `path` with the cache on or off; everything else as the scene file says
@@ -26,19 +27,19 @@ fn render(path: &Path, ic: bool) -> Rendered {
 }
 
 /// As [`render`], with the weighting replaced when `weighting` is given.
-fn render_with(path: &Path, ic: bool, weighting: Option<Weighting>) -> Rendered {
-    let mut scene = load(path);
-    let s = &mut scene.settings;
+fn render_with(path: &Path, ic: bool, weighting: Option<WeightingKind>) -> Rendered {
+    let (scene, mut settings) = load(path);
+    let s = &mut settings;
     s.integrator = IntegratorKind::Photon;
     s.ic.enabled = ic;
     if let Some(w) = weighting {
-        s.ic.weighting = w;
+        s.ic.weighting = s.ic.weighting.with_kind(w);
     }
     s.spp = 4;
     s.seed = 11;
     s.photons.photons = 100_000;
     s.photons.caustic_photons = s.photons.caustic_photons.min(50_000);
-    render_scene(Arc::new(scene), &|_, _, _| {})
+    render_scene(Arc::new(scene), settings, &|_, _, _| {})
 }
 
 fn scenes() -> Vec<std::path::PathBuf> {
@@ -109,10 +110,10 @@ fn every_hard_case_is_finite_bounded_and_close_to_the_path_tracer() {
     assert!(all.len() >= 12, "the suite: {all:?}");
     for path in &all {
         let name = path.file_name().unwrap().to_string_lossy().to_string();
-        let (truth, se, noise) = path_reference(&load(path), 128);
+        let (truth, se, noise) = path_reference(&load(path).0, 128);
         check_against_truth(&name, "tl", &render(path, true), &truth, se, noise);
         // The Hessian strategy on the same case: also ellipses no more than 2:1.
-        let h = render_with(path, true, Some(Weighting::Hessian));
+        let h = render_with(path, true, Some(WeightingKind::Hessian));
         for r in &h.records {
             assert!(
                 r.e.is_finite() && r.radius2 > 0.0 && r.radius2 <= r.radius && r.radius <= 2.0 * r.radius2 * 1.0001
@@ -140,6 +141,6 @@ fn the_cornell_box_at_1e_minus_3_and_1e4_renders_alike() {
 
 #[test]
 fn degenerate_and_sliver_triangles_are_handled() {
-    let s = load(&root().join("scenes/hard/slivers"));
+    let (s, _) = load(&root().join("scenes/hard/slivers"));
     assert_eq!(s.report.dropped_degenerate, 3, "two zero-area and one collinear triangle");
 }

@@ -67,7 +67,6 @@ fn hessian_under_an_emitting_quad_matches_finite_differences() {
         quad(verts[0], verts[1], verts[2], verts[3], 0).to_vec(),
         vec![material("light", Bsdf::Diffuse, 0.0, LE)],
         8,
-        1,
     );
     let (x, n) = (Vec3A::ZERO, Vec3A::Z);
     let want = exact(&verts, x, n);
@@ -98,7 +97,6 @@ fn hessian_in_a_corner_converges_to_finite_differences() {
         quad(verts[0], verts[1], verts[2], verts[3], 0).to_vec(),
         vec![material("wall", Bsdf::Diffuse, 0.0, LE)],
         8,
-        1,
     );
     let (x, n) = (Vec3A::ZERO, Vec3A::Z);
     let want = exact(&verts, x, n);
@@ -130,7 +128,6 @@ fn the_leak_test_removes_a_leak_through_a_thin_wall() {
         tris,
         vec![material("white", Bsdf::Diffuse, 0.5, 0.0), material("light", Bsdf::Diffuse, 0.0, LE)],
         8,
-        1,
     ));
     let (delta, n) = (0.02, Vec3A::Z);
     let lit = v(-delta, 0.0, 0.0);
@@ -181,7 +178,7 @@ fn the_geometric_hessian_sees_black_walls() {
     let w = |x: f32, z: f32| Vec3A::new(x, -20.0, z);
     tris.extend(quad(w(-0.1, 1.0), w(0.1, 1.0), w(0.1, 1.2), w(-0.1, 1.2), 1));
     let sc =
-        scene(tris, vec![material("black", Bsdf::Diffuse, 0.0, 0.0), material("light", Bsdf::Diffuse, 0.0, LE)], 8, 1);
+        scene(tris, vec![material("black", Bsdf::Diffuse, 0.0, 0.0), material("light", Bsdf::Diffuse, 0.0, LE)], 8);
     let n = Vec3A::Z;
     let fg = FinalGather::with_rays(1024, false);
     let norm = |h: Sym2| (h.xx * h.xx + 2.0 * h.xy * h.xy + h.yy * h.yy).sqrt();

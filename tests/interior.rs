@@ -8,33 +8,34 @@ mod common;
 use common::*;
 use icpreview::photon::gather::GatherRadiance;
 use icpreview::render::render_scene;
-use icpreview::scene::{IntegratorKind, Scene};
+use icpreview::scene::Scene;
+use icpreview::settings::{IntegratorKind, RenderSettings};
 use std::sync::Arc;
 
 const W: u32 = 192;
 const H: u32 = 144;
 
-fn interior() -> Scene {
-    let s = Scene::load(&root().join("scenes/interior")).expect("scenes/interior loads");
-    Scene { camera: s.camera.with_size(W, H), ..s }
+fn interior() -> (Scene, RenderSettings) {
+    let (s, settings) = icpreview::settings::load(&root().join("scenes/interior")).expect("scenes/interior loads");
+    (Scene { camera: s.camera.with_size(W, H), ..s }, settings)
 }
 
 /// The photon integrator with the cache, default settings but for `radiance`, at
 /// `spp` samples per pixel and `seed`: the per-channel image mean.
 fn cached_mean(radiance: GatherRadiance, spp: u32, seed: u64) -> [f64; 3] {
-    let mut scene = interior();
-    scene.settings.seed = seed;
-    scene.settings.integrator = IntegratorKind::Photon;
-    scene.settings.ic.enabled = true;
-    scene.settings.gather_radiance = radiance;
-    scene.settings.spp = spp;
-    let m = render_scene(Arc::new(scene), &|_, _, _| {}).image.mean();
+    let (scene, mut s) = interior();
+    s.seed = seed;
+    s.integrator = IntegratorKind::Photon;
+    s.ic.enabled = true;
+    s.gather_radiance = radiance;
+    s.spp = spp;
+    let m = render_scene(Arc::new(scene), s, &|_, _, _| {}).image.mean();
     [m.x as f64, m.y as f64, m.z as f64]
 }
 
 #[test]
 fn the_default_pipeline_matches_the_path_tracer_where_reading_the_map_at_the_gather_hit_is_dark() {
-    let (reference, se, _) = path_reference(&interior(), 512);
+    let (reference, se, _) = path_reference(&interior().0, 512);
     let r = reference.mean();
     let r = [r.x as f64, r.y as f64, r.z as f64];
     // The reference's own noise must be small beside the bounds below, or they

@@ -11,7 +11,8 @@ use icpreview::irradiance::{
 };
 use icpreview::metrics::{compare, noise_relmse};
 use icpreview::render::{Image, Rendered, render_scene};
-use icpreview::scene::{Bsdf, Camera, IntegratorKind, RenderSettings, Scene, TriangleInput};
+use icpreview::scene::{Bsdf, Camera, Scene, TriangleInput};
+use icpreview::settings::{IntegratorKind, RenderSettings};
 use std::sync::Arc;
 
 fn ic_settings(spp: u32, seed: u64) -> RenderSettings {
@@ -29,10 +30,9 @@ fn run(scene: &Scene, settings: RenderSettings) -> Rendered {
         triangles_of(scene),
         scene.materials.clone(),
         scene.camera.clone(),
-        settings,
     )
     .unwrap();
-    render_scene(Arc::new(scene), &|_, _, _| {})
+    render_scene(Arc::new(scene), settings, &|_, _, _| {})
 }
 
 /// The scene's triangles back as inputs (to rebuild it with other settings).
@@ -91,7 +91,7 @@ fn furnace_cache_is_exact() {
     // (3 %: edge bias of density estimation). The gradients of exactly constant
     // radiance are checked with an exact oracle in tests/gradients.rs; here they see
     // the photon map's noise and edge darkening, so they are only reported.
-    let scene = scene(inward_cube(0), vec![material("wall", Bsdf::Diffuse, 0.5, 1.0)], 24, 4);
+    let scene = scene(inward_cube(0), vec![material("wall", Bsdf::Diffuse, 0.5, 1.0)], 24);
     let mut s = ic_settings(4, 1);
     s.photons.photons = 400_000;
     let out = run(&scene, s);
@@ -107,7 +107,7 @@ fn furnace_cache_is_exact() {
 }
 
 fn cornell(size: u32) -> Scene {
-    let s = Scene::load(&root().join("scenes/cornell-box")).unwrap();
+    let s = icpreview::settings::load(&root().join("scenes/cornell-box")).unwrap().0;
     Scene { camera: s.camera.with_size(size, size), ..s }
 }
 
@@ -182,9 +182,9 @@ fn record_file_round_trips_and_radii_respect_the_pixel_clamps() {
     // Split-sphere records and the Hessian strategy's ellipses (second radius, axis,
     // corral) alike.
     let mut hessian = ic_settings(1, 4);
-    hessian.ic.weighting = irradiance::Weighting::Hessian;
+    hessian.ic.weighting = hessian.ic.weighting.with_kind(irradiance::WeightingKind::Hessian);
     for settings in [ic_settings(1, 4), hessian] {
-        let is_hessian = settings.ic.weighting == irradiance::Weighting::Hessian;
+        let is_hessian = settings.ic.weighting.hessian_radii();
         let out = run(&scene, settings);
         write_records_csv(&path, &out.records).unwrap();
         let back = read_records_csv(&path).unwrap();
@@ -228,15 +228,8 @@ fn corner_record_count_is_bounded_by_the_minimum_radius() {
     let mut tris = inward_cube(0);
     let v = |x: f32, y: f32, z: f32| Vec3A::new(x, y, z);
     tris.extend(quad(v(-0.3, 0.99, -0.3), v(0.3, 0.99, -0.3), v(0.3, 0.99, 0.3), v(-0.3, 0.99, 0.3), 1));
-    let s = Scene::build(
-        "corner".into(),
-        "corner".into(),
-        tris,
-        mats,
-        cam(v(0.2, 0.2, 0.2), v(-1.0, -1.0, -1.0), 64),
-        RenderSettings::default(),
-    )
-    .unwrap();
+    let s = Scene::build("corner".into(), "corner".into(), tris, mats, cam(v(0.2, 0.2, 0.2), v(-1.0, -1.0, -1.0), 64))
+        .unwrap();
     let out = run(&s, ic_settings(1, 1));
     assert!(out.image.is_finite());
     let n = out.records.len();
@@ -257,15 +250,8 @@ fn open_scene_with_escaping_gather_rays_has_no_holes() {
     tris.extend(quad(v(-1.0, 0.3, -1.0), v(-1.0, 0.3, 1.0), v(1.0, 0.3, 1.0), v(1.0, 0.3, -1.0), 0)); // a slab top
     tris.extend(quad(v(-30.0, 30.0, -30.0), v(30.0, 30.0, -30.0), v(30.0, 30.0, 30.0), v(-30.0, 30.0, 30.0), 1));
     let mats = vec![material("ground", Bsdf::Diffuse, 0.5, 0.0), material("sky", Bsdf::Diffuse, 0.0, 1.0)];
-    let s = Scene::build(
-        "open".into(),
-        "open".into(),
-        tris,
-        mats,
-        cam(v(0.0, 3.0, 6.0), v(0.0, 0.0, 0.0), 48),
-        RenderSettings::default(),
-    )
-    .unwrap();
+    let s =
+        Scene::build("open".into(), "open".into(), tris, mats, cam(v(0.0, 3.0, 6.0), v(0.0, 0.0, 0.0), 48)).unwrap();
     let on = run(&s, ic_settings(8, 2));
     let mut off = ic_settings(8, 2);
     off.ic.enabled = false;
@@ -299,17 +285,10 @@ fn step_in_front_test_removes_the_leak() {
     tris.extend(quad(v(0.0, 0.0, -2.0), v(0.0, 0.0, 2.0), v(0.0, 0.05, 2.0), v(0.0, 0.05, -2.0), 0)); // riser, facing −x
     tris.extend(quad(v(-1.0, 2.0, -1.0), v(1.0, 2.0, -1.0), v(1.0, 2.0, 1.0), v(-1.0, 2.0, 1.0), 1));
     let mats = vec![material("floor", Bsdf::Diffuse, 0.5, 0.0), material("light", Bsdf::Diffuse, 0.0, 10.0)];
-    let s = Scene::build(
-        "step".into(),
-        "step".into(),
-        tris,
-        mats,
-        cam(v(-0.5, 1.2, 1.5), v(0.0, 0.0, 0.0), 48),
-        RenderSettings::default(),
-    )
-    .unwrap();
+    let s =
+        Scene::build("step".into(), "step".into(), tris, mats, cam(v(-0.5, 1.2, 1.5), v(0.0, 0.0, 0.0), 48)).unwrap();
     let out = run(&s, ic_settings(1, 5));
-    let tl = TabellionLamorlette { k: IcSettings::default().k };
+    let tl = TabellionLamorlette { k: irradiance::Weighting::DEFAULT_K };
     let (mut would_leak, mut leaks) = (0, 0);
     let cache = Cache::new(s.bounds, tl.reach(), false);
     for r in &out.records {
@@ -356,15 +335,8 @@ fn thin_wall_leaks_no_more_than_the_per_pixel_gather() {
     // A small light on the left room's ceiling.
     tris.extend(quad(v(-1.2, 0.99, -0.2), v(-0.8, 0.99, -0.2), v(-0.8, 0.99, 0.2), v(-1.2, 0.99, 0.2), 1));
     let mats = vec![material("white", Bsdf::Diffuse, 0.7, 0.0), material("light", Bsdf::Diffuse, 0.0, 20.0)];
-    let s = Scene::build(
-        "thin".into(),
-        "thin".into(),
-        tris,
-        mats,
-        cam(v(1.8, 0.9, 0.0), v(0.0, 0.0, 0.0), 48),
-        RenderSettings::default(),
-    )
-    .unwrap();
+    let s =
+        Scene::build("thin".into(), "thin".into(), tris, mats, cam(v(1.8, 0.9, 0.0), v(0.0, 0.0, 0.0), 48)).unwrap();
     let on = run(&s, ic_settings(4, 6));
     let mut off = ic_settings(4, 6);
     off.ic.enabled = false;
@@ -384,7 +356,7 @@ fn k_at_its_extremes_renders_without_nan_and_orders_record_counts() {
     let mut counts = Vec::new();
     for k in [irradiance::K_RANGE.0, 1.0, irradiance::K_RANGE.1] {
         let mut s = ic_settings(1, 7);
-        s.ic.k = k;
+        s.ic.weighting = irradiance::Weighting::Tl { k };
         let out = run(&scene, s);
         assert!(out.image.is_finite(), "K = {k}");
         assert!(out.image.pixels.iter().all(|p| p.min_element() >= 0.0));
@@ -394,8 +366,11 @@ fn k_at_its_extremes_renders_without_nan_and_orders_record_counts() {
     assert!(counts[0] < counts[1] && counts[1] < counts[2], "{counts:?}");
     // Bad values are refused with the field's name.
     let mut s = ic_settings(1, 1);
-    s.ic.k = 0.0;
-    assert_eq!(s.validate().unwrap_err().0, "ic.k");
-    s.ic.k = f32::NAN;
-    assert_eq!(s.validate().unwrap_err().0, "ic.k");
+    s.ic.weighting = irradiance::Weighting::Tl { k: 0.0 };
+    let field = |s: &RenderSettings| s.validate().unwrap_err().field;
+    let k = icpreview::settings::Field::Ic(irradiance::IcField::K);
+    assert_eq!(field(&s), k);
+    assert_eq!((k.key(), k.flag().as_deref()), ("ic.k".into(), Some("--k")));
+    s.ic.weighting = irradiance::Weighting::Tl { k: f32::NAN };
+    assert_eq!(field(&s), k);
 }

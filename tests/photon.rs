@@ -9,7 +9,8 @@ use icpreview::photon::gather::FinalGather;
 use icpreview::photon::{PhotonMaps, PhotonSettings};
 use icpreview::render::{Image, PhotonIntegrator, RenderOptions, render};
 use icpreview::sampling::Rng;
-use icpreview::scene::{Bsdf, IntegratorKind, Scene};
+use icpreview::scene::{Bsdf, Scene};
+use icpreview::settings::IntegratorKind;
 
 fn maps(scene: &Scene, photons: u32, caustic: u32) -> PhotonMaps {
     let settings = PhotonSettings { photons, caustic_photons: caustic, ..PhotonSettings::default() };
@@ -47,7 +48,7 @@ fn stored_power_in_a_closed_box_follows_the_albedo_series() {
     // 1/(1 − ρ) and variance ρ/(1 − ρ)². Standard error of the mean over N paths:
     // √(ρ/N)/(1 − ρ); we allow 5 of them.
     let rho = 0.6f64;
-    let scene = scene(inward_cube(0), vec![material("wall", Bsdf::Diffuse, rho as f32, 1.0)], 8, 1);
+    let scene = scene(inward_cube(0), vec![material("wall", Bsdf::Diffuse, rho as f32, 1.0)], 8);
     let n = 100_000u32;
     let m = maps(&scene, n, 1000);
     let stored: f64 = m.global.photons().iter().map(|p| p.power.x as f64).sum();
@@ -63,7 +64,7 @@ fn caustic_map_is_empty_without_specular_surfaces() {
     let m = maps(&Scene::builtin_cornell_box(), 20_000, 50_000);
     assert_eq!(m.caustic.len(), 0);
     assert!(m.global.len() > 20_000);
-    let scene = Scene::load(&root().join("scenes/cornell-caustics")).unwrap();
+    let scene = icpreview::settings::load(&root().join("scenes/cornell-caustics")).unwrap().0;
     let m = maps(&scene, 20_000, 50_000);
     assert!(m.caustic.len() > 1000, "the glass sphere and mirror make caustics: {}", m.caustic.len());
 }
@@ -77,7 +78,7 @@ fn furnace_holds_with_the_photon_integrator() {
     // photons that radius is ~3% of a wall; the measured mean lies within 1.5% of
     // the exact value, and we allow 3%.
     let rho = 0.5;
-    let scene = scene(inward_cube(0), vec![material("wall", Bsdf::Diffuse, rho, 1.0)], 24, 4);
+    let scene = scene(inward_cube(0), vec![material("wall", Bsdf::Diffuse, rho, 1.0)], 24);
     let m = maps(&scene, 400_000, 0);
     let image = photon_render(&scene, &m, 4, 32, 1);
     assert!(image.is_finite());
@@ -90,7 +91,7 @@ fn furnace_holds_with_the_photon_integrator() {
 
 #[test]
 fn photon_integrator_converges_to_the_cornell_reference() {
-    let scene = Scene::load(&root().join("scenes/cornell-box")).unwrap();
+    let scene = icpreview::settings::load(&root().join("scenes/cornell-box")).unwrap().0;
     let scene = Scene { camera: scene.camera.with_size(128, 128), ..scene };
     let reference = Image::load(&root().join("references/cornell-box/full_256.exr")).unwrap();
     let reference = downsample(&reference, 2);
@@ -145,7 +146,7 @@ fn caustics_match_the_path_traced_reference() {
     // --spp 16384 --seed 7`). The caustic under the glass sphere is the region
     // rows 104..120, columns 68..100: its mean must match within 10% (the
     // reference's own noise there is ~1%; the caustic map's blur costs a few %).
-    let scene = Scene::load(&root().join("scenes/cornell-caustics")).unwrap();
+    let scene = icpreview::settings::load(&root().join("scenes/cornell-caustics")).unwrap().0;
     let scene = Scene { camera: scene.camera.with_size(128, 128), ..scene };
     let reference = Image::load(&root().join("tests/data/cornell-caustics_128.exr")).unwrap();
     let m = maps(&scene, 300_000, 1_000_000);
@@ -180,7 +181,7 @@ fn guided_gathering_lowers_variance_through_a_narrow_opening() {
     // have clearly lower variance. With 300 gathers each, the variance ratio of two
     // equal-variance estimators would be within 0.8–1.25 with probability > 99%; we
     // require the guided one below 0.7 of the uniform one.
-    let scene = Scene::load(&root().join("scenes/narrow-opening")).unwrap();
+    let scene = icpreview::settings::load(&root().join("scenes/narrow-opening")).unwrap().0;
     let m = maps(&scene, 300_000, 0);
     let x = Vec3A::new(-1.0, -0.5, 0.3);
     let n = Vec3A::X;
@@ -204,22 +205,28 @@ fn guided_gathering_lowers_variance_through_a_narrow_opening() {
 
 #[test]
 fn bad_photon_parameters_are_rejected() {
-    let mut s = Scene::builtin_cornell_box().settings;
-    s.integrator = IntegratorKind::Photon;
+    use icpreview::photon::PhotonField;
+    use icpreview::settings::{Field, RenderSettings};
+    let mut s = RenderSettings { integrator: IntegratorKind::Photon, ..RenderSettings::default() };
+    let field = |s: &RenderSettings| s.validate().unwrap_err().field;
     s.photons.photons = 0;
-    assert_eq!(s.validate().unwrap_err().0, "photons");
+    assert_eq!(field(&s), Field::Photons(PhotonField::Photons));
     s.photons.photons = icpreview::photon::MAX_PHOTONS + 1;
-    assert_eq!(s.validate().unwrap_err().0, "photons");
+    assert_eq!(field(&s), Field::Photons(PhotonField::Photons));
+    assert_eq!((field(&s).key(), field(&s).flag().as_deref()), ("photons.photons".into(), Some("--photons")));
     s.photons.photons = 1000;
     s.photons.caustic_photons = u32::MAX;
-    assert_eq!(s.validate().unwrap_err().0, "caustic_photons");
+    assert_eq!(field(&s), Field::Photons(PhotonField::CausticPhotons));
+    assert_eq!(field(&s).flag().as_deref(), Some("--caustic-photons"));
     s.photons.caustic_photons = 0; // documented: no caustic map
     assert!(s.validate().is_ok());
     s.photons.k_nearest = 0;
-    assert_eq!(s.validate().unwrap_err().0, "photons.k_nearest");
+    assert_eq!(field(&s), Field::Photons(PhotonField::KNearest));
+    // Only the scene file sets it: its key, and no flag.
+    assert_eq!((field(&s).key(), field(&s).flag()), ("photons.k_nearest".into(), None));
     s.photons.k_nearest = 64;
     s.gather_rays = 0;
-    assert_eq!(s.validate().unwrap_err().0, "gather_rays");
+    assert_eq!(field(&s), Field::GatherRays);
 }
 
 #[test]
@@ -229,7 +236,7 @@ fn photons_and_lookups_stay_on_their_side_of_a_thin_wall() {
     // map lookup on the dark room's floor, however near the wall, must not hand over
     // the lit floor's irradiance a centimetre away (before the visibility test it
     // returned the lit side's value within the map's 0.23 m search radius).
-    let scene = Scene::load(&root().join("scenes/hard/thin-wall")).unwrap();
+    let scene = icpreview::settings::load(&root().join("scenes/hard/thin-wall")).unwrap().0;
     let m = maps(&scene, 100_000, 0);
     assert!(m.global.len() > 10_000);
     assert!(m.global.photons().iter().all(|p| p.p.x <= 0.0 + 1e-4), "a photon crossed the wall");

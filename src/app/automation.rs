@@ -59,8 +59,12 @@ impl Viewer {
         {
             a.settings_seq_after = self.frame.as_ref().map(|f| f.settings_seq);
             a.shown = 0;
-            self.prefs.controls.k = k;
-            self.send_controls();
+            // As the slider does: the weighting keeps its kind, K changes.
+            if let Some(f) = &self.frame {
+                let mut s = f.settings.clone();
+                s.ic.weighting = s.ic.weighting.with_k(Some(k));
+                self.send_settings(s);
+            }
             return;
         }
         a.shown += 1;
@@ -87,7 +91,7 @@ impl Viewer {
                     "passes_done": frame.passes_done,
                     "records": frame.records.len(),
                     "seq": frame.seq,
-                    "k": frame.settings.ic.k,
+                    "k": frame.settings.ic.weighting.k(),
                     "rebuild": frame.rebuild,
                 });
                 dumped = frame
@@ -101,7 +105,7 @@ impl Viewer {
             if let Some(p) = &a.dump_records
                 && dumped.is_ok()
             {
-                dumped = engine::write_records_csv(p, &frame.records).map_err(|e| format!("{e:#}"));
+                dumped = icpreview::irradiance::write_records_csv(p, &frame.records).map_err(|e| format!("{e:#}"));
             }
             if a.save_snapshot && dumped.is_ok() {
                 let snap = snapshot::Snapshot {

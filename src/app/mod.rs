@@ -5,24 +5,22 @@
 //! exposure, linear or sRGB display, the cursor read-out: [`view`]), the record
 //! overlay ([`overlay`]), snapshots ([`snapshot`]), the speed-vs-error plot
 //! ([`plot`]) and the automated screenshot mode used by `tests/window.rs`
-//! ([`automation`]). The job runs on the render thread ([`worker`]) behind the
-//! adapter in [`engine`].
+//! ([`automation`]). The job runs on the engine's render thread
+//! ([`icpreview::render::session`]), which the window drives with messages.
 //! Must not touch: the engine's internals; the library never depends on this
 //! module (it lives in the binary).
 
 mod automation;
-pub mod engine;
 mod overlay;
 mod panels;
 mod plot;
 pub mod snapshot;
 mod view;
-mod worker;
 
 use anyhow::{Context as _, Result};
 use eframe::egui;
-use engine::Controls;
-use icpreview::scene::OnOff;
+use icpreview::render::session::{self, Control, Frame, SceneSource, Shared, lock};
+use icpreview::settings::{OnOff, Overrides, RenderSettings};
 use overlay::{ColorMode, DiscStyle};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -30,7 +28,6 @@ use std::sync::atomic::{AtomicI32, Ordering};
 use std::sync::mpsc::{Receiver, Sender};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
-use worker::{Control, Frame, SceneSource, Shared, lock};
 
 /// `icpreview view`: open a scene in the window.
 #[derive(clap::Args, Debug, Default)]
@@ -47,20 +44,10 @@ pub struct ViewArgs {
     /// Render threads (default: all cores but one, which is left to the window).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Irradiance-cache accuracy K (overrides the stored preference).
-    #[arg(long)]
-    pub k: Option<f32>,
-    /// Weighting strategy: ward, tl or hessian (elliptical records); overrides the
-    /// stored preference.
-    #[arg(long)]
-    pub weighting: Option<icpreview::irradiance::Weighting>,
-    /// Largest record radius in pixels (overrides the stored preference).
-    #[arg(long)]
-    pub max_px: Option<f32>,
-    /// Where gather rays take their radiance from: path, map, secondary or short
-    /// (overrides the stored preference).
-    #[arg(long, value_enum)]
-    pub gather_radiance: Option<icpreview::photon::gather::GatherRadiance>,
+    /// The render settings: the scene file's, with the photon integrator and the
+    /// cache on, overridden by these flags (for every scene the window opens).
+    #[command(flatten)]
+    pub settings: Overrides,
     /// Show the record overlay (overrides the stored preference).
     #[arg(long, value_enum)]
     pub overlay: Option<OnOff>,
@@ -105,7 +92,6 @@ struct Prefs {
     dot_px: f32,
     color_mode: ColorMode,
     disc_style: DiscStyle,
-    controls: Controls,
     show_help: bool,
 }
 
@@ -119,7 +105,6 @@ impl Default for Prefs {
             dot_px: 1.5,
             color_mode: ColorMode::Radius,
             disc_style: DiscStyle::Outline,
-            controls: Controls::default(),
             show_help: false,
         }
     }
@@ -139,14 +124,15 @@ const AUTOMATION_TIMEOUT_S: f64 = 600.0;
 const HEADLESS: &str = ". To render without a window: icpreview render SCENE -o out.exr";
 
 pub fn run(args: ViewArgs) -> Result<i32> {
-    let (lo, hi) = engine::K_RANGE;
-    for (flag, k) in [("--k", args.k), ("--then-k", args.then_k)] {
-        if let Some(k) = k
-            && !(k.is_finite() && (lo..=hi).contains(&k))
-        {
-            anyhow::bail!("{flag}: must be in [{lo}, {hi}], got {k}");
-        }
+    let (lo, hi) = icpreview::irradiance::K_RANGE;
+    if let Some(k) = args.then_k
+        && !(k.is_finite() && (lo..=hi).contains(&k))
+    {
+        anyhow::bail!("--then-k: must be in [{lo}, {hi}], got {k}");
     }
+    // The flags' own errors (a value out of range, a flag for a part that does not
+    // run) show before the window opens; the scene file's, in the window.
+    session::interactive_settings(&RenderSettings::default(), &args.settings)?;
     if let Some(t) = args.threads {
         icpreview::render::check_threads(t).map_err(|e| anyhow::anyhow!("--threads: {e}"))?;
     }
@@ -261,7 +247,11 @@ struct Viewer {
     dialog_tx: Sender<DialogResult>,
     dialog_rx: Receiver<DialogResult>,
     paused: bool,
-    last_sent: Controls,
+    /// The command line's settings flags, applied to every scene opened.
+    overrides: Overrides,
+    /// The side panel's settings while they are being edited (a slider dragged, or
+    /// sent and not yet published back); `None` shows the job's.
+    edit: Option<RenderSettings>,
     /// Recent intervals between frames (seconds).
     frame_times: std::collections::VecDeque<f32>,
     /// CPU time of the last `ui` calls (seconds), without the GPU's drawing.
@@ -281,18 +271,6 @@ impl Viewer {
         } else {
             cc.storage.and_then(|s| eframe::get_value(s, eframe::APP_KEY)).unwrap_or_default()
         };
-        if let Some(k) = args.k {
-            prefs.controls.k = k;
-        }
-        if let Some(w) = args.weighting {
-            prefs.controls.weighting = w.name().into();
-        }
-        if let Some(m) = args.max_px {
-            prefs.controls.max_px = m;
-        }
-        if let Some(g) = args.gather_radiance {
-            prefs.controls.gather_radiance = g.name().into();
-        }
         if let Some(o) = args.overlay {
             prefs.overlay = o == OnOff::On;
         }
@@ -308,7 +286,7 @@ impl Viewer {
         };
         let shared = Arc::new(Shared::default());
         let ctx = cc.egui_ctx.clone();
-        let tx = worker::spawn(shared.clone(), Arc::new(move || ctx.request_repaint()), args.threads)
+        let tx = session::spawn(shared.clone(), Arc::new(move || ctx.request_repaint()), args.threads)
             .context("cannot start the render thread")?;
         if let Some(n) = args.exit_after_passes {
             let _ = tx.send(Control::StopAfter(Some(n)));
@@ -318,7 +296,7 @@ impl Viewer {
             Some(p) if p.as_os_str() == "builtin" => SceneSource::Builtin,
             Some(p) => SceneSource::Path(p.clone()),
         };
-        let _ = tx.send(Control::Open(source, prefs.controls.clone()));
+        let _ = tx.send(Control::Open(source, args.settings.clone()));
         let automation = args.screenshot.map(|screenshot| Automation {
             passes: args.exit_after_passes.unwrap_or(1),
             screenshot,
@@ -337,7 +315,8 @@ impl Viewer {
         Ok(Self {
             shared,
             tx,
-            last_sent: prefs.controls.clone(),
+            overrides: args.settings,
+            edit: None,
             prefs,
             fit: automation.is_none(),
             automation,
@@ -370,7 +349,8 @@ impl Viewer {
         self.curves = plot::Curves::default();
         self.frame = None;
         self.hover = None;
-        let _ = self.tx.send(Control::Open(source, self.prefs.controls.clone()));
+        self.edit = None;
+        let _ = self.tx.send(Control::Open(source, self.overrides.clone()));
         self.shared.interrupt();
     }
 
@@ -402,8 +382,12 @@ impl Viewer {
                 a.shown = 0;
             }
             if let Some(r) = &self.reference {
-                let label =
-                    if frame.controls.ic_enabled { format!("K={:.3}", frame.controls.k) } else { "IC off".to_string() };
+                let ic = &frame.settings.ic;
+                let label = if ic.enabled {
+                    format!("{}={:.3}", param_name(ic.weighting), ic.weighting.value())
+                } else {
+                    "IC off".to_string()
+                };
                 self.curves.add(
                     (frame.run, frame.settings_seq),
                     frame.seq,
@@ -430,7 +414,6 @@ impl Viewer {
         serde_json::json!({
             "scene": frame.source.label(),
             "settings": frame.settings,
-            "controls": frame.controls,
             "camera": {
                 "eye": frame.camera.eye.to_array(),
                 "target": frame.camera.target.to_array(),
@@ -521,10 +504,10 @@ impl Viewer {
         }
     }
 
-    fn send_controls(&mut self) {
-        if self.prefs.controls != self.last_sent {
-            self.last_sent = self.prefs.controls.clone();
-            let _ = self.tx.send(Control::Controls(self.prefs.controls.clone()));
+    /// Sends edited settings to the job (it keeps what they leave valid).
+    fn send_settings(&mut self, s: RenderSettings) {
+        if self.frame.as_ref().is_none_or(|f| f.settings != s) {
+            let _ = self.tx.send(Control::Settings(s));
             self.shared.interrupt();
         }
     }
@@ -648,6 +631,11 @@ impl eframe::App for Viewer {
         let _ = self.tx.send(Control::Quit);
         self.shared.interrupt();
     }
+}
+
+/// What the weighting's parameter is called: K, or Ward's a.
+fn param_name(w: icpreview::irradiance::Weighting) -> &'static str {
+    if w.k().is_some() { "K" } else { "a" }
 }
 
 /// A rectangle in points as whole pixels: [x, y, width, height].

@@ -13,9 +13,9 @@
 //! fragments), and the CPU-side record picking. Must not touch: the job or the render
 //! thread; it draws what the window hands it.
 
-use super::engine::Record;
 use eframe::egui;
 use eframe::egui_wgpu::{self, wgpu};
+use icpreview::irradiance::Record;
 use icpreview::irradiance::weight::support;
 use icpreview::scene::Camera;
 use serde::{Deserialize, Serialize};

@@ -171,58 +171,65 @@ impl Viewer {
         });
     }
 
+    /// The cache's and photons' settings: edits a copy of the job's
+    /// [`RenderSettings`] and sends it when a drag ends or on a click or key change,
+    /// not every frame of a drag.
     pub(super) fn controls_ui(&mut self, ui: &mut egui::Ui) {
-        let [weightings, radii, gradients, radiances] = engine::choices();
-        let c = &mut self.prefs.controls;
-        // Send when a drag ends or on a keyboard / click change, not every frame of a drag.
-        let done = |r: egui::Response| r.drag_stopped() || (r.changed() && !r.dragged());
-        let mut commit = ui.checkbox(&mut c.ic_enabled, "irradiance cache").changed();
-        commit |= done(
-            ui.add(egui::Slider::new(&mut c.k, engine::K_RANGE.0..=engine::K_RANGE.1).logarithmic(true).text("K")),
-        );
-        commit |= done(
-            ui.add(egui::Slider::new(&mut c.samples_per_record, 16..=4096).logarithmic(true).text("samples/record")),
-        );
-        let combo = |ui: &mut egui::Ui, label: &str, value: &mut String, options: &[&'static str]| {
-            let mut changed = false;
-            egui::ComboBox::from_label(label.to_string()).selected_text(value.clone()).show_ui(ui, |ui| {
-                for o in options {
-                    if ui.selectable_label(value == o, *o).clicked() && value != o {
-                        *value = o.to_string();
-                        changed = true;
-                    }
-                }
-            });
-            changed
+        use icpreview::irradiance::{Gradients, IcSettings, RadiusMode, WeightingKind};
+        use icpreview::photon::{PhotonSettings, gather::GatherRadiance};
+        let Some(frame) = self.frame.clone() else {
+            ui.label("no scene yet");
+            return;
         };
-        commit |= combo(ui, "weighting", &mut c.weighting, &weightings);
-        commit |= combo(ui, "radius", &mut c.radius, &radii);
-        commit |= combo(ui, "gradients", &mut c.gradients, &gradients);
-        commit |= combo(ui, "gather radiance", &mut c.gather_radiance, &radiances);
-        commit |= ui.checkbox(&mut c.refine, "refine records").changed();
-        commit |= ui
-            .checkbox(&mut c.bounce, "gathers end on records")
+        let mut s = self.edit.take().unwrap_or_else(|| frame.settings.clone());
+        let done = |r: &egui::Response| r.drag_stopped() || (r.changed() && !r.dragged());
+        let mut dragging = false;
+        let mut picked = false;
+        let mut commit = false;
+        let mut slider = |ui: &mut egui::Ui, w: egui::Slider<'_>| {
+            let r = ui.add(w);
+            dragging |= r.dragged();
+            commit |= done(&r);
+        };
+        let ic = &mut s.ic;
+        picked |= ui.checkbox(&mut ic.enabled, "irradiance cache").changed();
+        let name = super::param_name(ic.weighting);
+        let (v, _, (lo, hi)) = ic.weighting.param();
+        slider(ui, egui::Slider::new(v, lo..=hi).logarithmic(true).text(name));
+        slider(ui, egui::Slider::new(&mut ic.samples_per_record, 16..=4096).logarithmic(true).text("samples/record"));
+        let mut kind = ic.weighting.kind();
+        picked |= combo(ui, "weighting", &mut kind, WeightingKind::ALL, WeightingKind::name);
+        ic.weighting = ic.weighting.with_kind(kind);
+        picked |= combo(ui, "radius", &mut ic.radius, RadiusMode::ALL, RadiusMode::name);
+        picked |= combo(ui, "gradients", &mut ic.gradients, Gradients::ALL, Gradients::name);
+        picked |= combo(ui, "gather radiance", &mut s.gather_radiance, GatherRadiance::ALL, GatherRadiance::name);
+        picked |= ui.checkbox(&mut ic.refine, "refine records").changed();
+        picked |= ui
+            .checkbox(&mut ic.bounce, "gathers end on records")
             .on_hover_text(
                 "a gather path ends where a record is valid, reading its irradiance (Radiance's ambient bounces)",
             )
             .changed();
-        commit |= done(ui.add(egui::Slider::new(&mut c.min_px, 0.25..=64.0).logarithmic(true).text("min radius (px)")));
-        commit |=
-            done(ui.add(egui::Slider::new(&mut c.max_px, 0.25..=256.0).logarithmic(true).text("max radius (px)")));
-        commit |= ui.checkbox(&mut c.neighbor_clamp, "neighbour clamping").changed();
-        commit |= done(ui.add(egui::Slider::new(&mut c.photons, 1..=5_000_000).logarithmic(true).text("photons")));
-        commit |= done(
-            ui.add(egui::Slider::new(&mut c.caustic_photons, 0..=5_000_000).logarithmic(true).text("caustic photons")),
-        );
-        if c.max_px < c.min_px {
-            c.max_px = c.min_px;
+        slider(ui, egui::Slider::new(&mut ic.min_px, 0.25..=64.0).logarithmic(true).text("min radius (px)"));
+        slider(ui, egui::Slider::new(&mut ic.max_px, 0.25..=256.0).logarithmic(true).text("max radius (px)"));
+        picked |= ui.checkbox(&mut ic.neighbor_clamp, "neighbour clamping").changed();
+        ic.max_px = ic.max_px.max(ic.min_px);
+        let ph = &mut s.photons;
+        slider(ui, egui::Slider::new(&mut ph.photons, 1..=5_000_000).logarithmic(true).text("photons"));
+        slider(ui, egui::Slider::new(&mut ph.caustic_photons, 0..=5_000_000).logarithmic(true).text("caustic photons"));
+        if ui.button("Defaults").on_hover_text("the cache's and the photon pass's defaults").clicked() {
+            s.ic = IcSettings { enabled: true, ..IcSettings::default() };
+            s.photons = PhotonSettings::default();
+            s.gather_radiance = GatherRadiance::default();
+            picked = true;
         }
-        if ui.button("Defaults").clicked() {
-            *c = Controls::default();
-            commit = true;
+        if (commit || picked) && !dragging {
+            self.send_settings(s.clone());
         }
-        if commit {
-            self.send_controls();
+        // Kept while a slider is dragged, or until the job publishes the settings
+        // sent (a rejected edit stays, beside its error).
+        if dragging || s != frame.settings {
+            self.edit = Some(s);
         }
     }
 
@@ -304,4 +311,24 @@ impl Viewer {
         });
         self.prefs.show_help = open;
     }
+}
+
+/// A drop-down over an enum's values; true when another was picked.
+fn combo<T: Copy + PartialEq>(
+    ui: &mut egui::Ui,
+    label: &str,
+    value: &mut T,
+    options: &[T],
+    name: fn(T) -> &'static str,
+) -> bool {
+    let mut changed = false;
+    egui::ComboBox::from_label(label).selected_text(name(*value)).show_ui(ui, |ui| {
+        for &o in options {
+            if ui.selectable_label(*value == o, name(o)).clicked() && *value != o {
+                *value = o;
+                changed = true;
+            }
+        }
+    });
+    changed
 }

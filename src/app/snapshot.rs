@@ -7,8 +7,8 @@
 //! by the window from its capture). Every file is written atomically. Must not touch: the window or
 //! the render thread; it works on a copy of a published frame.
 
-use super::engine::{self, Record};
 use anyhow::{Context, Result};
+use icpreview::irradiance::Record;
 use icpreview::output::write_atomic;
 use icpreview::render::Image;
 use std::path::{Path, PathBuf};
@@ -96,7 +96,7 @@ pub fn write_into(dir: &Path, snap: &Snapshot<'_>) -> Result<()> {
     write_atomic(&dir.join("image.png"), bytes.get_ref())?;
     snap.image.save(&dir.join("image.exr"), 0.0)?;
     snap.image.save(&dir.join("image.hdr"), 0.0)?;
-    engine::write_records_csv(&dir.join("records.csv"), snap.records)?;
+    icpreview::irradiance::write_records_csv(&dir.join("records.csv"), snap.records)?;
     write_atomic(&dir.join("parameters.json"), &serde_json::to_vec_pretty(&snap.parameters)?)?;
     write_atomic(&dir.join("stats.json"), &serde_json::to_vec_pretty(&snap.stats)?)?;
     Ok(())

@@ -152,10 +152,10 @@ impl Record {
     }
 }
 
-/// Weighting strategy (the proposal's "discriminator").
+/// The weighting strategies by name (`--weighting`, `[render.ic] weighting`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
-pub enum Weighting {
+pub enum WeightingKind {
     /// Ward et al. 1988, accuracy a.
     Ward,
     /// Tabellion & Lamorlette 2004, K.
@@ -163,6 +163,115 @@ pub enum Weighting {
     /// Schwarzhaupt, Jensen & Jarosz 2012: anisotropic radii from the irradiance
     /// Hessian, TL-style weights over the ellipse, K, and the leak test.
     Hessian,
+}
+
+/// The weighting strategy (the proposal's "discriminator") with its accuracy
+/// parameter: the one place K (or Ward's a) lives, from the flag or the slider to
+/// the lookup's [`Discriminator`] and the octree's reach ([`Weighting::reach`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Weighting {
+    /// Ward et al. 1988: records are used where 1/w < a, reaching a·R.
+    Ward { a: f32 },
+    /// Tabellion & Lamorlette 2004: a record reaches R/K. Smaller K = fewer records,
+    /// more interpolation error.
+    Tl { k: f32 },
+    /// Schwarzhaupt, Jensen & Jarosz 2012, with K as for Tabellion–Lamorlette.
+    Hessian { k: f32 },
+}
+
+impl Weighting {
+    /// Measured by `icpreview bench` on the Cornell box at 256², 16 spp: K = 1 gives
+    /// relMSE 2.44e-3 in 1.20 s (370 records), K = 1.5 1.80e-3 in 1.34 s (1112),
+    /// K = 2.5 1.72e-3 in 1.89 s (3627): 1.5 is where more records stop paying for
+    /// themselves.
+    pub const DEFAULT_K: f32 = 1.5;
+    /// Ward's a with about the same record count as K = 1.5 (a = 0.6: 1525).
+    pub const DEFAULT_A: f32 = 0.6;
+
+    pub fn kind(self) -> WeightingKind {
+        match self {
+            Weighting::Ward { .. } => WeightingKind::Ward,
+            Weighting::Tl { .. } => WeightingKind::Tl,
+            Weighting::Hessian { .. } => WeightingKind::Hessian,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        self.kind().name()
+    }
+
+    /// The strategy `kind` with this one's K where both take K, its default otherwise.
+    pub fn with_kind(self, kind: WeightingKind) -> Self {
+        let k = self.k().unwrap_or(Self::DEFAULT_K);
+        match kind {
+            WeightingKind::Ward => match self {
+                Weighting::Ward { a } => Weighting::Ward { a },
+                _ => Weighting::Ward { a: Self::DEFAULT_A },
+            },
+            WeightingKind::Tl => Weighting::Tl { k },
+            WeightingKind::Hessian => Weighting::Hessian { k },
+        }
+    }
+
+    /// K, for the strategies that take it.
+    pub fn k(self) -> Option<f32> {
+        match self {
+            Weighting::Tl { k } | Weighting::Hessian { k } => Some(k),
+            Weighting::Ward { .. } => None,
+        }
+    }
+
+    /// Ward's a, for Ward's weighting.
+    pub fn accuracy(self) -> Option<f32> {
+        match self {
+            Weighting::Ward { a } => Some(a),
+            _ => None,
+        }
+    }
+
+    /// The accuracy parameter: K, or Ward's a.
+    pub fn value(self) -> f32 {
+        match self {
+            Weighting::Tl { k } | Weighting::Hessian { k } => k,
+            Weighting::Ward { a } => a,
+        }
+    }
+
+    /// The accuracy parameter (K or a), its field and its accepted range: what a
+    /// slider edits and a table prints.
+    pub fn param(&mut self) -> (&mut f32, IcField, (f32, f32)) {
+        match self {
+            Weighting::Tl { k } | Weighting::Hessian { k } => (k, IcField::K, K_RANGE),
+            Weighting::Ward { a } => (a, IcField::Accuracy, ACCURACY_RANGE),
+        }
+    }
+
+    /// How far a record reaches at lookup, in units of its radius (1/K for
+    /// Tabellion–Lamorlette and the Hessian weights, a for Ward): the reach of the
+    /// discriminator this weighting makes, so the octree's bucketing and the lookup
+    /// cannot disagree.
+    pub fn reach(self) -> f32 {
+        match self {
+            Weighting::Tl { k } => TabellionLamorlette { k }.reach(),
+            Weighting::Ward { a } => Ward { a }.reach(),
+            Weighting::Hessian { k } => HessianWeight { k, scene: None }.reach(),
+        }
+    }
+
+    /// Whether records are made with Hessian radii (the weighting decides how records
+    /// are made, not only how they are used).
+    pub fn hessian_radii(self) -> bool {
+        self.kind() == WeightingKind::Hessian
+    }
+
+    /// This weighting with K = `k` where one is given (and the weighting takes K).
+    pub fn with_k(self, k: Option<f32>) -> Self {
+        match (self, k) {
+            (Weighting::Tl { .. }, Some(k)) => Weighting::Tl { k },
+            (Weighting::Hessian { .. }, Some(k)) => Weighting::Hessian { k },
+            _ => self,
+        }
+    }
 }
 
 /// How R_i is made from the gather rays' hit distances.
@@ -206,25 +315,23 @@ macro_rules! named_enum {
         }
     };
 }
-named_enum!(Weighting, "weighting", Ward => "ward", Tl => "tl", Hessian => "hessian");
+named_enum!(WeightingKind, "weighting", Ward => "ward", Tl => "tl", Hessian => "hessian");
 named_enum!(RadiusMode, "radius mode", Harmonic => "harmonic", Min => "min");
 named_enum!(Gradients, "gradients", None => "none", Classic => "classic", Occlusion => "occlusion");
 
-/// The cache's parameters (scene file `[render.ic]`, CLI `--ic`, `--k`, …).
+/// The cache's parameters (scene file `[render.ic]`, CLI `--ic`, `--k`, …). In a
+/// file the weighting is a name with its parameter beside it (`weighting = "tl"`,
+/// `k = 1.5`; `weighting = "ward"`, `accuracy = 0.6`), read through [`IcFile`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(try_from = "IcFile", into = "IcFile")]
 pub struct IcSettings {
     /// Use the cache (`--ic on`); off = a fresh final gather per pixel sample.
     pub enabled: bool,
-    /// Tabellion–Lamorlette accuracy K: a record reaches R/K. Smaller K = fewer
-    /// records, more interpolation error. Default from the speed-vs-error sweep.
-    pub k: f32,
-    /// Ward 1988 accuracy a: records are used where 1/w < a, reaching a·R.
-    pub accuracy: f32,
+    /// The weighting strategy and its K or a. Default from the speed-vs-error sweep.
+    pub weighting: Weighting,
     /// Gather rays per record (M × N cells chosen from it, N ≈ πM). 128 / 256 / 512
     /// measured 2.61 / 2.44 / 2.39e-3 at K = 1 (1.25 / 1.20 / 1.41 s): 256 is kept.
     pub samples_per_record: u32,
-    pub weighting: Weighting,
     pub radius: RadiusMode,
     /// Validity radius clamps in pixels (world size of a pixel at the record).
     /// [3, 20] px as in Mitsuba 0.6 and YafaRay's IC (pbrt-v2 uses [2.5, 15]).
@@ -257,15 +364,8 @@ impl Default for IcSettings {
     fn default() -> Self {
         Self {
             enabled: false,
-            // Measured by `icpreview bench` on the Cornell box at 256², 16 spp: K = 1
-            // gives relMSE 2.44e-3 in 1.20 s (370 records), K = 1.5 1.80e-3 in 1.34 s
-            // (1112), K = 2.5 1.72e-3 in 1.89 s (3627): 1.5 is where more records stop
-            // paying for themselves.
-            k: 1.5,
-            // Ward's a with about the same record count as K = 1.5 (a = 0.6: 1525).
-            accuracy: 0.6,
+            weighting: Weighting::Tl { k: Weighting::DEFAULT_K },
             samples_per_record: 256,
-            weighting: Weighting::Tl,
             radius: RadiusMode::Harmonic,
             min_px: 3.0,
             max_px: 20.0,
@@ -284,49 +384,125 @@ pub const ACCURACY_RANGE: (f32, f32) = (0.01, 2.0);
 /// At most this many gather rays per record.
 pub const MAX_SAMPLES_PER_RECORD: u32 = 1 << 16;
 
-impl IcSettings {
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        let in_range = |v: f32, (lo, hi): (f32, f32)| v.is_finite() && v >= lo && v <= hi;
-        if !in_range(self.k, K_RANGE) {
-            return Err(("k", format!("must be in [{}, {}], got {}", K_RANGE.0, K_RANGE.1, self.k)));
+/// A field of [`IcSettings`] that validation can reject.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum IcField {
+    K,
+    Accuracy,
+    SamplesPerRecord,
+    MinPx,
+    MaxPx,
+}
+
+impl IcField {
+    /// The field's key in a scene file's `[render.ic]` table.
+    pub fn key(self) -> &'static str {
+        match self {
+            IcField::K => "k",
+            IcField::Accuracy => "accuracy",
+            IcField::SamplesPerRecord => "samples_per_record",
+            IcField::MinPx => "min_px",
+            IcField::MaxPx => "max_px",
         }
-        if !in_range(self.accuracy, ACCURACY_RANGE) {
-            return Err((
-                "accuracy",
-                format!("must be in [{}, {}], got {}", ACCURACY_RANGE.0, ACCURACY_RANGE.1, self.accuracy),
-            ));
+    }
+}
+
+impl IcSettings {
+    /// Checks the values; on error the field and the reason.
+    pub fn validate(&self) -> Result<(), (IcField, String)> {
+        let mut w = self.weighting;
+        let (v, field, (lo, hi)) = w.param();
+        if !(v.is_finite() && *v >= lo && *v <= hi) {
+            return Err((field, format!("must be in [{lo}, {hi}], got {v}")));
         }
         if self.samples_per_record < 4 || self.samples_per_record > MAX_SAMPLES_PER_RECORD {
             return Err((
-                "samples_per_record",
+                IcField::SamplesPerRecord,
                 format!("must be in [4, {MAX_SAMPLES_PER_RECORD}], got {}", self.samples_per_record),
             ));
         }
         if !(self.min_px.is_finite() && self.min_px > 0.0) {
-            return Err(("min_px", format!("must be a positive number of pixels, got {}", self.min_px)));
+            return Err((IcField::MinPx, format!("must be a positive number of pixels, got {}", self.min_px)));
         }
         if !(self.max_px.is_finite() && self.max_px >= self.min_px && self.max_px <= 1e5) {
-            return Err(("max_px", format!("must be in [min_px = {}, 1e5], got {}", self.min_px, self.max_px)));
+            return Err((IcField::MaxPx, format!("must be in [min_px = {}, 1e5], got {}", self.min_px, self.max_px)));
         }
         Ok(())
     }
 
-    /// How far a record reaches at lookup, in units of its radius (1/K for
-    /// Tabellion–Lamorlette and the Hessian weights, a for Ward): always the reach of
-    /// the discriminator these settings make, so the octree's bucketing and the
-    /// lookup cannot disagree.
+    /// How far a record reaches at lookup ([`Weighting::reach`]).
     pub fn reach(&self) -> f32 {
-        match self.weighting {
-            Weighting::Tl => TabellionLamorlette { k: self.k }.reach(),
-            Weighting::Ward => Ward { a: self.accuracy }.reach(),
-            Weighting::Hessian => HessianWeight { k: self.k, scene: None }.reach(),
-        }
+        self.weighting.reach()
     }
+}
 
-    /// Whether records are made with Hessian radii (the weighting decides how records
-    /// are made, not only how they are used).
-    pub fn hessian_radii(&self) -> bool {
-        self.weighting == Weighting::Hessian
+/// [`IcSettings`] as a scene file writes it: the weighting's name, and K or a beside
+/// it (only the one the weighting takes; the other is an error, not ignored).
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct IcFile {
+    enabled: Option<bool>,
+    weighting: Option<WeightingKind>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    k: Option<f32>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    accuracy: Option<f32>,
+    samples_per_record: Option<u32>,
+    radius: Option<RadiusMode>,
+    min_px: Option<f32>,
+    max_px: Option<f32>,
+    neighbor_clamp: Option<bool>,
+    gradients: Option<Gradients>,
+    refine: Option<bool>,
+    bounce: Option<bool>,
+}
+
+impl TryFrom<IcFile> for IcSettings {
+    type Error = String;
+    fn try_from(f: IcFile) -> Result<Self, String> {
+        let d = IcSettings::default();
+        let kind = f.weighting.unwrap_or(d.weighting.kind());
+        let weighting = match (kind, f.k, f.accuracy) {
+            (WeightingKind::Ward, Some(_), _) => {
+                return Err("`k` is a parameter of the tl and hessian weightings; ward takes `accuracy`".into());
+            }
+            (WeightingKind::Tl | WeightingKind::Hessian, _, Some(_)) => {
+                return Err(format!("`accuracy` is a parameter of the ward weighting; {} takes `k`", kind.name()));
+            }
+            (WeightingKind::Ward, None, a) => Weighting::Ward { a: a.unwrap_or(Weighting::DEFAULT_A) },
+            (_, k, None) => d.weighting.with_kind(kind).with_k(k),
+        };
+        Ok(IcSettings {
+            enabled: f.enabled.unwrap_or(d.enabled),
+            weighting,
+            samples_per_record: f.samples_per_record.unwrap_or(d.samples_per_record),
+            radius: f.radius.unwrap_or(d.radius),
+            min_px: f.min_px.unwrap_or(d.min_px),
+            max_px: f.max_px.unwrap_or(d.max_px),
+            neighbor_clamp: f.neighbor_clamp.unwrap_or(d.neighbor_clamp),
+            gradients: f.gradients.unwrap_or(d.gradients),
+            refine: f.refine.unwrap_or(d.refine),
+            bounce: f.bounce.unwrap_or(d.bounce),
+        })
+    }
+}
+
+impl From<IcSettings> for IcFile {
+    fn from(s: IcSettings) -> Self {
+        IcFile {
+            enabled: Some(s.enabled),
+            weighting: Some(s.weighting.kind()),
+            k: s.weighting.k(),
+            accuracy: s.weighting.accuracy(),
+            samples_per_record: Some(s.samples_per_record),
+            radius: Some(s.radius),
+            min_px: Some(s.min_px),
+            max_px: Some(s.max_px),
+            neighbor_clamp: Some(s.neighbor_clamp),
+            gradients: Some(s.gradients),
+            refine: Some(s.refine),
+            bounce: Some(s.bounce),
+        }
     }
 }
 

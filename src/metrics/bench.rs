@@ -9,11 +9,12 @@
 
 use super::plot::{Plot, Series};
 use super::{Comparison, compare};
-use crate::irradiance::Weighting;
+use crate::irradiance::{Weighting, WeightingKind};
 use crate::photon::PhotonMaps;
 use crate::render::Image;
 use crate::render::progressive::Job;
-use crate::scene::{IntegratorKind, RenderSettings, Scene};
+use crate::scene::Scene;
+use crate::settings::{IntegratorKind, RenderSettings};
 use anyhow::{Context, Result};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -61,14 +62,21 @@ fn ward_a(k: f32) -> f32 {
     (WARD_PAIR / k).clamp(crate::irradiance::ACCURACY_RANGE.0, crate::irradiance::ACCURACY_RANGE.1)
 }
 
-/// Runs the sweep on `scene` (at the reference's resolution) against `reference`.
-pub fn run(scene: &Arc<Scene>, reference: &Image, quick: bool, log: &dyn Fn(&str)) -> Result<Report> {
+/// Runs the sweep on `scene` (at the reference's resolution) from `settings`
+/// against `reference`.
+pub fn run(
+    scene: &Arc<Scene>,
+    settings: &RenderSettings,
+    reference: &Image,
+    quick: bool,
+    log: &dyn Fn(&str),
+) -> Result<Report> {
     let m = reference.mean();
     if !(m.min_element() > 0.0) {
         anyhow::bail!("the reference is black in some channel (mean {m}): the bench's mean ratios would be undefined");
     }
     let base = {
-        let mut s = scene.settings.clone();
+        let mut s = settings.clone();
         s.integrator = IntegratorKind::Photon;
         s.ic.enabled = true;
         s
@@ -107,11 +115,7 @@ pub fn run(scene: &Arc<Scene>, reference: &Image, quick: bool, log: &dyn Fn(&str
             integrator: s.integrator.name().to_string(),
             ic: if photon_based && s.ic.enabled { "on" } else { "off" }.to_string(),
             weighting: if photon_based && s.ic.enabled { s.ic.weighting.name() } else { "" }.to_string(),
-            k: match (photon_based && s.ic.enabled, s.ic.weighting) {
-                (false, _) => 0.0,
-                (true, Weighting::Tl | Weighting::Hessian) => s.ic.k,
-                (true, Weighting::Ward) => s.ic.accuracy,
-            },
+            k: if photon_based && s.ic.enabled { s.ic.weighting.value() } else { 0.0 },
             samples_per_record: if photon_based && s.ic.enabled { s.ic.samples_per_record } else { 0 },
             spp: s.spp,
             seconds,
@@ -145,20 +149,24 @@ pub fn run(scene: &Arc<Scene>, reference: &Image, quick: bool, log: &dyn Fn(&str
     let ks: &[f32] = &[0.3, 0.5, 0.75, 1.0, 1.5, 2.5];
     let sprs: &[u32] = if quick { &[128, 512] } else { &[128, 256, 512] };
     let spp_sweep = if quick { 16 } else { 32 };
-    for w in [Weighting::Tl, Weighting::Ward, Weighting::Hessian] {
+    // Each strategy at K (Ward at its paired a).
+    let at = |w: WeightingKind, k: f32| match w {
+        WeightingKind::Ward => Weighting::Ward { a: ward_a(k) },
+        WeightingKind::Tl => Weighting::Tl { k },
+        WeightingKind::Hessian => Weighting::Hessian { k },
+    };
+    let k0 = base.ic.weighting.k().unwrap_or(Weighting::DEFAULT_K);
+    for w in [WeightingKind::Tl, WeightingKind::Ward, WeightingKind::Hessian] {
         let method = format!("cache-{}", w.name());
         for &k in ks {
             let mut s = base.clone();
-            s.ic.weighting = w;
-            s.ic.k = k;
-            s.ic.accuracy = ward_a(k);
+            s.ic.weighting = at(w, k);
             s.spp = spp_sweep;
             go(&method, s)?;
         }
         for &spr in sprs {
             let mut s = base.clone();
-            s.ic.weighting = w;
-            s.ic.accuracy = ward_a(s.ic.k);
+            s.ic.weighting = at(w, k0);
             s.ic.samples_per_record = spr;
             s.spp = spp_sweep;
             go(&method, s)?;
@@ -425,10 +433,11 @@ pub fn table(report: &Report, target: f64) -> String {
     // (Tabellion–Lamorlette at the default K and samples per record), and within
     // twice that.
     let d = crate::irradiance::IcSettings::default();
-    let default_run = report
-        .rows
-        .iter()
-        .find(|r| r.method == "cache-tl" && (r.k - d.k).abs() < 1e-6 && r.samples_per_record == d.samples_per_record);
+    let default_run = report.rows.iter().find(|r| {
+        r.method == "cache-tl"
+            && (r.k - d.weighting.value()).abs() < 1e-6
+            && r.samples_per_record == d.samples_per_record
+    });
     if let Some(base) = default_run
         && let Some(p) = error_at_time(&report.rows, "path", base.seconds)
     {

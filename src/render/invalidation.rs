@@ -3,7 +3,7 @@
 //! photon, record and sample they can (Mitsuba 3's `parameters_changed` is the
 //! model). The job applies the answer ([`super::progressive::Job::set_settings`]).
 
-use crate::scene::{IntegratorKind, RenderSettings};
+use crate::settings::{IntegratorKind, RenderSettings};
 use serde::Serialize;
 
 /// What a settings change made the job rebuild, least to most.
@@ -65,7 +65,7 @@ pub fn invalidation(old: &RenderSettings, new: &RenderSettings, built: Option<Bu
         return Rebuild::Photons;
     }
     let records = oi.samples_per_record != ni.samples_per_record
-        || oi.hessian_radii() != ni.hessian_radii()
+        || oi.weighting.hessian_radii() != ni.weighting.hessian_radii()
         || oi.radius != ni.radius
         || oi.gradients != ni.gradients
         || oi.min_px != ni.min_px
@@ -77,7 +77,7 @@ pub fn invalidation(old: &RenderSettings, new: &RenderSettings, built: Option<Bu
     if records {
         return Rebuild::Records;
     }
-    if oi.k != ni.k || oi.accuracy != ni.accuracy || oi.weighting != ni.weighting {
+    if oi.weighting != ni.weighting {
         return Rebuild::Reinterpolate;
     }
     let image = old.integrator != new.integrator
@@ -115,10 +115,9 @@ mod tests {
         case(Rebuild::Nothing, all, |_| {});
         case(Rebuild::Nothing, all, |s| s.spp *= 2);
         case(Rebuild::Nothing, all, |s| s.ic.refine = !s.ic.refine);
-        case(Rebuild::Reinterpolate, all, |s| s.ic.k = 2.0);
-        case(Rebuild::Reinterpolate, all, |s| s.ic.accuracy = 0.3);
-        case(Rebuild::Records, all, |s| s.ic.weighting = Weighting::Hessian);
-        case(Rebuild::Reinterpolate, all, |s| s.ic.weighting = Weighting::Ward);
+        case(Rebuild::Reinterpolate, all, |s| s.ic.weighting = Weighting::Tl { k: 2.0 });
+        case(Rebuild::Reinterpolate, all, |s| s.ic.weighting = Weighting::Ward { a: 0.3 });
+        case(Rebuild::Records, all, |s| s.ic.weighting = Weighting::Hessian { k: 1.5 });
         case(Rebuild::Records, all, |s| s.ic.samples_per_record = 64);
         case(Rebuild::Records, all, |s| s.ic.max_px = 10.0);
         case(Rebuild::Records, all, |s| s.ic.bounce = !s.ic.bounce);
@@ -141,6 +140,6 @@ mod tests {
         let lean = Some(Built { irradiance: false, global: false });
         case(Rebuild::Photons, lean, |s| s.gather_radiance = GatherRadiance::Map);
         case(Rebuild::Photons, lean, |s| s.guided = true);
-        case(Rebuild::Reinterpolate, lean, |s| s.ic.k = 2.0);
+        case(Rebuild::Reinterpolate, lean, |s| s.ic.weighting = Weighting::Tl { k: 2.0 });
     }
 }

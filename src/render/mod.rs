@@ -16,6 +16,7 @@ pub mod path;
 pub mod photon;
 pub mod progress;
 pub mod progressive;
+pub mod session;
 
 pub use film::Image;
 pub use ic::IcIntegrator;
@@ -244,14 +245,17 @@ pub struct Rendered {
     pub records: Vec<crate::irradiance::Record>,
 }
 
-/// Renders `scene` as its settings say, with the same progressive job the window
+/// Renders `scene` as `settings` say, with the same progressive job the window
 /// runs ([`progressive::Job`]), to completion.
 ///
 /// `progress(stage, done, total)` reports the photon pass (`"photons"`, photons
 /// emitted), the prepass (`"prepass"`, pixels) and the final passes (`"final"`,
 /// pixel samples).
-pub fn render_scene(scene: std::sync::Arc<Scene>, progress: &(dyn Fn(&str, u64, u64) + Sync)) -> Rendered {
-    let settings = scene.settings.clone();
+pub fn render_scene(
+    scene: std::sync::Arc<Scene>,
+    settings: crate::settings::RenderSettings,
+    progress: &(dyn Fn(&str, u64, u64) + Sync),
+) -> Rendered {
     let mut job = progressive::Job::new(scene, settings);
     job.set_preview(false);
     let p = job.progress();

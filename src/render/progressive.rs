@@ -21,8 +21,9 @@ use crate::irradiance::{
 use crate::photon::gather::FinalGather;
 use crate::photon::{PhotonMaps, PhotonStats};
 use crate::sampling::Rng;
+use crate::scene::Scene;
 use crate::scene::bsdf::first_diffuse;
-use crate::scene::{IntegratorKind, RenderSettings, Scene};
+use crate::settings::{IntegratorKind, RenderSettings};
 use glam::{Vec2, Vec3A};
 use obvhs::ray::Ray;
 use rayon::prelude::*;
@@ -37,16 +38,16 @@ use std::time::Instant;
 macro_rules! with_discriminator {
     ($ic:expr, $scene:expr, |$d:ident| $body:expr) => {
         match $ic.weighting {
-            Weighting::Tl => {
-                let $d = TabellionLamorlette { k: $ic.k };
+            Weighting::Tl { k } => {
+                let $d = TabellionLamorlette { k };
                 $body
             }
-            Weighting::Ward => {
-                let $d = Ward { a: $ic.accuracy };
+            Weighting::Ward { a } => {
+                let $d = Ward { a };
                 $body
             }
-            Weighting::Hessian => {
-                let $d = HessianWeight { k: $ic.k, scene: Some($scene.clone()) };
+            Weighting::Hessian { k } => {
+                let $d = HessianWeight { k, scene: Some($scene.clone()) };
                 $body
             }
         }
@@ -403,7 +404,7 @@ impl Job {
             radius: ic.radius,
             gradients: ic.gradients,
             clamp: PixelClamp { min_px: ic.min_px, max_px: ic.max_px },
-            hessian: ic.hessian_radii(),
+            hessian: ic.weighting.hessian_radii(),
             bounce: bounce.then(|| cache.as_bounce(d)),
         }
     }

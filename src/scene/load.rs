@@ -11,7 +11,7 @@
 use super::camera::Camera;
 use super::material::{Bsdf, Material, Texture};
 use super::prepass;
-use super::{RenderSettings, Scene, SceneError, TriangleInput};
+use super::{RenderSection, Scene, SceneError, TriangleInput};
 use glam::{Vec2, Vec3A};
 use serde::Deserialize;
 use std::collections::HashMap;
@@ -79,7 +79,7 @@ const HFOV_TOLERANCE_DEG: f32 = 0.05;
 /// A TOML scene file.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct SceneFile {
+struct SceneFile<R> {
     /// OBJ file, relative to the TOML file.
     obj: PathBuf,
     /// The camera inline, or omitted to read `camera.json` beside the OBJ.
@@ -90,7 +90,7 @@ struct SceneFile {
     #[serde(default = "one")]
     scale: f32,
     #[serde(default)]
-    render: RenderSettings,
+    render: R,
 }
 
 /// The scale factors a scene file may give: beyond them f32 coordinates overflow,
@@ -149,9 +149,9 @@ fn read_camera_json(source: &Source, path: &Path, scale: f32) -> Result<Camera, 
 
 /// Loads a scene: a directory, a `.toml` scene file, or an `.obj` with a
 /// `camera.json` beside it.
-pub(crate) fn load_path(path: &Path) -> Result<Scene, SceneError> {
+pub(crate) fn load_path<R: RenderSection>(path: &Path) -> Result<(Scene, R), SceneError> {
     if path.is_dir() {
-        return load_dir(&Source::Disk, path);
+        return Ok((load_dir(&Source::Disk, path)?, R::default()));
     }
     if !path.exists() {
         return Err(SceneError::file(path, "no such file or directory"));
@@ -161,7 +161,7 @@ pub(crate) fn load_path(path: &Path) -> Result<Scene, SceneError> {
         Some("obj") => {
             let dir = path.parent().unwrap_or(Path::new("."));
             let camera = read_camera_json(&Source::Disk, &dir.join("camera.json"), 1.0)?;
-            load_obj_scene(&Source::Disk, path, camera, RenderSettings::default(), 1.0, scene_name(path))
+            Ok((load_obj_scene(&Source::Disk, path, camera, 1.0, scene_name(path))?, R::default()))
         }
         _ => Err(SceneError::file(path, "a scene is a directory, a .toml scene file or an .obj file")),
     }
@@ -198,12 +198,12 @@ pub(crate) fn load_dir(source: &Source, dir: &Path) -> Result<Scene, SceneError>
             .ok_or_else(|| SceneError::file(dir, "no .obj file"))?,
     };
     let camera = read_camera_json(source, &dir.join("camera.json"), 1.0)?;
-    load_obj_scene(source, &obj, camera, RenderSettings::default(), 1.0, scene_name(dir))
+    load_obj_scene(source, &obj, camera, 1.0, scene_name(dir))
 }
 
-fn load_toml(path: &Path) -> Result<Scene, SceneError> {
+fn load_toml<R: RenderSection>(path: &Path) -> Result<(Scene, R), SceneError> {
     let text = Source::Disk.read_text(path)?;
-    let file: SceneFile = toml::from_str(&text).map_err(|e| {
+    let file: SceneFile<R> = toml::from_str(&text).map_err(|e| {
         let line = e.span().map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1).unwrap_or(0);
         SceneError::line(path, line, e.message().to_string())
     })?;
@@ -213,7 +213,7 @@ fn load_toml(path: &Path) -> Result<Scene, SceneError> {
             format!("must be between {lo:e} and {hi:e}, got {} (f32 geometry loses its precision beyond)", file.scale);
         return Err(SceneError::field(path, "scale", &msg));
     }
-    file.render.validate().map_err(|(f, m)| SceneError::field(path, &format!("render.{f}"), &m))?;
+    file.render.check().map_err(|(f, m)| SceneError::field(path, &format!("render.{f}"), &m))?;
     let base = path.parent().unwrap_or(Path::new("."));
     let obj = base.join(&file.obj);
     if obj.is_dir() {
@@ -231,7 +231,7 @@ fn load_toml(path: &Path) -> Result<Scene, SceneError> {
             return Err(SceneError::field(path, "camera", "give either [camera] or camera_file, not both"));
         }
     };
-    load_obj_scene(&Source::Disk, &obj, camera, file.render, file.scale, scene_name(path))
+    Ok((load_obj_scene(&Source::Disk, &obj, camera, file.scale, scene_name(path))?, file.render))
 }
 
 fn convert_material(source: &Source, dir: &Path, mtl_path: &Path, m: &tobj::Material) -> Result<Material, SceneError> {
@@ -267,7 +267,6 @@ pub(crate) fn load_obj_scene(
     source: &Source,
     obj_path: &Path,
     camera: Camera,
-    settings: RenderSettings,
     scale: f32,
     name: String,
 ) -> Result<Scene, SceneError> {
@@ -327,7 +326,7 @@ pub(crate) fn load_obj_scene(
             tris.push(TriangleInput { v: f.map(pos), normals, uvs, material });
         }
     }
-    let mut scene = Scene::build(name, obj_path.to_path_buf(), tris, mats, camera, settings)?;
+    let mut scene = Scene::build(name, obj_path.to_path_buf(), tris, mats, camera)?;
     scene.report.warnings = pass.warnings;
     Ok(scene)
 }

@@ -1,10 +1,11 @@
-//! Scenes: geometry, materials, lights, the camera and the render settings a scene
-//! file carries.
+//! Scenes: geometry, materials, lights and the camera.
 //!
 //! Owns: loading (see [`load`]), validation of the input (degenerate triangles are
 //! dropped and counted, non-finite data is an error naming the file and line), the
 //! BVH wrapper ([`geometry`]), materials ([`material`]), area lights ([`light`]) and
-//! the camera ([`camera`]). Must not touch: integrators, films, the window.
+//! the camera ([`camera`]). A scene file's `[render]` table is read into a type the
+//! caller names ([`RenderSection`], the settings module's), so this module knows
+//! nothing of the settings. Must not touch: integrators, films, the window.
 
 pub mod bsdf;
 pub mod camera;
@@ -20,7 +21,6 @@ pub use light::{LightSample, Lights, luminance};
 pub use material::{Bsdf, Material};
 
 use glam::{Vec2, Vec3A};
-use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// An error in a scene's input, naming the file and, where known, the line or field.
@@ -46,137 +46,13 @@ impl SceneError {
     }
 }
 
-/// Which integrator renders the image.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum IntegratorKind {
-    /// The brute-force reference path tracer.
-    Path,
-    /// Photon mapping: direct light, caustic map, final gather over the global map.
-    Photon,
-}
-
-impl IntegratorKind {
-    pub fn name(self) -> &'static str {
-        match self {
-            IntegratorKind::Path => "path",
-            IntegratorKind::Photon => "photon",
-        }
-    }
-}
-
-/// Render settings a scene file may carry (`[render]` in TOML); the CLI overrides them.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct RenderSettings {
-    pub integrator: IntegratorKind,
-    /// Samples per pixel.
-    pub spp: u32,
-    pub seed: u64,
-    /// Hard cap on path length; Russian roulette ends paths long before it in any
-    /// scene of albedo below one.
-    pub max_depth: u32,
-    /// The irradiance cache (`[render.ic]`; `photon` integrator only). With it off,
-    /// a fresh final gather is made at every pixel sample.
-    pub ic: crate::irradiance::IcSettings,
-    /// Final-gather rays per gather (`photon` integrator): M × N cells, M = round(√(rays/π)).
-    pub gather_rays: u32,
-    /// Photon-guided importance sampling of the gather (Jensen 1995). Off by
-    /// default: with path-traced gather rays it needs a global photon pass of its
-    /// own, which on Šibenik (200 × 150, 16 spp) cost 5 s of 32 for no gain
-    /// (relMSE 8.55e-3 guided, 8.48e-3 not). It pays where the light arrives
-    /// through a small opening (`tests/photon.rs`: variance × 0.26).
-    pub guided: bool,
-    /// Where a gather ray's radiance comes from (`map`, `secondary`, `short`, `path`).
-    pub gather_radiance: crate::photon::gather::GatherRadiance,
-    /// Light samples per diffuse hit for direct light (`photon` integrator).
-    pub direct_samples: u32,
-    /// The photon pass (`[render.photons]`).
-    pub photons: crate::photon::PhotonSettings,
-}
-
-/// A switch on the command line (`--ic`, `--refine`, `--overlay`, …): on or off.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum OnOff {
-    Off,
-    On,
-}
-
-impl Default for RenderSettings {
-    fn default() -> Self {
-        Self {
-            integrator: IntegratorKind::Path,
-            spp: 16,
-            seed: 0,
-            max_depth: 256,
-            ic: crate::irradiance::IcSettings::default(),
-            gather_rays: 64,
-            guided: false,
-            gather_radiance: crate::photon::gather::GatherRadiance::default(),
-            direct_samples: 1,
-            photons: crate::photon::PhotonSettings::default(),
-        }
-    }
-}
-
-/// The largest samples-per-pixel count accepted.
-pub const MAX_SPP: u32 = 1 << 20;
-
-impl RenderSettings {
-    /// Whether the photon integrator needs the global photon map: to read radiance
-    /// from it, or to guide the gather by its photons' directions. Without either the
-    /// global photon pass is skipped (the caustic map is built where the scene has
-    /// mirrors or glass).
-    pub fn needs_global_map(&self) -> bool {
-        self.gather_radiance.reads_map() || self.guided
-    }
-
-    /// The photon pass these settings need: `photons` with no global photons when
-    /// nothing reads or is guided by the global map ([`Self::needs_global_map`]).
-    pub fn photon_pass(&self) -> crate::photon::PhotonSettings {
-        let mut p = self.photons;
-        if !self.needs_global_map() {
-            p.photons = 0;
-        }
-        p
-    }
-
-    /// Checks the values; on error returns the field name and the reason.
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        if self.spp == 0 || self.spp > MAX_SPP {
-            return Err(("spp", format!("must be between 1 and {MAX_SPP}")));
-        }
-        if self.max_depth == 0 || self.max_depth > 100_000 {
-            return Err(("max_depth", "must be between 1 and 100000".into()));
-        }
-        if self.gather_rays == 0 || self.gather_rays > 65_536 {
-            return Err(("gather_rays", "must be between 1 and 65536".into()));
-        }
-        if self.direct_samples == 0 || self.direct_samples > 4096 {
-            return Err(("direct_samples", "must be between 1 and 4096".into()));
-        }
-        if self.integrator == IntegratorKind::Photon && self.photons.photons == 0 {
-            return Err(("photons", "the photon integrator needs at least 1 global photon".into()));
-        }
-        self.ic.validate().map_err(|(f, m)| {
-            let field = match f {
-                "k" => "ic.k",
-                "accuracy" => "ic.accuracy",
-                "samples_per_record" => "ic.samples_per_record",
-                "min_px" => "ic.min_px",
-                _ => "ic.max_px",
-            };
-            (field, m)
-        })?;
-        self.photons.validate().map_err(|(f, m)| match f {
-            "photons" => ("photons", m),
-            "caustic_photons" => ("caustic_photons", m),
-            "k_nearest" => ("photons.k_nearest", m),
-            "precompute_every" => ("photons.precompute_every", m),
-            _ => ("photons.max_depth", m),
-        })
-    }
+/// What a scene file's `[render]` table is read into: parsed with the file (so a
+/// wrong type or an unknown key names the line) and checked before the geometry is
+/// read (so a bad value fails at once, naming the field).
+pub trait RenderSection: serde::de::DeserializeOwned + Default {
+    /// Checks the values; on error the field's key within `[render]` (`spp`, `ic.k`)
+    /// and the reason.
+    fn check(&self) -> Result<(), (String, String)>;
 }
 
 /// One input triangle before validation.
@@ -229,15 +105,16 @@ pub struct Scene {
     pub materials: Vec<Material>,
     pub lights: Lights,
     pub camera: Camera,
-    pub settings: RenderSettings,
     pub report: LoadReport,
     /// Axis-aligned bounds of all geometry.
     pub bounds: (Vec3A, Vec3A),
 }
 
 impl Scene {
-    /// Loads a scene directory, a TOML scene file, or an OBJ with `camera.json` beside it.
-    pub fn load(path: &Path) -> Result<Self, SceneError> {
+    /// Loads a scene directory, a TOML scene file, or an OBJ with `camera.json` beside
+    /// it, with the file's `[render]` table read into `R` (`R::default()` where there
+    /// is none: a directory, an OBJ, or a TOML file without the table).
+    pub fn load_with<R: RenderSection>(path: &Path) -> Result<(Self, R), SceneError> {
         load::load_path(path)
     }
 
@@ -255,7 +132,6 @@ impl Scene {
         input: Vec<TriangleInput>,
         materials: Vec<Material>,
         camera: Camera,
-        settings: RenderSettings,
     ) -> Result<Self, SceneError> {
         let mut tris = Vec::with_capacity(input.len());
         let mut prims = Vec::with_capacity(input.len());
@@ -297,14 +173,13 @@ impl Scene {
         let geometry = Geometry::new(tris, prims);
         let lights = Lights::new(&geometry, &materials)
             .ok_or_else(|| SceneError::file(&source, no_emitters(&input, &materials)))?;
-        settings.validate().map_err(|(f, m)| SceneError::field(&source, f, &m))?;
         let report = LoadReport {
             triangles: geometry.len(),
             dropped_degenerate: dropped,
             emitters: lights.len(),
             warnings: Vec::new(),
         };
-        Ok(Self { name, source, geometry, materials, lights, camera, settings, report, bounds: (lo, hi) })
+        Ok(Self { name, source, geometry, materials, lights, camera, report, bounds: (lo, hi) })
     }
 
     /// The material of a hit.

@@ -4,7 +4,8 @@
 #![allow(dead_code)]
 
 use glam::Vec3A;
-use icpreview::scene::{Bsdf, Camera, Material, RenderSettings, Scene, TriangleInput};
+use icpreview::scene::{Bsdf, Camera, Material, Scene, TriangleInput};
+use icpreview::settings::RenderSettings;
 use std::path::{Path, PathBuf};
 
 /// The project root.
@@ -66,10 +67,9 @@ pub fn inward_cube(material: u32) -> Vec<TriangleInput> {
 }
 
 /// A scene from triangles and materials, camera at the origin looking down −z.
-pub fn scene(tris: Vec<TriangleInput>, materials: Vec<Material>, size: u32, spp: u32) -> Scene {
+pub fn scene(tris: Vec<TriangleInput>, materials: Vec<Material>, size: u32) -> Scene {
     let camera = Camera::new(Vec3A::new(0.0, 0.0, 0.5), Vec3A::new(0.0, 0.0, -1.0), Vec3A::Y, 70.0, size, size);
-    let settings = RenderSettings { spp, ..RenderSettings::default() };
-    Scene::build("test".into(), "test".into(), tris, materials, camera, settings).unwrap()
+    Scene::build("test".into(), "test".into(), tris, materials, camera).unwrap()
 }
 
 /// Mean and standard error of the mean of a set of values.
@@ -131,7 +131,7 @@ pub fn oracle_gather(
 /// SE = √(Σ_p (A_p − B_p)²) / (2N).
 pub fn path_reference(scene: &Scene, spp_half: u32) -> (icpreview::render::Image, [f64; 3], f64) {
     use icpreview::render::{PathTracer, RenderOptions, render};
-    let pt = PathTracer { max_depth: scene.settings.max_depth, ..PathTracer::default() };
+    let pt = PathTracer { max_depth: RenderSettings::default().max_depth, ..PathTracer::default() };
     let half = |seed| render(scene, &pt, RenderOptions::new(spp_half, seed), &|_, _| {}).0;
     let (a, b) = (half(1), half(2));
     let mut mean = a.clone();

@@ -1,11 +1,11 @@
 //! The render settings' command-line overrides: one set of flags (`--spp`, `--k`,
-//! `--ic`, …) that `render` and `bench` share, applied over what the scene file says
-//! and validated together. Owns: which flag sets which field, and the rules between
-//! flags (a flag for a part that does not run is an error).
+//! `--ic`, …) that `render`, `view` and `bench` share, applied over what the scene
+//! file says and validated together. Owns: which flag sets which field, and the rules
+//! between flags (a flag for a part that does not run is an error).
 
-use crate::irradiance::{Gradients, RadiusMode, Weighting};
+use super::{IntegratorKind, OnOff, RenderSettings};
+use crate::irradiance::{Gradients, RadiusMode, Weighting, WeightingKind};
 use crate::photon::gather::GatherRadiance;
-use crate::scene::{IntegratorKind, OnOff, RenderSettings};
 use anyhow::{Result, bail};
 
 /// Overrides of [`RenderSettings`], each flag optional (absent: the scene file's
@@ -55,7 +55,7 @@ pub struct Overrides {
     /// Record weighting: tl (Tabellion–Lamorlette, K), ward (a), or hessian
     /// (anisotropic radii from the irradiance Hessian, K, with the leak test).
     #[arg(long)]
-    pub weighting: Option<Weighting>,
+    pub weighting: Option<WeightingKind>,
     /// R_i from the gather distances: harmonic or min.
     #[arg(long)]
     pub radius: Option<RadiusMode>,
@@ -105,18 +105,22 @@ impl Overrides {
                 s.integrator = IntegratorKind::Photon;
             }
         }
-        if let Some(k) = self.k {
-            s.ic.k = k;
-        }
-        if let Some(a) = self.accuracy {
-            s.ic.accuracy = a;
-        }
         if let Some(n) = self.samples_per_record {
             s.ic.samples_per_record = n;
         }
         if let Some(w) = self.weighting {
-            s.ic.weighting = w;
+            s.ic.weighting = s.ic.weighting.with_kind(w);
         }
+        s.ic.weighting = match (s.ic.weighting, self.k, self.accuracy) {
+            (Weighting::Ward { .. }, Some(_), _) => {
+                bail!("--k: a parameter of the tl and hessian weightings; ward takes --accuracy")
+            }
+            (w @ (Weighting::Tl { .. } | Weighting::Hessian { .. }), _, Some(_)) => {
+                bail!("--accuracy: a parameter of the ward weighting; {} takes --k", w.name())
+            }
+            (Weighting::Ward { .. }, None, Some(a)) => Weighting::Ward { a },
+            (w, k, _) => w.with_k(k),
+        };
         if let Some(r) = self.radius {
             s.ic.radius = r;
         }
@@ -193,8 +197,9 @@ impl Overrides {
         if let Some(n) = self.direct_samples {
             s.direct_samples = n;
         }
-        if let Err((field, msg)) = s.validate() {
-            bail!("--{}: {msg}", field.trim_start_matches("ic.").replace('_', "-"));
+        if let Err(e) = s.validate() {
+            let field = e.field.flag().unwrap_or_else(|| format!("the scene file's render.{}", e.field.key()));
+            bail!("{field}: {}", e.msg);
         }
         Ok(())
     }

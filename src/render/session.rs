@@ -1,15 +1,19 @@
-//! The render thread: owns the job, applies control messages between work units,
-//! and publishes frames for the window.
+//! An interactive render session: a thread that owns the progressive [`Job`],
+//! applies control messages between work units and publishes frames. The window
+//! drives it (`app`), and nothing here knows of a window.
 //!
-//! Owns: scene loading for the window, the [`Engine`] and its lifetime, catching a
-//! panic in a step (the job is dropped, the error published, the thread lives on).
-//! Must not touch: egui widgets or wgpu; it only calls `request_repaint` on the
-//! context it was given. The window never waits on this thread: it reads the latest
-//! [`Frame`] from a mutex held only for an `Arc` swap.
+//! Owns: scene loading for the session, the interactive settings
+//! ([`interactive_settings`]: the scene file's, made interactive, under the
+//! command line's overrides), the job's lifetime, catching a panic in a step (the
+//! job is dropped, the error published, the thread lives on). It only calls the
+//! `repaint` callback it was given. A reader never waits on this thread: it reads
+//! the latest [`Frame`] from a mutex held only for an `Arc` swap.
 
-use super::engine::{Controls, Engine, ProgressReader, ProgressSnapshot, Record};
-use icpreview::render::Image;
-use icpreview::scene::{Camera, RenderSettings, Scene};
+use super::Image;
+use super::progressive::{Job, ProgressSnapshot, Rebuild, Stage};
+use crate::irradiance::Record;
+use crate::scene::{Camera, Scene};
+use crate::settings::{IntegratorKind, Overrides, RenderSettings};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -33,10 +37,32 @@ impl SceneSource {
     }
 }
 
-/// Messages from the window to the render thread.
+/// Reads the progress of a running step from another thread.
+pub type ProgressReader = Arc<dyn Fn() -> ProgressSnapshot + Send + Sync>;
+
+/// Final passes an interactive job accumulates before it counts as done.
+pub const VIEW_SPP: u32 = 1024;
+
+/// The settings an interactive session renders `file` (a scene file's settings)
+/// with: the photon integrator with the cache (what the viewer is for) and at least
+/// [`VIEW_SPP`] passes, then the command line's `overrides` (which may turn either
+/// off). Errors name the flag.
+pub fn interactive_settings(file: &RenderSettings, overrides: &Overrides) -> anyhow::Result<RenderSettings> {
+    let mut s = file.clone();
+    s.integrator = IntegratorKind::Photon;
+    s.ic.enabled = true;
+    s.spp = s.spp.max(VIEW_SPP);
+    overrides.apply(&mut s)?;
+    Ok(s)
+}
+
+/// Messages to the render thread.
 pub enum Control {
-    Open(SceneSource, Controls),
-    Controls(Controls),
+    /// Load a scene and start rendering it with [`interactive_settings`].
+    Open(SceneSource, Overrides),
+    /// New settings for the running job (it keeps what they leave valid).
+    Settings(RenderSettings),
+    /// Start the job again from its photon pass, with its current settings.
     Restart,
     Pause(bool),
     /// Stop stepping once this many passes are done (`None`: run to the end).
@@ -59,7 +85,6 @@ pub struct Frame {
     pub scene_name: String,
     pub source: SceneSource,
     pub settings: RenderSettings,
-    pub controls: Controls,
     pub stats: serde_json::Value,
     pub seconds: f64,
     pub rays: u64,
@@ -107,7 +132,7 @@ pub fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
 
 /// Starts the render thread; returns the sender its controls go to. The job's
 /// parallel loops run on their own pool of `threads` threads, by default one core
-/// short of all, so the window keeps a core to draw with (on one core they share it).
+/// short of all, so a window keeps a core to draw with (on one core they share it).
 pub fn spawn(
     shared: Arc<Shared>,
     repaint: Arc<dyn Fn() + Send + Sync>,
@@ -131,9 +156,8 @@ struct Worker {
     shared: Arc<Shared>,
     repaint: Arc<dyn Fn() + Send + Sync>,
     rx: Receiver<Control>,
-    job: Option<Engine>,
+    job: Option<Job>,
     scene: Option<(Arc<Scene>, SceneSource)>,
-    controls: Controls,
     paused: bool,
     stop_after: Option<u32>,
     run: u64,
@@ -154,7 +178,6 @@ impl Worker {
             rx,
             job: None,
             scene: None,
-            controls: Controls::default(),
             paused: false,
             stop_after: None,
             run: 0,
@@ -207,30 +230,24 @@ impl Worker {
             }
             Control::StopAfter(n) => self.stop_after = n,
             Control::Restart => {
-                if let Some((scene, _)) = &self.scene {
-                    let scene = scene.clone();
-                    self.start(scene);
+                if let (Some((scene, _)), Some(job)) = (&self.scene, &self.job) {
+                    let (scene, settings) = (scene.clone(), job.settings().clone());
+                    self.start(scene, settings);
                 }
             }
-            Control::Open(source, controls) => {
-                self.controls = controls;
-                self.open(source);
-            }
-            Control::Controls(c) => {
-                self.controls = c;
+            Control::Open(source, overrides) => self.open(source, &overrides),
+            Control::Settings(s) => {
                 if let Some(job) = &mut self.job {
-                    let mut s = job.settings().clone();
-                    self.controls.apply(&mut s);
-                    if let Err((field, msg)) = s.validate() {
-                        *lock(&self.shared.error) = Some(format!("setting `{field}`: {msg} (not applied)"));
+                    if let Err(e) = s.validate() {
+                        *lock(&self.shared.error) = Some(format!("{e} (not applied)"));
                         (self.repaint)();
                         return true;
                     }
                     match guarded(|| job.set_settings(s)) {
                         Ok(what) => {
                             *lock(&self.shared.error) = None;
-                            self.rebuild = Some(what.unwrap_or("nothing").to_string());
-                            if what.is_some() {
+                            self.rebuild = Some(what.name().to_string());
+                            if what != Rebuild::Nothing {
                                 // The job went back to its first stage.
                                 self.settings_seq += 1;
                                 self.finished = false;
@@ -246,44 +263,47 @@ impl Worker {
         true
     }
 
-    fn open(&mut self, source: SceneSource) {
+    fn open(&mut self, source: SceneSource, overrides: &Overrides) {
         *lock(&self.shared.loading) = Some(source.label());
         *lock(&self.shared.frame) = None;
         *lock(&self.shared.live) = None;
         self.job = None;
         (self.repaint)();
         let loaded = match &source {
-            SceneSource::Builtin => guarded(Scene::builtin_cornell_box),
+            SceneSource::Builtin => guarded(|| (Scene::builtin_cornell_box(), RenderSettings::default())),
             SceneSource::Path(p) => {
-                guarded(|| Scene::load(p)).and_then(|r| r.map_err(|e| format!("cannot open the scene: {e}")))
+                guarded(|| crate::settings::load(p)).and_then(|r| r.map_err(|e| format!("cannot open the scene: {e}")))
             }
         };
         *lock(&self.shared.loading) = None;
-        match loaded {
-            Ok(scene) => {
+        let started = loaded.and_then(|(scene, file)| {
+            let settings = interactive_settings(&file, overrides).map_err(|e| format!("{e:#}"))?;
+            Ok((scene, settings))
+        });
+        match started {
+            Ok((scene, settings)) => {
                 let scene = Arc::new(scene);
                 self.scene = Some((scene.clone(), source));
                 *lock(&self.shared.error) = None;
-                self.start(scene);
+                self.start(scene, settings);
             }
             Err(e) => self.fail(e),
         }
     }
 
-    fn start(&mut self, scene: Arc<Scene>) {
-        let mut settings = scene.settings.clone();
-        self.controls.apply(&mut settings);
-        if let Err((field, msg)) = settings.validate() {
-            return self.fail(format!("setting `{field}`: {msg}"));
-        }
+    fn start(&mut self, scene: Arc<Scene>, settings: RenderSettings) {
         self.run += 1;
         self.passes = 0;
         self.finished = false;
         self.rebuild = None;
         self.settings_seq += 1;
-        match guarded(|| Engine::new(scene, settings)) {
+        match guarded(|| {
+            let mut job = Job::new(scene, settings);
+            job.set_preview(true);
+            job
+        }) {
             Ok(job) => {
-                *lock(&self.shared.live) = Some((job.progress_reader(), job.cancel_flag()));
+                *lock(&self.shared.live) = Some((progress_reader(&job), job.cancel_flag()));
                 self.depth = Arc::new(job.depth().to_vec());
                 self.job = Some(job);
                 *lock(&self.shared.error) = None;
@@ -297,7 +317,8 @@ impl Worker {
         let Some(job) = &mut self.job else { return };
         let cancel = job.cancel_flag();
         cancel.store(false, Ordering::Relaxed);
-        let photon = job.in_photon_stage();
+        // The photon pass is not counted as a pass (`StopAfter`).
+        let photon = job.stage() == Stage::Photons;
         let result = guarded(|| job.step());
         match result {
             Ok(more) => {
@@ -308,7 +329,7 @@ impl Worker {
                 if !more && !cancelled {
                     self.finished = job.finished();
                 }
-                *lock(&self.shared.live) = Some((job.progress_reader(), job.cancel_flag()));
+                *lock(&self.shared.live) = Some((progress_reader(job), job.cancel_flag()));
                 self.publish();
             }
             Err(e) => self.fail(e),
@@ -335,9 +356,9 @@ impl Worker {
             } else {
                 Some(depth.to_vec())
             };
-            (job.image(), records, depth, job.stats(), job.final_passes())
+            (finite_image(job), records, depth, job.render_stats(), job.passes_done())
         });
-        let (image, records, depth, (stats, seconds, rays), final_passes) = match snapshot {
+        let (image, records, depth, stats, final_passes) = match snapshot {
             Ok(s) => s,
             Err(e) => return self.fail(e),
         };
@@ -361,14 +382,13 @@ impl Worker {
             image: Arc::new(image),
             records,
             depth: self.depth.clone(),
-            camera: job.camera().clone(),
+            camera: job.scene().camera.clone(),
             scene_name: source.label(),
             source: source.clone(),
             settings: job.settings().clone(),
-            controls: self.controls.clone(),
-            stats,
-            seconds,
-            rays,
+            stats: serde_json::to_value(&stats).unwrap_or(serde_json::Value::Null),
+            seconds: stats.seconds,
+            rays: stats.rays,
             passes_done: self.passes,
             final_passes,
             finished: self.finished,
@@ -378,6 +398,24 @@ impl Worker {
         *lock(&self.shared.frame) = Some(Arc::new(frame));
         (self.repaint)();
     }
+}
+
+/// Reads `job`'s progress from another thread.
+fn progress_reader(job: &Job) -> ProgressReader {
+    let p = job.progress();
+    Arc::new(move || p.snapshot())
+}
+
+/// The job's image with any non-finite pixel (a bug's mark, never expected) black,
+/// so a reader never shows or saves one.
+fn finite_image(job: &Job) -> Image {
+    let mut img = job.image();
+    for p in &mut img.pixels {
+        if !p.is_finite() {
+            *p = glam::Vec3A::ZERO;
+        }
+    }
+    img
 }
 
 /// Runs `f`, turning a panic into an error message.
@@ -430,15 +468,20 @@ mod tests {
         let camera =
             r#"{"eye": [0, 0, 3], "target": [0, 0, 0], "up": [0, 1, 0], "vfov_deg": 40, "width": 8, "height": 8}"#;
         std::fs::write(dir.join("camera.json"), camera).unwrap();
-        tx.send(Control::Open(SceneSource::Path(dir.join("bad.obj")), Controls::default())).unwrap();
+        tx.send(Control::Open(SceneSource::Path(dir.join("bad.obj")), Overrides::default())).unwrap();
         assert!(wait_for(30, || lock(&shared.error).is_some()), "the load error is published");
         let e = lock(&shared.error).clone().unwrap();
         assert!(e.contains("bad.obj:2"), "the error names the file and line: {e}");
         assert!(lock(&shared.frame).is_none());
         // The thread lives on: a good scene renders, and stops after the passes asked.
-        let controls = Controls { photons: 2000, caustic_photons: 0, samples_per_record: 16, ..Controls::default() };
+        let few = Overrides {
+            photons: Some(2000),
+            caustic_photons: Some(0),
+            samples_per_record: Some(16),
+            ..Overrides::default()
+        };
         tx.send(Control::StopAfter(Some(2))).unwrap();
-        tx.send(Control::Open(SceneSource::Builtin, controls.clone())).unwrap();
+        tx.send(Control::Open(SceneSource::Builtin, few)).unwrap();
         let done = || lock(&shared.frame).as_ref().is_some_and(|f| f.passes_done >= 2);
         assert!(wait_for(120, done), "two passes published");
         assert!(lock(&shared.error).is_none(), "a successful load clears the error");
@@ -451,7 +494,10 @@ mod tests {
         std::thread::sleep(Duration::from_millis(300));
         assert_eq!(lock(&shared.frame).as_ref().unwrap().seq, f.seq);
         // A K change re-interpolates and says so.
-        tx.send(Control::Controls(Controls { k: 2.0, ..controls })).unwrap();
+        let mut s = f.settings.clone();
+        assert_eq!((s.ic.enabled, s.photons.photons, s.ic.samples_per_record), (true, 2000, 16), "the overrides apply");
+        s.ic.weighting = crate::irradiance::Weighting::Tl { k: 2.0 };
+        tx.send(Control::Settings(s)).unwrap();
         let changed = || lock(&shared.frame).as_ref().is_some_and(|g| g.settings_seq > f.settings_seq);
         assert!(wait_for(60, changed));
         let g = lock(&shared.frame).clone().unwrap();
