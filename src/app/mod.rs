@@ -210,7 +210,8 @@ struct Hover {
     pixel: (u32, u32),
     radiance: glam::Vec3A,
     depth: f32,
-    covering: Vec<overlay::Cover>,
+    /// What the cache's lookup uses at the pixel (`None` off any diffuse surface).
+    covering: Option<session::Covering>,
     picked: Option<usize>,
 }
 

@@ -105,14 +105,6 @@ pub fn frame(r: &Record) -> (glam::Vec3A, glam::Vec3A, glam::Vec3A) {
     (n, a, n.cross(a))
 }
 
-/// [`Record::ellipse_distance`] of x in the frame the overlay draws ([`frame`]), so
-/// the read-out agrees with the picture even for a record whose stored axis is off
-/// its tangent plane.
-pub fn ellipse_distance(reach: f32, r: &Record, x: glam::Vec3A) -> f32 {
-    let (n, axis, _) = frame(r);
-    Record { n, axis, ..*r }.ellipse_distance(reach, x)
-}
-
 /// The world point on an instance's rim at angle theta from its major axis (what the
 /// shader's disc quad, with uv on the unit circle, maps to).
 #[cfg(test)]
@@ -491,45 +483,6 @@ pub fn pick(records: &[Record], camera: &Camera, depth: &[f32], raster: glam::Ve
     best.map(|(i, _)| i)
 }
 
-/// The primary hit through the centre of pixel (x, y), rebuilt from the depth.
-pub fn hit_point(camera: &Camera, depth: &[f32], x: u32, y: u32) -> Option<glam::Vec3A> {
-    let raster = glam::Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
-    let d = depth_at(camera, depth, raster)?;
-    d.is_finite().then(|| camera.eye + camera.direction(raster) * d)
-}
-
-/// One record covering the cursor's pixel.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Cover {
-    pub index: usize,
-    /// World distance from the record to the pixel's primary hit.
-    pub distance: f32,
-    /// The hit's [`ellipse_distance`] (1 on the rim).
-    pub ellipse: f32,
-}
-
-/// The records whose ellipse at the current K contains the primary hit of pixel
-/// (x, y) ([`ellipse_distance`] < 1), nearest first.
-pub fn covering(records: &[Record], camera: &Camera, depth: &[f32], x: u32, y: u32, reach: f32) -> Vec<Cover> {
-    let Some(hit) = hit_point(camera, depth, x, y) else { return Vec::new() };
-    let mut v: Vec<Cover> = records
-        .iter()
-        .enumerate()
-        .filter_map(|(index, r)| {
-            // Beyond the major semi-axis no ellipse can hold the hit: skip the frame.
-            let distance = (r.p - hit).length();
-            let (s1, s2) = semi_axes(reach, r);
-            if distance >= s1.max(s2) {
-                return None;
-            }
-            let ellipse = ellipse_distance(reach, r, hit);
-            (ellipse < 1.0).then_some(Cover { index, distance, ellipse })
-        })
-        .collect();
-    v.sort_by(|a, b| a.distance.total_cmp(&b.distance));
-    v
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -560,13 +513,10 @@ mod tests {
     }
 
     #[test]
-    fn covering_finds_records_whose_disc_holds_the_hit() {
+    fn pick_finds_the_visible_record_under_the_cursor() {
         let cam = camera();
         let depth = wall_depth(&cam);
         let recs = [record(Vec3A::ZERO, 0.1, 0), record(Vec3A::new(0.5, 0.0, 0.0), 0.1, 1)];
-        let c = covering(&recs, &cam, &depth, 32, 32, 1.0);
-        assert_eq!(c.len(), 1);
-        assert_eq!(c[0].index, 0);
         let q = cam.project(recs[1].p).unwrap();
         assert_eq!(pick(&recs, &cam, &depth, q + glam::Vec2::new(1.0, 0.0), 4.0), Some(1));
         // A record behind the wall is neither visible nor picked.
@@ -601,9 +551,12 @@ mod tests {
         let side = rim_point(&inst, std::f32::consts::FRAC_PI_2) - r.p;
         assert!((tip - 0.2 * major).length() < 1e-5, "tip {tip}");
         assert!((side - 0.05 * minor).length() < 1e-5, "side {side}");
+        // The drawn rim is the lookup's: the record's ellipse distance is 1 on it
+        // (with the axis in the tangent plane, as the engine makes it).
+        let in_plane = Record { axis: major, ..r };
         for k in 0..16 {
             let q = rim_point(&inst, k as f32 * 0.4);
-            assert!((ellipse_distance(reach, &r, q) - 1.0).abs() < 1e-4);
+            assert!((in_plane.ellipse_distance(reach, q) - 1.0).abs() < 1e-4);
             assert!(q.z.abs() < 1e-6);
         }
         // Projected with the camera, the ellipse is long along the axis and thin across.
@@ -611,37 +564,6 @@ mod tests {
         let c = cam.project(r.p).unwrap();
         let (long, short) = (cam.project(r.p + tip).unwrap() - c, cam.project(r.p + side).unwrap() - c);
         assert!(long.length() > 3.5 * short.length(), "{long} vs {short} px");
-        // The read-out tests the same ellipse: inside along the axis, outside across.
-        assert!(ellipse_distance(reach, &r, r.p + 0.18 * major) < 1.0);
-        assert!(ellipse_distance(reach, &r, r.p + 0.06 * minor) > 1.0);
-        assert!(ellipse_distance(reach, &r, r.p + 0.04 * minor) < 1.0);
-        // Off the tangent plane counts against the minor axis.
-        assert!(ellipse_distance(reach, &r, r.p + 0.06 * Vec3A::Z) > 1.0);
-    }
-
-    #[test]
-    fn covering_tests_the_ellipse() {
-        let cam = camera();
-        let depth = wall_depth(&cam);
-        let mut r = ellipse_record();
-        r.p = Vec3A::ZERO;
-        let phi = 30f32.to_radians();
-        let (major, minor) = (Vec3A::new(phi.cos(), phi.sin(), 0.0), Vec3A::new(-phi.sin(), phi.cos(), 0.0));
-        let pixel_of = |x: Vec3A| {
-            let q = cam.project(x).unwrap();
-            (q.x as u32, q.y as u32)
-        };
-        let covered = |r: &Record, x: Vec3A| {
-            let (px, py) = pixel_of(x);
-            !covering(&[*r], &cam, &depth, px, py, 0.5).is_empty()
-        };
-        // Semi-axes 0.2 and 0.05 (a pixel is about 0.044 here).
-        assert!(covered(&r, 0.15 * major));
-        assert!(!covered(&r, 0.15 * minor));
-        assert!(!covered(&r, 0.3 * major));
-        // A circle of the same radius covers both.
-        r.radius2 = r.radius;
-        assert!(covered(&r, 0.15 * minor));
     }
 
     #[test]

@@ -246,13 +246,25 @@ impl Viewer {
         } else {
             ui.label("depth: no hit");
         }
-        ui.label(format!("covered by {} record(s)", h.covering.len()));
-        for c in h.covering.iter().take(5) {
-            let r = &f.records[c.index];
-            ui.small(format!(
-                "#{}: distance {:.4} ({:.2} of the ellipse) / radii {:.4} × {:.4}, pass {}",
-                c.index, c.distance, c.ellipse, r.radius, r.radius2, r.pass
-            ));
+        match &h.covering {
+            None => _ = ui.label("no diffuse surface here"),
+            Some(c) => {
+                let reach = f.settings.ic.reach();
+                // The records the cache's lookup uses here (weight, in-front and
+                // leak tests), heaviest first.
+                ui.label(format!("covered by {} record(s)", c.records.len()));
+                for &(i, w) in c.records.iter().take(5) {
+                    let r = &f.records[i];
+                    ui.small(format!(
+                        "#{i}: weight {w:.3}, distance {:.4} ({:.2} of the ellipse), radii {:.4} × {:.4}, pass {}",
+                        (r.p - c.point).length(),
+                        r.ellipse_distance(reach, c.point),
+                        r.radius,
+                        r.radius2,
+                        r.pass
+                    ));
+                }
+            }
         }
         if let Some(i) = h.picked {
             let r = &f.records[i];

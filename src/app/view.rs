@@ -72,8 +72,7 @@ impl Viewer {
             let raster = (pos - img_rect.min) / self.zoom;
             let (x, y) = ((raster.x as u32).min(frame.image.width - 1), (raster.y as u32).min(frame.image.height - 1));
             let depth = frame.depth.get((y * frame.image.width + x) as usize).copied().unwrap_or(f32::INFINITY);
-            let covering =
-                overlay::covering(&frame.records, &frame.camera, &frame.depth, x, y, frame.settings.ic.reach());
+            let covering = frame.covering(x, y);
             let picked = if self.prefs.overlay {
                 overlay::pick(
                     &frame.records,

@@ -109,6 +109,46 @@ impl Inner {
     }
 }
 
+/// Leak tests made and records they rejected, counted by [`valid_weight`].
+#[derive(Clone, Copy, Debug, Default)]
+pub struct LeakCount {
+    pub tests: u64,
+    pub rejections: u64,
+}
+
+/// The weight of record r at (x, n) under `d` where the cache would use it, `None`
+/// where not: a positive weight, x in front of the record ([`in_front`]), and,
+/// where x lies in the record's corral, the discriminator's leak test. The one
+/// validity test of every lookup ([`Cache::for_each_valid`]) and of [`valid_records`].
+#[inline]
+pub fn valid_weight<D: Discriminator>(d: &D, r: &Record, x: Vec3A, n: Vec3A, leaks: &mut LeakCount) -> Option<f32> {
+    let w = d.weight(r, x, n);
+    if !(w > 0.0 && in_front(r, x, n)) {
+        return None;
+    }
+    if D::LEAK_TEST
+        && r.corralled(x)
+        && let Some(blocked) = d.leaks(r, x, n)
+    {
+        leaks.tests += 1;
+        if blocked {
+            leaks.rejections += 1;
+            return None;
+        }
+    }
+    Some(w)
+}
+
+/// The records of `records` valid at (x, n) under `d`, as the cache's lookup finds
+/// them ([`valid_weight`], every record tested): (index, weight), heaviest first.
+pub fn valid_records<D: Discriminator>(d: &D, records: &[Record], x: Vec3A, n: Vec3A) -> Vec<(usize, f32)> {
+    let mut leaks = LeakCount::default();
+    let mut v: Vec<(usize, f32)> =
+        records.iter().enumerate().filter_map(|(i, r)| valid_weight(d, r, x, n, &mut leaks).map(|w| (i, w))).collect();
+    v.sort_by(|a, b| b.1.total_cmp(&a.1));
+    v
+}
+
 /// New values for record `.0`: (index, E, rotation gradient, translation gradient).
 pub type RecordValues = (usize, Vec3A, [Vec3A; 3], [Vec3A; 3]);
 
@@ -285,21 +325,10 @@ impl Cache {
     /// test where x lies in the record's corral).
     pub fn for_each_valid<D: Discriminator>(&self, d: &D, x: Vec3A, n: Vec3A, mut f: impl FnMut(usize, &Record, f32)) {
         let g = self.read();
-        let (mut tests, mut rejections) = (0, 0);
+        let mut leaks = LeakCount::default();
         let mut visit = |i: u32| {
             let r = &g.records[i as usize];
-            let w = d.weight(r, x, n);
-            if w > 0.0 && in_front(r, x, n) {
-                if D::LEAK_TEST
-                    && r.corralled(x)
-                    && let Some(blocked) = d.leaks(r, x, n)
-                {
-                    tests += 1;
-                    if blocked {
-                        rejections += 1;
-                        return;
-                    }
-                }
+            if let Some(w) = valid_weight(d, r, x, n, &mut leaks) {
                 f(i as usize, r, w);
             }
         };
@@ -318,9 +347,9 @@ impl Cache {
                 node = &ch[idx];
             }
         }
-        if tests > 0 {
-            self.leak_tests.fetch_add(tests, Ordering::Relaxed);
-            self.leak_rejections.fetch_add(rejections, Ordering::Relaxed);
+        if leaks.tests > 0 {
+            self.leak_tests.fetch_add(leaks.tests, Ordering::Relaxed);
+            self.leak_rejections.fetch_add(leaks.rejections, Ordering::Relaxed);
         }
     }
 
@@ -422,8 +451,34 @@ mod tests {
                 got.dedup();
                 let want: Vec<usize> = (0..all.len()).filter(|&i| d.weight(&all[i], x, Vec3A::Z) > 0.0).collect();
                 assert_eq!(got, want, "k = {k} over an octree for {bucket}, x = {x}");
+                // The viewer's read-out finds the same records.
+                let mut shown: Vec<usize> = valid_records(&d, &all, x, Vec3A::Z).iter().map(|v| v.0).collect();
+                shown.sort_unstable();
+                assert_eq!(shown, want, "read-out at k = {k}, x = {x}");
             }
         }
+    }
+
+    /// The read-out applies the lookup's tests beyond the ellipse: a record facing
+    /// the other way (the far side of a thin wall) or one the query is behind is not
+    /// shown, however near; the Hessian ellipse holds along its axis, not across.
+    #[test]
+    fn the_read_out_uses_the_normal_and_in_front_tests_and_the_ellipse() {
+        let d = TabellionLamorlette { k: 1.0 };
+        let x = Vec3A::new(0.01, 0.0, 0.0);
+        let front = rec(Vec3A::ZERO, 0.1);
+        let back = Record { n: -Vec3A::Z, ..rec(Vec3A::ZERO, 0.1) };
+        let above = rec(Vec3A::new(0.0, 0.0, 0.05), 0.1);
+        let got = valid_records(&d, &[front, back, above], x, Vec3A::Z);
+        assert_eq!(got.iter().map(|v| v.0).collect::<Vec<_>>(), vec![0], "{got:?}");
+        // Within the ellipse's reach by distance alone, all three would count.
+        assert!([front, back, above].iter().all(|r| r.ellipse_distance(1.0, x) < 1.0));
+        let mut ellipse = rec(Vec3A::ZERO, 0.4);
+        ellipse.radius2 = 0.1;
+        let h = super::super::HessianWeight { k: 2.0, scene: None };
+        let along = valid_records(&h, &[ellipse], Vec3A::new(0.15, 0.0, 0.0), Vec3A::Z);
+        let across = valid_records(&h, &[ellipse], Vec3A::new(0.0, 0.06, 0.0), Vec3A::Z);
+        assert_eq!((along.len(), across.len()), (1, 0), "semi-axes 0.2 × 0.05");
     }
 
     #[test]

@@ -264,6 +264,26 @@ impl Weighting {
         self.kind() == WeightingKind::Hessian
     }
 
+    /// The records valid at (x, n) under this weighting, as the cache's lookup finds
+    /// them ([`cache::valid_records`]: the weight, the in-front test and, for the
+    /// Hessian strategy, the leak test against `scene`): (index, weight), heaviest
+    /// first. What the viewer's cursor read-out shows.
+    pub fn valid_records(
+        self,
+        scene: &std::sync::Arc<crate::scene::Scene>,
+        records: &[Record],
+        x: Vec3A,
+        n: Vec3A,
+    ) -> Vec<(usize, f32)> {
+        match self {
+            Weighting::Tl { k } => cache::valid_records(&TabellionLamorlette { k }, records, x, n),
+            Weighting::Ward { a } => cache::valid_records(&Ward { a }, records, x, n),
+            Weighting::Hessian { k } => {
+                cache::valid_records(&HessianWeight { k, scene: Some(scene.clone()) }, records, x, n)
+            }
+        }
+    }
+
     /// This weighting with K = `k` where one is given (and the weighting takes K).
     pub fn with_k(self, k: Option<f32>) -> Self {
         match (self, k) {

@@ -54,6 +54,9 @@ macro_rules! with_discriminator {
     };
 }
 
+/// Mirror and glass bounces a camera ray follows to its first diffuse hit.
+pub const MAX_SPECULAR: u32 = 16;
+
 /// Gather rays per pixel that one round of record refinement may spend (a final
 /// pass traces about 3–4 rays per pixel: camera, light sample, MIS ray).
 const REFINE_RAYS_PER_PIXEL: u64 = 2;
@@ -422,7 +425,7 @@ impl Job {
             creator,
             weighting: d,
             direct_samples: self.settings.direct_samples,
-            max_specular: 16,
+            max_specular: MAX_SPECULAR,
             create,
             pass,
         }
@@ -567,7 +570,7 @@ impl Job {
                     maps: self.maps.as_deref().expect("photon maps are built before the final passes"),
                     gather: self.gather(),
                     direct_samples: self.settings.direct_samples,
-                    max_specular: 16,
+                    max_specular: MAX_SPECULAR,
                 };
                 render_cancellable(&self.scene, &integrator, opts, &tick, &self.cancel)
             } else {

@@ -10,10 +10,14 @@
 //! the latest [`Frame`] from a mutex held only for an `Arc` swap.
 
 use super::Image;
-use super::progressive::{Job, ProgressSnapshot, Rebuild, Stage};
+use super::progressive::{Job, MAX_SPECULAR, ProgressSnapshot, Rebuild, Stage};
 use crate::irradiance::Record;
+use crate::sampling::{Rng, SampleContext};
+use crate::scene::bsdf::first_diffuse;
 use crate::scene::{Camera, Scene};
 use crate::settings::{IntegratorKind, Overrides, RenderSettings};
+use glam::{Vec2, Vec3A};
+use obvhs::ray::Ray;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -72,6 +76,8 @@ pub enum Control {
 
 /// One published state of the job.
 pub struct Frame {
+    /// The scene rendered (shared with the job).
+    pub scene: Arc<Scene>,
     /// Increments with every scene load or restart.
     pub run: u64,
     /// Increments with every published frame.
@@ -376,6 +382,7 @@ impl Worker {
         }
         self.seq += 1;
         let frame = Frame {
+            scene: job.scene().clone(),
             run: self.run,
             seq: self.seq,
             records_seq: self.records_seq,
@@ -397,6 +404,36 @@ impl Worker {
         };
         *lock(&self.shared.frame) = Some(Arc::new(frame));
         (self.repaint)();
+    }
+}
+
+/// What the cache uses at a pixel ([`Frame::covering`]).
+pub struct Covering {
+    /// Where the lookup is made: the pixel centre's camera ray followed through
+    /// mirrors and glass to its first diffuse hit.
+    pub point: Vec3A,
+    /// The unperturbed normal there, facing the ray (what the weights use).
+    pub normal: Vec3A,
+    /// The records valid there: (index into [`Frame::records`], weight), heaviest
+    /// first.
+    pub records: Vec<(usize, f32)>,
+}
+
+impl Frame {
+    /// The records the cache's lookup uses at pixel (x, y) with the frame's
+    /// weighting ([`crate::irradiance::Weighting::valid_records`]: the weight, the
+    /// in-front test and the leak test), or `None` where the pixel's ray finds no
+    /// diffuse surface. Through glass, the path is the one a fixed random stream of
+    /// the pixel picks.
+    pub fn covering(&self, x: u32, y: u32) -> Option<Covering> {
+        let cam = &self.camera;
+        let ray = Ray::new(cam.eye, cam.direction(Vec2::new(x as f32 + 0.5, y as f32 + 0.5)), 0.0, f32::INFINITY);
+        let mut ctx = SampleContext::new(Rng::new(0, u64::from(x), u64::from(y)));
+        let (dh, _) = first_diffuse(&self.scene, ray, MAX_SPECULAR, &mut ctx);
+        let dh = dh?;
+        let (point, normal) = (dh.hit.p, dh.n_g);
+        let records = self.settings.ic.weighting.valid_records(&self.scene, &self.records, point, normal);
+        Some(Covering { point, normal, records })
     }
 }
 
