@@ -1,0 +1,281 @@
+//! The progressive job's work units: the photon pass, the prepass levels, the
+//! final passes (cached, or per-pixel gathers, or the path tracer), record
+//! refinement, and the depth buffer the viewer's overlay reads. Each runs the
+//! weighting's discriminator statically ([`with_discriminator`]).
+
+use super::*;
+use crate::render::ic::IcIntegrator;
+
+/// Runs `$body` with `$d` bound to the weighting `$ic` selects, so each strategy's
+/// lookup is compiled (and dispatched) statically. `$scene` (an `Arc<Scene>`) feeds
+/// the Hessian strategy's leak test.
+macro_rules! with_discriminator {
+    ($ic:expr, $scene:expr, |$d:ident| $body:expr) => {
+        match $ic.weighting {
+            Weighting::Tl { k } => {
+                let $d = TabellionLamorlette { k };
+                $body
+            }
+            Weighting::Ward { a } => {
+                let $d = Ward { a };
+                $body
+            }
+            Weighting::Hessian { k } => {
+                let $d = HessianWeight { k, scene: Some($scene.clone()) };
+                $body
+            }
+        }
+    };
+}
+
+impl Job {
+    pub(super) fn ensure_depth(&mut self) {
+        if !self.depth.is_empty() {
+            return;
+        }
+        let cam = &self.scene.camera;
+        let (w, h) = (cam.width, cam.height);
+        let scene = &self.scene;
+        self.depth = (0..w * h)
+            .into_par_iter()
+            .map(|i| {
+                let raster = Vec2::new((i % w) as f32 + 0.5, (i / w) as f32 + 0.5);
+                let ray = Ray::new(cam.eye, cam.direction(raster), 0.0, f32::INFINITY);
+                scene.geometry.intersect(&ray).map_or(f32::INFINITY, |hit| hit.t)
+            })
+            .collect();
+        self.rays += (w * h) as u64;
+    }
+
+    pub(super) fn photon_step(&mut self) -> bool {
+        let photons = self.settings.photon_pass();
+        let total = photons.photons as u64 + photons.caustic_photons as u64;
+        self.progress.set(Stage::Photons, total);
+        let p = self.progress.clone();
+        let precompute = self.settings.gather_radiance.reads_map();
+        let maps = PhotonMaps::build_with(&self.scene, photons, self.settings.seed, precompute, &|d, _| {
+            p.set_done(d);
+        });
+        self.maps = Some(Arc::new(maps));
+        self.ensure_depth();
+        true
+    }
+
+    fn ensure_cache(&mut self) {
+        if self.cache.is_none() {
+            self.gathers.clear();
+            self.refine_next = 0;
+            let ic = &self.settings.ic;
+            self.cache = Some(Cache::new(self.scene.bounds, ic.reach(), ic.neighbor_clamp));
+        }
+    }
+
+    pub(super) fn prepass_step(&mut self, level: u8) -> bool {
+        self.ensure_depth();
+        self.ensure_cache();
+        let ic = self.settings.ic;
+        let ok = with_discriminator!(ic, self.scene, |d| self.prepass_level(d, level));
+        if ok && self.make_previews && !self.cancel.load(Ordering::Relaxed) {
+            self.preview = with_discriminator!(ic, self.scene, |d| self.ic_pass(d, false, 500 + level as u64));
+        }
+        ok
+    }
+
+    /// The record creator; with [`crate::irradiance::IcSettings::bounce`] its gather
+    /// paths end on the cache's own records, read with weighting `d`.
+    fn creator<D: Discriminator>(&self, d: D) -> GatherCreator<'_, PixelClamp, Option<CacheBounce<'_, D>>> {
+        let ic = &self.settings.ic;
+        let cache = self.cache.as_ref().expect("the cache exists before records are made");
+        let maps = self.maps.as_deref().expect("photon maps are built before the prepass");
+        let bounce = ic.bounce && maps.caustics_mapped(&self.scene);
+        GatherCreator {
+            maps,
+            gather: self.record_gather(),
+            radius: ic.radius,
+            gradients: ic.gradients,
+            clamp: PixelClamp { min_px: ic.min_px, max_px: ic.max_px },
+            hessian: ic.weighting.hessian_radii(),
+            bounce: bounce.then(|| cache.as_bounce(d)),
+        }
+    }
+
+    fn integrator<'a, D: Discriminator>(
+        &'a self,
+        creator: &'a GatherCreator<'a, PixelClamp, Option<CacheBounce<'a, D>>>,
+        d: D,
+        create: bool,
+        pass: u8,
+    ) -> IcIntegrator<'a, D, GatherCreator<'a, PixelClamp, Option<CacheBounce<'a, D>>>> {
+        IcIntegrator {
+            maps: self.maps.as_deref().expect("photon maps are built before the cache is used"),
+            cache: self.cache.as_ref().expect("the cache exists before it is used"),
+            creator,
+            weighting: d,
+            direct_samples: self.settings.direct_samples,
+            max_specular: MAX_SPECULAR,
+            create,
+            pass,
+        }
+    }
+
+    /// One prepass level: every pixel centre on this level's grid (and not on a coarser
+    /// one) gets a record at its first diffuse hit unless one is already valid there.
+    fn prepass_level<D: Discriminator>(&mut self, d: D, level: u8) -> bool {
+        let cam = &self.scene.camera;
+        let (w, h) = (cam.width, cam.height);
+        let s = PREPASS_SPACINGS[level as usize];
+        let coarser = if level > 0 { Some(PREPASS_SPACINGS[level as usize - 1]) } else { None };
+        let pixels: Vec<(u32, u32)> = (0..h)
+            .step_by(s as usize)
+            .flat_map(|y| (0..w).step_by(s as usize).map(move |x| (x, y)))
+            .filter(|&(x, y)| coarser.is_none_or(|c| x % c != 0 || y % c != 0))
+            .collect();
+        self.progress.set(Stage::Prepass(level), pixels.len() as u64);
+        let creator = self.creator(d.clone());
+        let integrator = self.integrator(&creator, d, true, level);
+        let scene = &*self.scene;
+        let progress = &*self.progress;
+        let tick = |n: usize| progress.add(n as u64);
+        let run = crate::render::for_pixels(
+            w,
+            &pixels,
+            64,
+            self.settings.seed,
+            100 + level as u64,
+            &self.cancel,
+            &tick,
+            |x, y, ctx| {
+                let ray =
+                    Ray::new(cam.eye, cam.direction(Vec2::new(x as f32 + 0.5, y as f32 + 0.5)), 0.0, f32::INFINITY);
+                if let (Some(dh), _) = first_diffuse(scene, ray, integrator.max_specular, ctx) {
+                    integrator.irradiance(scene, &dh, ctx);
+                }
+            },
+        );
+        let Some(run) = run else { return false };
+        self.rays += run.rays;
+        self.gather_rays += run.gather_rays;
+        true
+    }
+
+    /// One sample per pixel with the cached integrator (`create`: make missing records).
+    fn ic_pass<D: Discriminator>(&mut self, d: D, create: bool, stream: u64) -> Option<Image> {
+        let cam = &self.scene.camera;
+        let total = (cam.width * cam.height) as u64;
+        let tiles = total.div_ceil(256).max(1);
+        let pass = if create { FINAL_PASS } else { 0 };
+        let creator = self.creator(d.clone());
+        let integrator = self.integrator(&creator, d, create, pass);
+        let progress = &*self.progress;
+        let opts = RenderOptions { spp: 1, seed: self.settings.seed, stream };
+        let out = render_cancellable(&self.scene, &integrator, opts, &|_, _| progress.add(total / tiles), &self.cancel);
+        let (image, stats) = out?;
+        self.rays += stats.rays;
+        self.gather_rays += stats.gather_rays;
+        self.discarded += stats.discarded_samples;
+        Some(image)
+    }
+
+    /// One round of record refinement (see [`crate::irradiance::IcSettings::refine`]):
+    /// a fresh gather at the next records in turn, each averaged in as
+    /// E ← (c·E + E′)/(c + 1) with c the gathers already merged into it (gradients
+    /// alike). A round spends about as many gather rays as the pass has camera-path
+    /// rays ([`REFINE_RAYS_PER_PIXEL`] per pixel), so refinement at most about
+    /// doubles a pass. Radii stay: they set where a record is used, and changing them
+    /// under a running image would move seams. False when cancelled (nothing is
+    /// merged then).
+    fn refine_records<D: Discriminator>(&mut self, d: D, pass: u32) -> bool {
+        let cache = self.cache.as_ref().expect("the cache exists in a final pass");
+        let records = cache.records();
+        if records.is_empty() {
+            return true;
+        }
+        self.gathers.resize(records.len(), 1);
+        let cam = &self.scene.camera;
+        let spr = self.settings.ic.samples_per_record.max(1) as u64;
+        let budget = (REFINE_RAYS_PER_PIXEL * (cam.width * cam.height) as u64).div_ceil(spr) as usize;
+        let ids: Vec<usize> =
+            (0..budget.clamp(1, records.len())).map(|j| (self.refine_next + j) % records.len()).collect();
+        let creator = self.creator(d);
+        let scene = &*self.scene;
+        let seed = self.settings.seed;
+        let cancel = &*self.cancel;
+        let gathers = &self.gathers;
+        let out: Vec<Option<(crate::irradiance::cache::RecordValues, u64)>> = ids
+            .par_iter()
+            .map(|&i| {
+                if cancel.load(Ordering::Relaxed) {
+                    return None;
+                }
+                let r = &records[i];
+                let mut rng = Rng::new(seed, i as u64, 1_000_000 + pass as u64);
+                let p_err = r.p.abs() * 1e-5;
+                let site = Site { x: r.p, p_err, n: r.n, pixel_size: r.pixel_size, pass: r.pass };
+                let (new, rays) = creator.create(scene, site, &mut rng);
+                let c = gathers[i] as f32;
+                let mix = |old: Vec3A, new: Vec3A| (old * c + new) / (c + 1.0);
+                let grad = |old: [Vec3A; 3], new: [Vec3A; 3]| std::array::from_fn(|k| mix(old[k], new[k]));
+                Some(((i, mix(r.e, new.e), grad(r.grad_r, new.grad_r), grad(r.grad_t, new.grad_t)), rays))
+            })
+            .collect();
+        if cancel.load(Ordering::Relaxed) || out.iter().any(Option::is_none) {
+            return false;
+        }
+        let (updates, rays): (Vec<_>, Vec<u64>) = out.into_iter().flatten().unzip();
+        let rays: u64 = rays.iter().sum();
+        self.rays += rays;
+        self.gather_rays += rays;
+        cache.update_values(&updates);
+        for &i in &ids {
+            self.gathers[i] += 1;
+        }
+        self.refine_next = (self.refine_next + ids.len()) % records.len();
+        true
+    }
+
+    pub(super) fn final_step(&mut self, pass: u32) -> bool {
+        let cam = &self.scene.camera;
+        self.progress.set(Stage::Final(pass), (cam.width * cam.height) as u64);
+        let stream = 1000 + pass as u64;
+        let image = if self.uses_cache() {
+            self.ensure_cache();
+            let ic = self.settings.ic;
+            let image = with_discriminator!(ic, self.scene, |d| self.ic_pass(d, true, stream));
+            let refine = image.is_some() && ic.refine && pass >= crate::irradiance::REFINE_FROM;
+            if refine && !with_discriminator!(ic, self.scene, |d| self.refine_records(d, pass)) {
+                return false;
+            }
+            image
+        } else {
+            let total = (cam.width * cam.height) as u64;
+            let tiles = total.div_ceil(256).max(1);
+            let progress = &*self.progress;
+            let opts = RenderOptions { spp: 1, seed: self.settings.seed, stream };
+            let tick = |_: usize, _: usize| progress.add(total / tiles);
+            let out = if self.uses_photons() {
+                let integrator = PhotonIntegrator {
+                    maps: self.maps.as_deref().expect("photon maps are built before the final passes"),
+                    gather: self.gather(),
+                    direct_samples: self.settings.direct_samples,
+                    max_specular: MAX_SPECULAR,
+                };
+                render_cancellable(&self.scene, &integrator, opts, &tick, &self.cancel)
+            } else {
+                let pt = PathTracer { max_depth: self.settings.max_depth, ..PathTracer::default() };
+                render_cancellable(&self.scene, &pt, opts, &tick, &self.cancel)
+            };
+            out.map(|(image, stats)| {
+                self.rays += stats.rays;
+                self.gather_rays += stats.gather_rays;
+                self.discarded += stats.discarded_samples;
+                image
+            })
+        };
+        let Some(image) = image else { return false };
+        for (s, p) in self.sum.iter_mut().zip(&image.pixels) {
+            *s += *p;
+        }
+        self.passes += 1;
+        true
+    }
+}
