@@ -13,6 +13,7 @@
 //!   the tiled job;
 //! - [`metrics`]: error against a reference image.
 
+pub mod error;
 pub mod irradiance;
 pub mod metrics;
 pub mod output;
@@ -21,3 +22,5 @@ pub mod render;
 pub mod sampling;
 pub mod scene;
 pub mod settings;
+
+pub use error::{Error, Result};

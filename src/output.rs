@@ -16,7 +16,7 @@
 //! - **Two outputs of one run never name the same file** (after links and `..` are
 //!   resolved): the second would replace the first.
 
-use anyhow::{Context, Result, bail};
+use crate::error::{Error, Result};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -48,9 +48,9 @@ pub fn resolve(path: &Path) -> Result<PathBuf> {
     for _ in 0..MAX_LINKS {
         match std::fs::symlink_metadata(&p) {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(p),
-            Err(e) => return Err(e).with_context(|| format!("{}: cannot inspect", path.display())),
+            Err(e) => return Err(Error::io(path, "cannot inspect", e)),
             Ok(m) if m.file_type().is_symlink() => {
-                let to = std::fs::read_link(&p).with_context(|| format!("{}: cannot read the link", path.display()))?;
+                let to = std::fs::read_link(&p).map_err(|e| Error::io(path, "cannot read the link", e))?;
                 p = match p.parent() {
                     Some(dir) if to.is_relative() => dir.join(to),
                     _ => to,
@@ -58,16 +58,13 @@ pub fn resolve(path: &Path) -> Result<PathBuf> {
             }
             Ok(m) if m.is_file() => return Ok(p),
             Ok(m) => {
-                let via = if p == path { String::new() } else { format!(" (the link's target {})", p.display()) };
-                bail!(
-                    "{}{via}: exists and is {}; refusing to replace it with a file",
-                    path.display(),
-                    kind(m.file_type())
-                );
+                let via = if p == path { String::new() } else { format!("the link's target {}: ", p.display()) };
+                let msg = format!("{via}exists and is {}; refusing to replace it with a file", kind(m.file_type()));
+                return Err(Error::file(path, msg));
             }
         }
     }
-    bail!("{}: more than {MAX_LINKS} symbolic links in a chain", path.display())
+    Err(Error::file(path, format!("more than {MAX_LINKS} symbolic links in a chain")))
 }
 
 /// The folder a file at `path` lives in.
@@ -77,7 +74,7 @@ fn folder(path: &Path) -> &Path {
 
 /// The temporary file a write to `target` goes through.
 fn temporary(target: &Path) -> Result<PathBuf> {
-    let name = target.file_name().with_context(|| format!("{}: not a file path", target.display()))?;
+    let name = target.file_name().ok_or_else(|| Error::file(target, "not a file path"))?;
     Ok(folder(target).join(format!(".{}.tmp{}", name.to_string_lossy(), std::process::id())))
 }
 
@@ -89,15 +86,15 @@ pub fn check_file(path: &Path) -> Result<PathBuf> {
     let dir = folder(&target);
     match std::fs::metadata(dir) {
         Ok(m) if m.is_dir() => {}
-        Ok(_) => bail!("{}: {} is not a folder", path.display(), dir.display()),
-        Err(_) => bail!("{}: the folder {} does not exist", path.display(), dir.display()),
+        Ok(_) => return Err(Error::file(path, format!("{} is not a folder", dir.display()))),
+        Err(_) => return Err(Error::file(path, format!("the folder {} does not exist", dir.display()))),
     }
     let probe = temporary(&target)?;
     std::fs::OpenOptions::new()
         .write(true)
         .create_new(true)
         .open(&probe)
-        .with_context(|| format!("{}: cannot write in {}", path.display(), dir.display()))?;
+        .map_err(|e| Error::io(path, "cannot write in its folder", e))?;
     let _ = std::fs::remove_file(&probe);
     Ok(target)
 }
@@ -115,13 +112,14 @@ fn identity(target: &Path) -> PathBuf {
 pub fn check_files(outputs: &[(&str, &Path)]) -> Result<()> {
     let mut seen: Vec<(&str, &Path, PathBuf)> = Vec::new();
     for &(what, path) in outputs {
-        let id = identity(&check_file(path).with_context(|| what.to_string())?);
+        let id = identity(&check_file(path).map_err(|e| e.within(what))?);
         if let Some((other, other_path, _)) = seen.iter().find(|s| s.2 == id) {
-            bail!(
-                "{what} {} and {other} {} name the same file: the second would replace the first",
+            let msg = format!(
+                "{} and {other} {} name the same file: the second would replace the first",
                 path.display(),
                 other_path.display()
             );
+            return Err(Error::flag(what, msg));
         }
         seen.push((what, path, id));
     }
@@ -134,9 +132,9 @@ pub fn check_dir(dir: &Path) -> Result<()> {
     if let Ok(m) = std::fs::metadata(dir)
         && !m.is_dir()
     {
-        bail!("{}: exists and is {}, not a folder", dir.display(), kind(m.file_type()));
+        return Err(Error::file(dir, format!("exists and is {}, not a folder", kind(m.file_type()))));
     }
-    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create the folder", dir.display()))?;
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "cannot create the folder", e))?;
     check_file(&dir.join(".icpreview-probe")).map(|_| ())
 }
 
@@ -151,7 +149,9 @@ pub fn check_dir_later(dir: &Path) -> Result<()> {
     while let Some(p) = up.filter(|p| !p.as_os_str().is_empty()) {
         match std::fs::metadata(p) {
             Ok(m) if m.is_dir() => return Ok(()),
-            Ok(m) => bail!("{}: {} is {}, not a folder", dir.display(), p.display(), kind(m.file_type())),
+            Ok(m) => {
+                return Err(Error::file(dir, format!("{} is {}, not a folder", p.display(), kind(m.file_type()))));
+            }
             Err(_) => up = p.parent(),
         }
     }
@@ -163,7 +163,7 @@ pub fn check_dir_later(dir: &Path) -> Result<()> {
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let target = resolve(path)?;
     let tmp = temporary(&target)?;
-    let result = (|| -> Result<()> {
+    let result = (|| -> std::io::Result<()> {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
@@ -173,7 +173,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
-    result.with_context(|| format!("{}: cannot write", path.display()))
+    result.map_err(|e| Error::io(path, "cannot write", e))
 }
 
 #[cfg(test)]

@@ -94,12 +94,11 @@ impl Viewer {
                     "k": frame.settings.ic.weighting.k(),
                     "rebuild": frame.rebuild,
                 });
+                let json = serde_json::to_vec_pretty(&meta).unwrap_or_default();
                 dumped = frame
                     .image
                     .save(p, 0.0)
-                    .and_then(|_| {
-                        icpreview::output::write_atomic(&p.with_extension("json"), &serde_json::to_vec_pretty(&meta)?)
-                    })
+                    .and_then(|_| icpreview::output::write_atomic(&p.with_extension("json"), &json))
                     .map_err(|e| format!("{e:#}"));
             }
             if let Some(p) = &a.dump_records

@@ -652,7 +652,7 @@ fn save_color_image(path: &Path, img: &egui::ColorImage) -> Result<()> {
     let buf = image::RgbImage::from_raw(w as u32, h as u32, rgb).context("screenshot size")?;
     let mut bytes = std::io::Cursor::new(Vec::new());
     buf.write_to(&mut bytes, image::ImageFormat::Png).context("PNG encoding")?;
-    icpreview::output::write_atomic(path, bytes.get_ref())
+    Ok(icpreview::output::write_atomic(path, bytes.get_ref())?)
 }
 
 /// Resident memory of this process (Linux `/proc/self/statm`).

@@ -119,7 +119,7 @@ pub fn write_capture(path: &Path, capture: &eframe::egui::ColorImage, rect_px: [
     let img = image::RgbImage::from_raw(x1 - x0, y1 - y0, rgb).context("capture size")?;
     let mut bytes = std::io::Cursor::new(Vec::new());
     img.write_to(&mut bytes, image::ImageFormat::Png).context("PNG encoding")?;
-    write_atomic(path, bytes.get_ref())
+    Ok(write_atomic(path, bytes.get_ref())?)
 }
 
 #[cfg(test)]

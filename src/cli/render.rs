@@ -119,7 +119,7 @@ fn check(args: &RenderArgs, w: u32, h: u32) -> Result<()> {
     let mut outputs = vec![("-o", args.output.as_path())];
     outputs.extend(args.stats.as_deref().map(|p| ("--stats", p)));
     outputs.extend(args.records.as_deref().map(|p| ("--records", p)));
-    icpreview::output::check_files(&outputs)
+    Ok(icpreview::output::check_files(&outputs)?)
 }
 
 /// The bar the stages (photons, prepass, final passes) report into.

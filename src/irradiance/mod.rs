@@ -25,7 +25,6 @@ pub use cache::{Cache, LookupStats};
 pub use create::{Creator, GatherCreator, PixelClamp, RadiusClamp, Site};
 pub use weight::{Discriminator, HessianWeight, TabellionLamorlette, Ward};
 
-use anyhow::{Context, bail};
 use glam::Vec3A;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -535,7 +534,7 @@ gtx_r,gty_r,gtz_r,gtx_g,gty_g,gtz_g,gtx_b,gty_b,gtz_b,r_i,radius,pixel_size,pass
 const CSV_FIELDS: usize = 37;
 
 /// Writes records as CSV (header + one line each), atomically.
-pub fn write_records_csv(path: &Path, records: &[Record]) -> anyhow::Result<()> {
+pub fn write_records_csv(path: &Path, records: &[Record]) -> crate::Result<()> {
     use std::fmt::Write;
     let mut s = String::with_capacity(64 + records.len() * 300);
     s.push_str(CSV_HEADER);
@@ -563,12 +562,14 @@ pub fn write_records_csv(path: &Path, records: &[Record]) -> anyhow::Result<()> 
 }
 
 /// Reads a record file written by [`write_records_csv`]; errors name the line.
-pub fn read_records_csv(path: &Path) -> anyhow::Result<Vec<Record>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
+pub fn read_records_csv(path: &Path) -> crate::Result<Vec<Record>> {
+    use crate::Error;
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "cannot read", e))?;
+    let at = |line: usize, msg: String| Error::Line { path: path.to_path_buf(), line, msg };
     let mut lines = text.lines();
     match lines.next() {
         Some(h) if h.trim() == CSV_HEADER => {}
-        _ => bail!("{}:1: not a record file (expected the header `{}`)", path.display(), CSV_HEADER),
+        _ => return Err(at(1, format!("not a record file (expected the header `{CSV_HEADER}`)"))),
     }
     let mut out = Vec::new();
     for (i, line) in lines.enumerate() {
@@ -578,24 +579,17 @@ pub fn read_records_csv(path: &Path) -> anyhow::Result<Vec<Record>> {
         let no = i + 2;
         let f: Vec<&str> = line.split(',').collect();
         if f.len() != CSV_FIELDS {
-            bail!("{}:{no}: expected {CSV_FIELDS} fields, found {}", path.display(), f.len());
+            return Err(at(no, format!("expected {CSV_FIELDS} fields, found {}", f.len())));
         }
         let mut v = [0f32; 34];
         for (k, x) in f[..30].iter().chain(&f[31..35]).enumerate() {
             let k_field = if k < 30 { k + 1 } else { k + 2 };
-            v[k] = x
-                .trim()
-                .parse()
-                .with_context(|| format!("{}:{no}: field {k_field}: `{x}` is not a number", path.display()))?;
+            v[k] = x.trim().parse().map_err(|_| at(no, format!("field {k_field}: `{x}` is not a number")))?;
         }
-        let pass: u8 =
-            f[30].trim().parse().with_context(|| format!("{}:{no}: bad pass `{}`", path.display(), f[30]))?;
-        let corral: u32 =
-            f[35].trim().parse().with_context(|| format!("{}:{no}: bad corral `{}`", path.display(), f[35]))?;
-        let corral_dist: f32 = f[36]
-            .trim()
-            .parse()
-            .with_context(|| format!("{}:{no}: field 37: `{}` is not a number", path.display(), f[36]))?;
+        let pass: u8 = f[30].trim().parse().map_err(|_| at(no, format!("bad pass `{}`", f[30])))?;
+        let corral: u32 = f[35].trim().parse().map_err(|_| at(no, format!("bad corral `{}`", f[35])))?;
+        let corral_dist: f32 =
+            f[36].trim().parse().map_err(|_| at(no, format!("field 37: `{}` is not a number", f[36])))?;
         let v3 = |k: usize| Vec3A::new(v[k], v[k + 1], v[k + 2]);
         out.push(Record {
             p: v3(0),

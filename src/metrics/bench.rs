@@ -9,13 +9,13 @@
 
 use super::plot::{Plot, Series};
 use super::{Comparison, compare};
+use crate::error::{Error, Result};
 use crate::irradiance::{Weighting, WeightingKind};
 use crate::photon::PhotonMaps;
 use crate::render::Image;
 use crate::render::progressive::Job;
 use crate::scene::Scene;
 use crate::settings::{IntegratorKind, RenderSettings};
-use anyhow::{Context, Result};
 use std::fmt::Write as _;
 use std::path::Path;
 use std::sync::Arc;
@@ -73,7 +73,9 @@ pub fn run(
 ) -> Result<Report> {
     let m = reference.mean();
     if !(m.min_element() > 0.0) {
-        anyhow::bail!("the reference is black in some channel (mean {m}): the bench's mean ratios would be undefined");
+        let msg =
+            format!("the reference is black in some channel (mean {m}): the bench's mean ratios would be undefined");
+        return Err(Error::Images(msg));
     }
     let base = {
         let mut s = settings.clone();
@@ -307,7 +309,7 @@ pub fn files(dir: &Path) -> Vec<std::path::PathBuf> {
 /// Writes results.csv, error-vs-time, records-vs-k and error-vs-records (.svg, .png)
 /// into `dir`.
 pub fn write(dir: &Path, report: &Report) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "cannot create the folder", e))?;
     crate::output::write_atomic(&dir.join("results.csv"), csv(&report.rows).as_bytes())?;
     let methods = ["cache", "cache-tl", "cache-ward", "gather", "path", "cache-hessian"];
     let mut series = Vec::new();
@@ -377,7 +379,8 @@ fn save_plot(dir: &Path, name: &str, plot: &Plot) -> Result<()> {
 
 fn save_png(path: &Path, img: &image::RgbImage) -> Result<()> {
     let mut bytes = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)?;
+    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .map_err(|e| Error::file(path, format!("cannot encode the image: {e}")))?;
     crate::output::write_atomic(path, &bytes)
 }
 

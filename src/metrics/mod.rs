@@ -10,8 +10,8 @@ pub mod bench;
 pub mod plot;
 pub mod reference;
 
+use crate::error::{Error, Result};
 use crate::render::Image;
-use anyhow::{Result, bail};
 use serde::Serialize;
 
 /// The errors of a test image against a reference.
@@ -38,16 +38,13 @@ pub struct Comparison {
 pub fn compare(test: &Image, reference: &Image) -> Result<Comparison> {
     let bad = reference.pixels.iter().filter(|p| !p.is_finite()).count();
     if bad > 0 {
-        bail!("the reference has {bad} pixel(s) with NaN or infinite values");
+        return Err(Error::Images(format!("the reference has {bad} pixel(s) with NaN or infinite values")));
     }
     if test.width != reference.width || test.height != reference.height {
-        bail!(
+        return Err(Error::Images(format!(
             "image sizes differ: test is {}×{}, reference is {}×{}",
-            test.width,
-            test.height,
-            reference.width,
-            reference.height
-        );
+            test.width, test.height, reference.width, reference.height
+        )));
     }
     let mut se = 0.0f64;
     let mut rel = 0.0f64;
@@ -97,7 +94,7 @@ pub fn compare(test: &Image, reference: &Image) -> Result<Comparison> {
 /// reference (a noisy image in the denominator would inflate the estimate).
 pub fn noise_relmse(a: &Image, b: &Image, reference: &Image) -> Result<f64> {
     if a.width != b.width || a.height != b.height {
-        bail!("image sizes differ");
+        return Err(Error::Images("image sizes differ".into()));
     }
     compare(a, reference)?;
     let mut sum = 0.0f64;

@@ -3,7 +3,7 @@
 //! font egui itself ships), registered with plotters' ab_glyph renderer, so plots
 //! need no system fonts.
 
-use anyhow::{Result, anyhow};
+use crate::error::{Error, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::sync::Once;
@@ -57,7 +57,7 @@ impl Plot {
         DB::ErrorType: 'static,
     {
         register_font();
-        let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("plot: {e:?}");
+        let err = |e: DrawingAreaErrorKind<DB::ErrorType>| Error::Plot(format!("{e:?}"));
         root.fill(&WHITE).map_err(err)?;
         let ((x0, x1), (y0, y1)) = self.ranges();
         let mut chart = ChartBuilder::on(root)
@@ -115,6 +115,6 @@ impl Plot {
             let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
             self.draw(&root)?;
         }
-        image::RgbImage::from_raw(w, h, buf).ok_or_else(|| anyhow!("plot: buffer size"))
+        image::RgbImage::from_raw(w, h, buf).ok_or_else(|| Error::Plot("buffer size".into()))
     }
 }

@@ -7,8 +7,8 @@
 //! √(mean (A − B)²)/2 and its relative MSE mean((A − B)²/(r² + 0.01))/4.
 
 use super::noise_relmse;
+use crate::error::{Error, Result};
 use crate::render::Image;
-use anyhow::{Result, bail};
 use serde::Serialize;
 
 /// What a merged reference carries beside its pixels.
@@ -34,10 +34,11 @@ pub struct ReferenceInfo {
 /// and be finite.
 pub fn merge(a: &Image, b: &Image, spp_per_half: u32, made_with: &str) -> Result<(Image, ReferenceInfo)> {
     if a.width != b.width || a.height != b.height {
-        bail!("the halves' sizes differ: {}×{} and {}×{}", a.width, a.height, b.width, b.height);
+        let msg = format!("the halves' sizes differ: {}×{} and {}×{}", a.width, a.height, b.width, b.height);
+        return Err(Error::Images(msg));
     }
     if !a.is_finite() || !b.is_finite() {
-        bail!("a half holds NaN or infinite pixels");
+        return Err(Error::Images("a half holds NaN or infinite pixels".into()));
     }
     let mut mean = a.clone();
     for (m, q) in mean.pixels.iter_mut().zip(&b.pixels) {

@@ -4,7 +4,7 @@
 //! for looking and is tone-mapped (exposure, then the sRGB transfer curve, clipped).
 //! Row 0 is the top row. Every file is written atomically ([`crate::output`]).
 
-use anyhow::{Context, Result, bail};
+use crate::error::{Error, Result};
 use glam::Vec3A;
 use image::{ImageBuffer, Rgb};
 use std::path::Path;
@@ -41,15 +41,13 @@ impl Image {
         self.pixels.iter().all(|p| p.is_finite())
     }
 
-    /// Reads an image file (EXR, HDR or PNG; PNG is taken as sRGB and linearised by
-    /// the `image` crate's conversion only where it is linear data already, so only
-    /// EXR and HDR are meant for numbers).
+    /// Reads an image file (EXR, HDR or PNG).
     /// EXR and HDR hold linear values and are read as they are; 8- and 16-bit files
     /// (PNG, …) hold sRGB-encoded values and are decoded to linear
     /// ([`srgb_to_linear`]), so a PNG compares on the same scale as an EXR.
     pub fn load(path: &Path) -> Result<Self> {
         // The decoder's message already carries its causes: one error, said once.
-        let img = image::open(path).map_err(|e| anyhow::anyhow!("{}: cannot read image: {e}", path.display()))?;
+        let img = image::open(path).map_err(|e| Error::file(path, format!("cannot read image: {e}")))?;
         let encoded = !matches!(img, image::DynamicImage::ImageRgb32F(_) | image::DynamicImage::ImageRgba32F(_));
         let rgb = img.to_rgb32f();
         let (width, height) = rgb.dimensions();
@@ -62,31 +60,36 @@ impl Image {
     /// `.png`); `exposure` (in stops) applies to PNG only.
     pub fn save(&self, path: &Path, exposure: f32) -> Result<()> {
         if !self.is_finite() {
-            bail!("{}: refusing to write an image with NaN or infinite values", path.display());
+            return Err(Error::file(path, "refusing to write an image with NaN or infinite values"));
         }
         let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).unwrap_or_default();
         let bytes = match ext.as_str() {
-            "exr" => self.encode_exr()?,
-            "hdr" => self.encode_hdr()?,
-            "png" => self.encode_png(exposure)?,
-            _ => bail!("{}: unknown image format (use .exr, .hdr or .png)", path.display()),
+            "exr" => self.encode_exr(),
+            "hdr" => self.encode_hdr(),
+            "png" => self.encode_png(exposure),
+            _ => return Err(Error::file(path, "unknown image format (use .exr, .hdr or .png)")),
         };
+        let bytes = bytes.map_err(|e| Error::file(path, format!("cannot encode the image: {e}")))?;
         crate::output::write_atomic(path, &bytes)
     }
 
-    fn encode_exr(&self) -> Result<Vec<u8>> {
+    fn encode_exr(&self) -> Result<Vec<u8>, String> {
         let buf: ImageBuffer<Rgb<f32>, Vec<f32>> =
             ImageBuffer::from_raw(self.width, self.height, self.pixels.iter().flat_map(|p| [p.x, p.y, p.z]).collect())
-                .context("image size")?;
+                .ok_or("image size")?;
         let mut out = std::io::Cursor::new(Vec::new());
-        image::DynamicImage::ImageRgb32F(buf).write_to(&mut out, image::ImageFormat::OpenExr)?;
+        image::DynamicImage::ImageRgb32F(buf)
+            .write_to(&mut out, image::ImageFormat::OpenExr)
+            .map_err(|e| e.to_string())?;
         Ok(out.into_inner())
     }
 
-    fn encode_hdr(&self) -> Result<Vec<u8>> {
+    fn encode_hdr(&self) -> Result<Vec<u8>, String> {
         let px: Vec<Rgb<f32>> = self.pixels.iter().map(|p| Rgb([p.x.max(0.0), p.y.max(0.0), p.z.max(0.0)])).collect();
         let mut out = Vec::new();
-        image::codecs::hdr::HdrEncoder::new(&mut out).encode(&px, self.width as usize, self.height as usize)?;
+        image::codecs::hdr::HdrEncoder::new(&mut out)
+            .encode(&px, self.width as usize, self.height as usize)
+            .map_err(|e| e.to_string())?;
         Ok(out)
     }
 
@@ -99,11 +102,11 @@ impl Image {
             .collect()
     }
 
-    fn encode_png(&self, exposure: f32) -> Result<Vec<u8>> {
+    fn encode_png(&self, exposure: f32) -> Result<Vec<u8>, String> {
         let buf: ImageBuffer<Rgb<u8>, Vec<u8>> =
-            ImageBuffer::from_raw(self.width, self.height, self.to_srgb8(exposure)).context("image size")?;
+            ImageBuffer::from_raw(self.width, self.height, self.to_srgb8(exposure)).ok_or("image size")?;
         let mut out = std::io::Cursor::new(Vec::new());
-        buf.write_to(&mut out, image::ImageFormat::Png)?;
+        buf.write_to(&mut out, image::ImageFormat::Png).map_err(|e| e.to_string())?;
         Ok(out.into_inner())
     }
 }

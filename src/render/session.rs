@@ -51,7 +51,7 @@ pub const VIEW_SPP: u32 = 1024;
 /// with: the photon integrator with the cache (what the viewer is for) and at least
 /// [`VIEW_SPP`] passes, then the command line's `overrides` (which may turn either
 /// off). Errors name the flag.
-pub fn interactive_settings(file: &RenderSettings, overrides: &Overrides) -> anyhow::Result<RenderSettings> {
+pub fn interactive_settings(file: &RenderSettings, overrides: &Overrides) -> crate::Result<RenderSettings> {
     let mut s = file.clone();
     s.integrator = IntegratorKind::Photon;
     s.ic.enabled = true;

@@ -4,9 +4,9 @@
 //! between flags (a flag for a part that does not run is an error).
 
 use super::{IntegratorKind, OnOff, RenderSettings};
+use crate::error::{Error, Result};
 use crate::irradiance::{Gradients, RadiusMode, Weighting, WeightingKind};
 use crate::photon::gather::GatherRadiance;
-use anyhow::{Result, bail};
 
 /// Overrides of [`RenderSettings`], each flag optional (absent: the scene file's
 /// value, or the default).
@@ -113,10 +113,11 @@ impl Overrides {
         }
         s.ic.weighting = match (s.ic.weighting, self.k, self.accuracy) {
             (Weighting::Ward { .. }, Some(_), _) => {
-                bail!("--k: a parameter of the tl and hessian weightings; ward takes --accuracy")
+                return Err(Error::flag("--k", "a parameter of the tl and hessian weightings; ward takes --accuracy"));
             }
             (w @ (Weighting::Tl { .. } | Weighting::Hessian { .. }), _, Some(_)) => {
-                bail!("--accuracy: a parameter of the ward weighting; {} takes --k", w.name())
+                let msg = format!("a parameter of the ward weighting; {} takes --k", w.name());
+                return Err(Error::flag("--accuracy", msg));
             }
             (Weighting::Ward { .. }, None, Some(a)) => Weighting::Ward { a },
             (w, k, _) => w.with_k(k),
@@ -143,7 +144,7 @@ impl Overrides {
             s.ic.gradients = g;
         }
         if s.ic.enabled && s.integrator != IntegratorKind::Photon {
-            bail!("--ic on: the irradiance cache needs --integrator photon");
+            return Err(Error::flag("--ic on", "the irradiance cache needs --integrator photon"));
         }
         // A flag for a part that does not run is an error, as `--ic on` with the path
         // tracer is: silently ignoring it would surprise.
@@ -163,9 +164,8 @@ impl Overrides {
         if let Some((flag, _)) = cache_flags.iter().find(|f| f.1)
             && !s.ic.enabled
         {
-            bail!(
-                "{flag}: a setting of the irradiance cache, which is off here (it needs --integrator photon --ic on)"
-            );
+            let msg = "a setting of the irradiance cache, which is off here (it needs --integrator photon --ic on)";
+            return Err(Error::flag(*flag, msg));
         }
         let photon_flags = [
             ("--photons", self.photons.is_some()),
@@ -177,7 +177,8 @@ impl Overrides {
         if let Some((flag, _)) = photon_flags.iter().find(|f| f.1)
             && s.integrator != IntegratorKind::Photon
         {
-            bail!("{flag}: a setting of the photon integrator; the path tracer has no photons (--integrator photon)");
+            let msg = "a setting of the photon integrator; the path tracer has no photons (--integrator photon)";
+            return Err(Error::flag(*flag, msg));
         }
         if let Some(n) = self.photons {
             s.photons.photons = n;
@@ -199,7 +200,7 @@ impl Overrides {
         }
         if let Err(e) = s.validate() {
             let field = e.field.flag().unwrap_or_else(|| format!("the scene file's render.{}", e.field.key()));
-            bail!("{field}: {}", e.msg);
+            return Err(Error::flag(field, e.msg));
         }
         Ok(())
     }
