@@ -1,17 +1,20 @@
 //! icpreview: irradiance caching inside a two-pass photon-mapping renderer.
 //!
-//! The engine, usable without any window. Data flows one way:
-//! scene → (photon maps → irradiance cache) → image → file or window.
+//! The engine, usable without any window (`cargo build --lib --no-default-features`).
+//! Data flows one way: scene → (photon maps → irradiance cache) → image → file or
+//! window. The modules, in that order; none imports one listed after it:
 //!
+//! - [`sampling`]: random streams, the per-sample context and sampling warps;
 //! - [`scene`]: loading OBJ/MTL/TOML/camera files, geometry and BVH, materials,
-//!   lights, camera;
-//! - [`sampling`]: random streams and sampling warps;
+//!   scattering, lights, camera;
+//! - [`error`]: the library's typed error;
 //! - [`output`]: output files, checked before the work and written atomically;
 //! - [`photon`]: photon maps and the final gather;
 //! - [`irradiance`]: the irradiance cache: records, gradients, weighting, the octree;
-//! - [`render`]: integrators (the reference path tracer, photon mapping), the film,
-//!   the tiled job;
-//! - [`metrics`]: error against a reference image.
+//! - [`settings`]: the render settings, their validation, the command-line
+//!   overrides, and loading a scene with its settings;
+//! - [`render`]: integrators, the film, the progressive job, the interactive session;
+//! - [`metrics`]: error against a reference image, the speed-vs-error bench.
 
 pub mod error;
 pub mod irradiance;

@@ -74,3 +74,43 @@ fn the_default_pipeline_matches_the_path_tracer_where_reading_the_map_at_the_gat
         assert!((d - 1.0).abs() < 0.015, "channel {c}: default pipeline mean ratio {d:.4} ± {d_se:.4}");
     }
 }
+
+/// Progressive photon mapping (`--progressive-photons`, `PhotonSettings::progressive`):
+/// where the gather reads the map, the maps rebuilt in the final passes (more
+/// photons, smaller estimate radii) bring the image's mean towards the truth. Run
+/// where the effect is plain and cheap: the per-pixel gather reading a 50 k-photon
+/// map at 96 × 72, 32 spp (rebuilds before passes 8 and 16).
+#[test]
+fn progressive_maps_reduce_the_maps_dark_bias() {
+    let (scene, file) = interior();
+    let scene = Arc::new(Scene { camera: scene.camera.with_size(96, 72), ..scene });
+    let (reference, _, _) = path_reference(&scene, 256);
+    let r = reference.mean();
+    let r = [r.x as f64, r.y as f64, r.z as f64];
+    let mean = |progressive: bool, seed: u64| {
+        let mut s =
+            RenderSettings { integrator: IntegratorKind::Photon, spp: 32, seed, gather_rays: 16, ..file.clone() };
+        s.ic.enabled = false;
+        s.gather_radiance = GatherRadiance::Map;
+        s.photons.photons = 50_000;
+        s.photons.caustic_photons = 0;
+        s.photons.progressive = progressive;
+        let m = render_scene(scene.clone(), s, &|_, _, _| {}).image.mean();
+        [m.x as f64 / r[0], m.y as f64 / r[1], m.z as f64 / r[2]]
+    };
+    let seeds = [7, 8];
+    let off: Vec<[f64; 3]> = seeds.iter().map(|&s| mean(false, s)).collect();
+    let on: Vec<[f64; 3]> = seeds.iter().map(|&s| mean(true, s)).collect();
+    for c in 0..3 {
+        let avg = |v: &[[f64; 3]]| v.iter().map(|m| m[c]).sum::<f64>() / v.len() as f64;
+        let (e_off, e_on) = (1.0 - avg(&off), 1.0 - avg(&on));
+        eprintln!("channel {c}: dark by {e_off:.4} with one map, {e_on:.4} with progressive maps");
+        // Measured (release, the CLI): 9.0–12.5 % dark with one map, 1.2–2.2 points
+        // less with progressive maps. One render's mean moves by about 0.8 % with
+        // its map's seed, and on and off share the first map, so their difference
+        // moves by about 0.5 points; the mean of two seeds by about 0.35. Bound:
+        // the bias shows (over 5 %), and progressive maps remove at least 0.6 points.
+        assert!(e_off > 0.05, "channel {c}: one 50 k map is not dark here ({e_off:.4}): nothing to test");
+        assert!(e_off - e_on > 0.006, "channel {c}: progressive maps {e_on:.4} against one map {e_off:.4}");
+    }
+}

@@ -217,6 +217,16 @@ impl Viewer {
         let ph = &mut s.photons;
         slider(ui, egui::Slider::new(&mut ph.photons, 1..=5_000_000).logarithmic(true).text("photons"));
         slider(ui, egui::Slider::new(&mut ph.caustic_photons, 0..=5_000_000).logarithmic(true).text("caustic photons"));
+        picked |= ui
+            .checkbox(&mut ph.progressive, "progressive photon map")
+            .on_hover_text(
+                "where the gather reads the map: new maps with more photons and smaller radii as passes go on",
+            )
+            .changed();
+        picked |= ui
+            .checkbox(&mut ph.from_scene, "photon count from the scene")
+            .on_hover_text("the global photon count sized for a 4-pixel estimate radius")
+            .changed();
         if ui.button("Defaults").on_hover_text("the cache's and the photon pass's defaults").clicked() {
             s.ic = IcSettings { enabled: true, ..IcSettings::default() };
             s.photons = PhotonSettings::default();

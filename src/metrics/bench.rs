@@ -99,7 +99,7 @@ pub fn run(
             if !built.iter().any(|b| b.0 == kind) {
                 log(&format!("photon pass (global map {}, irradiance {})…", kind.0, kind.1));
                 let t0 = Instant::now();
-                let maps = PhotonMaps::build_with(scene, s.photon_pass(), base.seed, kind.1, &|_, _| {});
+                let maps = PhotonMaps::build_with(scene, s.photon_pass_for(scene), base.seed, kind.1, &|_, _| {});
                 built.push((kind, Arc::new(maps), t0.elapsed().as_secs_f64()));
             }
             let (_, maps, secs) = built.iter().find(|b| b.0 == kind).expect("built above");

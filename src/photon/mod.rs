@@ -199,17 +199,108 @@ pub struct PhotonSettings {
     pub precompute_every: u32,
     /// Maximum bounces of a photon path.
     pub max_depth: u32,
+    /// Progressive photon mapping in the final passes (see
+    /// [`progressive_generation`]): the maps are rebuilt, independent of the last,
+    /// with more photons and a smaller estimate radius, so the map's
+    /// density-estimation bias keeps falling with the passes. Only where the gather
+    /// reads the map.
+    pub progressive: bool,
+    /// Derive the global photon count from the scene ([`scene_photons`]) instead of
+    /// taking `photons`.
+    pub from_scene: bool,
 }
 
 impl Default for PhotonSettings {
     fn default() -> Self {
-        Self { photons: 200_000, caustic_photons: 200_000, k_nearest: 64, precompute_every: 4, max_depth: 64 }
+        Self {
+            photons: 200_000,
+            caustic_photons: 200_000,
+            k_nearest: 64,
+            precompute_every: 4,
+            max_depth: 64,
+            progressive: false,
+            from_scene: false,
+        }
     }
 }
 
 /// The largest photon count accepted per map (memory: ~50 bytes per stored photon,
 /// several stored per path).
 pub const MAX_PHOTONS: u32 = 50_000_000;
+
+/// The k-nearest radius, in pixels at the median primary-hit depth, that
+/// [`scene_photons`] sizes the global map for.
+pub const SCENE_RADIUS_PX: f32 = 4.0;
+
+/// The global photon paths to emit so that a k-nearest estimate on a visible surface
+/// reaches about [`SCENE_RADIUS_PX`] pixels: with B photons stored per emitted path
+/// (from a pilot pass of 4096 paths) spread over the scene's area A, the density is
+/// ρ = N B / A, and π r² ρ = k gives N = k A / (B π r²), r the radius wanted, from the
+/// pixel footprint at the median depth of a 32 × 24 grid of primary rays. Clamped to
+/// [20 000, [`MAX_PHOTONS`] / 10]. Uniform density is a coarse model: lit areas get
+/// more, shadowed ones fewer.
+pub fn scene_photons(scene: &Scene, k: u32, seed: u64) -> u32 {
+    let cam = &scene.camera;
+    let mut depths: Vec<f32> = (0..32 * 24)
+        .filter_map(|i| {
+            let raster = glam::Vec2::new((i % 32) as f32 + 0.5, (i / 32) as f32 + 0.5)
+                * glam::Vec2::new(cam.width as f32 / 32.0, cam.height as f32 / 24.0);
+            let ray = Ray::new(cam.eye, cam.direction(raster), 0.0, f32::INFINITY);
+            scene.geometry.intersect(&ray).map(|h| h.t)
+        })
+        .collect();
+    if depths.is_empty() {
+        return 20_000;
+    }
+    depths.sort_by(f32::total_cmp);
+    let r = SCENE_RADIUS_PX * cam.pixel_size_at(depths[depths.len() / 2]);
+    let pilot = 4096;
+    let (stored, _, _) = photon_pass(scene, Pass::Global, pilot, seed ^ 0x5eed, 64, &|_, _| {});
+    let b = (stored.len() as f64 / pilot as f64).max(0.05);
+    let area: f64 = scene.geometry.prims().iter().map(|p| p.area as f64).sum();
+    let n = k as f64 * area / (b * std::f64::consts::PI * (r as f64).powi(2));
+    n.clamp(20_000.0, (MAX_PHOTONS / 10) as f64) as u32
+}
+
+/// The final pass before which progressive photon mapping builds its first new map;
+/// the next ones come before passes 2×, 4×, 8×… this one, so the time spent on maps
+/// stays a fixed share of the passes.
+pub const PROGRESSIVE_FROM: u32 = 8;
+/// The largest multiple of the first map's photon count a progressive map has.
+pub const PROGRESSIVE_CAP: u32 = 16;
+
+/// The map generation due before final pass `pass` (1 for the first rebuild), or
+/// `None` where no new map is due.
+pub fn progressive_generation(pass: u32) -> Option<u32> {
+    (pass >= PROGRESSIVE_FROM && pass.is_power_of_two()).then(|| (pass / PROGRESSIVE_FROM).ilog2() + 1)
+}
+
+impl PhotonSettings {
+    /// The photon pass of progressive map generation `g` (0: these settings).
+    ///
+    /// Progressive photon mapping (Hachisuka, Ogaki & Jensen 2008; in the
+    /// probabilistic form of Knaus & Zwicker 2011, with independent maps whose
+    /// estimates are averaged over the passes) with k-nearest estimates: a k-nearest
+    /// estimate's radius satisfies π r² ρ = k for photon density ρ ∝ N, so its bias,
+    /// which grows with r², falls as k / N. Each generation doubles the photons and
+    /// grows k by 2^{1/3}: r² shrinks by 2^{-2/3} while the estimate's own noise
+    /// (∝ 1/k) falls too. Past [`PROGRESSIVE_CAP`] × the first count (memory), N
+    /// stays and k shrinks by 2^{-1/3} per generation, down to 16, as Knaus and
+    /// Zwicker shrink the radius.
+    pub fn generation(&self, g: u32) -> PhotonSettings {
+        let cap = PROGRESSIVE_CAP.ilog2();
+        let grow = g.min(cap);
+        let scale = |n: u32| (n as u64 * (1u64 << grow)).min(MAX_PHOTONS as u64) as u32;
+        let k_exp = grow as f32 / 3.0 - g.saturating_sub(cap) as f32 / 3.0;
+        let k = (self.k_nearest as f32 * k_exp.exp2()).round() as u32;
+        PhotonSettings {
+            photons: scale(self.photons),
+            caustic_photons: scale(self.caustic_photons),
+            k_nearest: k.clamp(16.min(self.k_nearest), 1024),
+            ..*self
+        }
+    }
+}
 
 /// A field of [`PhotonSettings`] that validation can reject.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -259,6 +350,8 @@ impl PhotonSettings {
 /// What the photon pass did.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct PhotonStats {
+    /// The progressive map generation these maps are (0: the first maps).
+    pub generation: u32,
     pub emitted_global: u64,
     pub emitted_caustic: u64,
     pub stored_global: usize,
@@ -444,6 +537,7 @@ impl PhotonMaps {
         };
         let seconds_irradiance = t_irr.elapsed().as_secs_f64();
         let stats = PhotonStats {
+            generation: 0,
             emitted_global: settings.photons as u64,
             emitted_caustic: settings.caustic_photons as u64,
             stored_global: global.len(),
@@ -510,6 +604,29 @@ impl PhotonMaps {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The schedule: new maps before passes 8, 16, 32, …; photons double up to the
+    /// cap while k grows by 2^{1/3}, so k / N (∝ the estimate's r², its bias) falls
+    /// by 2^{-2/3} per generation; past the cap k falls by 2^{-1/3}.
+    #[test]
+    fn progressive_maps_shrink_the_estimate_radius() {
+        let due: Vec<(u32, u32)> = (0..300).filter_map(|p| progressive_generation(p).map(|g| (p, g))).collect();
+        assert_eq!(due, vec![(8, 1), (16, 2), (32, 3), (64, 4), (128, 5), (256, 6)]);
+        let base = PhotonSettings::default();
+        let r2 = |g: u32| {
+            let s = base.generation(g);
+            s.k_nearest as f64 / s.photons as f64
+        };
+        assert_eq!(base.generation(0), base);
+        for g in 1..=4 {
+            let s = base.generation(g);
+            assert_eq!(s.photons, base.photons << g);
+            assert!((r2(g) / r2(g - 1) - 0.63).abs() < 0.02, "generation {g}: {}", r2(g) / r2(g - 1));
+        }
+        assert_eq!(base.generation(6).photons, 16 * base.photons, "capped");
+        assert!(r2(6) < r2(5) && r2(5) < r2(4));
+        assert!(base.generation(40).k_nearest >= 16 && base.generation(40).photons <= MAX_PHOTONS);
+    }
 
     fn photon(p: Vec3A, n: Vec3A) -> Photon {
         Photon { p, wi: n, power: Vec3A::ONE, n }

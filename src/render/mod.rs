@@ -1,9 +1,12 @@
 //! Rendering: integrators, the film, and the job that drives them over the image.
 //!
 //! Owns: the [`Integrator`] trait (one radiance estimate per camera ray), the
-//! reference path tracer ([`path`]), the film and image files ([`film`]), and
-//! [`render`], which splits the image into tiles and renders them on a rayon pool.
-//! Must not touch: the window; scene loading.
+//! reference path tracer ([`path`]), the photon-mapping integrators ([`photon`],
+//! [`ic`]), the film and image files ([`film`]), [`for_pixels`], the one
+//! cancellable pixel loop that [`render`] and the job's passes run on a rayon pool,
+//! the progressive job ([`progressive`]) with its progress and invalidation, and
+//! the interactive session a window drives ([`session`]).
+//! Must not touch: the window.
 //!
 //! Determinism: every pixel draws from its own RNG stream, keyed by (seed, pixel), so
 //! the image is the same for a given seed whatever the number of threads or the

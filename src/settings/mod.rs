@@ -179,6 +179,17 @@ impl RenderSettings {
         p
     }
 
+    /// [`Self::photon_pass`] for `scene`: with
+    /// [`PhotonSettings::from_scene`], the global photon count derived from it
+    /// ([`crate::photon::scene_photons`]).
+    pub fn photon_pass_for(&self, scene: &Scene) -> PhotonSettings {
+        let mut p = self.photon_pass();
+        if p.from_scene && p.photons > 0 {
+            p.photons = crate::photon::scene_photons(scene, p.k_nearest, self.seed);
+        }
+        p
+    }
+
     /// Checks the values; on error names the field and the reason.
     pub fn validate(&self) -> Result<(), Invalid> {
         if self.spp == 0 || self.spp > MAX_SPP {

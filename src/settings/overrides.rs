@@ -28,6 +28,14 @@ pub struct Overrides {
     /// Photon paths emitted for the caustic map (0 disables caustics from photons).
     #[arg(long)]
     pub caustic_photons: Option<u32>,
+    /// Progressive photon mapping: the final passes rebuild the maps with more
+    /// photons and smaller estimate radii (only where the gather reads the map).
+    #[arg(long, value_enum)]
+    pub progressive_photons: Option<OnOff>,
+    /// Derive the global photon count from the scene (its area and the pixel
+    /// footprint) instead of --photons.
+    #[arg(long, value_enum)]
+    pub photons_from_scene: Option<OnOff>,
     /// Final-gather rays per gather (photon integrator).
     #[arg(long)]
     pub gather_rays: Option<u32>,
@@ -170,6 +178,8 @@ impl Overrides {
         let photon_flags = [
             ("--photons", self.photons.is_some()),
             ("--caustic-photons", self.caustic_photons.is_some()),
+            ("--progressive-photons", self.progressive_photons.is_some()),
+            ("--photons-from-scene", self.photons_from_scene.is_some()),
             ("--gather-rays", self.gather_rays.is_some()),
             ("--guided", self.guided.is_some()),
             ("--gather-radiance", self.gather_radiance.is_some()),
@@ -185,6 +195,12 @@ impl Overrides {
         }
         if let Some(n) = self.caustic_photons {
             s.photons.caustic_photons = n;
+        }
+        if let Some(v) = self.progressive_photons {
+            s.photons.progressive = v.into();
+        }
+        if let Some(v) = self.photons_from_scene {
+            s.photons.from_scene = v.into();
         }
         if let Some(n) = self.gather_rays {
             s.gather_rays = n;

@@ -48,7 +48,7 @@ impl Job {
     }
 
     pub(super) fn photon_step(&mut self) -> bool {
-        let photons = self.settings.photon_pass();
+        let photons = self.settings.photon_pass_for(&self.scene);
         let total = photons.photons as u64 + photons.caustic_photons as u64;
         self.progress.set(Stage::Photons, total);
         let p = self.progress.clone();
@@ -59,6 +59,28 @@ impl Job {
         self.maps = Some(Arc::new(maps));
         self.ensure_depth();
         true
+    }
+
+    /// Whether the final passes rebuild the maps progressively
+    /// ([`crate::photon::PhotonSettings::progressive`]): only where the gather reads
+    /// the map's radiance.
+    fn progressive_maps(&self) -> bool {
+        self.uses_photons() && self.settings.photons.progressive && self.settings.gather_radiance.reads_map()
+    }
+
+    /// Builds progressive map generation `g` ([`crate::photon::PhotonSettings::generation`],
+    /// with a seed of its own, so it is independent of the maps before it) in place
+    /// of the current maps, and restarts every record's refinement average, so the
+    /// records come to read the newest map rather than keep what a coarser one said.
+    fn rebuild_maps(&mut self, g: u32) {
+        let photons = self.settings.photon_pass_for(&self.scene).generation(g);
+        let seed = self.settings.seed ^ 0x9E37_79B9_7F4A_7C15u64.wrapping_mul(g as u64);
+        let precompute = self.settings.gather_radiance.reads_map();
+        let p = self.progress.clone();
+        let mut maps = PhotonMaps::build_with(&self.scene, photons, seed, precompute, &|d, _| p.set_done(d));
+        maps.stats.generation = g;
+        self.maps = Some(Arc::new(maps));
+        self.gathers.iter_mut().for_each(|c| *c = 0);
     }
 
     fn ensure_cache(&mut self) {
@@ -234,6 +256,11 @@ impl Job {
     }
 
     pub(super) fn final_step(&mut self, pass: u32) -> bool {
+        if let Some(g) = crate::photon::progressive_generation(pass).filter(|_| self.progressive_maps()) {
+            let p = self.settings.photon_pass_for(&self.scene).generation(g);
+            self.progress.set(Stage::Photons, p.photons as u64 + p.caustic_photons as u64);
+            self.rebuild_maps(g);
+        }
         let cam = &self.scene.camera;
         self.progress.set(Stage::Final(pass), (cam.width * cam.height) as u64);
         let stream = 1000 + pass as u64;
