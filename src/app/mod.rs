@@ -67,6 +67,9 @@ pub struct ViewArgs {
     /// it with the extension `.json`, where it lies in the screenshot.
     #[arg(long, requires = "screenshot")]
     pub dump_image: Option<PathBuf>,
+    /// Start the cache from this file's records (see `render --load-cache`).
+    #[arg(long)]
+    pub load_cache: Option<PathBuf>,
     /// With `--screenshot`: also write the displayed records (CSV).
     #[arg(long, requires = "screenshot")]
     pub dump_records: Option<PathBuf>,
@@ -218,6 +221,18 @@ struct Hover {
 enum DialogResult {
     Scene(PathBuf),
     Reference(PathBuf),
+    LoadCache(PathBuf),
+    SaveCache(PathBuf),
+}
+
+/// What a file dialog picks.
+#[derive(Clone, Copy)]
+enum Pick {
+    Scene,
+    SceneFolder,
+    Reference,
+    LoadCache,
+    SaveCache,
 }
 
 struct Viewer {
@@ -298,6 +313,9 @@ impl Viewer {
             Some(p) => SceneSource::Path(p.clone()),
         };
         let _ = tx.send(Control::Open(source, args.settings.clone()));
+        if let Some(p) = &args.load_cache {
+            let _ = tx.send(Control::LoadCache(p.clone()));
+        }
         let automation = args.screenshot.map(|screenshot| Automation {
             passes: args.exit_after_passes.unwrap_or(1),
             screenshot,
@@ -475,17 +493,18 @@ impl Viewer {
         }
     }
 
-    fn dialog(&self, ctx: &egui::Context, reference: bool, folder: bool) {
+    fn dialog(&self, ctx: &egui::Context, pick: Pick) {
         let tx = self.dialog_tx.clone();
         let ctx = ctx.clone();
         let _ = std::thread::Builder::new().name("dialog".into()).spawn(move || {
             let d = rfd::FileDialog::new();
-            let picked = if reference {
-                d.add_filter("image", &["exr", "hdr"]).pick_file().map(DialogResult::Reference)
-            } else if folder {
-                d.pick_folder().map(DialogResult::Scene)
-            } else {
-                d.add_filter("scene", &["toml", "obj"]).pick_file().map(DialogResult::Scene)
+            let cache = |d: rfd::FileDialog| d.add_filter("icpreview cache", &["icc"]);
+            let picked = match pick {
+                Pick::Reference => d.add_filter("image", &["exr", "hdr"]).pick_file().map(DialogResult::Reference),
+                Pick::SceneFolder => d.pick_folder().map(DialogResult::Scene),
+                Pick::Scene => d.add_filter("scene", &["toml", "obj"]).pick_file().map(DialogResult::Scene),
+                Pick::LoadCache => cache(d).pick_file().map(DialogResult::LoadCache),
+                Pick::SaveCache => cache(d).set_file_name("cache.icc").save_file().map(DialogResult::SaveCache),
             };
             if let Some(p) = picked {
                 let _ = tx.send(p);
@@ -562,6 +581,13 @@ impl Viewer {
         }
     }
 
+    /// Sends a message to the render thread, interrupting the running step so it
+    /// is applied soon.
+    fn send(&self, c: Control) {
+        let _ = self.tx.send(c);
+        self.shared.interrupt();
+    }
+
     fn restart(&mut self) {
         let _ = self.tx.send(Control::Restart);
         self.shared.interrupt();
@@ -590,6 +616,8 @@ impl eframe::App for Viewer {
             match d {
                 DialogResult::Scene(p) => self.open(SceneSource::Path(p)),
                 DialogResult::Reference(p) => self.load_reference(&p),
+                DialogResult::LoadCache(p) => self.send(Control::LoadCache(p)),
+                DialogResult::SaveCache(p) => self.send(Control::SaveCache(p)),
             }
         }
         let dropped: Vec<PathBuf> = ctx.input(|i| {

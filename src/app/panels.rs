@@ -12,10 +12,10 @@ impl Viewer {
                 let portal = "The file dialog needs the XDG desktop portal; without it, drop the file on the \
                               window or pass it on the command line";
                 if ui.button("Open…").on_hover_text(format!("Open a scene file (.toml, .obj). {portal}")).clicked() {
-                    self.dialog(ui.ctx(), false, false);
+                    self.dialog(ui.ctx(), Pick::Scene);
                 }
                 if ui.button("Open folder…").on_hover_text(portal).clicked() {
-                    self.dialog(ui.ctx(), false, true);
+                    self.dialog(ui.ctx(), Pick::SceneFolder);
                 }
                 if ui.button("Cornell box").clicked() {
                     self.open(SceneSource::Builtin);
@@ -35,6 +35,18 @@ impl Viewer {
                     self.prefs.show_help = !self.prefs.show_help;
                 }
             });
+            ui.horizontal(|ui| {
+                let hint = "the cache's records and what they depend on (render --save-cache / --load-cache)";
+                if ui.button("Save cache…").on_hover_text(hint).clicked() {
+                    self.dialog(ui.ctx(), Pick::SaveCache);
+                }
+                if ui.button("Load cache…").on_hover_text(hint).clicked() {
+                    self.dialog(ui.ctx(), Pick::LoadCache);
+                }
+            });
+            if let Some(n) = lock(&self.shared.notice).as_ref() {
+                ui.label(n);
+            }
             if let Some((m, is_err)) = &self.message {
                 let c = if *is_err { ui.visuals().error_fg_color } else { ui.visuals().text_color() };
                 ui.colored_label(c, m);
@@ -100,7 +112,7 @@ impl Viewer {
         ui.horizontal(|ui| {
             ui.strong("Speed against error");
             if ui.button("Load reference…").clicked() {
-                self.dialog(ui.ctx(), true, false);
+                self.dialog(ui.ctx(), Pick::Reference);
             }
             match &self.reference {
                 None => {

@@ -32,6 +32,19 @@ pub struct RenderArgs {
     /// Write the cache's records to this CSV file.
     #[arg(long)]
     records: Option<PathBuf>,
+    /// Render from this camera file (the scene format's camera.json) instead of the
+    /// scene's camera; --width and --height still override its size.
+    #[arg(long)]
+    camera: Option<PathBuf>,
+    /// Write the cache (its records and what they depend on) to this file when done
+    /// (`icpreview::render::cache_file`), for --load-cache.
+    #[arg(long)]
+    save_cache: Option<PathBuf>,
+    /// Start the cache from this file's records (made by --save-cache for the same
+    /// scene and settings; K, the seed and the camera may differ): the prepass makes
+    /// records only where none of them is valid.
+    #[arg(long)]
+    load_cache: Option<PathBuf>,
     /// Exposure in stops for PNG output.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     exposure: f32,
@@ -52,10 +65,19 @@ pub fn run(args: RenderArgs) -> Result<()> {
         eprintln!("warning: {w}");
     }
     args.settings.apply(&mut settings)?;
-    if args.records.is_some() && !settings.ic.enabled {
-        bail!(
-            "--records: the irradiance cache's records, and the cache is off here (it needs --integrator photon --ic on)"
-        );
+    for (flag, given) in [
+        ("--records", args.records.is_some()),
+        ("--save-cache", args.save_cache.is_some()),
+        ("--load-cache", args.load_cache.is_some()),
+    ] {
+        if given && !settings.ic.enabled {
+            bail!(
+                "{flag}: the irradiance cache's records, and the cache is off here (it needs --integrator photon --ic on)"
+            );
+        }
+    }
+    if let Some(path) = &args.camera {
+        scene.camera = icpreview::scene::Scene::camera_from_file(path)?;
     }
     let (w, h) = (args.width.unwrap_or(scene.camera.width), args.height.unwrap_or(scene.camera.height));
     check(&args, w, h)?;
@@ -75,9 +97,19 @@ pub fn run(args: RenderArgs) -> Result<()> {
         load_start.elapsed().as_secs_f64()
     );
     let bar = progress_bar();
+    let loaded = match &args.load_cache {
+        Some(path) => {
+            let t = Instant::now();
+            let records = render::cache_file::load(path, &scene, &settings)?;
+            eprintln!("loaded {} records from {} in {:.3}s", records.len(), path.display(), t.elapsed().as_secs_f64());
+            records
+        }
+        None => Vec::new(),
+    };
     let scene = std::sync::Arc::new(scene);
+    let saved_settings = args.save_cache.as_ref().map(|_| settings.clone());
     let render::Rendered { image, stats, records } =
-        render::render_scene(scene.clone(), settings, &|stage, done, total| {
+        render::render_scene_from(scene.clone(), settings, loaded, &|stage, done, total| {
             if bar.message() != stage {
                 bar.set_message(stage.to_string());
                 bar.reset_eta();
@@ -90,6 +122,11 @@ pub fn run(args: RenderArgs) -> Result<()> {
     summary(&args, &stats);
     if let Some(path) = &args.records {
         icpreview::irradiance::write_records_csv(path, &records)?;
+    }
+    if let (Some(path), Some(s)) = (&args.save_cache, &saved_settings) {
+        let t = Instant::now();
+        render::cache_file::save(path, &scene, s, &records)?;
+        eprintln!("saved {} records to {} in {:.3}s", records.len(), path.display(), t.elapsed().as_secs_f64());
     }
     if let Some(path) = &args.stats {
         let json = serde_json::to_vec_pretty(&stats)?;
@@ -119,6 +156,7 @@ fn check(args: &RenderArgs, w: u32, h: u32) -> Result<()> {
     let mut outputs = vec![("-o", args.output.as_path())];
     outputs.extend(args.stats.as_deref().map(|p| ("--stats", p)));
     outputs.extend(args.records.as_deref().map(|p| ("--records", p)));
+    outputs.extend(args.save_cache.as_deref().map(|p| ("--save-cache", p)));
     Ok(icpreview::output::check_files(&outputs)?)
 }
 
@@ -151,8 +189,9 @@ fn summary(args: &RenderArgs, stats: &RenderStats) {
     }
     if let Some(ic) = &stats.ic {
         eprintln!(
-            "irradiance cache: {} records (per pass {:?}), {} lookups, {} failures, {} negative extrapolations clamped; prepass {:.2}s, final {:.2}s",
+            "irradiance cache: {} records ({} loaded; per pass {:?}), {} lookups, {} failures, {} negative extrapolations clamped; prepass {:.2}s, final {:.2}s",
             ic.records,
+            ic.records_loaded,
             ic.records_per_pass,
             ic.lookups.lookups,
             ic.lookups.failures,

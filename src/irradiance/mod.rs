@@ -31,7 +31,7 @@ use std::path::Path;
 use std::str::FromStr;
 
 /// One irradiance record.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Record {
     /// Position (world).
     pub p: Vec3A,

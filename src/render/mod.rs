@@ -12,6 +12,7 @@
 //! the image is the same for a given seed whatever the number of threads or the
 //! order in which tiles run.
 
+pub mod cache_file;
 pub mod film;
 pub mod ic;
 pub mod invalidation;
@@ -259,7 +260,21 @@ pub fn render_scene(
     settings: crate::settings::RenderSettings,
     progress: &(dyn Fn(&str, u64, u64) + Sync),
 ) -> Rendered {
+    render_scene_from(scene, settings, Vec::new(), progress)
+}
+
+/// [`render_scene`] with the cache starting from `records` (a cache file's,
+/// [`cache_file::load`]): the prepass fills only the holes they leave.
+pub fn render_scene_from(
+    scene: std::sync::Arc<Scene>,
+    settings: crate::settings::RenderSettings,
+    records: Vec<crate::irradiance::Record>,
+    progress: &(dyn Fn(&str, u64, u64) + Sync),
+) -> Rendered {
     let mut job = progressive::Job::new(scene, settings);
+    if !records.is_empty() {
+        job.preload(records);
+    }
     job.set_preview(false);
     let p = job.progress();
     let done = AtomicBool::new(false);

@@ -43,7 +43,10 @@ const REFINE_RAYS_PER_PIXEL: u64 = 2;
 /// Cache statistics (flattened into the render's `--stats` JSON).
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct IcStats {
+    /// All records, those loaded from a cache file included.
     pub records: usize,
+    /// Of `records`, those loaded from a cache file ([`Job::preload`]).
+    pub records_loaded: usize,
     /// Records made in each pass: prepass levels 16, 8, 4, 2, 1 px, then the final passes.
     pub records_per_pass: Vec<usize>,
     /// The cache's lookup counts.
@@ -73,6 +76,8 @@ pub struct Job {
     seconds: [f64; 3],
     /// Gathers merged into each record so far (record refinement; index = record's).
     gathers: Vec<u32>,
+    /// Records loaded from a cache file into the current cache.
+    loaded: usize,
     /// The record the next refinement round starts at (round-robin).
     refine_next: usize,
     progress: Arc<Progress>,
@@ -100,6 +105,7 @@ impl Job {
             discarded: 0,
             seconds: [0.0; 3],
             gathers: Vec::new(),
+            loaded: 0,
             refine_next: 0,
             progress: Arc::new(Progress::default()),
             cancel: Arc::new(AtomicBool::new(false)),
@@ -123,6 +129,18 @@ impl Job {
             Stage::Prepass(0)
         } else {
             Stage::Final(0)
+        }
+    }
+
+    /// Puts `records` (a cache file's, checked by
+    /// [`crate::render::cache_file::load`]) into the cache before the first step, so
+    /// the prepass makes records only where none of them is valid.
+    pub fn preload(&mut self, records: Vec<Record>) {
+        self.ensure_cache();
+        let cache = self.cache.as_ref().expect("made above");
+        self.loaded += records.len();
+        for r in records {
+            cache.insert(r);
         }
     }
 
@@ -208,6 +226,7 @@ impl Job {
         let per_pass = cache.records_per_pass(FINAL_PASS as usize + 1);
         Some(IcStats {
             records: per_pass.iter().sum(),
+            records_loaded: self.loaded,
             records_per_pass: per_pass,
             lookups: cache.stats(),
             seconds_photons: self.seconds[0],

@@ -68,6 +68,11 @@ pub enum Control {
     Settings(RenderSettings),
     /// Start the job again from its photon pass, with its current settings.
     Restart,
+    /// Add a cache file's records to the job's cache ([`super::cache_file::load`]:
+    /// checked whole against the scene and settings first).
+    LoadCache(PathBuf),
+    /// Write the job's cache to a file ([`super::cache_file::save`]).
+    SaveCache(PathBuf),
     Pause(bool),
     /// Stop stepping once this many passes are done (`None`: run to the end).
     StopAfter(Option<u32>),
@@ -115,6 +120,8 @@ pub struct Shared {
     pub live: Mutex<Option<(ProgressReader, Arc<AtomicBool>)>>,
     /// Whether a scene is being loaded.
     pub loading: Mutex<Option<String>>,
+    /// The last cache file saved or loaded, for the window to say so.
+    pub notice: Mutex<Option<String>>,
     pub paused: AtomicBool,
 }
 
@@ -235,6 +242,8 @@ impl Worker {
                 self.publish();
             }
             Control::StopAfter(n) => self.stop_after = n,
+            Control::LoadCache(path) => self.load_cache(&path),
+            Control::SaveCache(path) => self.save_cache(&path),
             Control::Restart => {
                 if let (Some((scene, _)), Some(job)) = (&self.scene, &self.job) {
                     let (scene, settings) = (scene.clone(), job.settings().clone());
@@ -267,6 +276,35 @@ impl Worker {
             }
         }
         true
+    }
+
+    fn load_cache(&mut self, path: &std::path::Path) {
+        let Some(job) = &mut self.job else { return };
+        match super::cache_file::load(path, job.scene(), job.settings()) {
+            Ok(records) => {
+                let n = records.len();
+                job.preload(records);
+                *lock(&self.shared.notice) = Some(format!("loaded {n} records from {}", path.display()));
+                self.publish();
+            }
+            Err(e) => {
+                *lock(&self.shared.error) = Some(format!("cache not loaded: {e}"));
+                (self.repaint)();
+            }
+        }
+    }
+
+    fn save_cache(&mut self, path: &std::path::Path) {
+        let Some(job) = &self.job else { return };
+        let records = job.records();
+        match super::cache_file::save(path, job.scene(), job.settings(), &records) {
+            Ok(()) => {
+                let msg = format!("saved {} records to {}", records.len(), path.display());
+                *lock(&self.shared.notice) = Some(msg);
+            }
+            Err(e) => *lock(&self.shared.error) = Some(format!("cache not saved: {e}")),
+        }
+        (self.repaint)();
     }
 
     fn open(&mut self, source: SceneSource, overrides: &Overrides) {

@@ -140,6 +140,11 @@ fn validate_camera(path: &Path, c: &CameraSpec, scale: f32) -> Result<Camera, Sc
     Ok(Camera::new(eye, target, up, vfov_deg, width, height))
 }
 
+/// A camera file (the scene format's `camera.json`) from disk.
+pub(crate) fn camera_file(path: &Path) -> Result<Camera, SceneError> {
+    read_camera_json(&Source::Disk, path, 1.0)
+}
+
 fn read_camera_json(source: &Source, path: &Path, scale: f32) -> Result<Camera, SceneError> {
     let text = source.read_text(path)?;
     let c: CameraSpec = serde_json::from_str(&text)

@@ -118,6 +118,13 @@ impl Scene {
         load::load_path(path)
     }
 
+    /// A camera file in the scene format (`camera.json`: eye, target, up, vfov_deg,
+    /// width, height), to render the scene from another view. Errors name the file
+    /// and the line or field.
+    pub fn camera_from_file(path: &Path) -> Result<Camera, SceneError> {
+        load::camera_file(path)
+    }
+
     /// The built-in Cornell box (the files of `scenes/cornell-box/`, at 256 × 256).
     pub fn builtin_cornell_box() -> Self {
         let (root, source) = load::builtin_source();

@@ -83,8 +83,9 @@ impl Job {
         self.gathers.iter_mut().for_each(|c| *c = 0);
     }
 
-    fn ensure_cache(&mut self) {
+    pub(super) fn ensure_cache(&mut self) {
         if self.cache.is_none() {
+            self.loaded = 0;
             self.gathers.clear();
             self.refine_next = 0;
             let ic = &self.settings.ic;

@@ -1,0 +1,130 @@
+//! The cache file (`icpreview::render::cache_file`): records saved with what they
+//! depend on, loaded back to resume a render or to serve another view, and bad files
+//! refused with an error that names the file and says what is wrong.
+
+mod common;
+use common::*;
+use glam::Vec3A;
+use icpreview::irradiance::Weighting;
+use icpreview::metrics::compare;
+use icpreview::render::{cache_file, render_scene, render_scene_from};
+use icpreview::scene::{Camera, Scene};
+use icpreview::settings::{IntegratorKind, RenderSettings};
+use std::sync::Arc;
+
+/// The built-in box at `size`², the cache on, few photons and samples.
+fn setup(size: u32) -> (Arc<Scene>, RenderSettings) {
+    let s = Scene::builtin_cornell_box();
+    let scene = Scene { camera: s.camera.with_size(size, size), ..s };
+    let mut settings = RenderSettings { integrator: IntegratorKind::Photon, spp: 8, seed: 1, ..Default::default() };
+    settings.ic.enabled = true;
+    (Arc::new(scene), settings)
+}
+
+#[test]
+fn a_saved_cache_loads_back_whole_and_fills_only_the_holes() {
+    let (scene, s) = setup(64);
+    let a = render_scene(scene.clone(), s.clone(), &|_, _, _| {});
+    let dir = temp_dir("cache-file-roundtrip");
+    let path = dir.join("box.icc");
+    cache_file::save(&path, &scene, &s, &a.records).unwrap();
+    let back = cache_file::load(&path, &scene, &s).unwrap();
+    assert_eq!(back, a.records, "every field of every record comes back");
+    // K and the seed are not part of the key: a resumed render may change them.
+    let mut s2 = s.clone();
+    s2.seed = 9;
+    s2.ic.weighting = Weighting::Tl { k: 1.2 };
+    let b = render_scene_from(scene.clone(), s2.clone(), back, &|_, _, _| {});
+    let ic = b.stats.ic.clone().unwrap();
+    assert_eq!(ic.records_loaded, a.records.len());
+    let scratch = render_scene(scene, s2, &|_, _, _| {}).records.len();
+    let new = ic.records - ic.records_loaded;
+    eprintln!("{} records loaded, {new} new; {scratch} from scratch", ic.records_loaded);
+    // At a smaller K the loaded records reach further: almost nothing is missing.
+    assert!(new * 10 <= scratch, "{new} new records against {scratch} from scratch");
+    assert!(b.image.is_finite());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A cache made in one view serves a nearby second view: the second render makes at
+/// most half the records a from-scratch render of that view makes, at no worse error
+/// against the path tracer's truth of that view.
+#[test]
+fn a_cache_from_one_view_serves_another() {
+    let (scene_a, s) = setup(64);
+    let a = render_scene(scene_a.clone(), s.clone(), &|_, _, _| {});
+    let c = &scene_a.camera;
+    let moved = Camera::new(c.eye + Vec3A::new(0.3, 0.1, 0.0), c.target, c.up, c.vfov_deg, c.width, c.height);
+    let scene_b = Arc::new(Scene { camera: moved, ..Scene::builtin_cornell_box() });
+    let dir = temp_dir("cache-file-views");
+    let path = dir.join("view-a.icc");
+    cache_file::save(&path, &scene_a, &s, &a.records).unwrap();
+    let loaded = cache_file::load(&path, &scene_b, &s).expect("the camera is not part of the key");
+    let resumed = render_scene_from(scene_b.clone(), s.clone(), loaded, &|_, _, _| {});
+    let scratch = render_scene(scene_b.clone(), s.clone(), &|_, _, _| {});
+    let ic = resumed.stats.ic.clone().unwrap();
+    let new = ic.records - ic.records_loaded;
+    let (truth, _, noise) = path_reference(&scene_b, 256);
+    let (e_resumed, e_scratch) =
+        (compare(&resumed.image, &truth).unwrap().relmse, compare(&scratch.image, &truth).unwrap().relmse);
+    eprintln!(
+        "view B: {new} new records (+{} loaded) against {} from scratch; relMSE {e_resumed:.3e} against \
+         {e_scratch:.3e} (reference noise {noise:.1e})",
+        ic.records_loaded,
+        scratch.records.len()
+    );
+    assert!(2 * new <= scratch.records.len(), "{new} new records, {} from scratch", scratch.records.len());
+    // Both images share the truth's noise; the cached renders' own error moves by
+    // about 15 % between seeds at 8 spp (measured), hence the 1.25 factor.
+    assert!(e_resumed <= 1.25 * e_scratch + noise, "relMSE {e_resumed:.3e} resumed, {e_scratch:.3e} from scratch");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_cache_files_are_refused_with_what_is_wrong() {
+    let (scene, s) = setup(32);
+    let a = render_scene(scene.clone(), s.clone(), &|_, _, _| {});
+    let dir = temp_dir("cache-file-bad");
+    let good = dir.join("good.icc");
+    cache_file::save(&good, &scene, &s, &a.records).unwrap();
+    let bytes = std::fs::read(&good).unwrap();
+    let refused = |name: &str, content: &[u8], scene: &Scene, s: &RenderSettings, want: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, content).unwrap();
+        let e = cache_file::load(&p, scene, s).unwrap_err().to_string();
+        assert!(e.contains(name) && e.contains(want), "{name}: {e}");
+    };
+    for cut in [0, 7, 12, 13, bytes.len() / 2, bytes.len() - 1] {
+        let want = if cut < 12 { "not an icpreview cache file" } else { "truncated or corrupt" };
+        refused(&format!("cut-{cut}.icc"), &bytes[..cut], &scene, &s, want);
+    }
+    refused("garbage.icc", &[0x5a; 4096], &scene, &s, "not an icpreview cache file");
+    let mut newer = bytes.clone();
+    newer[8] = 9;
+    refused("newer.icc", &newer, &scene, &s, "version 9");
+    let mut longer = bytes.clone();
+    longer.extend_from_slice(b"tail");
+    refused("longer.icc", &longer, &scene, &s, "4 bytes after the records");
+    // Another scene's, or other settings that records depend on: what differs is said.
+    let mut other = Scene::builtin_cornell_box();
+    other.camera = scene.camera.clone();
+    other.materials[0].kd *= 0.5;
+    refused("materials.icc", &bytes, &other, &s, "the materials differ");
+    let mut spr = s.clone();
+    spr.ic.samples_per_record = 128;
+    refused("gather.icc", &bytes, &scene, &spr, "the gather settings differ");
+    let mut photons = s.clone();
+    photons.photons.caustic_photons = 1000;
+    photons.photons.photons = 1000;
+    refused("photons.icc", &bytes, &scene, &photons, "the photon settings differ");
+    let (step, _) = icpreview::settings::load(&root().join("scenes/hard/step")).unwrap();
+    refused("other-scene.icc", &bytes, &step, &s, "the geometry");
+    // A record that decodes but could not have come from the cache.
+    let mut bad = a.records.clone();
+    bad[0].e.x = f32::NAN;
+    let nan = dir.join("nan.icc");
+    cache_file::save(&nan, &scene, &s, &bad).unwrap();
+    let e = cache_file::load(&nan, &scene, &s).unwrap_err().to_string();
+    assert!(e.contains("record 1"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
