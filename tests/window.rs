@@ -490,3 +490,85 @@ fn hessian_records_show_as_ellipses_in_the_overlay() {
     assert!(ft >= 0.6, "only {tips_marked} of {tips} major-axis tips lie on a drawn rim");
     assert!(fa + 0.25 <= ft, "points across the minor axis are drawn as often ({fa:.2}) as the tips ({ft:.2})");
 }
+
+/// A cache file loaded into the window (`--load-cache`), then the camera moved
+/// (`--then-camera`, as a move in the window does): every loaded record is kept,
+/// few are added, and the image shows the new view.
+#[test]
+fn a_loaded_cache_survives_a_camera_move_in_the_window() {
+    if !have_display("a_loaded_cache_survives_a_camera_move_in_the_window") {
+        return;
+    }
+    let dir = common::temp_dir("window-cache-camera");
+    let d = dir.to_str().unwrap();
+    let bin = env!("CARGO_BIN_EXE_icpreview");
+    let c = Scene::builtin_cornell_box().camera;
+    let moved =
+        icpreview::scene::Camera::new(c.eye + glam::Vec3A::new(0.4, 0.2, 0.0), c.target, c.up, c.vfov_deg, 128, 128);
+    common::write(&dir, "cam_a.json", &c.with_size(128, 128).to_json());
+    common::write(&dir, "cam_b.json", &moved.to_json());
+    let headless = |name: &str, extra: &[&str]| {
+        let out = Command::new(bin)
+            .args([
+                "render",
+                "builtin",
+                "--ic",
+                "on",
+                "--spp",
+                "2",
+                "--threads",
+                "1",
+                "--width",
+                "128",
+                "--height",
+                "128",
+            ])
+            .args(extra)
+            .args(["-o", &format!("{d}/{name}.exr"), "--stats", &format!("{d}/{name}.json")])
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let stats: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(format!("{d}/{name}.json")).unwrap()).unwrap();
+        (
+            icpreview::render::Image::load(Path::new(&format!("{d}/{name}.exr"))).unwrap(),
+            stats["records"].as_u64().unwrap(),
+        )
+    };
+    let (view_a, saved) = headless("a", &["--save-cache", &format!("{d}/a.icc")]);
+    let (view_b, _) = headless("b", &["--camera", &format!("{d}/cam_b.json")]);
+    let (shot, recs, dump) = (format!("{d}/shot.png"), format!("{d}/recs.csv"), format!("{d}/dump.exr"));
+    let out = view(
+        &dir,
+        &[
+            "builtin",
+            "--threads",
+            "1",
+            "--camera",
+            &format!("{d}/cam_a.json"),
+            "--load-cache",
+            &format!("{d}/a.icc"),
+            "--then-camera",
+            &format!("{d}/cam_b.json"),
+            "--screenshot",
+            &shot,
+            "--exit-after-passes",
+            "6",
+            "--dump-records",
+            &recs,
+            "--dump-image",
+            &dump,
+        ],
+    );
+    assert!(out.status.success());
+    let shown = icpreview::irradiance::read_records_csv(Path::new(&recs)).unwrap();
+    eprintln!("{saved} records saved from view A, {} shown after the move", shown.len());
+    assert!(shown.len() as u64 >= saved, "every loaded record is kept: {} of {saved}", shown.len());
+    assert!((shown.len() as u64) < saved + saved / 2, "few new records: {} from {saved} loaded", shown.len());
+    let image = icpreview::render::Image::load(Path::new(&dump)).unwrap();
+    let (to_b, to_a) = (
+        icpreview::metrics::compare(&image, &view_b).unwrap().relmse,
+        icpreview::metrics::compare(&image, &view_a).unwrap().relmse,
+    );
+    assert!(to_b < 0.5 * to_a, "the window shows view B: relMSE {to_b:.3e} to B, {to_a:.3e} to A");
+}

@@ -54,6 +54,14 @@ impl Viewer {
         if !ready {
             return;
         }
+        if let Some(c) = a.then_camera.take()
+            && error.is_none()
+        {
+            a.settings_seq_after = self.frame.as_ref().map(|f| f.settings_seq);
+            a.shown = 0;
+            let _ = self.tx.send(Control::SetCamera(c));
+            return;
+        }
         if let Some(k) = a.then_k.take()
             && error.is_none()
         {

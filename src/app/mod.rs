@@ -70,6 +70,15 @@ pub struct ViewArgs {
     /// Start the cache from this file's records (see `render --load-cache`).
     #[arg(long)]
     pub load_cache: Option<PathBuf>,
+    /// Render from this camera file (the scene format's camera.json) instead of the
+    /// scene's camera.
+    #[arg(long)]
+    pub camera: Option<PathBuf>,
+    /// With `--screenshot`: once the passes are done, move to this camera file as
+    /// the window does (every record is kept, only the new view's holes get
+    /// records), then render `--exit-after-passes` passes again before capturing.
+    #[arg(long, requires = "screenshot")]
+    pub then_camera: Option<PathBuf>,
     /// With `--screenshot`: also write the displayed records (CSV).
     #[arg(long, requires = "screenshot")]
     pub dump_records: Option<PathBuf>,
@@ -139,6 +148,11 @@ pub fn run(args: ViewArgs) -> Result<i32> {
     if let Some(t) = args.threads {
         icpreview::render::check_threads(t).map_err(|e| anyhow::anyhow!("--threads: {e}"))?;
     }
+    for (flag, path) in [("--camera", &args.camera), ("--then-camera", &args.then_camera)] {
+        if let Some(p) = path {
+            icpreview::scene::Scene::camera_from_file(p).with_context(|| flag.to_string())?;
+        }
+    }
     if args.screenshot.is_some() && args.exit_after_passes.is_none() {
         anyhow::bail!("--screenshot needs --exit-after-passes");
     }
@@ -191,6 +205,7 @@ struct Automation {
     dump_records: Option<PathBuf>,
     save_snapshot: bool,
     then_k: Option<f32>,
+    then_camera: Option<icpreview::scene::Camera>,
     /// After a change of K: the frames to wait for come after this settings change.
     settings_seq_after: Option<u64>,
     /// Frames painted with the final frame's texture.
@@ -223,6 +238,7 @@ enum DialogResult {
     Reference(PathBuf),
     LoadCache(PathBuf),
     SaveCache(PathBuf),
+    SaveCamera(PathBuf),
 }
 
 /// What a file dialog picks.
@@ -233,6 +249,7 @@ enum Pick {
     Reference,
     LoadCache,
     SaveCache,
+    SaveCamera,
 }
 
 struct Viewer {
@@ -312,9 +329,16 @@ impl Viewer {
             Some(p) if p.as_os_str() == "builtin" => SceneSource::Builtin,
             Some(p) => SceneSource::Path(p.clone()),
         };
+        // Checked in `run` before the window opened.
+        let read_camera =
+            |p: &Option<PathBuf>| p.as_deref().and_then(|p| icpreview::scene::Scene::camera_from_file(p).ok());
+        let (camera, then_camera) = (read_camera(&args.camera), read_camera(&args.then_camera));
         let _ = tx.send(Control::Open(source, args.settings.clone()));
         if let Some(p) = &args.load_cache {
             let _ = tx.send(Control::LoadCache(p.clone()));
+        }
+        if let Some(c) = camera {
+            let _ = tx.send(Control::SetCamera(c));
         }
         let automation = args.screenshot.map(|screenshot| Automation {
             passes: args.exit_after_passes.unwrap_or(1),
@@ -323,6 +347,7 @@ impl Viewer {
             dump_records: args.dump_records,
             save_snapshot: args.save_snapshot,
             then_k: args.then_k,
+            then_camera,
             settings_seq_after: None,
             shown: 0,
             requested: false,
@@ -505,6 +530,11 @@ impl Viewer {
                 Pick::Scene => d.add_filter("scene", &["toml", "obj"]).pick_file().map(DialogResult::Scene),
                 Pick::LoadCache => cache(d).pick_file().map(DialogResult::LoadCache),
                 Pick::SaveCache => cache(d).set_file_name("cache.icc").save_file().map(DialogResult::SaveCache),
+                Pick::SaveCamera => d
+                    .add_filter("camera", &["json"])
+                    .set_file_name("camera.json")
+                    .save_file()
+                    .map(DialogResult::SaveCamera),
             };
             if let Some(p) = picked {
                 let _ = tx.send(p);
@@ -581,6 +611,15 @@ impl Viewer {
         }
     }
 
+    /// Writes the view's camera as a camera file (atomically).
+    fn save_camera(&mut self, path: &Path) {
+        let Some(f) = &self.frame else { return };
+        self.message = Some(match icpreview::output::write_atomic(path, f.camera.to_json().as_bytes()) {
+            Ok(()) => (format!("camera saved to {}", path.display()), false),
+            Err(e) => (format!("camera not saved: {e}"), true),
+        });
+    }
+
     /// Sends a message to the render thread, interrupting the running step so it
     /// is applied soon.
     fn send(&self, c: Control) {
@@ -618,6 +657,7 @@ impl eframe::App for Viewer {
                 DialogResult::Reference(p) => self.load_reference(&p),
                 DialogResult::LoadCache(p) => self.send(Control::LoadCache(p)),
                 DialogResult::SaveCache(p) => self.send(Control::SaveCache(p)),
+                DialogResult::SaveCamera(p) => self.save_camera(&p),
             }
         }
         let dropped: Vec<PathBuf> = ctx.input(|i| {

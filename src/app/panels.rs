@@ -43,6 +43,9 @@ impl Viewer {
                 if ui.button("Load cache…").on_hover_text(hint).clicked() {
                     self.dialog(ui.ctx(), Pick::LoadCache);
                 }
+                if ui.button("Save camera…").on_hover_text("the view's camera as a camera.json").clicked() {
+                    self.dialog(ui.ctx(), Pick::SaveCamera);
+                }
             });
             if let Some(n) = lock(&self.shared.notice).as_ref() {
                 ui.label(n);

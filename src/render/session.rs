@@ -73,6 +73,11 @@ pub enum Control {
     LoadCache(PathBuf),
     /// Write the job's cache to a file ([`super::cache_file::save`]).
     SaveCache(PathBuf),
+    /// Render from another camera: a new job at that camera whose cache starts from
+    /// every record of the current one, so only the holes the new view opens get
+    /// new records (records are in world space and keep the pixel clamps of the view
+    /// that made them). The accumulation starts again; the photon maps are kept.
+    SetCamera(Camera),
     Pause(bool),
     /// Stop stepping once this many passes are done (`None`: run to the end).
     StopAfter(Option<u32>),
@@ -244,6 +249,7 @@ impl Worker {
             Control::StopAfter(n) => self.stop_after = n,
             Control::LoadCache(path) => self.load_cache(&path),
             Control::SaveCache(path) => self.save_cache(&path),
+            Control::SetCamera(camera) => self.set_camera(camera),
             Control::Restart => {
                 if let (Some((scene, _)), Some(job)) = (&self.scene, &self.job) {
                     let (scene, settings) = (scene.clone(), job.settings().clone());
@@ -291,6 +297,21 @@ impl Worker {
                 *lock(&self.shared.error) = Some(format!("cache not loaded: {e}"));
                 (self.repaint)();
             }
+        }
+    }
+
+    fn set_camera(&mut self, camera: Camera) {
+        let (Some(job), Some((scene, source))) = (&self.job, &self.scene) else { return };
+        let (records, settings, maps) = (job.records(), job.settings().clone(), job.maps().cloned());
+        let moved = Arc::new(Scene { camera, ..Scene::clone(scene) });
+        self.scene = Some((moved.clone(), source.clone()));
+        self.start(moved, settings);
+        if let Some(job) = &mut self.job {
+            if let Some(m) = maps {
+                job.use_maps(m);
+            }
+            job.preload(records);
+            self.publish();
         }
     }
 

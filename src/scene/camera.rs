@@ -40,6 +40,20 @@ impl Camera {
     }
 
     /// The same camera with another image size (the vertical field of view is kept).
+    /// The camera as a camera file in the scene format (`camera.json`), which
+    /// [`crate::scene::Scene::camera_from_file`] reads back.
+    pub fn to_json(&self) -> String {
+        let v = serde_json::json!({
+            "eye": self.eye.to_array(),
+            "target": self.target.to_array(),
+            "up": self.up.to_array(),
+            "vfov_deg": self.vfov_deg,
+            "width": self.width,
+            "height": self.height,
+        });
+        serde_json::to_string_pretty(&v).unwrap_or_default()
+    }
+
     pub fn with_size(&self, width: u32, height: u32) -> Self {
         Self::new(self.eye, self.target, self.up, self.vfov_deg, width, height)
     }

@@ -98,6 +98,7 @@ pub fn interpolation_error(v: &[Vec3A; 3], b: [f32; 3]) -> Vec3A {
 const TRAVERSAL_EXTENT_LOG2: i32 = 16;
 
 /// Triangles with their BVH.
+#[derive(Clone)]
 pub struct Geometry {
     /// Triangles in the traversal frame (world × `to_frame`), BVH order.
     tris: Vec<Triangle>,

@@ -97,6 +97,7 @@ pub struct LoadReport {
 }
 
 /// A scene ready to render.
+#[derive(Clone)]
 pub struct Scene {
     pub name: String,
     /// The file the geometry came from.
