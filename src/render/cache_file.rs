@@ -6,8 +6,9 @@
 //! checked whole before any record enters a cache.
 //!
 //! **Format (version [`FORMAT_VERSION`]).** The 8 bytes [`MAGIC`], the version as a
-//! little-endian u32, then a [`postcard`]-encoded [`CacheFile`]: the [`Keys`] and the
-//! records (every field of [`Record`], as the CSV export has them). Written
+//! little-endian u32, then a [`postcard`]-encoded [`CacheFile`]: the [`Keys`], the
+//! render settings the records were made with (as JSON text), and the records
+//! (every field of [`Record`], as the CSV export has them). Written
 //! atomically. A newer or older version is refused, not guessed at.
 //!
 //! **What a record depends on, and so what must match** ([`Keys`], each an xxh3-64
@@ -48,6 +49,10 @@ pub struct Keys {
 #[derive(Serialize, Deserialize)]
 pub struct CacheFile {
     pub keys: Keys,
+    /// The render settings the records were made with, as the scene file's
+    /// `[render]` table would hold them (JSON), for a reader to see; the check uses
+    /// the keys.
+    pub settings: String,
     pub records: Vec<Record>,
 }
 
@@ -128,7 +133,8 @@ impl Keys {
 
 /// Writes `records` with the keys of `scene` and `settings` to `path`, atomically.
 pub fn save(path: &Path, scene: &Scene, settings: &RenderSettings, records: &[Record]) -> Result<()> {
-    let file = CacheFile { keys: Keys::of(scene, settings), records: records.to_vec() };
+    let json = serde_json::to_string(settings).map_err(|e| Error::file(path, format!("cannot encode: {e}")))?;
+    let file = CacheFile { keys: Keys::of(scene, settings), settings: json, records: records.to_vec() };
     let body = postcard::to_allocvec(&file).map_err(|e| Error::file(path, format!("cannot encode: {e}")))?;
     let mut bytes = Vec::with_capacity(12 + body.len());
     bytes.extend_from_slice(MAGIC);
