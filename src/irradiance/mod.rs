@@ -178,6 +178,30 @@ pub enum Weighting {
     Hessian { k: f32 },
 }
 
+/// Runs `$body` with `$d` bound to the discriminator the [`Weighting`] `$w` makes,
+/// so each strategy's lookup is compiled (and dispatched) statically. `$scene` (an
+/// `Arc<Scene>`) feeds the Hessian strategy's leak test. The one place a weighting
+/// becomes its discriminator, for the job's passes and the viewer's read-out alike.
+macro_rules! with_discriminator {
+    ($w:expr, $scene:expr, |$d:ident| $body:expr) => {
+        match $w {
+            $crate::irradiance::Weighting::Tl { k } => {
+                let $d = $crate::irradiance::TabellionLamorlette { k };
+                $body
+            }
+            $crate::irradiance::Weighting::Ward { a } => {
+                let $d = $crate::irradiance::Ward { a };
+                $body
+            }
+            $crate::irradiance::Weighting::Hessian { k } => {
+                let $d = $crate::irradiance::HessianWeight { k, scene: Some($scene.clone()) };
+                $body
+            }
+        }
+    };
+}
+pub(crate) use with_discriminator;
+
 impl Weighting {
     /// Measured by `icpreview bench` on the Cornell box at 256², 16 spp: K = 1 gives
     /// relMSE 2.44e-3 in 1.20 s (370 records), K = 1.5 1.80e-3 in 1.34 s (1112),
@@ -274,13 +298,7 @@ impl Weighting {
         x: Vec3A,
         n: Vec3A,
     ) -> Vec<(usize, f32)> {
-        match self {
-            Weighting::Tl { k } => cache::valid_records(&TabellionLamorlette { k }, records, x, n),
-            Weighting::Ward { a } => cache::valid_records(&Ward { a }, records, x, n),
-            Weighting::Hessian { k } => {
-                cache::valid_records(&HessianWeight { k, scene: Some(scene.clone()) }, records, x, n)
-            }
-        }
+        with_discriminator!(self, scene, |d| cache::valid_records(&d, records, x, n))
     }
 
     /// This weighting with K = `k` where one is given (and the weighting takes K).

@@ -16,8 +16,8 @@ pub use super::invalidation::{Built, Rebuild, invalidation};
 pub use super::progress::{Progress, ProgressSnapshot, Stage};
 use super::{Image, PathTracer, PhotonIntegrator, RenderOptions, RenderStats, render_cancellable};
 use crate::irradiance::{
-    Cache, Creator, Discriminator, FINAL_PASS, GatherCreator, HessianWeight, LookupStats, PREPASS_SPACINGS, PixelClamp,
-    Record, Site, TabellionLamorlette, Ward, Weighting, cache::CacheBounce,
+    Cache, Creator, Discriminator, FINAL_PASS, GatherCreator, LookupStats, PREPASS_SPACINGS, PixelClamp, Record, Site,
+    cache::CacheBounce,
 };
 use crate::photon::gather::FinalGather;
 use crate::photon::{PhotonMaps, PhotonStats};

@@ -4,29 +4,8 @@
 //! weighting's discriminator statically ([`with_discriminator`]).
 
 use super::*;
+use crate::irradiance::with_discriminator;
 use crate::render::ic::IcIntegrator;
-
-/// Runs `$body` with `$d` bound to the weighting `$ic` selects, so each strategy's
-/// lookup is compiled (and dispatched) statically. `$scene` (an `Arc<Scene>`) feeds
-/// the Hessian strategy's leak test.
-macro_rules! with_discriminator {
-    ($ic:expr, $scene:expr, |$d:ident| $body:expr) => {
-        match $ic.weighting {
-            Weighting::Tl { k } => {
-                let $d = TabellionLamorlette { k };
-                $body
-            }
-            Weighting::Ward { a } => {
-                let $d = Ward { a };
-                $body
-            }
-            Weighting::Hessian { k } => {
-                let $d = HessianWeight { k, scene: Some($scene.clone()) };
-                $body
-            }
-        }
-    };
-}
 
 impl Job {
     pub(super) fn ensure_depth(&mut self) {
@@ -48,17 +27,25 @@ impl Job {
     }
 
     pub(super) fn photon_step(&mut self) -> bool {
-        let photons = self.settings.photon_pass_for(&self.scene);
-        let total = photons.photons as u64 + photons.caustic_photons as u64;
-        self.progress.set(Stage::Photons, total);
-        let p = self.progress.clone();
-        let precompute = self.settings.gather_radiance.reads_map();
-        let maps = PhotonMaps::build_with(&self.scene, photons, self.settings.seed, precompute, &|d, _| {
-            p.set_done(d);
-        });
-        self.maps = Some(Arc::new(maps));
+        self.build_maps(0);
         self.ensure_depth();
         true
+    }
+
+    /// Builds the photon maps of generation `g` in place of the current ones,
+    /// reporting into the progress as the photon stage: generation 0 is the job's
+    /// own maps; later ones are progressive maps
+    /// ([`crate::photon::PhotonSettings::generation`]), each with a seed of its own,
+    /// so it is independent of the maps before it.
+    fn build_maps(&mut self, g: u32) {
+        let photons = self.settings.photon_pass_for(&self.scene).generation(g);
+        self.progress.set(Stage::Photons, photons.photons as u64 + photons.caustic_photons as u64);
+        let seed = self.settings.seed ^ 0x9E37_79B9_7F4A_7C15u64.wrapping_mul(g as u64);
+        let precompute = self.settings.gather_radiance.reads_map();
+        let p = self.progress.clone();
+        let mut maps = PhotonMaps::build_with(&self.scene, photons, seed, precompute, &|d, _| p.set_done(d));
+        maps.stats.generation = g;
+        self.maps = Some(Arc::new(maps));
     }
 
     /// Whether the final passes rebuild the maps progressively
@@ -66,21 +53,6 @@ impl Job {
     /// the map's radiance.
     fn progressive_maps(&self) -> bool {
         self.uses_photons() && self.settings.photons.progressive && self.settings.gather_radiance.reads_map()
-    }
-
-    /// Builds progressive map generation `g` ([`crate::photon::PhotonSettings::generation`],
-    /// with a seed of its own, so it is independent of the maps before it) in place
-    /// of the current maps, and restarts every record's refinement average, so the
-    /// records come to read the newest map rather than keep what a coarser one said.
-    fn rebuild_maps(&mut self, g: u32) {
-        let photons = self.settings.photon_pass_for(&self.scene).generation(g);
-        let seed = self.settings.seed ^ 0x9E37_79B9_7F4A_7C15u64.wrapping_mul(g as u64);
-        let precompute = self.settings.gather_radiance.reads_map();
-        let p = self.progress.clone();
-        let mut maps = PhotonMaps::build_with(&self.scene, photons, seed, precompute, &|d, _| p.set_done(d));
-        maps.stats.generation = g;
-        self.maps = Some(Arc::new(maps));
-        self.gathers.iter_mut().for_each(|c| *c = 0);
     }
 
     pub(super) fn ensure_cache(&mut self) {
@@ -97,9 +69,10 @@ impl Job {
         self.ensure_depth();
         self.ensure_cache();
         let ic = self.settings.ic;
-        let ok = with_discriminator!(ic, self.scene, |d| self.prepass_level(d, level));
+        let ok = with_discriminator!(ic.weighting, self.scene, |d| self.prepass_level(d, level));
         if ok && self.make_previews && !self.cancel.load(Ordering::Relaxed) {
-            self.preview = with_discriminator!(ic, self.scene, |d| self.ic_pass(d, false, 500 + level as u64));
+            self.preview =
+                with_discriminator!(ic.weighting, self.scene, |d| self.ic_pass(d, false, 500 + level as u64));
         }
         ok
     }
@@ -258,9 +231,10 @@ impl Job {
 
     pub(super) fn final_step(&mut self, pass: u32) -> bool {
         if let Some(g) = crate::photon::progressive_generation(pass).filter(|_| self.progressive_maps()) {
-            let p = self.settings.photon_pass_for(&self.scene).generation(g);
-            self.progress.set(Stage::Photons, p.photons as u64 + p.caustic_photons as u64);
-            self.rebuild_maps(g);
+            self.build_maps(g);
+            // Every record's refinement average starts again, so the records come to
+            // read the newest map rather than keep what a coarser one said.
+            self.gathers.iter_mut().for_each(|c| *c = 0);
         }
         let cam = &self.scene.camera;
         self.progress.set(Stage::Final(pass), (cam.width * cam.height) as u64);
@@ -268,9 +242,9 @@ impl Job {
         let image = if self.uses_cache() {
             self.ensure_cache();
             let ic = self.settings.ic;
-            let image = with_discriminator!(ic, self.scene, |d| self.ic_pass(d, true, stream));
+            let image = with_discriminator!(ic.weighting, self.scene, |d| self.ic_pass(d, true, stream));
             let refine = image.is_some() && ic.refine && pass >= crate::irradiance::REFINE_FROM;
-            if refine && !with_discriminator!(ic, self.scene, |d| self.refine_records(d, pass)) {
+            if refine && !with_discriminator!(ic.weighting, self.scene, |d| self.refine_records(d, pass)) {
                 return false;
             }
             image
