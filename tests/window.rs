@@ -572,3 +572,71 @@ fn a_loaded_cache_survives_a_camera_move_in_the_window() {
     );
     assert!(to_b < 0.5 * to_a, "the window shows view B: relMSE {to_b:.3e} to B, {to_a:.3e} to A");
 }
+
+#[test]
+fn the_error_layer_draws_the_error_against_the_reference() {
+    if !have_display("the_error_layer_draws_the_error_against_the_reference") {
+        return;
+    }
+    let dir = common::temp_dir("window-layer");
+    let d = dir.to_str().unwrap();
+    let reference_path = common::root().join("references/cornell-box/full_256.exr");
+    let (shot, dump) = (format!("{d}/shot.png"), format!("{d}/dump.exr"));
+    let out = view(
+        &dir,
+        &[
+            "builtin",
+            "--reference",
+            reference_path.to_str().unwrap(),
+            "--layer",
+            "error",
+            "--overlay",
+            "off",
+            "--screenshot",
+            &shot,
+            "--exit-after-passes",
+            "6",
+            "--dump-image",
+            &dump,
+        ],
+    );
+    assert!(out.status.success());
+    let meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(Path::new(&dump).with_extension("json")).unwrap()).unwrap();
+    assert_eq!((meta["layer"].as_str(), meta["layer_note"].is_null()), (Some("error"), true), "{meta}");
+    // The displayed image's per-pixel relative error (the relMSE's term, as
+    // `icpreview compare` defines it), restated here rather than taken from the app.
+    let image = Image::load(Path::new(&dump)).unwrap();
+    let reference = Image::load(&reference_path).unwrap();
+    let log_err: Vec<f32> = image
+        .pixels
+        .iter()
+        .zip(&reference.pixels)
+        .map(|(t, r)| {
+            let q = (*t - *r) * (*t - *r) / (*r * *r + glam::Vec3A::splat(0.01));
+            (q.element_sum() / 3.0).sqrt().max(1e-6).log10()
+        })
+        .collect();
+    // The layer's colour scale rises monotonically in green (a viridis-like ramp
+    // from 1e-3 to 1): pixels binned by their error, from the least to the most
+    // wrong quarter, must show a rising mean green. One pass of noise spreads the
+    // errors over two decades, so neighbouring quarters differ by tens of levels;
+    // 8 levels is far above the screenshot's rounding.
+    let shot = rgb8(Path::new(&shot));
+    let (x0, y0, w, h) = image_rect(Path::new(&dump));
+    assert_eq!((w, h), (image.width, image.height), "shown 1:1");
+    let mut order: Vec<usize> = (0..log_err.len()).collect();
+    order.sort_by(|&a, &b| log_err[a].total_cmp(&log_err[b]));
+    let green = |i: usize| shot.get_pixel(x0 + i as u32 % w, y0 + i as u32 / w).0[1] as f64;
+    let quarters: Vec<f64> = order
+        .chunks(order.len() / 4)
+        .take(4)
+        .map(|q| q.iter().map(|&i| green(i)).sum::<f64>() / q.len() as f64)
+        .collect();
+    eprintln!("mean green by error quarter: {quarters:?}");
+    assert!(quarters.windows(2).all(|p| p[1] > p[0] + 8.0), "green rises with the error: {quarters:?}");
+    // And it is not the render: the render's own pixels would not follow the error.
+    let rendered = image.to_srgb8(0.0);
+    let diff = crop_diff(&shot, (x0, y0, w, h), &rendered);
+    assert!(diff.iter().filter(|v| **v > 30).count() * 2 > diff.len(), "the layer replaces the image");
+}

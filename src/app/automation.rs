@@ -96,6 +96,8 @@ impl Viewer {
                     "exposure": self.prefs.exposure,
                     "srgb": self.prefs.srgb,
                     "overlay": self.prefs.overlay,
+                    "layer": self.layer.name(),
+                    "layer_note": self.layer_note,
                     "passes_done": frame.passes_done,
                     "records": frame.records.len(),
                     "seq": frame.seq,
@@ -118,6 +120,8 @@ impl Viewer {
                 let snap = snapshot::Snapshot {
                     image: &frame.image,
                     records: &frame.records,
+                    lookups: &frame.lookups,
+                    reference: self.reference.as_ref().map(|r| &r.image),
                     exposure: self.prefs.exposure,
                     srgb: self.prefs.srgb,
                     parameters: Self::parameters(&self.prefs, frame),

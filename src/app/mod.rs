@@ -11,6 +11,8 @@
 //! module (it lives in the binary).
 
 mod automation;
+mod layers;
+mod navigate;
 mod overlay;
 mod panels;
 mod plot;
@@ -51,6 +53,10 @@ pub struct ViewArgs {
     /// Show the record overlay (overrides the stored preference).
     #[arg(long, value_enum)]
     pub overlay: Option<OnOff>,
+    /// What the image view shows: the render, or the relative error against
+    /// `--reference`, what each pixel's cache lookup did, or the records each used.
+    #[arg(long, value_enum, default_value = "image")]
+    pub layer: layers::Layer,
     /// How the overlay draws the records' ellipses (overrides the stored preference).
     #[arg(long, value_enum)]
     pub ellipses: Option<DiscStyle>,
@@ -116,7 +122,7 @@ impl Default for Prefs {
             opacity: 0.8,
             dot_px: 1.5,
             color_mode: ColorMode::Radius,
-            disc_style: DiscStyle::Outline,
+            disc_style: DiscStyle::Near,
             show_help: false,
         }
     }
@@ -178,7 +184,8 @@ pub fn run(args: ViewArgs) -> Result<i32> {
     }
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
-            .with_title("icpreview")
+            .with_title(TITLE)
+            .with_icon(icon())
             .with_app_id("icpreview")
             .with_inner_size([1280.0, 820.0])
             .with_drag_and_drop(true),
@@ -195,6 +202,17 @@ pub fn run(args: ViewArgs) -> Result<i32> {
     )
     .map_err(|e| anyhow::anyhow!("the window failed: {e}{HEADLESS}"))?;
     Ok(exit.load(Ordering::Relaxed))
+}
+
+/// The window's title; the scene's name follows it once one is open.
+const TITLE: &str = "icpreview";
+
+/// The window's icon, `assets/icon.png` (built into the binary).
+fn icon() -> Arc<egui::IconData> {
+    let png = include_bytes!("../../assets/icon.png");
+    let rgba = image::load_from_memory(png).expect("assets/icon.png is a valid PNG (checked by a test)").to_rgba8();
+    let (width, height) = rgba.dimensions();
+    Arc::new(egui::IconData { rgba: rgba.into_raw(), width, height })
 }
 
 /// The automated screenshot check's progress.
@@ -261,7 +279,15 @@ struct Viewer {
     snapshot_dir: PathBuf,
     frame: Option<Arc<Frame>>,
     texture: Option<egui::TextureHandle>,
-    texture_key: (u64, u32, bool),
+    /// What the texture shows: frame, exposure, transfer curve, layer, reference.
+    texture_key: (u64, u32, bool, layers::Layer, u64),
+    /// The layer the image view shows, its legend, and why it cannot be shown
+    /// (the render is shown instead).
+    layer: layers::Layer,
+    legend: layers::Legend,
+    layer_note: Option<String>,
+    /// Increments with every reference loaded.
+    reference_seq: u64,
     instances: Option<InstanceCache>,
     gpu_keys: u64,
     overlay_ready: bool,
@@ -285,6 +311,12 @@ struct Viewer {
     /// The side panel's settings while they are being edited (a slider dragged, or
     /// sent and not yet published back); `None` shows the job's.
     edit: Option<RenderSettings>,
+    /// The camera the window last asked for (moves build on it until the frames
+    /// catch up), and when.
+    nav_camera: Option<icpreview::scene::Camera>,
+    last_move: Option<Instant>,
+    /// The window's title as last set.
+    title: String,
     /// Recent intervals between frames (seconds).
     frame_times: std::collections::VecDeque<f32>,
     /// CPU time of the last `ui` calls (seconds), without the GPU's drawing.
@@ -368,7 +400,11 @@ impl Viewer {
             snapshot_dir: args.snapshot_dir,
             frame: None,
             texture: None,
-            texture_key: (u64::MAX, 0, false),
+            texture_key: (u64::MAX, 0, false, layers::Layer::Image, 0),
+            layer: args.layer,
+            legend: layers::Legend::None,
+            layer_note: None,
+            reference_seq: 0,
             instances: None,
             gpu_keys: 0,
             overlay_ready,
@@ -384,6 +420,9 @@ impl Viewer {
             dialog_tx,
             dialog_rx,
             paused: false,
+            nav_camera: None,
+            last_move: None,
+            title: TITLE.to_string(),
             frame_times: std::collections::VecDeque::new(),
             ui_times: std::collections::VecDeque::new(),
         })
@@ -394,6 +433,7 @@ impl Viewer {
         self.frame = None;
         self.hover = None;
         self.edit = None;
+        self.nav_camera = None;
         let _ = self.tx.send(Control::Open(source, self.overrides.clone()));
         self.shared.interrupt();
     }
@@ -407,10 +447,21 @@ impl Viewer {
             self.frame = None;
         }
         let Some(frame) = self.frame.clone() else { return };
-        let key = (frame.seq, self.prefs.exposure.to_bits(), self.prefs.srgb);
+        let title = format!("{TITLE} — {}", frame.scene_name);
+        if title != self.title {
+            ctx.send_viewport_cmd(egui::ViewportCommand::Title(title.clone()));
+            self.title = title;
+        }
+        if self.nav_camera.as_ref().is_some_and(|c| *c == frame.camera)
+            || self.last_move.is_some_and(|t| t.elapsed().as_secs_f32() > 1.0)
+        {
+            // The frames have caught up with the moves (or a move was not applied).
+            self.nav_camera = None;
+        }
+        let key = (frame.seq, self.prefs.exposure.to_bits(), self.prefs.srgb, self.layer, self.reference_seq);
         if key != self.texture_key {
             let img = &frame.image;
-            let rgb = snapshot::display_rgb8(img, self.prefs.exposure, self.prefs.srgb);
+            let rgb = self.layer_rgb8(&frame);
             let color = egui::ColorImage::from_rgb([img.width as usize, img.height as usize], &rgb);
             let options = egui::TextureOptions {
                 magnification: egui::TextureFilter::Nearest,
@@ -452,6 +503,28 @@ impl Viewer {
         }
     }
 
+    /// The displayed pixels: the chosen layer, or the render where the layer cannot
+    /// be shown (the reason is kept for the panel).
+    fn layer_rgb8(&mut self, frame: &Frame) -> Vec<u8> {
+        let reference = self.reference.as_ref().map(|r| &r.image);
+        let layer = match self.layer {
+            layers::Layer::Image => Err(String::new()),
+            l => layers::render(l, &frame.image, reference, &frame.lookups),
+        };
+        match layer {
+            Ok(r) => {
+                self.legend = r.legend;
+                self.layer_note = None;
+                r.rgb
+            }
+            Err(why) => {
+                self.legend = layers::Legend::None;
+                self.layer_note = (!why.is_empty()).then_some(why);
+                snapshot::display_rgb8(&frame.image, self.prefs.exposure, self.prefs.srgb)
+            }
+        }
+    }
+
     /// The parameters written into a snapshot of `frame`.
     fn parameters(prefs: &Prefs, frame: &Frame) -> serde_json::Value {
         let (exposure, srgb) = (prefs.exposure, prefs.srgb);
@@ -487,10 +560,13 @@ impl Viewer {
         let (exposure, srgb) = (self.prefs.exposure, self.prefs.srgb);
         let tx = self.jobs_tx.clone();
         let files_dir = dir.clone();
+        let reference = self.reference.as_ref().map(|r| r.image.clone());
         let spawned = std::thread::Builder::new().name("snapshot".into()).spawn(move || {
             let snap = snapshot::Snapshot {
                 image: &frame.image,
                 records: &frame.records,
+                lookups: &frame.lookups,
+                reference: reference.as_ref(),
                 exposure,
                 srgb,
                 parameters,
@@ -549,6 +625,7 @@ impl Viewer {
                 self.reference = Some(plot::Reference { path: path.to_path_buf(), image });
                 self.curves = plot::Curves::default();
                 self.texture_key.0 = u64::MAX;
+                self.reference_seq += 1;
             }
             Err(e) => self.message = Some((format!("{e:#}"), true)),
         }
@@ -574,6 +651,11 @@ impl Viewer {
         let pressed = |k| ctx.input(|i| i.key_pressed(k) && !i.modifiers.command);
         if pressed(egui::Key::O) {
             self.prefs.overlay = !self.prefs.overlay;
+        }
+        if pressed(egui::Key::L) {
+            let all = layers::Layer::ALL;
+            let i = all.iter().position(|l| *l == self.layer).unwrap_or(0);
+            self.layer = all[(i + 1) % all.len()];
         }
         if pressed(egui::Key::F) {
             self.fit = true;
@@ -728,4 +810,14 @@ fn rss_bytes() -> Option<u64> {
     let s = std::fs::read_to_string("/proc/self/statm").ok()?;
     let pages: u64 = s.split_whitespace().nth(1)?.parse().ok()?;
     Some(pages * 4096)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_icon_decodes() {
+        let icon = super::icon();
+        assert_eq!((icon.width, icon.height), (128, 128));
+        assert_eq!(icon.rgba.len(), 128 * 128 * 4);
+    }
 }

@@ -49,6 +49,12 @@ pub enum DiscStyle {
     /// No ellipse, dots only.
     #[value(name = "dots")]
     Off,
+    /// The rims of the records whose ellipse reaches within [`LENS_PT`] of the
+    /// cursor, fading out towards the lens's edge; dots elsewhere. The default: on a
+    /// dense cache (Šibenik's 9 k records at 400 × 300) the rims of all records
+    /// cover the whole image, while dots leave it readable and show where records
+    /// are, and the lens shows how far they reach where one looks.
+    Near,
     /// The rim only: cheap with tens of thousands of overlapping records.
     Outline,
     /// The rim over a faint fill (every covered pixel is shaded and blended once
@@ -56,11 +62,15 @@ pub enum DiscStyle {
     Filled,
 }
 
+/// The radius of the cursor's lens in [`DiscStyle::Near`], in points.
+pub const LENS_PT: f32 = 90.0;
+
 impl DiscStyle {
-    pub const ALL: [DiscStyle; 3] = [DiscStyle::Off, DiscStyle::Outline, DiscStyle::Filled];
+    pub const ALL: [DiscStyle; 4] = [DiscStyle::Off, DiscStyle::Near, DiscStyle::Outline, DiscStyle::Filled];
     pub fn name(self) -> &'static str {
         match self {
             DiscStyle::Off => "dots",
+            DiscStyle::Near => "near cursor",
             DiscStyle::Outline => "outline",
             DiscStyle::Filled => "filled",
         }
@@ -71,6 +81,7 @@ impl DiscStyle {
             DiscStyle::Off => 0.0,
             DiscStyle::Outline => 1.0,
             DiscStyle::Filled => 2.0,
+            DiscStyle::Near => 3.0,
         }
     }
 }
@@ -126,6 +137,7 @@ struct Uniforms {
     img_rect: [f32; 4],
     viewport: [f32; 4],
     params: [f32; 4],
+    cursor: [f32; 4],
 }
 
 /// Colours of the passes: prepass 16 px … 1 px, then the final pass.
@@ -332,6 +344,8 @@ pub struct Draw {
     pub dot_px: f32,
     pub disc: DiscStyle,
     pub picked: Option<usize>,
+    /// The cursor over the image, in points (the lens of [`DiscStyle::Near`]).
+    pub cursor: Option<egui::Pos2>,
 }
 
 impl Draw {
@@ -358,6 +372,10 @@ impl Draw {
             img_rect: [img_min.x, img_min.y, sx, sy],
             viewport: [vp.width_px.max(1) as f32, vp.height_px.max(1) as f32, vp.left_px as f32, vp.top_px as f32],
             params: [self.opacity, self.dot_px * ppp, self.picked.map_or(-1.0, |i| i as f32), 1.0],
+            cursor: match self.cursor {
+                Some(p) => [p.x * ppp - vp.left_px as f32, p.y * ppp - vp.top_px as f32, LENS_PT * ppp, 0.0],
+                None => [0.0, 0.0, 0.0, 0.0],
+            },
         }
     }
 }

@@ -4,7 +4,9 @@
 // Fragments behind the primary-hit surface are discarded. Records behind the camera
 // or off the image, and ellipses that fit inside their dot, are collapsed to a point
 // in the vertex shader, so they cost no rasterisation. The ellipse is drawn as its
-// rim (style 1) or rim and a faint fill (style 2); style 0 draws dots only.
+// rim (style 1) or rim and a faint fill (style 2); style 0 draws dots only; style 3
+// draws the rims only within a lens about the cursor. Records facing away from the
+// eye (the far side of a wall the camera has moved behind) are not drawn.
 struct Uniforms {
     eye: vec4<f32>,        // xyz, near distance
     right: vec4<f32>,      // xyz, tan(hfov/2)
@@ -14,6 +16,7 @@ struct Uniforms {
     img_rect: vec4<f32>,   // image origin relative to the viewport (px), px per image pixel (x, y)
     viewport: vec4<f32>,   // viewport size (px), viewport origin in the framebuffer (px)
     params: vec4<f32>,     // opacity, dot radius (px), picked instance (-1 none), depth test on (1/0)
+    cursor: vec4<f32>,     // cursor relative to the viewport (px), lens radius (px; 0: none), unused
 };
 
 @group(0) @binding(0) var<uniform> u: Uniforms;
@@ -100,7 +103,11 @@ fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32, ins
     let margin = (reach_px + dot_px) / min(u.img_rect.z, u.img_rect.w) + 1.0;
     let off_image = raster.x < -margin || raster.y < -margin || raster.x > u.image.x + margin
         || raster.y > u.image.y + margin;
-    if z <= u.eye.w || off_image {
+    let facing_away = dot(n, u.eye.xyz - p) <= 0.0;
+    // Style 3: only ellipses that reach into the cursor's lens.
+    let lens = u.cursor.z;
+    let outside_lens = u.fwd.w > 2.5 && (lens <= 0.0 || length(fb - u.cursor.xy) > reach_px + lens);
+    if z <= u.eye.w || off_image || facing_away || (!is_dot && outside_lens) {
         out.pos = COLLAPSED;
         return out;
     }
@@ -129,7 +136,8 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
     let w = max(fwidth(l), 1e-4);
     // Outline style: the ellipse's interior, beyond its rim of about 1.5 pixels, is
     // discarded before any other work.
-    let interior = in.kind_radius.x < 0.5 && u.fwd.w < 1.5 && 1.0 - l > 1.5 * w;
+    let rim_only = u.fwd.w < 1.5 || u.fwd.w > 2.5;
+    let interior = in.kind_radius.x < 0.5 && rim_only && 1.0 - l > 1.5 * w;
     if l > 1.0 || interior {
         discard;
     }
@@ -158,10 +166,15 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
         alpha = u.params.x;
     } else {
         let ring = 1.0 - smoothstep(0.0, 1.5 * w, 1.0 - l);
-        if u.fwd.w > 1.5 {
+        if !rim_only {
             alpha = u.params.x * max(ring, 0.12);
         } else {
             alpha = u.params.x * ring;
+        }
+        if u.fwd.w > 2.5 {
+            // Fade out over the outer 40 % of the lens.
+            let r = length(v - u.cursor.xy);
+            alpha *= 1.0 - smoothstep(0.6 * u.cursor.z, u.cursor.z, r);
         }
     }
     let a = clamp(alpha * in.color.a, 0.0, 1.0);

@@ -46,6 +46,12 @@ impl Viewer {
                 if ui.button("Save camera…").on_hover_text("the view's camera as a camera.json").clicked() {
                     self.dialog(ui.ctx(), Pick::SaveCamera);
                 }
+                if ui.button("Reset camera").on_hover_text("the scene's camera (Home)").clicked()
+                    && let Some(f) = &self.frame
+                {
+                    let home = f.home_camera.clone();
+                    self.move_camera(home);
+                }
             });
             if let Some(n) = lock(&self.shared.notice).as_ref() {
                 ui.label(n);
@@ -72,6 +78,20 @@ impl Viewer {
                         self.one_to_one(ui.ctx());
                     }
                 });
+                ui.horizontal(|ui| {
+                    ui.label("layer");
+                    for l in layers::Layer::ALL {
+                        ui.radio_value(&mut self.layer, l, l.name());
+                    }
+                })
+                .response
+                .on_hover_text(
+                    "error: relative error against the reference, log scale; cache: what each pixel's lookup did \
+                     in the latest pass; records: how many records it used (L cycles)",
+                );
+                if let Some(n) = &self.layer_note {
+                    ui.colored_label(ui.visuals().warn_fg_color, n);
+                }
                 ui.checkbox(&mut self.prefs.overlay, "record overlay (O)");
                 ui.add(egui::Slider::new(&mut self.prefs.opacity, 0.0..=1.0).text("opacity"));
                 ui.add(egui::Slider::new(&mut self.prefs.dot_px, 0.5..=6.0).text("dot size (pt)"));
@@ -331,7 +351,13 @@ impl Viewer {
                     ("O", "toggle the record overlay"),
                     ("F", "fit the image to the view"),
                     ("1", "one image pixel per screen pixel"),
-                    ("wheel / drag", "zoom about the cursor / pan"),
+                    ("wheel / right drag", "zoom the image about the cursor / move it"),
+                    ("drag", "orbit the camera about its target"),
+                    ("shift or middle drag", "pan the camera"),
+                    ("Ctrl+wheel", "dolly the camera towards its target"),
+                    ("W A S D, Q E", "fly forward, left, back, right, down, up"),
+                    ("Home", "back to the scene's camera"),
+                    ("L", "next layer: image, error, cache, records"),
                     ("Space", "pause or resume rendering"),
                     ("R", "restart the job"),
                     ("?", "this help"),
@@ -345,6 +371,7 @@ impl Viewer {
             ui.label("Drop a scene file or folder on the window to open it.");
             ui.label("Dots are irradiance records, ellipses their validity discs in the tangent plane.");
             ui.label("Hover over a dot to read its values.");
+            ui.label("A camera move keeps every record: only what the new view uncovers gets new ones.");
         });
         self.prefs.show_help = open;
     }

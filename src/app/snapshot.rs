@@ -3,10 +3,13 @@
 //! Owns: the folder naming (timestamped, never reusing an existing folder) and the
 //! files of a snapshot — `image.png` (as displayed: exposure and transfer curve),
 //! `image.exr` and `image.hdr` (linear), `records.csv`, `parameters.json`,
-//! `stats.json`, and `view.png` (the window's image area with the overlay, written
-//! by the window from its capture). Every file is written atomically. Must not touch: the window or
+//! `stats.json`, the layers that can be shown (`error.png` with a reference,
+//! `cache.png` and `records.png` with the cache: [`super::layers`]), and `view.png`
+//! (the window's image area with the overlay, written by the window from its
+//! capture). Every file is written atomically. Must not touch: the window or
 //! the render thread; it works on a copy of a published frame.
 
+use super::layers::Layer;
 use anyhow::{Context, Result};
 use icpreview::irradiance::Record;
 use icpreview::output::write_atomic;
@@ -17,6 +20,10 @@ use std::path::{Path, PathBuf};
 pub struct Snapshot<'a> {
     pub image: &'a Image,
     pub records: &'a [Record],
+    /// What each pixel's lookup did (the cache and records layers; empty without).
+    pub lookups: &'a [icpreview::irradiance::Lookup],
+    /// The reference the error layer is measured against.
+    pub reference: Option<&'a Image>,
     /// Display transform of the PNG.
     pub exposure: f32,
     pub srgb: bool,
@@ -89,17 +96,27 @@ pub fn write(parent: &Path, snap: &Snapshot<'_>) -> Result<PathBuf> {
 /// Writes the snapshot's files into `dir`.
 pub fn write_into(dir: &Path, snap: &Snapshot<'_>) -> Result<()> {
     let (w, h) = (snap.image.width, snap.image.height);
-    let png =
-        image::RgbImage::from_raw(w, h, display_rgb8(snap.image, snap.exposure, snap.srgb)).context("image size")?;
-    let mut bytes = std::io::Cursor::new(Vec::new());
-    png.write_to(&mut bytes, image::ImageFormat::Png).context("PNG encoding")?;
-    write_atomic(&dir.join("image.png"), bytes.get_ref())?;
+    write_png(&dir.join("image.png"), w, h, display_rgb8(snap.image, snap.exposure, snap.srgb))?;
+    for layer in [Layer::Error, Layer::Cache, Layer::Records] {
+        // A layer that cannot be shown (no reference, no cache) is not written.
+        if let Ok(r) = super::layers::render(layer, snap.image, snap.reference, snap.lookups) {
+            write_png(&dir.join(format!("{}.png", layer.name())), w, h, r.rgb)?;
+        }
+    }
     snap.image.save(&dir.join("image.exr"), 0.0)?;
     snap.image.save(&dir.join("image.hdr"), 0.0)?;
     icpreview::irradiance::write_records_csv(&dir.join("records.csv"), snap.records)?;
     write_atomic(&dir.join("parameters.json"), &serde_json::to_vec_pretty(&snap.parameters)?)?;
     write_atomic(&dir.join("stats.json"), &serde_json::to_vec_pretty(&snap.stats)?)?;
     Ok(())
+}
+
+/// Writes 8-bit RGB pixels as a PNG (atomically).
+fn write_png(path: &Path, w: u32, h: u32, rgb: Vec<u8>) -> Result<()> {
+    let png = image::RgbImage::from_raw(w, h, rgb).context("image size")?;
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    png.write_to(&mut bytes, image::ImageFormat::Png).context("PNG encoding")?;
+    Ok(write_atomic(path, bytes.get_ref())?)
 }
 
 /// Writes the part `rect_px` (x, y, width, height in pixels) of a window capture
@@ -149,6 +166,8 @@ mod tests {
         let snap = Snapshot {
             image: &img,
             records: &[],
+            lookups: &[],
+            reference: None,
             exposure: 0.0,
             srgb: true,
             parameters: serde_json::json!({"k": 1.0}),
@@ -161,6 +180,17 @@ mod tests {
         assert_eq!(Image::load(&dir.join("image.exr")).unwrap(), img);
         let png = image::open(dir.join("image.png")).unwrap().to_rgb8();
         assert_eq!(png.get_pixel(1, 1).0, [255, 188, 137]);
+        for layer in ["error.png", "cache.png", "records.png"] {
+            assert!(!dir.join(layer).exists(), "{layer}: no reference, no lookups, no layer");
+        }
+        // With a reference and the lookups of a cached pass, each layer is saved.
+        let lookups = vec![icpreview::irradiance::Lookup::default(); 12];
+        let with_layers = Snapshot { lookups: &lookups, reference: Some(&img), ..snap };
+        let dir = write(&parent, &with_layers).unwrap();
+        for layer in ["error.png", "cache.png", "records.png"] {
+            let png = image::open(dir.join(layer)).unwrap_or_else(|e| panic!("{layer}: {e}")).to_rgb8();
+            assert_eq!(png.dimensions(), (4, 3), "{layer}");
+        }
         let _ = std::fs::remove_dir_all(&parent);
     }
 }

@@ -173,6 +173,43 @@ pub struct LookupStats {
     pub leak_rejections: u64,
 }
 
+/// What one pixel's lookup did, for the viewer's `cache` and `records` layers
+/// ([`Cache::lookup`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Lookup {
+    pub outcome: Outcome,
+    /// The records the lookup found valid (and used, unless it made a new one).
+    pub records: u16,
+}
+
+/// A lookup's outcome, by precedence: the first that applies of a record lost to
+/// the leak test, a new record made, an extrapolation clamped at zero, a plain
+/// interpolation (and, in a preview pass, the fallback that fills a hole).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Outcome {
+    /// No lookup: the pixel's ray found no diffuse surface.
+    #[default]
+    None,
+    Interpolated,
+    /// Interpolated, with at least one record's extrapolation clamped at zero.
+    NegativeClamped,
+    /// No record was valid and a new one was made.
+    Created,
+    /// The leak test rejected at least one record.
+    LeakLost,
+    /// No record was valid in a preview pass, which makes none: the loosest K filled in.
+    Fallback,
+}
+
+/// A weighted mean over the valid records: the estimate (`None` with no weight),
+/// the extrapolations clamped at zero, the records used, those the leak test lost.
+struct Mean {
+    e: Option<Vec3A>,
+    negative: u64,
+    used: u32,
+    leaks_lost: u64,
+}
+
 /// The irradiance cache.
 pub struct Cache {
     inner: RwLock<Inner>,
@@ -322,8 +359,14 @@ impl Cache {
 
     /// Calls `f(record index, record, weight)` for every record valid at (x, n) under
     /// `d` (positive weight, x in front of it, and through the discriminator's leak
-    /// test where x lies in the record's corral).
-    pub fn for_each_valid<D: Discriminator>(&self, d: &D, x: Vec3A, n: Vec3A, mut f: impl FnMut(usize, &Record, f32)) {
+    /// test where x lies in the record's corral). Returns the leak tests it made.
+    pub fn for_each_valid<D: Discriminator>(
+        &self,
+        d: &D,
+        x: Vec3A,
+        n: Vec3A,
+        mut f: impl FnMut(usize, &Record, f32),
+    ) -> LeakCount {
         let g = self.read();
         let mut leaks = LeakCount::default();
         let mut visit = |i: u32| {
@@ -351,6 +394,7 @@ impl Cache {
             self.leak_tests.fetch_add(leaks.tests, Ordering::Relaxed);
             self.leak_rejections.fetch_add(leaks.rejections, Ordering::Relaxed);
         }
+        leaks
     }
 
     /// The interpolated irradiance at (x, n) (Ward 1988):
@@ -365,37 +409,53 @@ impl Cache {
     /// smooth `vn` normal or a normal map) by its rotation gradient, as Ward &
     /// Heckbert 1992 suggest for bump maps: E_i(x, n_s) = E_i + (n_i × n_s)·∇r + ….
     pub fn interpolate_shaded<D: Discriminator>(&self, d: &D, x: Vec3A, n: Vec3A, n_s: Vec3A) -> Option<Vec3A> {
+        self.lookup(d, x, n, n_s).0
+    }
+
+    /// [`Cache::interpolate_shaded`], also saying what the lookup did (the outcome
+    /// is [`Outcome::Created`] for none valid: the caller makes the record).
+    pub fn lookup<D: Discriminator>(&self, d: &D, x: Vec3A, n: Vec3A, n_s: Vec3A) -> (Option<Vec3A>, Lookup) {
         self.lookups.fetch_add(1, Ordering::Relaxed);
-        let (e, negative) = self.weighted_mean(d, x, n, n_s);
-        if negative > 0 {
-            self.negative.fetch_add(negative, Ordering::Relaxed);
+        let mean = self.weighted_mean(d, x, n, n_s);
+        if mean.negative > 0 {
+            self.negative.fetch_add(mean.negative, Ordering::Relaxed);
         }
-        if e.is_none() {
+        if mean.e.is_none() {
             self.failures.fetch_add(1, Ordering::Relaxed);
         }
-        e
+        let outcome = if mean.leaks_lost > 0 {
+            Outcome::LeakLost
+        } else if mean.e.is_none() {
+            Outcome::Created
+        } else if mean.negative > 0 {
+            Outcome::NegativeClamped
+        } else {
+            Outcome::Interpolated
+        };
+        (mean.e, Lookup { outcome, records: mean.used.min(u16::MAX as u32) as u16 })
     }
 
     /// [`Cache::interpolate_shaded`] for a gather path's vertex (see
     /// [`crate::irradiance::IcSettings::bounce`]): the same estimate, left out of
     /// the lookup statistics, which count what the image's pixels did.
     pub fn interpolate_bounce<D: Discriminator>(&self, d: &D, x: Vec3A, n: Vec3A, n_s: Vec3A) -> Option<Vec3A> {
-        self.weighted_mean(d, x, n, n_s).0
+        self.weighted_mean(d, x, n, n_s).e
     }
 
-    /// Σ w_i E_i(x, n_s) / Σ w_i and the extrapolations clamped at zero.
-    fn weighted_mean<D: Discriminator>(&self, d: &D, x: Vec3A, n: Vec3A, n_s: Vec3A) -> (Option<Vec3A>, u64) {
+    /// Σ w_i E_i(x, n_s) / Σ w_i, with what went into it.
+    fn weighted_mean<D: Discriminator>(&self, d: &D, x: Vec3A, n: Vec3A, n_s: Vec3A) -> Mean {
         let mut sum = Vec3A::ZERO;
         let mut wsum = 0.0f32;
-        let mut negative = 0;
-        self.for_each_valid(d, x, n, |_, r, w| {
+        let (mut negative, mut used) = (0, 0);
+        let leaks = self.for_each_valid(d, x, n, |_, r, w| {
             let (e, clamped) = extrapolate(r, x, n_s);
             negative += u64::from(clamped);
+            used += 1;
             sum += w * e;
             wsum += w;
         });
         let e = sum / wsum;
-        ((wsum > 0.0 && e.is_finite()).then_some(e), negative)
+        Mean { e: (wsum > 0.0 && e.is_finite()).then_some(e), negative, used, leaks_lost: leaks.rejections }
     }
 
     /// The cache as a gather path's [`BounceCache`], read with weighting `d`.

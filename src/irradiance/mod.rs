@@ -21,7 +21,7 @@ pub mod gradient;
 pub mod hessian;
 pub mod weight;
 
-pub use cache::{Cache, LookupStats};
+pub use cache::{Cache, Lookup, LookupStats, Outcome};
 pub use create::{Creator, GatherCreator, PixelClamp, RadiusClamp, Site};
 pub use weight::{Discriminator, HessianWeight, TabellionLamorlette, Ward};
 

@@ -9,7 +9,7 @@
 //! reaches it.
 
 use super::{Integrator, SampleContext};
-use crate::irradiance::{Cache, Creator, Discriminator, Site, TabellionLamorlette};
+use crate::irradiance::{Cache, Creator, Discriminator, Lookup, Outcome, Site, TabellionLamorlette};
 use crate::photon::PhotonMaps;
 use crate::scene::Scene;
 use crate::scene::bsdf::{DiffuseHit, first_diffuse};
@@ -33,11 +33,13 @@ pub struct IcIntegrator<'a, D: Discriminator, C: Creator> {
 }
 
 impl<D: Discriminator, C: Creator> IcIntegrator<'_, D, C> {
-    /// The cached irradiance at a diffuse hit, making a record if needed (and allowed).
-    pub fn irradiance(&self, scene: &Scene, dh: &DiffuseHit, ctx: &mut SampleContext) -> Vec3A {
+    /// The cached irradiance at a diffuse hit, making a record if needed (and
+    /// allowed), and what the lookup did.
+    pub fn irradiance(&self, scene: &Scene, dh: &DiffuseHit, ctx: &mut SampleContext) -> (Vec3A, Lookup) {
         let x = dh.hit.p;
-        if let Some(e) = self.cache.interpolate_shaded(&self.weighting, x, dh.n_g, dh.n_s) {
-            return e;
+        let (e, mut lookup) = self.cache.lookup(&self.weighting, x, dh.n_g, dh.n_s);
+        if let Some(e) = e {
+            return (e, lookup);
         }
         if self.create {
             let pixel = scene.camera.pixel_size_at(dh.path_length);
@@ -47,17 +49,20 @@ impl<D: Discriminator, C: Creator> IcIntegrator<'_, D, C> {
             ctx.gather_rays += rays;
             let e = crate::irradiance::weight::extrapolate(&rec, x, dh.n_s).0;
             self.cache.insert(rec);
-            return e;
+            return (e, lookup);
+        }
+        if lookup.outcome == Outcome::Created {
+            lookup.outcome = Outcome::Fallback;
         }
         let loose = TabellionLamorlette { k: crate::irradiance::K_RANGE.0 };
-        self.cache.interpolate(&loose, x, dh.n_g).unwrap_or(Vec3A::ZERO)
+        (self.cache.interpolate(&loose, x, dh.n_g).unwrap_or(Vec3A::ZERO), lookup)
     }
-}
 
-impl<D: Discriminator, C: Creator> Integrator for IcIntegrator<'_, D, C> {
-    fn radiance(&self, scene: &Scene, primary: Ray, ctx: &mut SampleContext) -> Vec3A {
+    /// [`Integrator::radiance`], also saying what the first diffuse hit's lookup
+    /// did ([`Outcome::None`] where the ray finds no diffuse surface).
+    pub fn radiance_traced(&self, scene: &Scene, primary: Ray, ctx: &mut SampleContext) -> (Vec3A, Lookup) {
         let (dh, emitted) = first_diffuse(scene, primary, self.max_specular, ctx);
-        let Some(dh) = dh else { return emitted };
+        let Some(dh) = dh else { return (emitted, Lookup::default()) };
         let mat = scene.material(&dh.hit);
         let albedo = mat.albedo(dh.hit.uv);
         let mut direct = Vec3A::ZERO;
@@ -66,7 +71,13 @@ impl<D: Discriminator, C: Creator> Integrator for IcIntegrator<'_, D, C> {
         }
         let direct = direct / self.direct_samples.max(1) as f32;
         let caustic = self.maps.caustic_radiance(dh.hit.p, dh.n_g, albedo);
-        let e = self.irradiance(scene, &dh, ctx);
-        dh.emitted + dh.beta * (direct + caustic + albedo * FRAC_1_PI * e)
+        let (e, lookup) = self.irradiance(scene, &dh, ctx);
+        (dh.emitted + dh.beta * (direct + caustic + albedo * FRAC_1_PI * e), lookup)
+    }
+}
+
+impl<D: Discriminator, C: Creator> Integrator for IcIntegrator<'_, D, C> {
+    fn radiance(&self, scene: &Scene, primary: Ray, ctx: &mut SampleContext) -> Vec3A {
+        self.radiance_traced(scene, primary, ctx).0
     }
 }

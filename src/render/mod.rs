@@ -176,6 +176,23 @@ pub fn for_pixels<T: Send>(
     Some(PixelRun { values, rays: rays.into_inner(), gather_rays: gather.into_inner() })
 }
 
+/// The pixels of a w × h image tile by tile (TILE × TILE, for coherence), the order
+/// the passes render them in: chunks of [`TILE_CHUNK`] pixels are a tile where the
+/// image is a whole number of tiles wide.
+pub fn tile_order(w: u32, h: u32) -> Vec<(u32, u32)> {
+    let mut pixels = Vec::with_capacity((w * h) as usize);
+    for ty in 0..h.div_ceil(TILE) {
+        for tx in 0..w.div_ceil(TILE) {
+            let (x0, y0) = (tx * TILE, ty * TILE);
+            pixels.extend((y0..(y0 + TILE).min(h)).flat_map(|y| (x0..(x0 + TILE).min(w)).map(move |x| (x, y))));
+        }
+    }
+    pixels
+}
+
+/// Pixels per parallel chunk of a pass: one tile.
+pub const TILE_CHUNK: usize = (TILE * TILE) as usize;
+
 /// [`render`] that gives up (returns `None`) soon after `cancel` is set: tiles not
 /// yet started are skipped.
 pub fn render_cancellable<I: Integrator>(
@@ -188,16 +205,8 @@ pub fn render_cancellable<I: Integrator>(
     let start = Instant::now();
     let cam = &scene.camera;
     let (w, h) = (cam.width, cam.height);
-    // Pixels tile by tile (TILE × TILE, for coherence); the loop's chunks are
-    // TILE² pixels, a tile where the image is a whole number of tiles wide.
-    let mut pixels = Vec::with_capacity((w * h) as usize);
-    for ty in 0..h.div_ceil(TILE) {
-        for tx in 0..w.div_ceil(TILE) {
-            let (x0, y0) = (tx * TILE, ty * TILE);
-            pixels.extend((y0..(y0 + TILE).min(h)).flat_map(|y| (x0..(x0 + TILE).min(w)).map(move |x| (x, y))));
-        }
-    }
-    let chunk = (TILE * TILE) as usize;
+    let pixels = tile_order(w, h);
+    let chunk = TILE_CHUNK;
     let chunks = pixels.len().div_ceil(chunk);
     let done = AtomicUsize::new(0);
     let tick = |_: usize| progress(done.fetch_add(1, Ordering::Relaxed) + 1, chunks);

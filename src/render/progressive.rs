@@ -16,8 +16,8 @@ pub use super::invalidation::{Built, Rebuild, invalidation};
 pub use super::progress::{Progress, ProgressSnapshot, Stage};
 use super::{Image, PathTracer, PhotonIntegrator, RenderOptions, RenderStats, render_cancellable};
 use crate::irradiance::{
-    Cache, Creator, Discriminator, FINAL_PASS, GatherCreator, LookupStats, PREPASS_SPACINGS, PixelClamp, Record, Site,
-    cache::CacheBounce,
+    Cache, Creator, Discriminator, FINAL_PASS, GatherCreator, Lookup, LookupStats, PREPASS_SPACINGS, PixelClamp,
+    Record, Site, cache::CacheBounce,
 };
 use crate::photon::gather::FinalGather;
 use crate::photon::{PhotonMaps, PhotonStats};
@@ -80,6 +80,9 @@ pub struct Job {
     loaded: usize,
     /// The record the next refinement round starts at (round-robin).
     refine_next: usize,
+    /// What each pixel's lookup did in the latest cached pass (row-major; empty
+    /// before one).
+    lookups: Vec<Lookup>,
     progress: Arc<Progress>,
     cancel: Arc<AtomicBool>,
 }
@@ -107,6 +110,7 @@ impl Job {
             gathers: Vec::new(),
             loaded: 0,
             refine_next: 0,
+            lookups: Vec::new(),
             progress: Arc::new(Progress::default()),
             cancel: Arc::new(AtomicBool::new(false)),
         };
@@ -215,6 +219,13 @@ impl Job {
         }
     }
 
+    /// What each pixel's cache lookup did in the latest cached pass, final or
+    /// preview (row-major, `width × height`; empty before one and with the cache
+    /// off): the viewer's `cache` and `records` layers.
+    pub fn lookups(&self) -> &[Lookup] {
+        &self.lookups
+    }
+
     /// A copy of the cache's records (empty with the cache off).
     pub fn records(&self) -> Vec<Record> {
         self.cache.as_ref().map(|c| c.records()).unwrap_or_default()
@@ -276,6 +287,7 @@ impl Job {
         self.sum.iter_mut().for_each(|p| *p = Vec3A::ZERO);
         self.passes = 0;
         self.preview = None;
+        self.lookups.clear();
     }
 
     /// Applies new settings between steps and says what had to be rebuilt.

@@ -11,7 +11,7 @@
 
 use super::Image;
 use super::progressive::{Job, MAX_SPECULAR, ProgressSnapshot, Rebuild, Stage};
-use crate::irradiance::Record;
+use crate::irradiance::{Lookup, Record};
 use crate::sampling::{Rng, SampleContext};
 use crate::scene::bsdf::first_diffuse;
 use crate::scene::{Camera, Scene};
@@ -97,7 +97,11 @@ pub struct Frame {
     pub image: Arc<Image>,
     pub records: Arc<Vec<Record>>,
     pub depth: Arc<Vec<f32>>,
+    /// What each pixel's cache lookup did in the latest cached pass ([`Job::lookups`]).
+    pub lookups: Arc<Vec<Lookup>>,
     pub camera: Camera,
+    /// The scene's own camera (as loaded, before any move): where a reset goes.
+    pub home_camera: Camera,
     pub scene_name: String,
     pub source: SceneSource,
     pub settings: RenderSettings,
@@ -176,6 +180,11 @@ struct Worker {
     rx: Receiver<Control>,
     job: Option<Job>,
     scene: Option<(Arc<Scene>, SceneSource)>,
+    /// The loaded scene's own camera.
+    home_camera: Option<Camera>,
+    /// The newest camera asked for and not yet applied: moves arriving together are
+    /// applied once, after the messages before them.
+    pending_camera: Option<Camera>,
     paused: bool,
     stop_after: Option<u32>,
     run: u64,
@@ -196,6 +205,8 @@ impl Worker {
             rx,
             job: None,
             scene: None,
+            home_camera: None,
+            pending_camera: None,
             paused: false,
             stop_after: None,
             run: 0,
@@ -217,7 +228,7 @@ impl Worker {
         loop {
             // Apply every pending message; block when there is nothing to do.
             loop {
-                let msg = if self.idle() {
+                let msg = if self.idle() && self.pending_camera.is_none() {
                     match self.rx.recv() {
                         Ok(m) => m,
                         Err(_) => return,
@@ -233,7 +244,12 @@ impl Worker {
                     return;
                 }
             }
-            self.step();
+            if let Some(c) = self.pending_camera.take() {
+                self.set_camera(c);
+            }
+            if !self.idle() {
+                self.step();
+            }
         }
     }
 
@@ -247,16 +263,25 @@ impl Worker {
                 self.publish();
             }
             Control::StopAfter(n) => self.stop_after = n,
-            Control::LoadCache(path) => self.load_cache(&path),
-            Control::SaveCache(path) => self.save_cache(&path),
-            Control::SetCamera(camera) => self.set_camera(camera),
+            Control::LoadCache(path) => {
+                self.apply_pending_camera();
+                self.load_cache(&path);
+            }
+            Control::SaveCache(path) => {
+                self.apply_pending_camera();
+                self.save_cache(&path);
+            }
+            Control::SetCamera(camera) => self.pending_camera = Some(camera),
             Control::Restart => {
                 if let (Some((scene, _)), Some(job)) = (&self.scene, &self.job) {
                     let (scene, settings) = (scene.clone(), job.settings().clone());
                     self.start(scene, settings);
                 }
             }
-            Control::Open(source, overrides) => self.open(source, &overrides),
+            Control::Open(source, overrides) => {
+                self.pending_camera = None;
+                self.open(source, &overrides);
+            }
             Control::Settings(s) => {
                 if let Some(job) = &mut self.job {
                     if let Err(e) = s.validate() {
@@ -300,18 +325,29 @@ impl Worker {
         }
     }
 
+    fn apply_pending_camera(&mut self) {
+        if let Some(c) = self.pending_camera.take() {
+            self.set_camera(c);
+        }
+    }
+
+    /// Starts a job at `camera` that keeps every record and the photon maps. The
+    /// first frame is published after its first step, so the window keeps showing
+    /// the last view, not a black one, while the camera moves.
     fn set_camera(&mut self, camera: Camera) {
         let (Some(job), Some((scene, source))) = (&self.job, &self.scene) else { return };
+        if job.scene().camera == camera {
+            return;
+        }
         let (records, settings, maps) = (job.records(), job.settings().clone(), job.maps().cloned());
         let moved = Arc::new(Scene { camera, ..Scene::clone(scene) });
         self.scene = Some((moved.clone(), source.clone()));
-        self.start(moved, settings);
+        self.start_quietly(moved, settings);
         if let Some(job) = &mut self.job {
             if let Some(m) = maps {
                 job.use_maps(m);
             }
             job.preload(records);
-            self.publish();
         }
     }
 
@@ -348,6 +384,7 @@ impl Worker {
         match started {
             Ok((scene, settings)) => {
                 let scene = Arc::new(scene);
+                self.home_camera = Some(scene.camera.clone());
                 self.scene = Some((scene.clone(), source));
                 *lock(&self.shared.error) = None;
                 self.start(scene, settings);
@@ -357,6 +394,12 @@ impl Worker {
     }
 
     fn start(&mut self, scene: Arc<Scene>, settings: RenderSettings) {
+        self.start_quietly(scene, settings);
+        self.publish();
+    }
+
+    /// [`Worker::start`] without publishing the new job's first (empty) frame.
+    fn start_quietly(&mut self, scene: Arc<Scene>, settings: RenderSettings) {
         self.run += 1;
         self.passes = 0;
         self.finished = false;
@@ -372,7 +415,6 @@ impl Worker {
                 self.depth = Arc::new(job.depth().to_vec());
                 self.job = Some(job);
                 *lock(&self.shared.error) = None;
-                self.publish();
             }
             Err(e) => self.fail(e),
         }
@@ -421,9 +463,10 @@ impl Worker {
             } else {
                 Some(depth.to_vec())
             };
-            (finite_image(job), records, depth, job.render_stats(), job.passes_done())
+            let lookups = Arc::new(job.lookups().to_vec());
+            (finite_image(job), records, depth, lookups, job.render_stats(), job.passes_done())
         });
-        let (image, records, depth, stats, final_passes) = match snapshot {
+        let (image, records, depth, lookups, stats, final_passes) = match snapshot {
             Ok(s) => s,
             Err(e) => return self.fail(e),
         };
@@ -448,7 +491,9 @@ impl Worker {
             image: Arc::new(image),
             records,
             depth: self.depth.clone(),
+            lookups,
             camera: job.scene().camera.clone(),
+            home_camera: self.home_camera.clone().unwrap_or_else(|| job.scene().camera.clone()),
             scene_name: source.label(),
             source: source.clone(),
             settings: job.settings().clone(),

@@ -4,7 +4,7 @@
 //! weighting's discriminator statically ([`with_discriminator`]).
 
 use super::*;
-use crate::irradiance::with_discriminator;
+use crate::irradiance::{Lookup, with_discriminator};
 use crate::render::ic::IcIntegrator;
 
 impl Job {
@@ -154,21 +154,49 @@ impl Job {
         true
     }
 
-    /// One sample per pixel with the cached integrator (`create`: make missing records).
+    /// One sample per pixel with the cached integrator (`create`: make missing
+    /// records); keeps what each pixel's lookup did ([`Job::lookups`]).
     fn ic_pass<D: Discriminator>(&mut self, d: D, create: bool, stream: u64) -> Option<Image> {
         let cam = &self.scene.camera;
-        let total = (cam.width * cam.height) as u64;
-        let tiles = total.div_ceil(256).max(1);
+        let (w, h) = (cam.width, cam.height);
+        let pixels = crate::render::tile_order(w, h);
         let pass = if create { FINAL_PASS } else { 0 };
         let creator = self.creator(d.clone());
         let integrator = self.integrator(&creator, d, create, pass);
         let progress = &*self.progress;
-        let opts = RenderOptions { spp: 1, seed: self.settings.seed, stream };
-        let out = render_cancellable(&self.scene, &integrator, opts, &|_, _| progress.add(total / tiles), &self.cancel);
-        let (image, stats) = out?;
-        self.rays += stats.rays;
-        self.gather_rays += stats.gather_rays;
-        self.discarded += stats.discarded_samples;
+        let tick = |n: usize| progress.add(n as u64);
+        let scene = &*self.scene;
+        let chunk = crate::render::TILE_CHUNK;
+        let run = crate::render::for_pixels(
+            w,
+            &pixels,
+            chunk,
+            self.settings.seed,
+            stream,
+            &self.cancel,
+            &tick,
+            |x, y, ctx| {
+                // As `render_cancellable` with one sample: a jittered ray, a non-finite
+                // sample discarded (black).
+                let raster = Vec2::new(x as f32, y as f32) + ctx.rng.uniform2();
+                let ray = Ray::new(cam.eye, cam.direction(raster), 0.0, f32::INFINITY);
+                integrator.radiance_traced(scene, ray, ctx)
+            },
+        )?;
+        let mut image = Image::new(w, h);
+        let mut lookups = vec![Lookup::default(); pixels.len()];
+        for (&(x, y), &(l, lookup)) in pixels.iter().zip(&run.values) {
+            let i = (y * w + x) as usize;
+            if l.is_finite() {
+                image.pixels[i] = l;
+            } else {
+                self.discarded += 1;
+            }
+            lookups[i] = lookup;
+        }
+        self.rays += run.rays;
+        self.gather_rays += run.gather_rays;
+        self.lookups = lookups;
         Some(image)
     }
 
