@@ -374,3 +374,41 @@ fn k_at_its_extremes_renders_without_nan_and_orders_record_counts() {
     s.ic.weighting = irradiance::Weighting::Tl { k: f32::NAN };
     assert_eq!(field(&s), k);
 }
+
+/// What a pass's pixels say their lookups did matches what the cache did: in a
+/// final pass with the TL weighting (no leak test), every pixel whose lookup made a
+/// record counts once among the records that pass added, every interpolation used
+/// at least one record, and only rays that miss the scene make no lookup.
+#[test]
+fn the_lookups_of_a_pass_match_the_records_it_made() {
+    use icpreview::irradiance::Outcome;
+    use icpreview::render::progressive::{Job, Stage};
+    let scene = Arc::new(Scene::builtin_cornell_box());
+    let mut s = ic_settings(2, 5);
+    s.photons.photons = 20_000;
+    s.ic.samples_per_record = 32;
+    let scene = Arc::new(Scene { camera: scene.camera.with_size(64, 64), ..Scene::clone(&scene) });
+    let mut job = Job::new(scene, s);
+    while !matches!(job.stage(), Stage::Final(_)) {
+        assert!(job.step());
+    }
+    assert!(job.lookups().iter().all(|l| l.outcome != Outcome::Created), "the prepass previews make no records");
+    let before = job.records().len();
+    job.step();
+    let made = job.records().len() - before;
+    let lookups = job.lookups();
+    assert_eq!(lookups.len(), 64 * 64);
+    let created = lookups.iter().filter(|l| l.outcome == Outcome::Created).count();
+    assert_eq!(created, made, "one record per pixel that made one");
+    assert!(lookups.iter().all(|l| l.outcome != Outcome::LeakLost && l.outcome != Outcome::Fallback));
+    for l in lookups.iter().filter(|l| matches!(l.outcome, Outcome::Interpolated | Outcome::NegativeClamped)) {
+        assert!(l.records >= 1, "{l:?}");
+    }
+    // The built-in box fills the view to its edges: only rays past its rim, in the
+    // outermost pixels, miss every surface and make no lookup.
+    for (i, l) in lookups.iter().enumerate() {
+        let (x, y) = (i % 64, i / 64);
+        let rim = x.min(63 - x).min(y).min(63 - y) < 2;
+        assert!(rim || l.outcome != Outcome::None, "pixel ({x}, {y}) inside the box made no lookup");
+    }
+}
