@@ -77,6 +77,11 @@ fn a_cache_from_one_view_serves_another() {
     // Both images share the truth's noise; the cached renders' own error moves by
     // about 15 % between seeds at 8 spp (measured), hence the 1.25 factor.
     assert!(e_resumed <= 1.25 * e_scratch + noise, "relMSE {e_resumed:.3e} resumed, {e_scratch:.3e} from scratch");
+    // Less time, measured as work rather than seconds (timings do not belong in a
+    // pass/fail test): the gather rays of the records made, which dominate a
+    // cached render's cost, fall with the records.
+    let (g_resumed, g_scratch) = (resumed.stats.gather_rays, scratch.stats.gather_rays);
+    assert!(2 * g_resumed <= g_scratch, "gather rays {g_resumed} resumed, {g_scratch} from scratch");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

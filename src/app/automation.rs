@@ -31,8 +31,10 @@ impl Viewer {
                 (Ok(()), None) => 0,
             };
             eprintln!(
-                "frame time {frame_ms:.1} ms (median {median_ms:.1} ms), building the UI {ui_ms:.2} ms of it (mean of {} frames, job idle), {records} records",
-                idle.len()
+                "frame time {frame_ms:.1} ms (median {median_ms:.1} ms), building the UI {ui_ms:.2} ms of it (mean of {} frames, job idle), {records} records; the last new frame's texture ({} layer) took {:.2} ms",
+                idle.len(),
+                self.layer.name(),
+                1e3 * self.texture_seconds
             );
             self.exit.store(code, Ordering::Relaxed);
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);

@@ -317,6 +317,8 @@ struct Viewer {
     last_move: Option<Instant>,
     /// The window's title as last set.
     title: String,
+    /// CPU time of the last texture update: the layer's colouring and the upload.
+    texture_seconds: f32,
     /// Recent intervals between frames (seconds).
     frame_times: std::collections::VecDeque<f32>,
     /// CPU time of the last `ui` calls (seconds), without the GPU's drawing.
@@ -423,6 +425,7 @@ impl Viewer {
             nav_camera: None,
             last_move: None,
             title: TITLE.to_string(),
+            texture_seconds: 0.0,
             frame_times: std::collections::VecDeque::new(),
             ui_times: std::collections::VecDeque::new(),
         })
@@ -460,6 +463,7 @@ impl Viewer {
         }
         let key = (frame.seq, self.prefs.exposure.to_bits(), self.prefs.srgb, self.layer, self.reference_seq);
         if key != self.texture_key {
+            let started = Instant::now();
             let img = &frame.image;
             let rgb = self.layer_rgb8(&frame);
             let color = egui::ColorImage::from_rgb([img.width as usize, img.height as usize], &rgb);
@@ -473,6 +477,7 @@ impl Viewer {
                 None => self.texture = Some(ctx.load_texture("render", color, options)),
             }
             self.texture_key = key;
+            self.texture_seconds = started.elapsed().as_secs_f32();
             if let Some(a) = &mut self.automation {
                 a.shown = 0;
             }
