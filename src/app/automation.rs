@@ -70,6 +70,7 @@ impl Viewer {
             a.settings_seq_after = self.frame.as_ref().map(|f| f.settings_seq);
             a.shown = 0;
             // As the slider does: the weighting keeps its kind, K changes.
+            a.k_sent = Some(Instant::now());
             if let Some(f) = &self.frame {
                 let mut s = f.settings.clone();
                 s.ic.weighting = s.ic.weighting.with_k(Some(k));

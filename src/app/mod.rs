@@ -226,6 +226,8 @@ struct Automation {
     then_camera: Option<icpreview::scene::Camera>,
     /// After a change of K: the frames to wait for come after this settings change.
     settings_seq_after: Option<u64>,
+    /// When `--then-k` was sent (for the log line of when it shows).
+    k_sent: Option<Instant>,
     /// Frames painted with the final frame's texture.
     shown: u32,
     requested: bool,
@@ -319,6 +321,8 @@ struct Viewer {
     title: String,
     /// CPU time of the last texture update: the layer's colouring and the upload.
     texture_seconds: f32,
+    /// When the window opened, until the first full image is on screen.
+    opened: Option<Instant>,
     /// Recent intervals between frames (seconds).
     frame_times: std::collections::VecDeque<f32>,
     /// CPU time of the last `ui` calls (seconds), without the GPU's drawing.
@@ -383,6 +387,7 @@ impl Viewer {
             then_k: args.then_k,
             then_camera,
             settings_seq_after: None,
+            k_sent: None,
             shown: 0,
             requested: false,
             result: Arc::new(Mutex::new(None)),
@@ -426,6 +431,7 @@ impl Viewer {
             last_move: None,
             title: TITLE.to_string(),
             texture_seconds: 0.0,
+            opened: Some(Instant::now()),
             frame_times: std::collections::VecDeque::new(),
             ui_times: std::collections::VecDeque::new(),
         })
@@ -478,6 +484,7 @@ impl Viewer {
             }
             self.texture_key = key;
             self.texture_seconds = started.elapsed().as_secs_f32();
+            self.log_latency(&frame);
             if let Some(a) = &mut self.automation {
                 a.shown = 0;
             }
@@ -505,6 +512,25 @@ impl Viewer {
             self.gpu_keys += 1;
             self.instances =
                 Some(InstanceCache { key: ikey, gpu_key: self.gpu_keys, instances: Arc::new(inst), range });
+        }
+    }
+
+    /// In the automated mode, logs when the first full image (a preview after the
+    /// first prepass level, or later) reaches the screen, and when the image of a
+    /// `--then-k` change does; the texture set now is drawn in this frame.
+    fn log_latency(&mut self, frame: &Frame) {
+        let Some(a) = &mut self.automation else { return };
+        if frame.passes_done == 0 {
+            return;
+        }
+        if let Some(t) = self.opened.take() {
+            eprintln!("first image after {:.2} s", t.elapsed().as_secs_f64());
+        }
+        if let (Some(t), Some(seq)) = (a.k_sent, a.settings_seq_after)
+            && frame.settings_seq > seq
+        {
+            eprintln!("K change on screen after {:.0} ms", 1e3 * t.elapsed().as_secs_f64());
+            a.k_sent = None;
         }
     }
 
