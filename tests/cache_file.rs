@@ -60,7 +60,15 @@ fn a_cache_from_one_view_serves_another() {
     let path = dir.join("view-a.icc");
     cache_file::save(&path, &scene_a, &s, &a.records).unwrap();
     let loaded = cache_file::load(&path, &scene_b, &s).expect("the camera is not part of the key");
-    let resumed = render_scene_from(scene_b.clone(), s.clone(), loaded, &|_, _, _| {});
+    let resumed = render_scene_from(scene_b.clone(), s.clone(), loaded.clone(), &|_, _, _| {});
+    // How a record made in view A serves view B: as it is. It keeps the pixel size
+    // of the view that made it, so its pixel clamps stay A's (the lookup's pixel
+    // floor reads the stored size too); only neighbour clamping against records new
+    // in B may shrink its radius. The loaded records come first, in file order.
+    for (old, now) in loaded.iter().zip(&resumed.records) {
+        assert_eq!((old.p, old.n, old.pixel_size), (now.p, now.n, now.pixel_size), "record kept as it was");
+        assert!(now.radius <= old.radius && now.radius > 0.0, "radius {} from {}", now.radius, old.radius);
+    }
     let scratch = render_scene(scene_b.clone(), s.clone(), &|_, _, _| {});
     let ic = resumed.stats.ic.clone().unwrap();
     let new = ic.records - ic.records_loaded;
