@@ -515,12 +515,12 @@ impl Viewer {
         }
     }
 
-    /// In the automated mode, logs when the first full image (a preview after the
-    /// first prepass level, or later) reaches the screen, and when the image of a
-    /// `--then-k` change does; the texture set now is drawn in this frame.
+    /// In the automated mode, logs when the first full image (a preview or a final
+    /// pass) reaches the screen, and when the image of a `--then-k` change does; the
+    /// texture set now is drawn in this frame.
     fn log_latency(&mut self, frame: &Frame) {
         let Some(a) = &mut self.automation else { return };
-        if frame.passes_done == 0 {
+        if !frame.has_image {
             return;
         }
         if let Some(t) = self.opened.take() {

@@ -365,6 +365,19 @@ impl Cache {
         d: &D,
         x: Vec3A,
         n: Vec3A,
+        f: impl FnMut(usize, &Record, f32),
+    ) -> LeakCount {
+        self.visit_valid(d, x, n, false, f)
+    }
+
+    /// [`Cache::for_each_valid`]; with `path_only`, a discriminator looser than the
+    /// octree's bucketing sees only the records on x's path through it.
+    fn visit_valid<D: Discriminator>(
+        &self,
+        d: &D,
+        x: Vec3A,
+        n: Vec3A,
+        path_only: bool,
         mut f: impl FnMut(usize, &Record, f32),
     ) -> LeakCount {
         let g = self.read();
@@ -375,10 +388,10 @@ impl Cache {
                 f(i as usize, r, w);
             }
         };
-        if d.reach() > g.reach {
+        if d.reach() > g.reach && !path_only {
             // The octree holds a record only in the nodes its support at the
-            // bucketing reach overlaps; a looser discriminator (the preview's
-            // fallback K) reaches beyond them, so every record is tested.
+            // bucketing reach overlaps; a looser discriminator reaches beyond them,
+            // so every record is tested.
             (0..g.records.len() as u32).for_each(&mut visit);
         } else {
             let mut node = &g.root;
@@ -433,6 +446,20 @@ impl Cache {
             Outcome::Interpolated
         };
         (mean.e, Lookup { outcome, records: mean.used.min(u16::MAX as u32) as u16 })
+    }
+
+    /// A preview's hole filler: [`Cache::interpolate`] under a loose `d` over only
+    /// the records the octree holds on x's path (those whose support at the
+    /// current K lies near x), so it costs a lookup where testing every record
+    /// would cost a scan of the cache per pixel. Left out of the statistics.
+    pub fn interpolate_nearby<D: Discriminator>(&self, d: &D, x: Vec3A, n: Vec3A) -> Option<Vec3A> {
+        let (mut sum, mut wsum) = (Vec3A::ZERO, 0.0f32);
+        self.visit_valid(d, x, n, true, |_, r, w| {
+            sum += w * extrapolate(r, x, n).0;
+            wsum += w;
+        });
+        let e = sum / wsum;
+        (wsum > 0.0 && e.is_finite()).then_some(e)
     }
 
     /// [`Cache::interpolate_shaded`] for a gather path's vertex (see
@@ -522,6 +549,35 @@ mod tests {
     /// The read-out applies the lookup's tests beyond the ellipse: a record facing
     /// the other way (the far side of a thin wall) or one the query is behind is not
     /// shown, however near; the Hessian ellipse holds along its axis, not across.
+    /// The preview's hole filler sees a subset of what a full scan at its loose K
+    /// sees, and at least every record valid at the octree's own K.
+    #[test]
+    fn the_nearby_fill_sees_the_records_on_the_path() {
+        let mut rng = Rng::new(4, 0, 0);
+        let cache = Cache::new((Vec3A::splat(-1.0), Vec3A::splat(1.0)), 1.0, false);
+        for _ in 0..500 {
+            let p = Vec3A::new(rng.uniform() * 2.0 - 1.0, rng.uniform() * 2.0 - 1.0, 0.0);
+            cache.insert(rec(p, 0.002 + 0.05 * rng.uniform()));
+        }
+        let (tight, loose) = (TabellionLamorlette { k: 1.0 }, TabellionLamorlette { k: 0.1 });
+        let (mut filled, mut holes) = (0, 0);
+        for _ in 0..2000 {
+            let x = Vec3A::new(rng.uniform() * 2.0 - 1.0, rng.uniform() * 2.0 - 1.0, 0.0);
+            let near = cache.interpolate_nearby(&loose, x, Vec3A::Z);
+            if near.is_some() {
+                assert!(cache.interpolate(&loose, x, Vec3A::Z).is_some(), "a subset of the full scan at {x}");
+            }
+            if cache.interpolate(&tight, x, Vec3A::Z).is_some() {
+                assert!(near.is_some(), "a record valid at the octree's K lies on the path at {x}");
+            } else if near.is_some() {
+                filled += 1;
+            } else {
+                holes += 1;
+            }
+        }
+        assert!(filled > holes, "the loose K fills most holes: {filled} filled, {holes} left");
+    }
+
     #[test]
     fn the_read_out_uses_the_normal_and_in_front_tests_and_the_ellipse() {
         let d = TabellionLamorlette { k: 1.0 };

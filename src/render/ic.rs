@@ -55,7 +55,7 @@ impl<D: Discriminator, C: Creator> IcIntegrator<'_, D, C> {
             lookup.outcome = Outcome::Fallback;
         }
         let loose = TabellionLamorlette { k: crate::irradiance::K_RANGE.0 };
-        (self.cache.interpolate(&loose, x, dh.n_g).unwrap_or(Vec3A::ZERO), lookup)
+        (self.cache.interpolate_nearby(&loose, x, dh.n_g).unwrap_or(Vec3A::ZERO), lookup)
     }
 
     /// [`Integrator::radiance`], also saying what the first diffuse hit's lookup

@@ -226,6 +226,11 @@ impl Job {
         &self.lookups
     }
 
+    /// Whether [`Job::image`] holds an image yet (a final pass or a preview), not black.
+    pub fn has_image(&self) -> bool {
+        self.passes > 0 || self.preview.is_some()
+    }
+
     /// A copy of the cache's records (empty with the cache off).
     pub fn records(&self) -> Vec<Record> {
         self.cache.as_ref().map(|c| c.records()).unwrap_or_default()
@@ -317,6 +322,9 @@ impl Job {
         }
         self.reset_image();
         self.stage = self.first_stage();
+        if rebuild == Rebuild::Reinterpolate {
+            self.reinterpolated_preview();
+        }
         rebuild
     }
 

@@ -95,6 +95,8 @@ pub struct Frame {
     /// Increments when the record snapshot changes.
     pub records_seq: u64,
     pub image: Arc<Image>,
+    /// Whether `image` is a render yet (a final pass or a preview), not black.
+    pub has_image: bool,
     pub records: Arc<Vec<Record>>,
     pub depth: Arc<Vec<f32>>,
     /// What each pixel's cache lookup did in the latest cached pass ([`Job::lookups`]).
@@ -489,6 +491,7 @@ impl Worker {
             seq: self.seq,
             records_seq: self.records_seq,
             image: Arc::new(image),
+            has_image: job.has_image(),
             records,
             depth: self.depth.clone(),
             lookups,

@@ -200,6 +200,21 @@ impl Job {
         Some(image)
     }
 
+    /// After a change of K (or a), when previews are on: the records re-interpolated
+    /// at once, one interpolation-only sample per pixel (holes filled at the loosest
+    /// K), so the change shows before the prepass adds the records it needs.
+    pub(super) fn reinterpolated_preview(&mut self) {
+        if !(self.make_previews && self.maps.is_some() && self.cache.is_some()) {
+            return;
+        }
+        // One short pass, not cancellable: the interrupt that brought this change
+        // in may still arrive, on the job's flag, and is left for the next step.
+        let flag = std::mem::replace(&mut self.cancel, Arc::new(AtomicBool::new(false)));
+        let w = self.settings.ic.weighting;
+        self.preview = with_discriminator!(w, self.scene, |d| self.ic_pass(d, false, 499));
+        self.cancel = flag;
+    }
+
     /// One round of record refinement (see [`crate::irradiance::IcSettings::refine`]):
     /// a fresh gather at the next records in turn, each averaged in as
     /// E ← (c·E + E′)/(c + 1) with c the gathers already merged into it (gradients
