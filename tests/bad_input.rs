@@ -357,3 +357,72 @@ fn the_window_without_a_display_says_so_and_names_the_headless_command() {
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(err.contains("no display") && err.contains("icpreview render"), "{err}");
 }
+
+/// CRC-32 (ISO 3309, as PNG chunks use), bit by bit.
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut c = !0u32;
+    for &b in bytes {
+        c ^= b as u32;
+        for _ in 0..8 {
+            c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
+        }
+    }
+    !c
+}
+
+/// A PNG file whose header says 0 × 0 (no encoder writes one; a hand-made file can).
+fn empty_png() -> Vec<u8> {
+    let mut ihdr = b"IHDR".to_vec();
+    ihdr.extend([0u8; 8]);
+    ihdr.extend([8, 0, 0, 0, 0]);
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    png.extend(13u32.to_be_bytes());
+    png.extend(&ihdr);
+    png.extend(crc32(&ihdr).to_be_bytes());
+    png.extend(0u32.to_be_bytes());
+    png.extend(b"IEND");
+    png.extend(crc32(b"IEND").to_be_bytes());
+    png
+}
+
+#[test]
+fn bad_maps_name_the_mtl_line() {
+    let grey = |d: &Path, name: &str| image::save_buffer(d.join(name), &[9, 200], 2, 1, image::ColorType::L8).unwrap();
+    let rgb = |d: &Path, name: &str| image::save_buffer(d.join(name), &[9; 6], 2, 1, image::ColorType::Rgb8).unwrap();
+    let with = |name: &str, line: &str| scene_dir(name, OBJ_OK, &format!("{MTL_OK}{line}\n"), CAMERA_JSON);
+    // A good map of each kind loads (the OBJ has no UVs: a warning, not an error).
+    let d = with("map-ok", "norm n.png\nnewmtl other\nKd 0.5\nbump -bm 0.5 h.png");
+    rgb(&d, "n.png");
+    grey(&d, "h.png");
+    let d2 = with("map-ok-disp", "disp -mm 0 0.1 h.png");
+    grey(&d2, "h.png");
+    for d in [&d, &d2] {
+        let (code, err) = run(&["render", ".", "--spp", "1", "-o", "out.exr"], d);
+        assert_eq!(code, 0, "{err}");
+        assert!(err.contains("no texture coordinates"), "{err}");
+    }
+    // The missing file, a file that is not an image, the wrong channels, 0 × 0.
+    let d = with("map-missing", "norm nowhere.png");
+    expect_error(&d, ".", &[], &["s.mtl:6:", "norm", "nowhere.png", "not found"]);
+    let d = with("map-text", "bump h.png");
+    write(&d, "h.png", "not an image\n");
+    expect_error(&d, ".", &[], &["s.mtl:6:", "bump", "h.png", "not an image"]);
+    let d = with("map-grey-normal", "norm n.png");
+    grey(&d, "n.png");
+    expect_error(&d, ".", &[], &["s.mtl:6:", "n.png", "normal map needs three (RGB)"]);
+    let d = with("map-rgb-height", "disp h.png");
+    rgb(&d, "h.png");
+    expect_error(&d, ".", &[], &["s.mtl:6:", "h.png", "height map needs one (greyscale)"]);
+    let d = with("map-empty", "map_Bump h.png");
+    std::fs::write(d.join("h.png"), empty_png()).unwrap();
+    expect_error(&d, ".", &[], &["s.mtl:6:", "map_Bump", "h.png"]);
+    // Statements: options, a missing file name, two shading maps, before newmtl.
+    let d = with("map-option", "norm -bm 2 n.png");
+    expect_error(&d, ".", &[], &["s.mtl:6:", "option '-bm' is not supported"]);
+    let d = with("map-no-file", "bump -bm 0.5");
+    expect_error(&d, ".", &[], &["s.mtl:6:", "needs a file name"]);
+    let d = with("map-two", "norm n.png\nbump h.png");
+    expect_error(&d, ".", &[], &["s.mtl:7:", "already has a norm map (line 6)"]);
+    let d = scene_dir("map-first", OBJ_OK, &format!("disp h.png\n{MTL_OK}"), CAMERA_JSON);
+    expect_error(&d, ".", &[], &["s.mtl:1:", "before any newmtl"]);
+}

@@ -17,7 +17,20 @@ use icpreview::scene::{Bsdf, Scene};
 /// a point x with normal n, as irradiance: with albedo π the scattered radiance
 /// (albedo/π)·E is E. `samples` light samples averaged.
 fn irradiance(scene: &Scene, x: Vec3A, n: Vec3A, samples: u32, ctx: &mut SampleContext) -> f64 {
-    let hit = Hit { t: 1.0, p: x, p_err: Vec3A::ZERO, ng: n, ns: n, uv: None, prim: 0, material: 0, front: true };
+    let hit = Hit {
+        t: 1.0,
+        p: x,
+        p_err: Vec3A::ZERO,
+        ng: n,
+        ns: n,
+        base_p: x,
+        base_n: n,
+        perturbed: false,
+        uv: None,
+        prim: 0,
+        material: 0,
+        front: true,
+    };
     let albedo = Vec3A::splat(std::f32::consts::PI);
     (0..samples).map(|_| direct_diffuse(scene, &hit, n, n, albedo, ctx, false).x as f64).sum::<f64>() / samples as f64
 }

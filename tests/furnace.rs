@@ -45,7 +45,7 @@ fn furnace_albedo_high_needs_many_bounces() {
 struct Known(f32);
 
 impl icpreview::photon::gather::BounceCache for Known {
-    fn indirect(&self, _: glam::Vec3A, _: glam::Vec3A, _: glam::Vec3A) -> Option<glam::Vec3A> {
+    fn indirect(&self, _: &icpreview::scene::Hit, _: glam::Vec3A, _: glam::Vec3A) -> Option<glam::Vec3A> {
         Some(glam::Vec3A::splat(self.0))
     }
 }

@@ -3,10 +3,23 @@
 //! A lookup walks the one path from the root to the leaf holding x and tests the
 //! records on it. Readers share an `RwLock`; an insert takes it briefly for writing,
 //! so rayon workers interpolate while others add records.
+//!
+//! **Keys.** Records are stored, weighted and tested "in front" at a key point and
+//! normal ([`Cache::key`]), which need not be where their hemisphere was gathered:
+//! on a normal- or bump-mapped surface the key is the hit point with the geometric
+//! normal, on a displaced surface the point of the undisplaced base surface with its
+//! smooth normal. The gather happens at the true (displaced) point about its
+//! geometric normal, and the record is carried to its key by its rotation gradient
+//! ([`Record::keyed`]); each lookup carries it on to the shading normal. So a map's
+//! fine detail changes a record's value, not the number of records. The cache
+//! remembers where each record was gathered ([`GatherSite`]), for refinement.
+//! With `base_surface` off (a switch to measure the special case by) every mapped or
+//! displaced hit is keyed at its own point and mapped shading normal instead.
 
 use super::Record;
 use super::weight::{Discriminator, extrapolate, in_front};
 use crate::photon::gather::BounceCache;
+use crate::scene::Hit;
 use glam::Vec3A;
 use std::sync::RwLock;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -19,9 +32,28 @@ pub struct CacheBounce<'a, D: Discriminator> {
 
 impl<D: Discriminator> BounceCache for CacheBounce<'_, D> {
     #[inline]
-    fn indirect(&self, p: Vec3A, n_g: Vec3A, n_s: Vec3A) -> Option<Vec3A> {
-        self.cache.interpolate_bounce(&self.d, p, n_g, n_s)
+    fn indirect(&self, hit: &Hit, n_g: Vec3A, n_s: Vec3A) -> Option<Vec3A> {
+        let (x, n) = self.cache.key(hit, n_g, n_s);
+        self.cache.interpolate_bounce(&self.d, x, n, n_s)
     }
+}
+
+/// The key of a hit ([`Cache::key`]) for a cache keyed on the base surface or not.
+#[inline]
+pub fn key(hit: &Hit, n_g: Vec3A, n_s: Vec3A, base_surface: bool) -> (Vec3A, Vec3A) {
+    if !base_surface && hit.perturbed {
+        return (hit.p, n_s);
+    }
+    (hit.base_p, if n_g.dot(hit.ng) < 0.0 { -hit.base_n } else { hit.base_n })
+}
+
+/// Where a record's hemisphere was gathered: the point, its error bound and the
+/// normal (the record's own p and n unless it was keyed elsewhere).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GatherSite {
+    pub x: Vec3A,
+    pub p_err: Vec3A,
+    pub n: Vec3A,
 }
 
 /// Deepest octree level.
@@ -96,6 +128,8 @@ impl Node {
 
 struct Inner {
     records: Vec<Record>,
+    /// Where each record was gathered (index = record's).
+    sites: Vec<GatherSite>,
     root: Node,
     reach: f32,
     max_radius: f32,
@@ -177,6 +211,8 @@ pub struct LookupStats {
 pub struct Cache {
     inner: RwLock<Inner>,
     neighbor_clamp: bool,
+    /// Mapped and displaced hits are keyed on the base surface (see the module doc).
+    base_surface: bool,
     lookups: AtomicU64,
     failures: AtomicU64,
     negative: AtomicU64,
@@ -194,11 +230,13 @@ impl Cache {
         Self {
             inner: RwLock::new(Inner {
                 records: Vec::new(),
+                sites: Vec::new(),
                 root: Node::new(center, half),
                 reach: reach.max(1e-3),
                 max_radius: 0.0,
             }),
             neighbor_clamp,
+            base_surface: true,
             lookups: AtomicU64::new(0),
             failures: AtomicU64::new(0),
             negative: AtomicU64::new(0),
@@ -206,6 +244,22 @@ impl Cache {
             leak_tests: AtomicU64::new(0),
             leak_rejections: AtomicU64::new(0),
         }
+    }
+
+    /// The cache with mapped and displaced hits keyed on the base surface (`true`,
+    /// the default) or on their own point and mapped normal (`false`).
+    pub fn with_base_surface(self, base_surface: bool) -> Self {
+        Self { base_surface, ..self }
+    }
+
+    /// The point and normal that records are keyed on at a hit (geometric normal
+    /// `n_g` and shading normal `n_s`, both facing the arriving ray): the base
+    /// surface's point and normal, facing as `n_g` does (for a hit on an undisplaced
+    /// triangle its point and `n_g`); with `base_surface` off, a mapped or displaced
+    /// hit's own point and `n_s`.
+    #[inline]
+    pub fn key(&self, hit: &Hit, n_g: Vec3A, n_s: Vec3A) -> (Vec3A, Vec3A) {
+        key(hit, n_g, n_s, self.base_surface)
     }
 
     fn read(&self) -> std::sync::RwLockReadGuard<'_, Inner> {
@@ -229,6 +283,12 @@ impl Cache {
     /// A copy of every record (for the window and for saving).
     pub fn records(&self) -> Vec<Record> {
         self.read().records.clone()
+    }
+
+    /// Every record with where it was gathered (for refinement).
+    pub fn records_and_sites(&self) -> (Vec<Record>, Vec<GatherSite>) {
+        let g = self.read();
+        (g.records.clone(), g.sites.clone())
     }
 
     /// How many records each pass made (`passes` slots; later passes count in the last),
@@ -262,7 +322,14 @@ impl Cache {
     /// 2006): for every pair of overlapping records, R_i ≤ R_j + ‖p_i − p_j‖ and
     /// R_j ≤ R_i + ‖p_i − p_j‖, so radii vary no faster than distance and a small
     /// record (near geometry) shrinks its large neighbours. Returns its index.
-    pub fn insert(&self, mut rec: Record) -> usize {
+    /// The record counts as gathered at its own p and n.
+    pub fn insert(&self, rec: Record) -> usize {
+        let site = GatherSite { x: rec.p, p_err: rec.p.abs() * 1e-5, n: rec.n };
+        self.insert_gathered(rec, site)
+    }
+
+    /// [`Cache::insert`] for a record gathered at `site` and keyed elsewhere.
+    pub fn insert_gathered(&self, mut rec: Record, site: GatherSite) -> usize {
         let mut g = self.write();
         if self.neighbor_clamp {
             let reach_max = rec.radius + g.max_radius;
@@ -302,6 +369,7 @@ impl Cache {
         g.max_radius = g.max_radius.max(rec.radius);
         let id = g.records.len() as u32;
         g.records.push(rec);
+        g.sites.push(site);
         g.insert_node(id);
         id as usize
     }

@@ -21,7 +21,7 @@ pub mod gradient;
 pub mod hessian;
 pub mod weight;
 
-pub use cache::{Cache, LookupStats};
+pub use cache::{Cache, GatherSite, LookupStats};
 pub use create::{Creator, GatherCreator, PixelClamp, RadiusClamp, Site};
 pub use weight::{Discriminator, HessianWeight, TabellionLamorlette, Ward};
 
@@ -129,6 +129,22 @@ impl Record {
         let s2 = (self.radius2 * reach).max(self.pixel_size);
         let (a, b, c) = (d.dot(self.axis) / s1, d.dot(self.n.cross(self.axis)) / s2, d.dot(self.n) / s2);
         (a * a + b * b + c * c).sqrt()
+    }
+
+    /// The record keyed at point `p` with unit normal `n` instead of where it was
+    /// gathered (see [`cache`]'s keys): its value carried from its own normal n_i to
+    /// n by the rotation gradient, E′ = E + (n_i × n)·∇r per channel, clamped at
+    /// zero (Ward & Heckbert 1992, as each lookup carries a record to a shading
+    /// normal), and its axis laid into the new tangent plane. The gradients stay:
+    /// to first order they hold about either normal.
+    pub fn keyed(self, p: Vec3A, n: Vec3A) -> Record {
+        let rot = self.n.cross(n);
+        let mut e = self.e;
+        for c in 0..3 {
+            e[c] += rot.dot(self.grad_r[c]);
+        }
+        let axis = (self.axis - n * n.dot(self.axis)).normalize_or(crate::sampling::basis(n).0);
+        Record { p, n, e: e.max(Vec3A::ZERO), axis, ..self }
     }
 
     /// Scales both radii by f (neighbour clamping keeps the ellipse's shape).
@@ -391,6 +407,12 @@ pub struct IcSettings {
     /// Measured in the README ("Gather paths that end on the cache"): on Šibenik it
     /// halves the gather's rays, relMSE 8.4e-3 → 6.4e-3 at 0.8× the time.
     pub bounce: bool,
+    /// Records on normal-, bump-mapped and displaced surfaces are keyed on the base
+    /// surface (the geometric normal; the undisplaced point and its smooth normal)
+    /// and carried to the mapped normal by their rotation gradient (see
+    /// [`cache`]). Off keys them on the mapped normal and the displaced point, as
+    /// any other surface: the alternative the README measures.
+    pub base_surface: bool,
 }
 
 /// The final pass (counted from 0) from which [`IcSettings::refine`] refines records:
@@ -410,6 +432,7 @@ impl Default for IcSettings {
             gradients: Gradients::Occlusion,
             refine: true,
             bounce: true,
+            base_surface: true,
         }
     }
 }
@@ -492,6 +515,7 @@ pub struct IcFile {
     gradients: Option<Gradients>,
     refine: Option<bool>,
     bounce: Option<bool>,
+    base_surface: Option<bool>,
 }
 
 impl TryFrom<IcFile> for IcSettings {
@@ -520,6 +544,7 @@ impl TryFrom<IcFile> for IcSettings {
             gradients: f.gradients.unwrap_or(d.gradients),
             refine: f.refine.unwrap_or(d.refine),
             bounce: f.bounce.unwrap_or(d.bounce),
+            base_surface: f.base_surface.unwrap_or(d.base_surface),
         })
     }
 }
@@ -539,6 +564,7 @@ impl From<IcSettings> for IcFile {
             gradients: Some(s.gradients),
             refine: Some(s.refine),
             bounce: Some(s.bounce),
+            base_surface: Some(s.base_surface),
         }
     }
 }

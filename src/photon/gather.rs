@@ -134,15 +134,15 @@ impl GatherRadiance {
 /// [`PhotonMaps::caustics_mapped`]). The trait
 /// keeps the photon module below the cache (the irradiance module implements it).
 pub trait BounceCache: Sync {
-    /// Indirect irradiance at p (geometric normal `n_g`, shading normal `n_s`, both
-    /// facing the arriving ray), or None where nothing valid is known.
-    fn indirect(&self, p: Vec3A, n_g: Vec3A, n_s: Vec3A) -> Option<Vec3A>;
+    /// Indirect irradiance at the hit (geometric normal `n_g`, shading normal `n_s`,
+    /// both facing the arriving ray), or None where nothing valid is known.
+    fn indirect(&self, hit: &Hit, n_g: Vec3A, n_s: Vec3A) -> Option<Vec3A>;
 }
 
 impl<B: BounceCache> BounceCache for Option<B> {
     #[inline]
-    fn indirect(&self, p: Vec3A, n_g: Vec3A, n_s: Vec3A) -> Option<Vec3A> {
-        self.as_ref().and_then(|b| b.indirect(p, n_g, n_s))
+    fn indirect(&self, hit: &Hit, n_g: Vec3A, n_s: Vec3A) -> Option<Vec3A> {
+        self.as_ref().and_then(|b| b.indirect(hit, n_g, n_s))
     }
 }
 
@@ -152,7 +152,7 @@ pub struct NoBounceCache;
 
 impl BounceCache for NoBounceCache {
     #[inline]
-    fn indirect(&self, _: Vec3A, _: Vec3A, _: Vec3A) -> Option<Vec3A> {
+    fn indirect(&self, _: &Hit, _: Vec3A, _: Vec3A) -> Option<Vec3A> {
         None
     }
 }
@@ -382,7 +382,7 @@ fn continue_path<B: BounceCache>(
                 l += beta * maps.global_radiance(scene, hit.p, hit.p_err, n_g, albedo);
                 break;
             }
-            if let Some(e) = known.indirect(hit.p, n_g, n_s) {
+            if let Some(e) = known.indirect(&hit, n_g, n_s) {
                 let direct = direct_diffuse(scene, &hit, n_g, n_s, albedo, &mut ctx, false);
                 let caustic = maps.caustic_radiance(hit.p, n_g, albedo);
                 l += beta * (direct + caustic + albedo * FRAC_1_PI * e);

@@ -14,16 +14,18 @@
 //! **What a record depends on, and so what must match** ([`Keys`], each an xxh3-64
 //! hash, kept apart so a refusal says what differs): the geometry (vertices, shading
 //! normals, texture coordinates, material indices), the materials (BSDF, albedo and
-//! its texture, emission), the lights (the emitting triangles and their radiance),
+//! its texture, emission, the normal or bump map), the lights (the emitting triangles and their radiance),
 //! the photon pass, and the gather (where its radiance comes from, guiding, path
 //! length, samples per record, the radius estimate, gradients, the pixel clamps,
-//! neighbour clamping, paths ending on records, Hessian radii). Not in it: K or
+//! neighbour clamping, paths ending on records, Hessian radii, the keys on mapped
+//! surfaces). Not in it: K or
 //! Ward's a (they apply at lookup only), the seed, and the camera. A record keeps
 //! the pixel clamps of the view that made it (its `pixel_size`); in another view it
 //! serves as it is, and the lookup's pixel floor uses that stored size.
 
 use crate::error::{Error, Result};
 use crate::irradiance::Record;
+use crate::scene::surface_map::SurfaceMap;
 use crate::scene::{Bsdf, Scene};
 use crate::settings::RenderSettings;
 use serde::{Deserialize, Serialize};
@@ -66,7 +68,7 @@ fn hash_f32s(h: &mut Xxh3, v: impl IntoIterator<Item = f32>) {
 fn gather_key(s: &RenderSettings) -> String {
     let ic = &s.ic;
     format!(
-        "{:?}|{}|{}|{}|{:?}|{:?}|{}|{}|{}|{}|{}",
+        "{:?}|{}|{}|{}|{:?}|{:?}|{}|{}|{}|{}|{}|{}",
         s.gather_radiance,
         s.guided,
         s.max_depth,
@@ -77,7 +79,8 @@ fn gather_key(s: &RenderSettings) -> String {
         ic.max_px,
         ic.neighbor_clamp,
         ic.bounce,
-        ic.weighting.hessian_radii()
+        ic.weighting.hessian_radii(),
+        ic.base_surface
     )
 }
 
@@ -111,6 +114,15 @@ impl Keys {
             if let Some(t) = &m.kd_map {
                 materials.update(&t.width.to_le_bytes());
                 hash_f32s(&mut materials, t.texels.iter().flat_map(|c| c.to_array()));
+            }
+            let (map, scale) = match &m.surface_map {
+                Some(SurfaceMap::Normal(t)) => (Some(t), 1.0),
+                Some(SurfaceMap::Bump { height, scale }) => (Some(height), *scale),
+                None => (None, 0.0),
+            };
+            if let Some(t) = map {
+                materials.update(&t.width.to_le_bytes());
+                hash_f32s(&mut materials, t.texels.iter().flat_map(|c| c.to_array()).chain([scale]));
             }
         }
         let photons = xxhash_rust::xxh3::xxh3_64(format!("{:?}", settings.photon_pass()).as_bytes());

@@ -6,10 +6,12 @@
 //! L(x) = L_direct + L_caustic + ρ/π · E_cache(x),
 //! and where no record is valid a new one is made by a final gather (`create`) or, in
 //! a preview pass, the loosest K the slider allows fills the hole until the prepass
-//! reaches it.
+//! reaches it. Lookups and new records use the cache's key of the hit
+//! ([`Cache::key`]: the base surface of a mapped or displaced hit); the gather
+//! happens at the hit itself, about its geometric normal.
 
 use super::{Integrator, SampleContext};
-use crate::irradiance::{Cache, Creator, Discriminator, Site, TabellionLamorlette};
+use crate::irradiance::{Cache, Creator, Discriminator, GatherSite, Site, TabellionLamorlette};
 use crate::photon::PhotonMaps;
 use crate::scene::Scene;
 use crate::scene::bsdf::{DiffuseHit, first_diffuse};
@@ -35,22 +37,24 @@ pub struct IcIntegrator<'a, D: Discriminator, C: Creator> {
 impl<D: Discriminator, C: Creator> IcIntegrator<'_, D, C> {
     /// The cached irradiance at a diffuse hit, making a record if needed (and allowed).
     pub fn irradiance(&self, scene: &Scene, dh: &DiffuseHit, ctx: &mut SampleContext) -> Vec3A {
-        let x = dh.hit.p;
-        if let Some(e) = self.cache.interpolate_shaded(&self.weighting, x, dh.n_g, dh.n_s) {
+        let (x, n) = self.cache.key(&dh.hit, dh.n_g, dh.n_s);
+        if let Some(e) = self.cache.interpolate_shaded(&self.weighting, x, n, dh.n_s) {
             return e;
         }
         if self.create {
             let pixel = scene.camera.pixel_size_at(dh.path_length);
-            let site = Site { x, p_err: dh.hit.p_err, n: dh.n_g, pixel_size: pixel, pass: self.pass };
+            let (p, p_err) = (dh.hit.p, dh.hit.p_err);
+            let site = Site { x: p, p_err, n: dh.n_g, pixel_size: pixel, pass: self.pass };
             let (rec, rays) = self.creator.create(scene, site, &mut ctx.rng);
             ctx.rays += rays;
             ctx.gather_rays += rays;
+            let rec = rec.keyed(x, n);
             let e = crate::irradiance::weight::extrapolate(&rec, x, dh.n_s).0;
-            self.cache.insert(rec);
+            self.cache.insert_gathered(rec, GatherSite { x: p, p_err, n: dh.n_g });
             return e;
         }
         let loose = TabellionLamorlette { k: crate::irradiance::K_RANGE.0 };
-        self.cache.interpolate(&loose, x, dh.n_g).unwrap_or(Vec3A::ZERO)
+        self.cache.interpolate(&loose, x, n).unwrap_or(Vec3A::ZERO)
     }
 }
 

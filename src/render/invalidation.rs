@@ -50,8 +50,8 @@ pub struct Built {
 /// - photons: the photon settings, the seed (with the photon integrator), or maps
 ///   that lack what the new settings read;
 /// - records: what records are made from (samples per record, radius mode, Hessian
-///   radii, gradients, clamps, neighbour clamping, bounce reads, guiding, where the
-///   gather's radiance comes from);
+///   radii, gradients, clamps, neighbour clamping, bounce reads, the keys on mapped
+///   surfaces, guiding, where the gather's radiance comes from);
 /// - re-interpolation: what lookups use (K, a, the weighting);
 /// - restart: what the image is made with (integrator, cache on/off, seed, depth,
 ///   direct samples, per-pixel gather rays);
@@ -72,6 +72,7 @@ pub fn invalidation(old: &RenderSettings, new: &RenderSettings, built: Option<Bu
         || oi.max_px != ni.max_px
         || oi.neighbor_clamp != ni.neighbor_clamp
         || oi.bounce != ni.bounce
+        || oi.base_surface != ni.base_surface
         || old.guided != new.guided
         || old.gather_radiance != new.gather_radiance;
     if records {

@@ -6,7 +6,10 @@
 //! L(x) = L_direct (light and cosine sampling, MIS) + L_caustic (caustic map, ρ/π · E_c)
 //!        + ρ/π · E_indirect (final gather over the global map).
 //! Gather rays exclude emitters and caustic paths are only counted through the
-//! caustic map, so every light path is counted exactly once.
+//! caustic map, so every light path is counted exactly once. The gather's
+//! hemisphere is the geometric normal's; its irradiance is carried to the shading
+//! normal (smooth, or from a normal or bump map) by the gather's rotation gradient,
+//! E(n_s) ≈ E + (n_g × n_s)·∇r E (Ward & Heckbert 1992), as the cache's records are.
 
 use super::{Integrator, SampleContext};
 use crate::photon::PhotonMaps;
@@ -42,6 +45,13 @@ impl Integrator for PhotonIntegrator<'_> {
         let g = self.gather.gather(scene, self.maps, dh.hit.p, dh.hit.p_err, dh.n_g, &mut ctx.rng);
         ctx.rays += g.rays;
         ctx.gather_rays += g.rays;
-        dh.emitted + dh.beta * (direct + caustic + albedo * FRAC_1_PI * g.e)
+        let mut e = g.e;
+        if dh.n_s != dh.n_g {
+            let (rot, grad) = (dh.n_g.cross(dh.n_s), crate::irradiance::gradient::rotation(&g, dh.n_g));
+            for c in 0..3 {
+                e[c] += rot.dot(grad[c]);
+            }
+        }
+        dh.emitted + dh.beta * (direct + caustic + albedo * FRAC_1_PI * e.max(Vec3A::ZERO))
     }
 }

@@ -490,7 +490,7 @@ impl Frame {
         let mut ctx = SampleContext::new(Rng::new(0, u64::from(x), u64::from(y)));
         let (dh, _) = first_diffuse(&self.scene, ray, MAX_SPECULAR, &mut ctx);
         let dh = dh?;
-        let (point, normal) = (dh.hit.p, dh.n_g);
+        let (point, normal) = crate::irradiance::cache::key(&dh.hit, dh.n_g, dh.n_s, self.settings.ic.base_surface);
         let records = self.settings.ic.weighting.valid_records(&self.scene, &self.records, point, normal);
         Some(Covering { point, normal, records })
     }

@@ -1,9 +1,11 @@
 //! Triangles, the BVH (obvhs CWBVH) and ray queries.
 //!
 //! Owns: the triangle soup in BVH order, per-triangle attributes (geometric normal,
-//! area, shading normals, texture coordinates, material), closest-hit and
-//! occlusion queries, and robust ray spawning. Must not touch: materials' meaning,
-//! lights, cameras.
+//! area, shading normals, texture coordinates, tangents, material, the undisplaced
+//! base surface of displaced triangles), closest-hit and occlusion queries, the
+//! shading normal of a hit (with the material's normal or bump map applied, see
+//! [`super::surface_map`]), and robust ray spawning. Must not touch: the rest of
+//! materials' meaning, lights, cameras.
 //!
 //! Self-intersection is avoided without a fixed epsilon (Pharr, Jakob & Humphreys,
 //! PBR 3rd ed., §3.9): the hit point is rebuilt from barycentrics,
@@ -13,6 +15,7 @@
 //! leaves towards. The offset thus scales with the magnitude of the coordinates, so a
 //! scene at 1e-3 units and one at 1e4 units render alike.
 
+use super::surface_map::SurfaceMap;
 use glam::{Vec2, Vec3A};
 use obvhs::{
     BvhBuildParams,
@@ -37,6 +40,19 @@ pub struct Prim {
     /// Per-vertex texture coordinates (from `vt`).
     pub uvs: Option<[Vec2; 3]>,
     pub material: u32,
+    /// ∂p/∂u and ∂p/∂v from the UVs, for triangles whose material has a normal or
+    /// bump map (an arbitrary frame about `ng` where the UVs are degenerate).
+    pub tangents: Option<[Vec3A; 2]>,
+    /// The surface this triangle was displaced from (displaced triangles only).
+    pub base: Option<Box<BaseSurface>>,
+}
+
+/// The undisplaced surface under a displaced triangle: its vertices' positions and
+/// unit smooth normals before displacement.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BaseSurface {
+    pub p: [Vec3A; 3],
+    pub n: [Vec3A; 3],
 }
 
 /// A ray–surface intersection.
@@ -49,8 +65,16 @@ pub struct Hit {
     pub p_err: Vec3A,
     /// Unit geometric normal (winding side, not flipped).
     pub ng: Vec3A,
-    /// Unit shading normal, on the same side as `ng`.
+    /// Unit shading normal, on the same side as `ng` (smooth `vn` normal, then the
+    /// material's normal or bump map).
     pub ns: Vec3A,
+    /// The point on the undisplaced base surface (`p` on undisplaced triangles).
+    pub base_p: Vec3A,
+    /// The base surface's unit smooth normal there, on the side of `ng` (`ng` on
+    /// undisplaced triangles).
+    pub base_n: Vec3A,
+    /// Whether `ns` comes from a normal or bump map, or the triangle is displaced.
+    pub perturbed: bool,
     pub uv: Option<Vec2>,
     /// Triangle index in BVH order.
     pub prim: u32,
@@ -106,6 +130,8 @@ pub struct Geometry {
     to_frame: f32,
     prims: Vec<Prim>,
     bvh: CwBvh,
+    /// Each material's normal or bump map (indexed by material).
+    surface_maps: Vec<Option<SurfaceMap>>,
 }
 
 impl Geometry {
@@ -126,7 +152,13 @@ impl Geometry {
         let order: Vec<usize> = bvh.primitive_indices.iter().map(|&i| i as usize).collect();
         let tris = order.iter().map(|&i| tris[i]).collect();
         let prims = order.iter().map(|&i| prims[i].clone()).collect();
-        Self { tris, to_frame, prims, bvh }
+        Self { tris, to_frame, prims, bvh, surface_maps: Vec::new() }
+    }
+
+    /// The geometry with each material's normal or bump map (indexed by material):
+    /// hits on triangles with tangents then shade with the mapped normal.
+    pub fn with_surface_maps(self, surface_maps: Vec<Option<SurfaceMap>>) -> Self {
+        Self { surface_maps, ..self }
     }
 
     /// Number of triangles (in BVH order; a triangle may appear once only, since
@@ -223,7 +255,22 @@ impl Geometry {
             None => ng,
         };
         let uv = info.uvs.map(|uv| uv[0] * b[0] + uv[1] * b[1] + uv[2] * b[2]);
-        Hit { t, p, p_err, ng, ns, uv, prim, material: info.material, front: ray.direction.dot(ng) < 0.0 }
+        let map = self.surface_maps.get(info.material as usize).and_then(Option::as_ref);
+        let (ns, mapped) = match (map, info.tangents, uv) {
+            (Some(map), Some(tg), Some(uv)) => (map.perturb(ng, ns, tg, uv), true),
+            _ => (ns, false),
+        };
+        let (base_p, base_n) = match &info.base {
+            Some(base) => {
+                let bp = base.p[0] * b[0] + base.p[1] * b[1] + base.p[2] * b[2];
+                let bn = (base.n[0] * b[0] + base.n[1] * b[1] + base.n[2] * b[2]).normalize_or(ng);
+                (bp, if bn.dot(ng) < 0.0 { -bn } else { bn })
+            }
+            None => (p, ng),
+        };
+        let perturbed = mapped || info.base.is_some();
+        let front = ray.direction.dot(ng) < 0.0;
+        Hit { t, p, p_err, ng, ns, base_p, base_n, perturbed, uv, prim, material: info.material, front }
     }
 }
 
@@ -263,7 +310,15 @@ mod tests {
             .iter()
             .map(|t| {
                 let n = (t.v1 - t.v0).cross(t.v2 - t.v0);
-                Prim { ng: n.normalize(), area: 0.5 * n.length(), normals: None, uvs: None, material: 0 }
+                Prim {
+                    ng: n.normalize(),
+                    area: 0.5 * n.length(),
+                    normals: None,
+                    uvs: None,
+                    material: 0,
+                    tangents: None,
+                    base: None,
+                }
             })
             .collect();
         Geometry::new(tris, prims)

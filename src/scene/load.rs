@@ -9,8 +9,10 @@
 //! text it can take.
 
 use super::camera::Camera;
+use super::displace::Displacement;
 use super::material::{Bsdf, Material, Texture};
-use super::prepass;
+use super::prepass::{self, MapKind, MapLine};
+use super::surface_map::SurfaceMap;
 use super::{RenderSection, Scene, SceneError, TriangleInput};
 use glam::{Vec2, Vec3A};
 use serde::Deserialize;
@@ -239,7 +241,59 @@ fn load_toml<R: RenderSection>(path: &Path) -> Result<(Scene, R), SceneError> {
     Ok((load_obj_scene(&Source::Disk, &obj, camera, file.scale, scene_name(path))?, file.render))
 }
 
-fn convert_material(source: &Source, dir: &Path, mtl_path: &Path, m: &tobj::Material) -> Result<Material, SceneError> {
+/// Decodes the map of an MTL map statement (relative to its MTL file `mtl`) once,
+/// as linear values: three channels for a normal map, one for a height. Errors name
+/// the MTL line: a missing file, a file that is not an image, the wrong channel
+/// count, an empty image.
+fn read_map(source: &Source, mtl: &Path, map: &MapLine) -> Result<Texture, SceneError> {
+    let path = mtl.parent().unwrap_or(Path::new(".")).join(&map.file);
+    let at = |m: String| SceneError::line(mtl, map.line, format!("{} '{}': {m}", map.key, path.display()));
+    let bytes = source.read(&path).map_err(|_| at("not found".into()))?;
+    let img = image::load_from_memory(&bytes).map_err(|e| at(format!("not an image that can be decoded ({e})")))?;
+    if img.width() == 0 || img.height() == 0 {
+        return Err(at(format!("the image is {} × {}: a map needs at least one texel", img.width(), img.height())));
+    }
+    let channels = img.color().channel_count() - u8::from(img.color().has_alpha());
+    let (w, h) = (img.width(), img.height());
+    let texels = match map.kind {
+        MapKind::Normal if img.color().has_color() => img.to_rgb32f().pixels().map(|p| Vec3A::from(p.0)).collect(),
+        MapKind::Normal => {
+            return Err(at(format!("has {channels} colour channel: a tangent-space normal map needs three (RGB)")));
+        }
+        _ if !img.color().has_color() => img.to_luma32f().pixels().map(|p| Vec3A::splat(p.0[0])).collect(),
+        _ => return Err(at(format!("has {channels} colour channels: a height map needs one (greyscale)"))),
+    };
+    let tex = Texture::from_linear(w, h, texels);
+    if tex.texels.iter().any(|t| !t.is_finite()) {
+        return Err(at("holds values that are not finite numbers".into()));
+    }
+    Ok(tex)
+}
+
+/// The normal or bump map and the displacement of a material from its map lines.
+fn material_maps(
+    source: &Source,
+    maps: &[(PathBuf, MapLine)],
+) -> Result<(Option<SurfaceMap>, Option<Displacement>), SceneError> {
+    let (mut surface, mut displacement) = (None, None);
+    for (mtl, map) in maps {
+        let tex = Arc::new(read_map(source, mtl, map)?);
+        match map.kind {
+            MapKind::Normal => surface = Some(SurfaceMap::Normal(tex)),
+            MapKind::Bump => surface = Some(SurfaceMap::Bump { height: tex, scale: map.scale }),
+            MapKind::Displacement => displacement = Some(Displacement { map: tex, base: map.base, gain: map.scale }),
+        }
+    }
+    Ok((surface, displacement))
+}
+
+fn convert_material(
+    source: &Source,
+    dir: &Path,
+    mtl_path: &Path,
+    m: &tobj::Material,
+    maps: &[(PathBuf, MapLine)],
+) -> Result<Material, SceneError> {
     let rgb = |c: Option<[f32; 3]>| c.map(Vec3A::from).unwrap_or(Vec3A::ZERO);
     let bsdf = match m.illumination_model {
         Some(3) => Bsdf::Mirror,
@@ -259,12 +313,15 @@ fn convert_material(source: &Source, dir: &Path, mtl_path: &Path, m: &tobj::Mate
         }
         _ => None,
     };
+    let (surface_map, displacement) = material_maps(source, maps)?;
     Ok(Material {
         name: m.name.clone(),
         bsdf,
         kd: rgb(m.diffuse).clamp(Vec3A::ZERO, Vec3A::ONE),
         kd_map,
         ke: rgb(m.emissive),
+        surface_map,
+        displacement,
     })
 }
 
@@ -279,10 +336,14 @@ pub(crate) fn load_obj_scene(
     let pass = prepass::obj(obj_path, &text, |p| source.exists(p))?;
     let mut mtl_texts = HashMap::new();
     let mut defined = Vec::new();
+    let mut map_lines: HashMap<String, Vec<(PathBuf, MapLine)>> = HashMap::new();
     for mtl in &pass.mtls {
         let m = prepass::mtl(mtl, &source.read_text(mtl)?)?;
         defined.extend(m.names);
         mtl_texts.insert(mtl.clone(), m.text);
+        for map in m.maps {
+            map_lines.entry(map.material.clone()).or_default().push((mtl.clone(), map));
+        }
     }
     prepass::check_usemtl(obj_path, &pass.usemtl, &defined)?;
     let mtls = pass.mtls;
@@ -300,8 +361,20 @@ pub(crate) fn load_obj_scene(
         Err(e) => return Err(SceneError::file(&mtls[0], format!("MTL parse error: {e}"))),
     };
     let mtl_path = mtls.first().cloned().unwrap_or_else(|| obj_path.to_path_buf());
-    let mut mats: Vec<Material> =
-        materials.iter().map(|m| convert_material(source, &dir, &mtl_path, m)).collect::<Result<_, _>>()?;
+    let no_maps = Vec::new();
+    let mut mats: Vec<Material> = materials
+        .iter()
+        .map(|m| convert_material(source, &dir, &mtl_path, m, map_lines.get(&m.name).unwrap_or(&no_maps)))
+        .collect::<Result<_, _>>()?;
+    // Heights are lengths of the OBJ's units: they scale with the geometry.
+    for m in &mut mats {
+        if let Some(SurfaceMap::Bump { scale: s, .. }) = &mut m.surface_map {
+            *s *= scale;
+        }
+        if let Some(d) = &mut m.displacement {
+            (d.base, d.gain) = (d.base * scale, d.gain * scale);
+        }
+    }
     let default_id = mats.len() as u32;
     mats.push(Material::default_diffuse());
 
@@ -328,10 +401,12 @@ pub(crate) fn load_obj_scene(
             });
             let uvs = has_uv
                 .then(|| f.map(|i| Vec2::new(mesh.texcoords[2 * i as usize], mesh.texcoords[2 * i as usize + 1])));
-            tris.push(TriangleInput { v: f.map(pos), normals, uvs, material });
+            tris.push(TriangleInput { v: f.map(pos), normals, uvs, material, base: None });
         }
     }
     let mut scene = Scene::build(name, obj_path.to_path_buf(), tris, mats, camera)?;
-    scene.report.warnings = pass.warnings;
+    let built = std::mem::take(&mut scene.report.warnings);
+    scene.report.warnings =
+        pass.warnings.into_iter().chain(built.into_iter().map(|w| format!("{}: {w}", obj_path.display()))).collect();
     Ok(scene)
 }

@@ -9,6 +9,10 @@
 //!
 //! Every other `illum` model is shaded as Lambertian with its `Kd` (specular
 //! highlights `Ks` are ignored).
+//!
+//! A material may also carry a shading-normal map (`norm` or `bump`, see
+//! [`super::surface_map`]) and a displacement map (`disp`, see [`super::displace`]).
+//! Those maps are data (linear, not sRGB), decoded once at load.
 
 use glam::{Vec2, Vec3A};
 use std::sync::Arc;
@@ -46,6 +50,12 @@ impl Texture {
         Self { width, height, texels }
     }
 
+    /// A texture of linear values (a normal or height map: data, not colour).
+    pub fn from_linear(width: u32, height: u32, texels: Vec<Vec3A>) -> Self {
+        assert_eq!(texels.len(), width as usize * height as usize, "one texel per pixel");
+        Self { width, height, texels }
+    }
+
     /// Bilinear lookup at texture coordinate `uv` (OBJ convention: v = 0 at the bottom).
     pub fn sample(&self, uv: Vec2) -> Vec3A {
         let x = uv.x.rem_euclid(1.0) * self.width as f32 - 0.5;
@@ -76,12 +86,24 @@ pub struct Material {
     pub kd_map: Option<Arc<Texture>>,
     /// Emitted radiance (linear RGB), zero for non-emitters.
     pub ke: Vec3A,
+    /// A tangent-space normal map or a height bump map (`norm`, `bump`).
+    pub surface_map: Option<super::surface_map::SurfaceMap>,
+    /// A displacement map (`disp`), applied to the mesh at load.
+    pub displacement: Option<super::displace::Displacement>,
 }
 
 impl Material {
     /// The grey Lambertian material used for faces without a material.
     pub fn default_diffuse() -> Self {
-        Self { name: "default".into(), bsdf: Bsdf::Diffuse, kd: Vec3A::splat(0.8), kd_map: None, ke: Vec3A::ZERO }
+        Self {
+            name: "default".into(),
+            bsdf: Bsdf::Diffuse,
+            kd: Vec3A::splat(0.8),
+            kd_map: None,
+            ke: Vec3A::ZERO,
+            surface_map: None,
+            displacement: None,
+        }
     }
 
     /// Diffuse albedo at texture coordinate `uv` (Kd × map_Kd where a map is given).

@@ -2,21 +2,24 @@
 //!
 //! Owns: loading (see [`load`]), validation of the input (degenerate triangles are
 //! dropped and counted, non-finite data is an error naming the file and line), the
-//! BVH wrapper ([`geometry`]), materials ([`material`]), area lights ([`light`]) and
+//! BVH wrapper ([`geometry`]), materials ([`material`]), normal and bump maps
+//! ([`surface_map`]), displacement at load ([`displace`]), area lights ([`light`]) and
 //! the camera ([`camera`]). A scene file's `[render]` table is read into a type the
 //! caller names ([`RenderSection`], the settings module's), so this module knows
 //! nothing of the settings. Must not touch: integrators, films, the window.
 
 pub mod bsdf;
 pub mod camera;
+pub mod displace;
 pub mod geometry;
 pub mod light;
 mod load;
 pub mod material;
 mod prepass;
+pub mod surface_map;
 
 pub use camera::Camera;
-pub use geometry::{Geometry, Hit, Prim};
+pub use geometry::{BaseSurface, Geometry, Hit, Prim};
 pub use light::{LightSample, Lights, luminance};
 pub use material::{Bsdf, Material};
 
@@ -62,6 +65,8 @@ pub struct TriangleInput {
     pub normals: Option<[Vec3A; 3]>,
     pub uvs: Option<[Vec2; 3]>,
     pub material: u32,
+    /// The surface it was displaced from (set by displacement, `None` on input).
+    pub base: Option<Box<BaseSurface>>,
 }
 
 /// Why a scene has no emitters, for the error: its emissive triangles were all
@@ -83,6 +88,29 @@ fn no_emitters(input: &[TriangleInput], materials: &[Material]) -> String {
     } else {
         "the scene has no emitters: no material has a positive Ke".to_string()
     }
+}
+
+/// The tangents of a triangle of material m (only where m has a normal or bump map):
+/// from its UVs, or an arbitrary frame about `ng` where they are degenerate; none
+/// without UVs. Counts the triangles without UVs (`faults[0]`) and with degenerate
+/// ones (`faults[1]`).
+fn tangents_for(
+    m: &Material,
+    t: &TriangleInput,
+    ng: Vec3A,
+    uvs: Option<[Vec2; 3]>,
+    faults: &mut [usize; 2],
+) -> Option<[Vec3A; 2]> {
+    m.surface_map.as_ref()?;
+    let Some(uv) = uvs else {
+        faults[0] += 1;
+        return None;
+    };
+    surface_map::tangents(&t.v, &uv).or_else(|| {
+        faults[1] += 1;
+        let (a, b) = crate::sampling::basis(ng);
+        Some([a, b])
+    })
 }
 
 /// What loading found worth reporting.
@@ -132,8 +160,11 @@ impl Scene {
         load::load_dir(&source, &root).expect("the built-in scene is valid")
     }
 
-    /// Builds a scene from triangles: drops degenerate ones (counted in the report),
-    /// rejects non-finite data and scenes without emitters.
+    /// Builds a scene from triangles: displaces the triangles of displaced materials
+    /// ([`displace`], at the camera's pixel rate), drops degenerate ones (counted in
+    /// the report), rejects non-finite data and scenes without emitters, and gives
+    /// normal- or bump-mapped triangles their tangents (warning where UVs are missing
+    /// or degenerate).
     pub fn build(
         name: String,
         source: PathBuf,
@@ -141,6 +172,8 @@ impl Scene {
         materials: Vec<Material>,
         camera: Camera,
     ) -> Result<Self, SceneError> {
+        let (input, mut warnings) = displace::displace(input, &materials, &camera, displace::TRIANGLE_BUDGET);
+        let mut uv_faults = [0usize; 2];
         let mut tris = Vec::with_capacity(input.len());
         let mut prims = Vec::with_capacity(input.len());
         let mut dropped = 0;
@@ -168,25 +201,37 @@ impl Scene {
                 ns.iter().all(|v| v.is_finite() && *v != Vec3A::ZERO).then_some(ns)
             });
             let uvs = t.uvs.filter(|uv| uv.iter().all(|v| v.is_finite()));
+            let tangents = tangents_for(&materials[t.material as usize], t, ng, uvs, &mut uv_faults);
             for v in &t.v {
                 lo = lo.min(*v);
                 hi = hi.max(*v);
             }
             tris.push(obvhs::triangle::Triangle { v0: t.v[0], v1: t.v[1], v2: t.v[2] });
-            prims.push(Prim { ng, area: 0.5 * len, normals, uvs, material: t.material });
+            let base = t.base.clone();
+            prims.push(Prim { ng, area: 0.5 * len, normals, uvs, material: t.material, tangents, base });
         }
         if tris.is_empty() {
             return Err(SceneError::file(&source, "the scene has no (non-degenerate) triangles"));
         }
-        let geometry = Geometry::new(tris, prims);
+        let [no_uv, bad_uv] = uv_faults;
+        if no_uv > 0 {
+            warnings.push(format!(
+                "{no_uv} triangle(s) of a normal- or bump-mapped material have no texture coordinates: \
+                 the map is not applied to them"
+            ));
+        }
+        if bad_uv > 0 {
+            warnings.push(format!(
+                "{bad_uv} triangle(s) of a normal- or bump-mapped material have degenerate texture coordinates: \
+                 the map is applied in an arbitrary tangent frame there"
+            ));
+        }
+        let maps = materials.iter().map(|m| m.surface_map.clone()).collect();
+        let geometry = Geometry::new(tris, prims).with_surface_maps(maps);
         let lights = Lights::new(&geometry, &materials)
             .ok_or_else(|| SceneError::file(&source, no_emitters(&input, &materials)))?;
-        let report = LoadReport {
-            triangles: geometry.len(),
-            dropped_degenerate: dropped,
-            emitters: lights.len(),
-            warnings: Vec::new(),
-        };
+        let report =
+            LoadReport { triangles: geometry.len(), dropped_degenerate: dropped, emitters: lights.len(), warnings };
         Ok(Self { name, source, geometry, materials, lights, camera, report, bounds: (lo, hi) })
     }
 

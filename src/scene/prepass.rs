@@ -12,6 +12,11 @@
 //!   defines at least one material.
 //! - Tabs are whitespace: they are turned into spaces before tobj sees the text.
 //! - Unknown OBJ statements are counted for one warning.
+//! - The map statements tobj does not read (`norm`, `bump`, `map_Bump`, `disp`) are
+//!   parsed here with their options and line numbers (so a bad map's error names its
+//!   line) and left out of tobj's text: one map of each purpose per material, a
+//!   file name, and only the options this renderer applies (`-bm` on bump maps,
+//!   `-mm base gain` on displacement).
 
 use super::SceneError;
 use std::path::{Path, PathBuf};
@@ -30,10 +35,80 @@ pub(crate) struct ObjPass {
 
 /// What the MTL pass found.
 pub(crate) struct MtlPass {
-    /// The text for tobj (tabs made spaces, one-number colours written as three).
+    /// The text for tobj (tabs made spaces, one-number colours written as three, map
+    /// statements of [`MapLine`] blanked).
     pub text: String,
     /// The materials it defines.
     pub names: Vec<String>,
+    /// The normal, bump and displacement map statements.
+    pub maps: Vec<MapLine>,
+}
+
+/// What a map statement is for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum MapKind {
+    /// `norm`: a tangent-space normal map.
+    Normal,
+    /// `bump`, `map_Bump`: a height bump map.
+    Bump,
+    /// `disp`: a displacement map.
+    Displacement,
+}
+
+/// One map statement of an MTL file.
+#[derive(Clone, Debug)]
+pub(crate) struct MapLine {
+    pub material: String,
+    pub line: usize,
+    /// The statement's keyword as written (for messages).
+    pub key: String,
+    pub kind: MapKind,
+    /// The file name, as written (relative to the MTL file).
+    pub file: String,
+    /// `-bm` (bump) or the `-mm` gain (displacement); 1 by default.
+    pub scale: f32,
+    /// The `-mm` base (displacement); 0 by default.
+    pub base: f32,
+}
+
+/// Parses a map statement's words after the keyword: options, then the file name.
+fn map_line(path: &Path, line_no: usize, key: &str, kind: MapKind, rest: &[&str]) -> Result<MapLine, SceneError> {
+    let err = |m: String| SceneError::line(path, line_no, format!("{key}: {m}"));
+    let (mut scale, mut base, mut k) = (1.0, 0.0, 0);
+    while k < rest.len() && rest[k].starts_with('-') && rest[k].len() > 1 {
+        let (opt, args) = match (rest[k], kind) {
+            ("-bm", MapKind::Bump) => ("-bm", 1),
+            ("-mm", MapKind::Displacement) => ("-mm", 2),
+            (o, _) => {
+                let which = match kind {
+                    MapKind::Normal => "no options",
+                    MapKind::Bump => "only -bm SCALE",
+                    MapKind::Displacement => "only -mm BASE GAIN",
+                };
+                return Err(err(format!("option '{o}' is not supported here ({key} takes {which})")));
+            }
+        };
+        let v =
+            parse_numbers(path, line_no, &rest[(k + 1).min(rest.len())..(k + 1 + args).min(rest.len())], args, opt)?;
+        if opt == "-bm" {
+            scale = v[0];
+        } else {
+            (base, scale) = (v[0], v[1]);
+        }
+        k += 1 + args;
+    }
+    if k >= rest.len() {
+        return Err(err("needs a file name".into()));
+    }
+    Ok(MapLine {
+        material: String::new(),
+        line: line_no,
+        key: key.into(),
+        kind,
+        file: rest[k..].join(" "),
+        scale,
+        base,
+    })
 }
 
 /// OBJ statements of the format (Wavefront's specification, appendix B1) that are
@@ -204,7 +279,8 @@ pub(crate) fn obj(path: &Path, text: &str, exists: impl Fn(&Path) -> bool) -> Re
 /// The MTL pass.
 pub(crate) fn mtl(path: &Path, text: &str) -> Result<MtlPass, SceneError> {
     let mut out = String::with_capacity(text.len() + 64);
-    let mut names = Vec::new();
+    let mut names: Vec<String> = Vec::new();
+    let mut maps: Vec<MapLine> = Vec::new();
     for (i, raw) in text.lines().enumerate() {
         let line_no = i + 1;
         let w = words(raw);
@@ -239,6 +315,32 @@ pub(crate) fn mtl(path: &Path, text: &str) -> Result<MtlPass, SceneError> {
                 "illum" if rest.first().and_then(|w| w.parse::<u8>().ok()).is_none() => {
                     return Err(SceneError::line(path, line_no, "illum needs an integer illumination model"));
                 }
+                "norm" | "bump" | "map_Bump" | "map_bump" | "disp" => {
+                    let kind = match key {
+                        "norm" => MapKind::Normal,
+                        "disp" => MapKind::Displacement,
+                        _ => MapKind::Bump,
+                    };
+                    let mut m = map_line(path, line_no, key, kind, rest)?;
+                    let Some(material) = names.last() else {
+                        return Err(SceneError::line(path, line_no, format!("{key} before any newmtl")));
+                    };
+                    let shading = |k: MapKind| k != MapKind::Displacement;
+                    if let Some(prev) = maps
+                        .iter()
+                        .find(|p| &p.material == material && (p.kind == kind || shading(p.kind) && shading(kind)))
+                    {
+                        let msg = format!(
+                            "{key}: material '{material}' already has a {} map (line {}); one normal or bump map \
+                             and one displacement map per material",
+                            prev.key, prev.line
+                        );
+                        return Err(SceneError::line(path, line_no, msg));
+                    }
+                    m.material = material.clone();
+                    maps.push(m);
+                    line = String::new();
+                }
                 _ => {}
             }
         }
@@ -248,7 +350,7 @@ pub(crate) fn mtl(path: &Path, text: &str) -> Result<MtlPass, SceneError> {
     if names.is_empty() {
         return Err(SceneError::file(path, "defines no materials (no newmtl line): is it an MTL file?"));
     }
-    Ok(MtlPass { text: out, names })
+    Ok(MtlPass { text: out, names, maps })
 }
 
 /// Every `usemtl` must name a material of the MTL files (`defined`).

@@ -84,6 +84,10 @@ pub struct Overrides {
     /// ambient bounces), instead of being traced on.
     #[arg(long, value_enum)]
     pub bounce: Option<OnOff>,
+    /// Records on normal-, bump-mapped and displaced surfaces keyed on the base
+    /// surface (on, the default) or on the mapped normal and displaced point (off).
+    #[arg(long, value_enum)]
+    pub base_surface: Option<OnOff>,
     /// Record gradients: none, classic (Ward–Heckbert) or occlusion (occlusion-aware).
     #[arg(long)]
     pub gradients: Option<Gradients>,
@@ -148,6 +152,9 @@ impl Overrides {
         if let Some(v) = self.bounce {
             s.ic.bounce = v == OnOff::On;
         }
+        if let Some(v) = self.base_surface {
+            s.ic.base_surface = v == OnOff::On;
+        }
         if let Some(g) = self.gradients {
             s.ic.gradients = g;
         }
@@ -167,6 +174,7 @@ impl Overrides {
             ("--neighbor-clamp", self.neighbor_clamp.is_some()),
             ("--refine", self.refine.is_some()),
             ("--bounce", self.bounce.is_some()),
+            ("--base-surface", self.base_surface.is_some()),
             ("--gradients", self.gradients.is_some()),
         ];
         if let Some((flag, _)) = cache_flags.iter().find(|f| f.1)

@@ -34,15 +34,15 @@ pub const CAMERA_JSON: &str =
 
 /// A material.
 pub fn material(name: &str, bsdf: Bsdf, kd: f32, ke: f32) -> Material {
-    Material { name: name.into(), bsdf, kd: Vec3A::splat(kd), kd_map: None, ke: Vec3A::splat(ke) }
+    Material { name: name.into(), bsdf, kd: Vec3A::splat(kd), ke: Vec3A::splat(ke), ..Material::default_diffuse() }
 }
 
 /// The two triangles of the quad (a, b, c, d), wound a → b → c → d: front side
 /// = cross(b − a, c − a).
 pub fn quad(a: Vec3A, b: Vec3A, c: Vec3A, d: Vec3A, material: u32) -> [TriangleInput; 2] {
     [
-        TriangleInput { v: [a, b, c], normals: None, uvs: None, material },
-        TriangleInput { v: [a, c, d], normals: None, uvs: None, material },
+        TriangleInput { v: [a, b, c], normals: None, uvs: None, material, base: None },
+        TriangleInput { v: [a, c, d], normals: None, uvs: None, material, base: None },
     ]
 }
 

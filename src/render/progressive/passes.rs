@@ -61,7 +61,8 @@ impl Job {
             self.gathers.clear();
             self.refine_next = 0;
             let ic = &self.settings.ic;
-            self.cache = Some(Cache::new(self.scene.bounds, ic.reach(), ic.neighbor_clamp));
+            self.cache =
+                Some(Cache::new(self.scene.bounds, ic.reach(), ic.neighbor_clamp).with_base_surface(ic.base_surface));
         }
     }
 
@@ -182,7 +183,7 @@ impl Job {
     /// merged then).
     fn refine_records<D: Discriminator>(&mut self, d: D, pass: u32) -> bool {
         let cache = self.cache.as_ref().expect("the cache exists in a final pass");
-        let records = cache.records();
+        let (records, sites) = cache.records_and_sites();
         if records.is_empty() {
             return true;
         }
@@ -203,11 +204,11 @@ impl Job {
                 if cancel.load(Ordering::Relaxed) {
                     return None;
                 }
-                let r = &records[i];
+                let (r, g) = (&records[i], &sites[i]);
                 let mut rng = Rng::new(seed, i as u64, 1_000_000 + pass as u64);
-                let p_err = r.p.abs() * 1e-5;
-                let site = Site { x: r.p, p_err, n: r.n, pixel_size: r.pixel_size, pass: r.pass };
+                let site = Site { x: g.x, p_err: g.p_err, n: g.n, pixel_size: r.pixel_size, pass: r.pass };
                 let (new, rays) = creator.create(scene, site, &mut rng);
+                let new = new.keyed(r.p, r.n);
                 let c = gathers[i] as f32;
                 let mix = |old: Vec3A, new: Vec3A| (old * c + new) / (c + 1.0);
                 let grad = |old: [Vec3A; 3], new: [Vec3A; 3]| std::array::from_fn(|k| mix(old[k], new[k]));
