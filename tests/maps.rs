@@ -38,25 +38,25 @@ fn load(dir: &Path) -> (Scene, RenderSettings) {
     icpreview::settings::load(dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
 }
 
-/// The default cached pipeline at 16 spp (records keyed on the base surface or not).
-fn cached(dir: &Path, base_surface: bool, seed: u64) -> Rendered {
+/// The default cached pipeline at `spp` (records keyed on the base surface or not).
+fn cached(dir: &Path, base_surface: bool, spp: u32) -> Rendered {
     let (scene, mut s) = load(dir);
     s.integrator = IntegratorKind::Photon;
     s.ic.enabled = true;
     s.ic.base_surface = base_surface;
-    s.spp = 16;
-    s.seed = seed;
+    s.spp = spp;
+    s.seed = 1;
     render_scene(Arc::new(scene), s, &|_, _, _| {})
 }
 
-/// What one scene must show; `records_bound` is the allowed ratio of records to
-/// the unmapped scene's.
-fn check(name: &str, records_bound: f64) {
+/// What one scene must show at `spp`; `records_bound` is the allowed ratio of
+/// records to the unmapped scene's.
+fn check(name: &str, records_bound: f64, spp: u32) {
     let (truth, se, noise) = path_reference(&load(&scene_dir(name, true)).0, 128);
     let t = truth.mean();
-    let on = cached(&scene_dir(name, true), true, 1);
-    let plain = cached(&scene_dir(name, false), true, 1);
-    let off = cached(&scene_dir(name, true), false, 1);
+    let on = cached(&scene_dir(name, true), true, spp);
+    let plain = cached(&scene_dir(name, false), true, spp);
+    let off = cached(&scene_dir(name, true), false, spp);
     let m = on.image.mean();
     let (c_on, c_plain, c_off) = (
         compare(&on.image, &truth).unwrap(),
@@ -107,17 +107,19 @@ fn check(name: &str, records_bound: f64) {
 
 #[test]
 fn a_normal_mapped_wall_matches_the_path_tracer_without_more_records() {
-    check("normal-map", 1.5);
+    check("normal-map", 1.5, 16);
 }
 
 #[test]
 fn a_bump_mapped_floor_matches_the_path_tracer_without_more_records() {
-    check("bump", 1.5);
+    check("bump", 1.5, 16);
 }
 
 #[test]
 fn a_displaced_floor_matches_the_path_tracer_with_at_most_twice_the_records() {
-    check("displaced", 2.0);
+    // 24 spp: from final pass 16 on records are refined (by gathers where each was
+    // first gathered, the displaced point); the mean must hold through it.
+    check("displaced", 2.0, 24);
 }
 
 #[test]

@@ -550,6 +550,37 @@ mod tests {
     }
 
     #[test]
+    fn a_displaced_hit_is_keyed_on_its_base_and_a_record_carried_there() {
+        let (p, base) = (Vec3A::new(0.1, 0.05, 0.0), Vec3A::new(0.1, 0.0, 0.0));
+        let ng = Vec3A::new(0.2, 1.0, 0.0).normalize();
+        let hit = Hit {
+            t: 1.0,
+            p,
+            p_err: Vec3A::ZERO,
+            ng,
+            ns: ng,
+            base_p: base,
+            base_n: Vec3A::Y,
+            perturbed: true,
+            uv: None,
+            prim: 0,
+            material: 0,
+            front: true,
+        };
+        assert_eq!(key(&hit, ng, ng, true), (base, Vec3A::Y));
+        assert_eq!(key(&hit, -ng, -ng, true), (base, -Vec3A::Y), "the key faces the ray as n_g does");
+        assert_eq!(key(&hit, ng, ng, false), (p, ng));
+        // Gathered about n_g, keyed on +y: E + (n_g × y)·∇r, and the axis in the new plane.
+        let mut r = rec(p, 0.5);
+        r.n = ng;
+        r.grad_r = [Vec3A::new(0.0, 0.0, 3.0); 3];
+        let k = r.keyed(base, Vec3A::Y);
+        let want = 1.0 + ng.cross(Vec3A::Y).dot(Vec3A::new(0.0, 0.0, 3.0));
+        assert!((k.e.x - want).abs() < 1e-6 && want > 1.5, "{} vs {want}", k.e.x);
+        assert!(k.p == base && k.n == Vec3A::Y && k.axis.dot(Vec3A::Y).abs() < 1e-6 && k.radius == r.radius);
+    }
+
+    #[test]
     fn shading_normal_is_reached_through_the_rotation_gradient() {
         // Keyed on n = z, evaluated at n_s tilted towards x: (n × n_s)·∇r picks the
         // y component of the rotation gradient.
