@@ -225,6 +225,13 @@ impl Viewer {
                 "a gather path ends where a record is valid, reading its irradiance (Radiance's ambient bounces)",
             )
             .changed();
+        picked |= ui
+            .checkbox(&mut ic.base_surface, "records on the base surface")
+            .on_hover_text(
+                "on normal-, bump-mapped and displaced surfaces, records are keyed on the geometric normal and the \
+                 undisplaced surface, and carried to the mapped normal by their rotation gradient",
+            )
+            .changed();
         slider(ui, egui::Slider::new(&mut ic.min_px, 0.25..=64.0).logarithmic(true).text("min radius (px)"));
         slider(ui, egui::Slider::new(&mut ic.max_px, 0.25..=256.0).logarithmic(true).text("max radius (px)"));
         picked |= ui.checkbox(&mut ic.neighbor_clamp, "neighbour clamping").changed();

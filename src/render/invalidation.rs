@@ -122,6 +122,7 @@ mod tests {
         case(Rebuild::Records, all, |s| s.ic.samples_per_record = 64);
         case(Rebuild::Records, all, |s| s.ic.max_px = 10.0);
         case(Rebuild::Records, all, |s| s.ic.bounce = !s.ic.bounce);
+        case(Rebuild::Records, all, |s| s.ic.base_surface = !s.ic.base_surface);
         case(Rebuild::Records, all, |s| s.guided = !s.guided);
         case(Rebuild::Records, all, |s| s.gather_radiance = GatherRadiance::Map);
         case(Rebuild::Restart, all, |s| s.direct_samples = 4);
