@@ -113,6 +113,24 @@ fn tangents_for(
     })
 }
 
+/// The warnings for mapped triangles without UVs and with degenerate ones.
+fn uv_warnings([no_uv, bad_uv]: [usize; 2]) -> Vec<String> {
+    let mut w = Vec::new();
+    if no_uv > 0 {
+        w.push(format!(
+            "{no_uv} triangle(s) of a normal- or bump-mapped material have no texture coordinates: \
+             the map is not applied to them"
+        ));
+    }
+    if bad_uv > 0 {
+        w.push(format!(
+            "{bad_uv} triangle(s) of a normal- or bump-mapped material have degenerate texture coordinates: \
+             the map is applied in an arbitrary tangent frame there"
+        ));
+    }
+    w
+}
+
 /// What loading found worth reporting.
 #[derive(Clone, Debug, Default)]
 pub struct LoadReport {
@@ -213,19 +231,7 @@ impl Scene {
         if tris.is_empty() {
             return Err(SceneError::file(&source, "the scene has no (non-degenerate) triangles"));
         }
-        let [no_uv, bad_uv] = uv_faults;
-        if no_uv > 0 {
-            warnings.push(format!(
-                "{no_uv} triangle(s) of a normal- or bump-mapped material have no texture coordinates: \
-                 the map is not applied to them"
-            ));
-        }
-        if bad_uv > 0 {
-            warnings.push(format!(
-                "{bad_uv} triangle(s) of a normal- or bump-mapped material have degenerate texture coordinates: \
-                 the map is applied in an arbitrary tangent frame there"
-            ));
-        }
+        warnings.extend(uv_warnings(uv_faults));
         let maps = materials.iter().map(|m| m.surface_map.clone()).collect();
         let geometry = Geometry::new(tris, prims).with_surface_maps(maps);
         let lights = Lights::new(&geometry, &materials)
