@@ -13,9 +13,10 @@
 //!   vertices at barycentrics (i/n, j/n)), n = ⌈L / (s(z) · [`PIXELS_PER_EDGE`])⌉
 //!   with L the longest edge and s(z) the world size of a pixel of the scene's
 //!   camera at the triangle's nearest sampled point (its vertices, edge midpoints and
-//!   centroid): the displaced mesh is about a pixel fine where the camera sees it
-//!   (the rate of Cook, Carpenter & Catmull's micropolygons, 1987). A camera resized
-//!   after loading keeps the rate it was loaded with.
+//!   centroid): the displaced mesh is about a pixel fine where the camera sees it,
+//!   as Reyes dices surfaces into micropolygons about a pixel across (Cook,
+//!   Carpenter & Catmull 1987). A camera resized after loading keeps the rate it was
+//!   loaded with.
 //! - **Budget**: at most [`TRIANGLE_BUDGET`] triangles from displacement; past it
 //!   every n is scaled by √(budget / wanted) and the loader warns.
 //! - **Normals**: the bump formula of [`super::surface_map`] with the height's
