@@ -830,10 +830,7 @@ fn image_rect_px(rect: egui::Rect, ppp: f32) -> [u32; 4] {
 fn save_color_image(path: &Path, img: &egui::ColorImage) -> Result<()> {
     let [w, h] = img.size;
     let rgb: Vec<u8> = img.pixels.iter().flat_map(|c| [c.r(), c.g(), c.b()]).collect();
-    let buf = image::RgbImage::from_raw(w as u32, h as u32, rgb).context("screenshot size")?;
-    let mut bytes = std::io::Cursor::new(Vec::new());
-    buf.write_to(&mut bytes, image::ImageFormat::Png).context("PNG encoding")?;
-    Ok(icpreview::output::write_atomic(path, bytes.get_ref())?)
+    snapshot::write_png(path, w as u32, h as u32, rgb)
 }
 
 /// Resident memory of this process (Linux `/proc/self/statm`).

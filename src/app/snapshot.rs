@@ -112,7 +112,7 @@ pub fn write_into(dir: &Path, snap: &Snapshot<'_>) -> Result<()> {
 }
 
 /// Writes 8-bit RGB pixels as a PNG (atomically).
-fn write_png(path: &Path, w: u32, h: u32, rgb: Vec<u8>) -> Result<()> {
+pub fn write_png(path: &Path, w: u32, h: u32, rgb: Vec<u8>) -> Result<()> {
     let png = image::RgbImage::from_raw(w, h, rgb).context("image size")?;
     let mut bytes = std::io::Cursor::new(Vec::new());
     png.write_to(&mut bytes, image::ImageFormat::Png).context("PNG encoding")?;
@@ -133,10 +133,7 @@ pub fn write_capture(path: &Path, capture: &eframe::egui::ColorImage, rect_px: [
             rgb.extend([c.r(), c.g(), c.b()]);
         }
     }
-    let img = image::RgbImage::from_raw(x1 - x0, y1 - y0, rgb).context("capture size")?;
-    let mut bytes = std::io::Cursor::new(Vec::new());
-    img.write_to(&mut bytes, image::ImageFormat::Png).context("PNG encoding")?;
-    Ok(write_atomic(path, bytes.get_ref())?)
+    write_png(path, x1 - x0, y1 - y0, rgb)
 }
 
 #[cfg(test)]
