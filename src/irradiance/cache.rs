@@ -1,7 +1,9 @@
 //! The record store: an octree in which each record lives in the nodes (at most 8)
 //! whose size matches its support (radius × reach) and that overlap it, as in pbrt-v2.
 //! A lookup walks the one path from the root to the leaf holding x and tests the
-//! records on it. Readers share an `RwLock`; an insert takes it briefly for writing,
+//! records on it, first against a compact copy of each record's centre and support
+//! ([`Reach`]: 16 bytes, where the record is 200), so the many candidates a node
+//! holds beyond their reach cost one squared distance each. Readers share an `RwLock`; an insert takes it briefly for writing,
 //! so rayon workers interpolate while others add records.
 //!
 //! **Keys.** Records are stored, weighted and tested "in front" at a key point and
@@ -126,8 +128,32 @@ impl Node {
     }
 }
 
+/// A record's centre p and its support s at the bucketing reach ([`super::weight::support`]),
+/// with s² in w: ‖x − p‖² > s² proves the record is not valid at x for any
+/// discriminator no looser than the bucketing (every weight is positive only within
+/// the support).
+#[derive(Clone, Copy)]
+struct Reach(glam::Vec4);
+
+impl Reach {
+    /// Slack on s² so that rounding never rejects a record its weight would accept.
+    const SLACK: f32 = 1.0 + 1e-4;
+
+    fn new(reach: f32, r: &Record) -> Self {
+        let s = super::weight::support(reach, r).max(0.0);
+        Self(r.p.extend(s * s * Self::SLACK))
+    }
+
+    #[inline]
+    fn covers(self, x: Vec3A) -> bool {
+        (x - Vec3A::from_vec4(self.0)).length_squared() <= self.0.w
+    }
+}
+
 struct Inner {
     records: Vec<Record>,
+    /// Each record's [`Reach`] at `reach` (index = record's).
+    reaches: Vec<Reach>,
     /// Where each record was gathered (index = record's).
     sites: Vec<GatherSite>,
     root: Node,
@@ -140,6 +166,11 @@ impl Inner {
         let r = &self.records[id as usize];
         let (p, s) = (r.p, super::weight::support(self.reach, r).max(0.0));
         self.root.insert(id, p, s, 0);
+    }
+
+    /// Recomputes record `id`'s [`Reach`] after its radius or the reach changed.
+    fn update_reach(&mut self, id: usize) {
+        self.reaches[id] = Reach::new(self.reach, &self.records[id]);
     }
 }
 
@@ -267,6 +298,7 @@ impl Cache {
         Self {
             inner: RwLock::new(Inner {
                 records: Vec::new(),
+                reaches: Vec::new(),
                 sites: Vec::new(),
                 root: Node::new(center, half),
                 reach: reach.max(1e-3),
@@ -351,6 +383,7 @@ impl Cache {
         let (c, h) = (g.root.center, g.root.half);
         g.root = Node::new(c, h);
         for id in 0..g.records.len() as u32 {
+            g.update_reach(id as usize);
             g.insert_node(id);
         }
     }
@@ -399,13 +432,16 @@ impl Cache {
                 if rec.radius + d < other.radius {
                     other.scale_radii((rec.radius + d) / other.radius);
                     clamps += 1;
+                    g.update_reach(i as usize);
                 }
             }
             self.neighbor.fetch_add(clamps, Ordering::Relaxed);
         }
         g.max_radius = g.max_radius.max(rec.radius);
         let id = g.records.len() as u32;
+        let reach = Reach::new(g.reach, &rec);
         g.records.push(rec);
+        g.reaches.push(reach);
         g.sites.push(site);
         g.insert_node(id);
         id as usize
@@ -450,7 +486,12 @@ impl Cache {
     ) -> LeakCount {
         let g = self.read();
         let mut leaks = LeakCount::default();
+        // The support test holds for a discriminator no looser than the bucketing.
+        let prefilter = d.reach() <= g.reach;
         let mut visit = |i: u32| {
+            if prefilter && !g.reaches[i as usize].covers(x) {
+                return;
+            }
             let r = &g.records[i as usize];
             if let Some(w) = valid_weight(d, r, x, n, &mut leaks) {
                 f(i as usize, r, w);

@@ -121,6 +121,17 @@ pub fn interpolation_error(v: &[Vec3A; 3], b: [f32; 3]) -> Vec3A {
 /// hit points and offsets are unchanged) in which that clamp is ~1e-9 of the scene.
 const TRAVERSAL_EXTENT_LOG2: i32 = 16;
 
+/// A BVH over some of the triangles (the emitters, see [`super::light::Lights`]) in
+/// the geometry's traversal frame: the closest of them along a ray, without
+/// traversing the rest of the scene.
+#[derive(Clone, Debug)]
+pub struct SubsetBvh {
+    bvh: CwBvh,
+    /// The subset's triangles in its BVH's order, and their indices in the geometry's.
+    tris: Vec<Triangle>,
+    prims: Vec<u32>,
+}
+
 /// Triangles with their BVH.
 #[derive(Clone)]
 pub struct Geometry {
@@ -210,6 +221,29 @@ impl Geometry {
             tmax: ray.tmax * self.to_frame,
             ..*ray
         }
+    }
+
+    /// A BVH over triangles `prims` (geometry indices) alone; `None` for none.
+    pub fn subset_bvh(&self, prims: &[u32]) -> Option<SubsetBvh> {
+        if prims.is_empty() {
+            return None;
+        }
+        let tris: Vec<Triangle> = prims.iter().map(|&p| self.tris[p as usize]).collect();
+        let bvh = build_cwbvh_from_tris(&tris, BvhBuildParams::medium_build(), &mut Duration::default());
+        let order = bvh.primitive_indices.iter().map(|&i| i as usize);
+        let (tris, prims) = order.map(|i| (tris[i], prims[i])).unzip();
+        Some(SubsetBvh { bvh, tris, prims })
+    }
+
+    /// The closest triangle of `subset` along `ray`: its geometry index and the
+    /// ray's t there (world units). The rest of the scene is not looked at.
+    #[inline]
+    pub fn closest_in(&self, subset: &SubsetBvh, ray: &Ray) -> Option<(u32, f32)> {
+        let mut hit = RayHit::none();
+        if !subset.bvh.ray_traverse(self.to_frame_ray(ray), &mut hit, |r, id| subset.tris[id].intersect(r)) {
+            return None;
+        }
+        Some((subset.prims[hit.primitive_id as usize], hit.t / self.to_frame))
     }
 
     /// Whether anything blocks `ray` between its tmin and tmax. Does not count the ray.

@@ -11,11 +11,12 @@
 //! Pᵢ = lum(Φᵢ)/Σ lum(Φ) and a point on it uniformly, so the area density of a light
 //! sample at a point of triangle i is Pᵢ / Aᵢ.
 
-use super::geometry::{Geometry, interpolation_error};
+use super::geometry::{Geometry, SubsetBvh, interpolation_error};
 use super::material::Material;
 use super::{Hit, Scene};
 use crate::sampling::{Distribution1D, SampleContext, cosine_hemisphere, power_heuristic, to_world, uniform_triangle};
 use glam::{Vec2, Vec3A};
+use obvhs::ray::Ray;
 use std::f32::consts::FRAC_1_PI;
 
 /// Rec. 709 luminance of a linear RGB value.
@@ -50,6 +51,9 @@ pub struct Lights {
     pdf_area: Vec<f32>,
     /// Total emitted power Σ π Aᵢ Ke,ᵢ (RGB).
     power: Vec3A,
+    /// The emitters' own BVH: where a direction meets an emitter, at the cost of a
+    /// few boxes instead of a closest hit through the scene.
+    bvh: Option<SubsetBvh>,
 }
 
 impl Lights {
@@ -73,7 +77,8 @@ impl Lights {
         for (k, &p) in prims.iter().enumerate() {
             pdf_area[p as usize] = distribution.pdf(k) / geometry.prim(p).area;
         }
-        Some(Self { prims, distribution, pdf_area, power })
+        let bvh = geometry.subset_bvh(&prims);
+        Some(Self { prims, distribution, pdf_area, power, bvh })
     }
 
     /// Number of emitting triangles.
@@ -95,6 +100,23 @@ impl Lights {
     #[inline]
     pub fn pdf_area(&self, prim: u32) -> f32 {
         self.pdf_area[prim as usize]
+    }
+
+    /// The nearest emitter along `ray` whose front faces it, if nothing else is in
+    /// the way: its triangle and the ray's t there. The emitters' BVH finds the
+    /// nearest emitter triangle; one occlusion ray up to it then stands for the
+    /// closest hit through the scene (the same answer: the first surface along the
+    /// ray is that emitter exactly when nothing blocks the segment to it). Counts the
+    /// occlusion ray it traces.
+    #[inline]
+    pub fn visible_emitter(&self, geometry: &Geometry, ray: &Ray, ctx: &mut SampleContext) -> Option<(u32, f32)> {
+        let (prim, t) = geometry.closest_in(self.bvh.as_ref()?, ray)?;
+        if ray.direction.dot(geometry.prim(prim).ng) >= 0.0 {
+            return None;
+        }
+        ctx.rays += 1;
+        let segment = Ray { tmax: t * (1.0 - 1e-5), ..*ray };
+        (!geometry.occluded(&segment)).then_some((prim, t))
     }
 
     /// Chooses an emitter by power (u) and a point on it by area (uv).
@@ -158,7 +180,9 @@ pub fn direct_diffuse(
 /// [`direct_diffuse`]) and one cosine-sampled ray that counts the emitter it hits
 /// with weight w_bsdf = p_bsdf²/(p_bsdf² + p_light²) and throughput f cos/p = albedo.
 /// Robust where an emitter is large or close (its light-sampling estimate alone has
-/// unbounded variance near the emitter's edge). Counts both rays.
+/// unbounded variance near the emitter's edge). The cosine-sampled direction is
+/// looked up in the emitters' BVH first ([`Lights::visible_emitter`]): most miss
+/// every emitter and cost no ray through the scene. Counts the rays traced.
 pub fn direct_diffuse_mis(
     scene: &Scene,
     hit: &Hit,
@@ -172,14 +196,12 @@ pub fn direct_diffuse_mis(
     if wi.dot(n_g) <= 0.0 {
         return l;
     }
-    ctx.rays += 1;
-    if let Some(h) = scene.geometry.intersect(&hit.spawn(wi)) {
-        let mat = scene.material(&h);
-        if h.front && mat.is_emitter() {
-            let cos_l = -wi.dot(h.ng);
-            let pdf_light = scene.lights.pdf_area(h.prim) * h.t * h.t / cos_l;
-            l += albedo * mat.ke * power_heuristic(wi.dot(n_s) * FRAC_1_PI, pdf_light);
-        }
+    if let Some((prim, t)) = scene.lights.visible_emitter(&scene.geometry, &hit.spawn(wi), ctx) {
+        let info = scene.geometry.prim(prim);
+        let cos_l = -wi.dot(info.ng);
+        let pdf_light = scene.lights.pdf_area(prim) * t * t / cos_l;
+        let ke = scene.materials[info.material as usize].ke;
+        l += albedo * ke * power_heuristic(wi.dot(n_s) * FRAC_1_PI, pdf_light);
     }
     l
 }
