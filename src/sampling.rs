@@ -2,8 +2,9 @@
 //! and points.
 //!
 //! Owns: the per-pixel / per-photon RNG streams (PCG32 from `rand_pcg`, seeded so a
-//! render is deterministic for a given seed whatever the thread count) and the
-//! sampling warps with their densities. Must not touch: scenes, rays or images.
+//! render is deterministic for a given seed whatever the thread count), the
+//! low-discrepancy dimensions of a camera sample ([`Sobol`]), and the sampling warps
+//! with their densities. Must not touch: scenes, rays or images.
 
 use glam::{Vec2, Vec3A};
 use rand_core::{RngCore, SeedableRng};
@@ -13,18 +14,107 @@ use std::f32::consts::PI;
 /// One independent stream of uniform numbers in [0, 1).
 pub struct Rng(Pcg32);
 
-/// Per-sample state handed to an estimator: its random stream and the rays it traced.
+/// Per-sample state handed to an estimator: its random stream, the low-discrepancy
+/// dimensions of a camera sample where it has them, and the rays it traced.
 pub struct SampleContext {
     pub rng: Rng,
     /// All rays traced for this sample.
     pub rays: u64,
     /// Of those, final-gather rays.
     pub gather_rays: u64,
+    sobol: Option<Sobol>,
 }
 
 impl SampleContext {
     pub fn new(rng: Rng) -> Self {
-        Self { rng, rays: 0, gather_rays: 0 }
+        Self { rng, rays: 0, gather_rays: 0, sobol: None }
+    }
+
+    /// The context with the camera sample's first dimensions from `sobol`.
+    pub fn with_sobol(self, sobol: Option<Sobol>) -> Self {
+        Self { sobol, ..self }
+    }
+
+    /// Moves on to sample `index` of the pixel's sequence (loops that take several
+    /// samples per pixel in one context); a no-op without one.
+    pub fn start_sample(&mut self, index: u32) {
+        self.sobol = self.sobol.and_then(|s| s.at(index));
+    }
+
+    /// The sample's next dimension: from its [`Sobol`] sequence while it lasts, then
+    /// from the stream. Estimators draw their per-sample decisions through this
+    /// (pixel position, light sample, bounce direction, roulette) in a fixed order,
+    /// so the same dimension means the same decision in every sample of a pixel.
+    #[inline]
+    pub fn sample_1d(&mut self) -> f32 {
+        match self.sobol.as_mut().and_then(Sobol::next) {
+            Some(u) => u,
+            None => self.rng.uniform(),
+        }
+    }
+
+    /// Two dimensions, a 2D-stratified pair of one [`Sobol`] set where it has them.
+    #[inline]
+    pub fn sample_2d(&mut self) -> Vec2 {
+        if let Some(s) = self.sobol.as_mut() {
+            s.align_pair();
+        }
+        let u = self.sample_1d();
+        Vec2::new(u, self.sample_1d())
+    }
+}
+
+/// The first [`Sobol::DIMENSIONS`] dimensions of a pixel's samples: an Owen-scrambled
+/// Sobol sequence (Burley 2020, "Practical Hash-based Owen Scrambling", JCGT 9(4), by
+/// the `sobol_burley` crate), one per pixel and seed, indexed by the sample (a
+/// progressive render's pass), padded in sets of four dimensions each scrambled
+/// with its own seed (Burley's §4: each set is stratified within itself and
+/// independent of the others). Each pixel's estimate stays unbiased (every point is
+/// uniform), and its error falls faster than with independent numbers where the
+/// integrand is smooth in those dimensions: the pixel footprint, the light sample,
+/// the first bounces. Renders with different seeds remain independent.
+#[derive(Clone, Copy, Debug)]
+pub struct Sobol {
+    seed: u32,
+    index: u32,
+    dim: u32,
+    /// The current set's four values (computed together, when its first is drawn).
+    set: [f32; 4],
+}
+
+impl Sobol {
+    /// Dimensions taken from the sequence; later ones come from the stream.
+    pub const DIMENSIONS: u32 = 8;
+    /// The crate's longest sequence: samples from this index on use the stream.
+    pub const SAMPLES: u32 = 1 << 16;
+
+    /// Sample `index` of pixel `pixel`'s sequence for `seed` (`None` past
+    /// [`Sobol::SAMPLES`]).
+    pub fn new(seed: u64, pixel: u64, index: u32) -> Option<Self> {
+        let h = Rng::new(seed, pixel, 0x0005_0b01).0.next_u32();
+        Self { seed: h, index: 0, dim: 0, set: [0.0; 4] }.at(index)
+    }
+
+    fn at(self, index: u32) -> Option<Self> {
+        (index < Self::SAMPLES).then_some(Self { index, dim: 0, ..self })
+    }
+
+    /// Skips to an even dimension, so a pair shares a set and is 2D-stratified.
+    fn align_pair(&mut self) {
+        self.dim += self.dim & 1;
+    }
+
+    fn next(&mut self) -> Option<f32> {
+        let d = self.dim;
+        if d >= Self::DIMENSIONS {
+            return None;
+        }
+        self.dim += 1;
+        if d & 3 == 0 {
+            let set_seed = self.seed.wrapping_add((d >> 2).wrapping_mul(0x9e37_79b9));
+            self.set = sobol_burley::sample_4d(self.index, 0, set_seed);
+        }
+        Some(self.set[(d & 3) as usize])
     }
 }
 
@@ -166,6 +256,48 @@ impl Distribution1D {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_pixels_sobol_pairs_are_stratified_and_continue_across_passes() {
+        // Owen-scrambled Sobol keeps the (0, 2)-net property of dimensions (0, 1) and
+        // of (2, 3): the first 16 samples (16 passes, one sample each) put exactly
+        // one point in each cell of a 4 × 4 grid. Independent numbers would leave a
+        // cell empty with probability 1 − 16!/16¹⁶ ≈ 1.
+        for (seed, pixel) in [(0, 0), (7, 12_345)] {
+            for pair in 0..2 {
+                let mut cells = [0u32; 16];
+                for pass in 0..16 {
+                    let mut ctx = SampleContext::new(Rng::new(seed, pixel, pass as u64))
+                        .with_sobol(Sobol::new(seed, pixel, pass));
+                    let mut uv = ctx.sample_2d();
+                    if pair == 1 {
+                        uv = ctx.sample_2d();
+                    }
+                    assert!(uv.min_element() >= 0.0 && uv.max_element() < 1.0);
+                    cells[(uv.x * 4.0) as usize + 4 * (uv.y * 4.0) as usize] += 1;
+                }
+                assert_eq!(cells, [1; 16], "seed {seed} pixel {pixel} pair {pair}");
+            }
+        }
+    }
+
+    #[test]
+    fn sobol_dimensions_end_in_the_stream_and_a_1d_draw_keeps_pairs_aligned() {
+        let mut a = SampleContext::new(Rng::from_seed(3)).with_sobol(Sobol::new(1, 2, 5));
+        let mut b = SampleContext::new(Rng::from_seed(3)).with_sobol(Sobol::new(1, 2, 5));
+        // One 1D draw, then a pair: the pair skips to dimensions 2 and 3.
+        let (_, pair) = (a.sample_1d(), a.sample_2d());
+        let (_, _, d2, d3) = (b.sample_1d(), b.sample_1d(), b.sample_1d(), b.sample_1d());
+        assert_eq!(pair, Vec2::new(d2, d3));
+        // Past the sequence's dimensions both continue with the same stream.
+        let mut plain = Rng::from_seed(3);
+        for _ in 4..Sobol::DIMENSIONS {
+            b.sample_1d();
+        }
+        assert_eq!(b.sample_1d(), plain.uniform());
+        // Past its length there is no sequence at all.
+        assert!(Sobol::new(1, 2, Sobol::SAMPLES).is_none());
+    }
 
     #[test]
     fn basis_is_orthonormal() {

@@ -27,7 +27,7 @@ pub use ic::IcIntegrator;
 pub use path::PathTracer;
 pub use photon::PhotonIntegrator;
 
-use crate::sampling::Rng;
+use crate::sampling::{Rng, Sobol};
 use crate::scene::Scene;
 use glam::{Vec2, Vec3A};
 use obvhs::ray::Ray;
@@ -78,11 +78,14 @@ pub struct RenderOptions {
     pub seed: u64,
     /// Which random stream of the seed (progressive passes use one each).
     pub stream: u64,
+    /// The index of this render's first sample in each pixel's [`Sobol`] sequence
+    /// (a progressive pass's number; 0 for a render of its own).
+    pub first_sample: u32,
 }
 
 impl RenderOptions {
     pub fn new(spp: u32, seed: u64) -> Self {
-        Self { spp, seed, stream: 0 }
+        Self { spp, seed, stream: 0, first_sample: 0 }
     }
 }
 
@@ -130,7 +133,10 @@ pub struct PixelRun<T> {
 /// The one cancellable pixel loop (the final passes and the prepass both run on it):
 /// `f(x, y, ctx)` for every pixel of `pixels`, in parallel chunks of `chunk`, each
 /// pixel with its own stream `Rng::new(seed, y·width + x, stream)` so a result does
-/// not depend on the thread that made it. `tick(pixels done)` after each chunk.
+/// not depend on the thread that made it, and, with `sample`, the camera sample's
+/// first dimensions from sample `sample` of the pixel's [`Sobol`] sequence (which
+/// depends on the seed and pixel alone, so successive passes continue one
+/// sequence). `tick(pixels done)` after each chunk.
 /// `None` once `cancel` is set (chunks not yet started are skipped).
 #[expect(clippy::too_many_arguments, reason = "the loop's inputs: pixels, layout, streams, cancel, progress, body")]
 pub fn for_pixels<T: Send>(
@@ -139,6 +145,7 @@ pub fn for_pixels<T: Send>(
     chunk: usize,
     seed: u64,
     stream: u64,
+    sample: Option<u32>,
     cancel: &AtomicBool,
     tick: &(dyn Fn(usize) + Sync),
     f: impl Fn(u32, u32, &mut SampleContext) -> T + Sync,
@@ -156,7 +163,8 @@ pub fn for_pixels<T: Send>(
                 .iter()
                 .map(|&(x, y)| {
                     let pixel = y as u64 * width as u64 + x as u64;
-                    let mut ctx = SampleContext::new(Rng::new(seed, pixel, stream));
+                    let sobol = sample.and_then(|i| Sobol::new(seed, pixel, i));
+                    let mut ctx = SampleContext::new(Rng::new(seed, pixel, stream)).with_sobol(sobol);
                     let v = f(x, y, &mut ctx);
                     r += ctx.rays;
                     g += ctx.gather_rays;
@@ -210,11 +218,13 @@ pub fn render_cancellable<I: Integrator>(
     let chunks = pixels.len().div_ceil(chunk);
     let done = AtomicUsize::new(0);
     let tick = |_: usize| progress(done.fetch_add(1, Ordering::Relaxed) + 1, chunks);
-    let run = for_pixels(w, &pixels, chunk, opts.seed, opts.stream, cancel, &tick, |x, y, ctx| {
+    let first = Some(opts.first_sample);
+    let run = for_pixels(w, &pixels, chunk, opts.seed, opts.stream, first, cancel, &tick, |x, y, ctx| {
         let mut sum = Vec3A::ZERO;
         let mut discarded = 0u64;
-        for _ in 0..opts.spp {
-            let raster = Vec2::new(x as f32, y as f32) + ctx.rng.uniform2();
+        for s in 0..opts.spp {
+            ctx.start_sample(opts.first_sample.saturating_add(s));
+            let raster = Vec2::new(x as f32, y as f32) + ctx.sample_2d();
             let ray = Ray::new(cam.eye, cam.direction(raster), 0.0, f32::INFINITY);
             let l = integrator.radiance(scene, ray, ctx);
             if l.is_finite() {

@@ -62,7 +62,7 @@ impl Integrator for PathTracer {
                 let (n_g, n_s) = facing_normals(&hit, d);
                 let albedo = mat.albedo(hit.uv);
                 l += beta * direct_diffuse(scene, &hit, n_g, n_s, albedo, ctx, true);
-                let wi = to_world(cosine_hemisphere(ctx.rng.uniform2()), n_s);
+                let wi = to_world(cosine_hemisphere(ctx.sample_2d()), n_s);
                 if wi.dot(n_g) <= 0.0 {
                     break;
                 }
@@ -74,7 +74,7 @@ impl Integrator for PathTracer {
             }
             if depth + 1 >= self.rr_depth {
                 let q = beta.max_element().min(0.95);
-                if !(ctx.rng.uniform() < q) {
+                if !(ctx.sample_1d() < q) {
                     break;
                 }
                 beta /= q;

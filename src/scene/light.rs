@@ -153,7 +153,10 @@ pub fn direct_diffuse(
     ctx: &mut SampleContext,
     mis: bool,
 ) -> Vec3A {
-    let ls = scene.lights.sample(&scene.geometry, &scene.materials, ctx.rng.uniform(), ctx.rng.uniform2());
+    // The emitter's choice, then the point on it: a pair that
+    // [`SampleContext::sample_2d`] keeps within one Sobol set.
+    let u = ctx.sample_1d();
+    let ls = scene.lights.sample(&scene.geometry, &scene.materials, u, ctx.sample_2d());
     let to = ls.p - hit.p;
     let dist2 = to.length_squared();
     if !(dist2 > 0.0) {
@@ -192,7 +195,7 @@ pub fn direct_diffuse_mis(
     ctx: &mut SampleContext,
 ) -> Vec3A {
     let mut l = direct_diffuse(scene, hit, n_g, n_s, albedo, ctx, true);
-    let wi = to_world(cosine_hemisphere(ctx.rng.uniform2()), n_s);
+    let wi = to_world(cosine_hemisphere(ctx.sample_2d()), n_s);
     if wi.dot(n_g) <= 0.0 {
         return l;
     }

@@ -73,7 +73,7 @@ impl Job {
         let ok = with_discriminator!(ic.weighting, self.scene, |d| self.prepass_level(d, level));
         if ok && self.make_previews && !self.cancel.load(Ordering::Relaxed) {
             self.preview =
-                with_discriminator!(ic.weighting, self.scene, |d| self.ic_pass(d, false, 500 + level as u64));
+                with_discriminator!(ic.weighting, self.scene, |d| self.ic_pass(d, false, 500 + level as u64, None));
         }
         ok
     }
@@ -139,6 +139,7 @@ impl Job {
             64,
             self.settings.seed,
             100 + level as u64,
+            None,
             &self.cancel,
             &tick,
             |x, y, ctx| {
@@ -156,8 +157,9 @@ impl Job {
     }
 
     /// One sample per pixel with the cached integrator (`create`: make missing
-    /// records); keeps what each pixel's lookup did ([`Job::lookups`]).
-    fn ic_pass<D: Discriminator>(&mut self, d: D, create: bool, stream: u64) -> Option<Image> {
+    /// records), sample `sample` of each pixel's Sobol sequence where given; keeps
+    /// what each pixel's lookup did ([`Job::lookups`]).
+    fn ic_pass<D: Discriminator>(&mut self, d: D, create: bool, stream: u64, sample: Option<u32>) -> Option<Image> {
         let cam = &self.scene.camera;
         let (w, h) = (cam.width, cam.height);
         let pixels = crate::render::tile_order(w, h);
@@ -174,12 +176,13 @@ impl Job {
             chunk,
             self.settings.seed,
             stream,
+            sample,
             &self.cancel,
             &tick,
             |x, y, ctx| {
                 // As `render_cancellable` with one sample: a jittered ray, a non-finite
                 // sample discarded (black).
-                let raster = Vec2::new(x as f32, y as f32) + ctx.rng.uniform2();
+                let raster = Vec2::new(x as f32, y as f32) + ctx.sample_2d();
                 let ray = Ray::new(cam.eye, cam.direction(raster), 0.0, f32::INFINITY);
                 integrator.radiance_traced(scene, ray, ctx)
             },
@@ -212,7 +215,7 @@ impl Job {
         // in may still arrive, on the job's flag, and is left for the next step.
         let flag = std::mem::replace(&mut self.cancel, Arc::new(AtomicBool::new(false)));
         let w = self.settings.ic.weighting;
-        self.preview = with_discriminator!(w, self.scene, |d| self.ic_pass(d, false, 499));
+        self.preview = with_discriminator!(w, self.scene, |d| self.ic_pass(d, false, 499, None));
         self.cancel = flag;
     }
 
@@ -286,7 +289,7 @@ impl Job {
         let image = if self.uses_cache() {
             self.ensure_cache();
             let ic = self.settings.ic;
-            let image = with_discriminator!(ic.weighting, self.scene, |d| self.ic_pass(d, true, stream));
+            let image = with_discriminator!(ic.weighting, self.scene, |d| self.ic_pass(d, true, stream, Some(pass)));
             let refine = image.is_some() && ic.refine && pass >= crate::irradiance::REFINE_FROM;
             if refine && !with_discriminator!(ic.weighting, self.scene, |d| self.refine_records(d, pass)) {
                 return false;
@@ -296,7 +299,7 @@ impl Job {
             let total = (cam.width * cam.height) as u64;
             let tiles = total.div_ceil(256).max(1);
             let progress = &*self.progress;
-            let opts = RenderOptions { spp: 1, seed: self.settings.seed, stream };
+            let opts = RenderOptions { spp: 1, seed: self.settings.seed, stream, first_sample: pass };
             let tick = |_: usize, _: usize| progress.add(total / tiles);
             let out = if self.uses_photons() {
                 let integrator = PhotonIntegrator {
