@@ -413,3 +413,45 @@ fn the_lookups_of_a_pass_match_the_records_it_made() {
         assert!(rim || l.outcome != Outcome::None, "pixel ({x}, {y}) inside the box made no lookup");
     }
 }
+
+#[test]
+fn a_change_of_k_rereads_the_last_pass_without_tracing_a_ray() {
+    use icpreview::irradiance::{Outcome, Weighting};
+    use icpreview::render::invalidation::Rebuild;
+    use icpreview::render::progressive::Job;
+    let scene = Scene::builtin_cornell_box();
+    let scene = Arc::new(Scene { camera: scene.camera.with_size(64, 64), ..scene });
+    // One final pass: the finished image is made of the very samples the change
+    // re-reads, so the two differ by the irradiance's interpolation alone.
+    let mut s = ic_settings(1, 3);
+    s.photons.photons = 20_000;
+    s.ic.samples_per_record = 64;
+    let mut job = Job::new(scene, s.clone());
+    while job.step() {}
+    let (finished, rays, before) = (job.image(), job.render_stats().rays, job.lookups().to_vec());
+    s.ic.weighting = Weighting::Tl { k: 3.0 };
+    assert_eq!(job.set_settings(s), Rebuild::Reinterpolate);
+    assert!(job.has_image(), "the change shows at once");
+    assert_eq!(job.render_stats().rays, rays, "the preview re-read the kept samples: no ray traced");
+    let preview = job.image();
+    assert!(preview.is_finite());
+    let lookups = job.lookups();
+    assert_eq!(lookups.len(), 64 * 64);
+    assert!(lookups.iter().all(|l| l.outcome != Outcome::Created), "a preview makes no records");
+    // At K 3 the records made at K 1.5 leave holes, which the loosest K fills.
+    assert!(lookups.iter().any(|l| l.outcome == Outcome::Fallback));
+    for (i, (l, b)) in lookups.iter().zip(&before).enumerate() {
+        // A sample that met no diffuse surface is the same sample, unchanged.
+        assert_eq!(l.outcome == Outcome::None, b.outcome == Outcome::None, "pixel {i}");
+        if l.outcome == Outcome::None {
+            assert_eq!(preview.pixels[i], finished.pixels[i], "pixel {i}");
+        }
+    }
+    // Only the indirect term (about 40 % of this box) is read again; the
+    // interpolation at K 3 with its holes filled moves it by a few percent at most,
+    // the image mean by under 3 %. A lost or doubled term would move it by 40 %.
+    let (m, f) = (preview.mean(), finished.mean());
+    for c in 0..3 {
+        assert!((m[c] / f[c] - 1.0).abs() < 0.03, "channel {c}: preview mean {} vs finished {}", m[c], f[c]);
+    }
+}

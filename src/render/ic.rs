@@ -20,6 +20,20 @@ use glam::Vec3A;
 use obvhs::ray::Ray;
 use std::f32::consts::FRAC_1_PI;
 
+/// A camera sample's radiance around its cached irradiance: L = rest + weight · E,
+/// with E the cache's estimate at the key (x, n), carried to the shading normal n_s.
+/// Everything but E is independent of K, so a change of K re-reads E alone
+/// ([`IcIntegrator::reread`]) instead of tracing the sample again. `weight` is zero
+/// where the sample met no diffuse surface.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Shading {
+    pub rest: Vec3A,
+    pub weight: Vec3A,
+    pub x: Vec3A,
+    pub n: Vec3A,
+    pub n_s: Vec3A,
+}
+
 /// The cached integrator.
 pub struct IcIntegrator<'a, D: Discriminator, C: Creator> {
     pub maps: &'a PhotonMaps,
@@ -39,20 +53,29 @@ impl<D: Discriminator, C: Creator> IcIntegrator<'_, D, C> {
     /// allowed), and what the lookup did.
     pub fn irradiance(&self, scene: &Scene, dh: &DiffuseHit, ctx: &mut SampleContext) -> (Vec3A, Lookup) {
         let (x, n) = self.cache.key(&dh.hit, dh.n_g, dh.n_s);
-        let (e, mut lookup) = self.cache.lookup(&self.weighting, x, n, dh.n_s);
+        let (e, lookup) = self.cache.lookup(&self.weighting, x, n, dh.n_s);
         if let Some(e) = e {
             return (e, lookup);
         }
-        if self.create {
-            let pixel = scene.camera.pixel_size_at(dh.path_length);
-            let (p, p_err) = (dh.hit.p, dh.hit.p_err);
-            let site = Site { x: p, p_err, n: dh.n_g, pixel_size: pixel, pass: self.pass };
-            let (rec, rays) = self.creator.create(scene, site, &mut ctx.rng);
-            ctx.rays += rays;
-            ctx.gather_rays += rays;
-            let rec = rec.keyed(x, n);
-            let e = crate::irradiance::weight::extrapolate(&rec, x, dh.n_s).0;
-            self.cache.insert_gathered(rec, GatherSite { x: p, p_err, n: dh.n_g });
+        if !self.create {
+            return self.hole_filled(e, lookup, x, n);
+        }
+        let pixel = scene.camera.pixel_size_at(dh.path_length);
+        let (p, p_err) = (dh.hit.p, dh.hit.p_err);
+        let site = Site { x: p, p_err, n: dh.n_g, pixel_size: pixel, pass: self.pass };
+        let (rec, rays) = self.creator.create(scene, site, &mut ctx.rng);
+        ctx.rays += rays;
+        ctx.gather_rays += rays;
+        let rec = rec.keyed(x, n);
+        let e = crate::irradiance::weight::extrapolate(&rec, x, dh.n_s).0;
+        self.cache.insert_gathered(rec, GatherSite { x: p, p_err, n: dh.n_g });
+        (e, lookup)
+    }
+
+    /// A lookup's estimate `e` where it has one; else (no record made here) the
+    /// loosest K the slider allows fills the hole until the prepass reaches it.
+    fn hole_filled(&self, e: Option<Vec3A>, mut lookup: Lookup, x: Vec3A, n: Vec3A) -> (Vec3A, Lookup) {
+        if let Some(e) = e {
             return (e, lookup);
         }
         if lookup.outcome == Outcome::Created {
@@ -62,11 +85,31 @@ impl<D: Discriminator, C: Creator> IcIntegrator<'_, D, C> {
         (self.cache.interpolate_nearby(&loose, x, n).unwrap_or(Vec3A::ZERO), lookup)
     }
 
+    /// A sample's radiance from its [`Shading`] under this integrator's weighting,
+    /// without tracing: L = rest + weight · E(x, n → n_s), holes filled as in a
+    /// preview. No records are made.
+    pub fn reread(&self, s: &Shading) -> (Vec3A, Lookup) {
+        if s.weight == Vec3A::ZERO {
+            return (s.rest, Lookup::default());
+        }
+        let (e, lookup) = self.cache.lookup(&self.weighting, s.x, s.n, s.n_s);
+        let (e, lookup) = self.hole_filled(e, lookup, s.x, s.n);
+        (s.rest + s.weight * e, lookup)
+    }
+
     /// [`Integrator::radiance`], also saying what the first diffuse hit's lookup
     /// did ([`Outcome::None`] where the ray finds no diffuse surface).
     pub fn radiance_traced(&self, scene: &Scene, primary: Ray, ctx: &mut SampleContext) -> (Vec3A, Lookup) {
+        let (l, lookup, _) = self.radiance_shaded(scene, primary, ctx);
+        (l, lookup)
+    }
+
+    /// [`IcIntegrator::radiance_traced`], also giving the sample's [`Shading`].
+    pub fn radiance_shaded(&self, scene: &Scene, primary: Ray, ctx: &mut SampleContext) -> (Vec3A, Lookup, Shading) {
         let (dh, emitted) = first_diffuse(scene, primary, self.max_specular, ctx);
-        let Some(dh) = dh else { return (emitted, Lookup::default()) };
+        let Some(dh) = dh else {
+            return (emitted, Lookup::default(), Shading { rest: emitted, ..Shading::default() });
+        };
         let mat = scene.material(&dh.hit);
         let albedo = mat.albedo(dh.hit.uv);
         let mut direct = Vec3A::ZERO;
@@ -76,7 +119,15 @@ impl<D: Discriminator, C: Creator> IcIntegrator<'_, D, C> {
         let direct = direct / self.direct_samples.max(1) as f32;
         let caustic = self.maps.caustic_radiance(dh.hit.p, dh.n_g, albedo);
         let (e, lookup) = self.irradiance(scene, &dh, ctx);
-        (dh.emitted + dh.beta * (direct + caustic + albedo * FRAC_1_PI * e), lookup)
+        let (x, n) = self.cache.key(&dh.hit, dh.n_g, dh.n_s);
+        let shading = Shading {
+            rest: dh.emitted + dh.beta * (direct + caustic),
+            weight: dh.beta * albedo * FRAC_1_PI,
+            x,
+            n,
+            n_s: dh.n_s,
+        };
+        (shading.rest + shading.weight * e, lookup, shading)
     }
 }
 

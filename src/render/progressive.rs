@@ -83,6 +83,9 @@ pub struct Job {
     /// What each pixel's lookup did in the latest cached pass (row-major; empty
     /// before one).
     lookups: Vec<Lookup>,
+    /// Each pixel's sample of the latest cached pass around its irradiance (row-major;
+    /// empty before one): what a change of K re-reads.
+    shading: Vec<crate::render::ic::Shading>,
     progress: Arc<Progress>,
     cancel: Arc<AtomicBool>,
 }
@@ -111,6 +114,7 @@ impl Job {
             loaded: 0,
             refine_next: 0,
             lookups: Vec::new(),
+            shading: Vec::new(),
             progress: Arc::new(Progress::default()),
             cancel: Arc::new(AtomicBool::new(false)),
         };
@@ -324,6 +328,9 @@ impl Job {
         self.stage = self.first_stage();
         if rebuild == Rebuild::Reinterpolate {
             self.reinterpolated_preview();
+        } else {
+            // The kept samples belong to the records or the settings just replaced.
+            self.shading.clear();
         }
         rebuild
     }

@@ -5,7 +5,7 @@
 
 use super::*;
 use crate::irradiance::{Lookup, with_discriminator};
-use crate::render::ic::IcIntegrator;
+use crate::render::ic::{IcIntegrator, Shading};
 
 impl Job {
     pub(super) fn ensure_depth(&mut self) {
@@ -184,20 +184,23 @@ impl Job {
                 // sample discarded (black).
                 let raster = Vec2::new(x as f32, y as f32) + ctx.sample_2d();
                 let ray = Ray::new(cam.eye, cam.direction(raster), 0.0, f32::INFINITY);
-                integrator.radiance_traced(scene, ray, ctx)
+                integrator.radiance_shaded(scene, ray, ctx)
             },
         )?;
         let mut image = Image::new(w, h);
         let mut lookups = vec![Lookup::default(); pixels.len()];
-        for (&(x, y), &(l, lookup)) in pixels.iter().zip(&run.values) {
+        let mut shading = vec![Shading::default(); pixels.len()];
+        for (&(x, y), &(l, lookup, s)) in pixels.iter().zip(&run.values) {
             let i = (y * w + x) as usize;
             if l.is_finite() {
                 image.pixels[i] = l;
+                shading[i] = s;
             } else {
                 self.discarded += 1;
             }
             lookups[i] = lookup;
         }
+        self.shading = shading;
         self.rays += run.rays;
         self.gather_rays += run.gather_rays;
         self.lookups = lookups;
@@ -206,17 +209,38 @@ impl Job {
 
     /// After a change of K (or a), when previews are on: the records re-interpolated
     /// at once, one interpolation-only sample per pixel (holes filled at the loosest
-    /// K), so the change shows before the prepass adds the records it needs.
+    /// K), so the change shows before the prepass adds the records it needs. Where
+    /// the latest cached pass kept its samples' [`Shading`], only their irradiance is
+    /// read again (a lookup per pixel, no rays); otherwise a preview pass is traced.
     pub(super) fn reinterpolated_preview(&mut self) {
         if !(self.make_previews && self.maps.is_some() && self.cache.is_some()) {
+            return;
+        }
+        let w = self.settings.ic.weighting;
+        let cam = &self.scene.camera;
+        if self.shading.len() == (cam.width * cam.height) as usize {
+            self.preview = Some(with_discriminator!(w, self.scene, |d| self.reread_pass(d)));
             return;
         }
         // One short pass, not cancellable: the interrupt that brought this change
         // in may still arrive, on the job's flag, and is left for the next step.
         let flag = std::mem::replace(&mut self.cancel, Arc::new(AtomicBool::new(false)));
-        let w = self.settings.ic.weighting;
         self.preview = with_discriminator!(w, self.scene, |d| self.ic_pass(d, false, 499, None));
         self.cancel = flag;
+    }
+
+    /// Every pixel's kept [`Shading`] re-read under `d` ([`IcIntegrator::reread`]).
+    fn reread_pass<D: Discriminator>(&mut self, d: D) -> Image {
+        let creator = self.creator(d.clone());
+        let integrator = self.integrator(&creator, d, false, 0);
+        let out: Vec<(Vec3A, Lookup)> = self.shading.par_iter().map(|s| integrator.reread(s)).collect();
+        let cam = &self.scene.camera;
+        let mut image = Image::new(cam.width, cam.height);
+        for (p, (l, _)) in image.pixels.iter_mut().zip(&out) {
+            *p = if l.is_finite() { *l } else { Vec3A::ZERO };
+        }
+        self.lookups = out.into_iter().map(|(_, lookup)| lookup).collect();
+        image
     }
 
     /// One round of record refinement (see [`crate::irradiance::IcSettings::refine`]):
