@@ -2,11 +2,15 @@
 //!
 //! Owns: RMSE, relative MSE and per-channel mean ratios between two linear HDR
 //! images. Must not touch: rendering, files other than through [`Image`].
+//! Its submodules: the speed-vs-error benchmark ([`bench`], [`plot`]), references
+//! from two halves ([`reference`]), and the benchmark's optional external peer,
+//! Mitsuba 3 ([`mitsuba`]).
 //!
 //! Relative MSE follows Mitsuba's convention, used by the references:
 //! relMSE = mean over pixels and channels of (t − r)² / (r² + 0.01).
 
 pub mod bench;
+pub mod mitsuba;
 pub mod plot;
 pub mod reference;
 
