@@ -23,6 +23,11 @@ pub struct BenchArgs {
     /// The error target the times are read at.
     #[arg(long, default_value_t = 2e-3)]
     pub target: f64,
+    /// Mitsuba 3's path tracer as a peer at the path tracer's sample counts: `auto`
+    /// (where `python3 -c "import mitsuba"` works), `off`, or `only` (the path
+    /// tracer's runs and the peer's, no sweep).
+    #[arg(long, value_enum, default_value_t = metrics::bench::Peer::Auto)]
+    pub mitsuba: metrics::bench::Peer,
     /// The settings every run starts from (the sweep then varies its own).
     #[command(flatten)]
     pub settings: icpreview::settings::Overrides,
@@ -30,8 +35,8 @@ pub struct BenchArgs {
 
 /// Runs the sweep and writes its files.
 pub fn run(args: &BenchArgs) -> Result<()> {
-    let BenchArgs { scene, reference, out, quick, target, settings: overrides } = args;
-    let (quick, target) = (*quick, *target);
+    let BenchArgs { scene, reference, out, quick, target, mitsuba, settings: overrides } = args;
+    let (quick, target, mitsuba) = (*quick, *target, *mitsuba);
     let reference_img = Image::load(reference)?;
     let (mut scene, mut settings) = super::load_scene(Some(scene))?;
     scene.camera = scene.camera.with_size(reference_img.width, reference_img.height);
@@ -55,7 +60,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         rayon::current_num_threads(),
         if quick { " (quick)" } else { "" }
     );
-    let report = metrics::bench::run(&scene, &settings, &reference_img, quick, &|line| eprintln!("{line}"))?;
+    let report = metrics::bench::run(&scene, &settings, &reference_img, quick, mitsuba, &|line| eprintln!("{line}"))?;
     metrics::bench::write(out, &report)?;
     println!("{}", metrics::bench::table(&report, target));
     println!("wrote {}/results.csv, error-vs-time.png/.svg, records-vs-k, error-vs-records .png/.svg", out.display());

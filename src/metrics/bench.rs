@@ -5,8 +5,11 @@
 //!
 //! Owns the sweep and its report; renders through [`crate::render::progressive::Job`]
 //! like everything else, with the photon maps built once and their time added to
-//! every photon-based run (each such run needs a photon map).
+//! every photon-based run (each such run needs a photon map). Where Mitsuba 3 is
+//! installed, its path tracer renders the scene at the path tracer's sample counts
+//! ([`super::mitsuba`]) and its runs are compared like the others (`mitsuba` rows).
 
+use super::mitsuba;
 use super::plot::{Plot, Series};
 use super::{Comparison, compare};
 use crate::error::{Error, Result};
@@ -27,9 +30,12 @@ const WARD_PAIR: f32 = 0.9;
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Row {
     /// The curve it belongs to: `path`, `gather` (cache off), `cache-tl`, `cache-ward`,
-    /// `cache-hessian` (the sweeps), `cache` (the default over spp).
+    /// `cache-hessian` (the sweeps), `cache` (the default over spp), `mitsuba` (the
+    /// peer, Mitsuba 3's path tracer).
     pub method: String,
     pub integrator: String,
+    /// `on` or `off` (the cache) for the engine's runs; the Mitsuba variant
+    /// (`llvm_ad_rgb`, `scalar_rgb`) for the peer's.
     pub ic: String,
     pub weighting: String,
     pub k: f32,
@@ -53,6 +59,21 @@ pub struct Row {
 pub struct Report {
     pub rows: Vec<Row>,
     pub photon_seconds: f64,
+    /// How the peer ran (its variant and threads), when it did.
+    pub peer: Option<String>,
+}
+
+/// Whether the bench adds the Mitsuba peer's rows.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum Peer {
+    /// Where `python3 -c "import mitsuba"` works; otherwise one log line says how to
+    /// add it.
+    #[default]
+    Auto,
+    /// Never.
+    Off,
+    /// Only the path tracer's runs and the peer's (an equal-spp comparison).
+    Only,
 }
 
 /// Ward's a paired with each K: a = 0.9/K gives about the record counts of
@@ -63,12 +84,13 @@ fn ward_a(k: f32) -> f32 {
 }
 
 /// Runs the sweep on `scene` (at the reference's resolution) from `settings`
-/// against `reference`.
+/// against `reference`, with the Mitsuba peer as `peer` says.
 pub fn run(
     scene: &Arc<Scene>,
     settings: &RenderSettings,
     reference: &Image,
     quick: bool,
+    peer: Peer,
     log: &dyn Fn(&str),
 ) -> Result<Report> {
     let m = reference.mean();
@@ -131,23 +153,49 @@ pub fn run(
             mean_b: c.mean_ratio[2].unwrap_or(0.0),
             gather_radiance: if photon_based { s.gather_radiance.name() } else { "" }.to_string(),
         };
-        log(&format!(
-            "{:10} {:9} k/a {:5.3} spr {:5} spp {:5}: {:7.2}s relMSE {:.3e} mean {:.4}/{:.4}/{:.4} records {}",
-            row.method,
-            row.gather_radiance,
-            row.k,
-            row.samples_per_record,
-            row.spp,
-            row.seconds,
-            row.relmse,
-            row.mean_r,
-            row.mean_g,
-            row.mean_b,
-            row.records
-        ));
+        log(&row_line(&row));
         rows.push(row);
         Ok(())
     };
+    if peer != Peer::Only {
+        sweep(&base, quick, &mut go)?;
+    }
+    let path = RenderSettings { integrator: IntegratorKind::Path, ..base.clone() };
+    let path_spp = if quick { vec![16, 64, 256] } else { vec![16, 64, 256, 1024] };
+    for &spp in &path_spp {
+        go("path", RenderSettings { spp, ..path.clone() })?;
+    }
+    let peer_note = if peer == Peer::Off {
+        None
+    } else {
+        let (peer_rows, note) = peer_rows(scene, &path_spp, base.seed, reference, log);
+        rows.extend(peer_rows);
+        note
+    };
+    Ok(Report { rows, photon_seconds, peer: peer_note })
+}
+
+/// One run as the log line the bench prints for it.
+fn row_line(row: &Row) -> String {
+    format!(
+        "{:10} {:9} k/a {:5.3} spr {:5} spp {:5}: {:7.2}s relMSE {:.3e} mean {:.4}/{:.4}/{:.4} records {}",
+        row.method,
+        row.gather_radiance,
+        row.k,
+        row.samples_per_record,
+        row.spp,
+        row.seconds,
+        row.relmse,
+        row.mean_r,
+        row.mean_g,
+        row.mean_b,
+        row.records
+    )
+}
+
+/// The sweep over the cache's settings and the per-pixel gather, each run through
+/// `go(method, settings)`, from the default cache `base`.
+fn sweep(base: &RenderSettings, quick: bool, go: &mut dyn FnMut(&str, RenderSettings) -> Result<()>) -> Result<()> {
     let ks: &[f32] = &[0.3, 0.5, 0.75, 1.0, 1.5, 2.5];
     let sprs: &[u32] = if quick { &[128, 512] } else { &[128, 256, 512] };
     let spp_sweep = if quick { 16 } else { 32 };
@@ -198,11 +246,71 @@ pub fn run(
     for spp in if quick { vec![1, 4] } else { vec![1, 4, 16, 32] } {
         go("gather", RenderSettings { spp, ..gather.clone() })?;
     }
-    let path = RenderSettings { integrator: IntegratorKind::Path, ..base.clone() };
-    for spp in if quick { vec![16, 64, 256] } else { vec![16, 64, 256, 1024] } {
-        go("path", RenderSettings { spp, ..path.clone() })?;
+    Ok(())
+}
+
+/// The Mitsuba peer's runs at `spp`, compared with `reference` like every other
+/// run, and how it ran; none, with one log line saying why, when Mitsuba is not
+/// installed, cannot express the scene or fails (the peer is optional: the bench
+/// goes on without it).
+fn peer_rows(
+    scene: &Scene,
+    spp: &[u32],
+    seed: u64,
+    reference: &Image,
+    log: &dyn Fn(&str),
+) -> (Vec<Row>, Option<String>) {
+    if let Err(why) = mitsuba::available() {
+        log(&format!("mitsuba peer: not available ({why}); to add it: {}", mitsuba::HOW_TO_ENABLE));
+        return (Vec::new(), None);
     }
-    Ok(Report { rows, photon_seconds })
+    let threads = rayon::current_num_threads();
+    let request = mitsuba::Request { spp: spp.to_vec(), seed, threads };
+    log(&format!("mitsuba peer: rendering at {spp:?} spp on {threads} threads…"));
+    let run = match mitsuba::render(scene, &request, log) {
+        Ok(run) => run,
+        Err(why) => {
+            log(&format!("mitsuba peer: skipped: {why}"));
+            return (Vec::new(), None);
+        }
+    };
+    let mut rows = Vec::new();
+    for r in &run.renders {
+        let c = match compare(&r.image, reference) {
+            Ok(c) => c,
+            Err(e) => {
+                log(&format!("mitsuba peer: skipped: its {} spp render: {e}", r.spp));
+                return (Vec::new(), None);
+            }
+        };
+        if c.non_finite > 0 {
+            log(&format!(
+                "mitsuba peer: its {} spp render has {} non-finite values (counted as 0)",
+                r.spp, c.non_finite
+            ));
+        }
+        let row = Row {
+            method: "mitsuba".into(),
+            integrator: "mitsuba-path".into(),
+            ic: run.variant.clone(),
+            weighting: String::new(),
+            k: 0.0,
+            samples_per_record: 0,
+            spp: r.spp,
+            seconds: r.seconds,
+            rays: 0,
+            records: 0,
+            rmse: c.rmse,
+            relmse: c.relmse,
+            mean_r: c.mean_ratio[0].unwrap_or(0.0),
+            mean_g: c.mean_ratio[1].unwrap_or(0.0),
+            mean_b: c.mean_ratio[2].unwrap_or(0.0),
+            gather_radiance: String::new(),
+        };
+        log(&row_line(&row));
+        rows.push(row);
+    }
+    (rows, Some(format!("Mitsuba {} on {} threads", run.variant, run.threads)))
 }
 
 /// The time at which a method's error-vs-time curve reaches `target`: the runs of
@@ -291,8 +399,8 @@ pub fn csv(rows: &[Row]) -> String {
     s
 }
 
-const COLORS: [[u8; 3]; 6] =
-    [[31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189], [140, 86, 75]];
+const COLORS: [[u8; 3]; 7] =
+    [[31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189], [140, 86, 75], [23, 190, 207]];
 
 /// The plots [`write`] makes, each as .svg and .png.
 const PLOTS: [&str; 3] = ["error-vs-time", "records-vs-k", "error-vs-records"];
@@ -311,7 +419,7 @@ pub fn files(dir: &Path) -> Vec<std::path::PathBuf> {
 pub fn write(dir: &Path, report: &Report) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "cannot create the folder", e))?;
     crate::output::write_atomic(&dir.join("results.csv"), csv(&report.rows).as_bytes())?;
-    let methods = ["cache", "cache-tl", "cache-ward", "gather", "path", "cache-hessian"];
+    let methods = ["cache", "cache-tl", "cache-ward", "gather", "path", "cache-hessian", "mitsuba"];
     let mut series = Vec::new();
     for (i, m) in methods.iter().enumerate() {
         let mut pts: Vec<(f64, f64)> =
@@ -415,7 +523,10 @@ pub fn table(report: &Report, target: f64) -> String {
         "\ntime to relative MSE {target:e} (photon passes included, the longest {:.2}s):",
         report.photon_seconds
     );
-    for m in ["cache", "gather", "path"] {
+    for m in ["cache", "gather", "path", "mitsuba"] {
+        if m == "mitsuba" && !report.rows.iter().any(|r| r.method == m) {
+            continue;
+        }
         match t(m) {
             Some(v) => {
                 let _ = writeln!(s, "  {m:7} {v:8.2}s");
@@ -481,6 +592,9 @@ pub fn table(report: &Report, target: f64) -> String {
     if let (Some(c), Some(p)) = (t("cache"), t("path")) {
         let _ = writeln!(s, "  cache / path   {:.3}", c / p);
     }
+    if let (Some(c), Some(m)) = (t("cache"), t("mitsuba")) {
+        let _ = writeln!(s, "  cache / mitsuba {:.3}", c / m);
+    }
     if let Some(c) = t("cache") {
         match t("gather") {
             Some(g) => {
@@ -493,6 +607,31 @@ pub fn table(report: &Report, target: f64) -> String {
                     writeln!(s, "  cache / gather < {:.3} (the gather did not reach it in {slowest:.1}s)", c / slowest);
             }
         }
+    }
+    s.push_str(&peer_table(report));
+    s
+}
+
+/// The path tracer against the Mitsuba peer at each sample count both ran: their
+/// times (and the ratio of seconds per sample) and relative MSEs.
+fn peer_table(report: &Report) -> String {
+    let mut s = String::new();
+    let Some(note) = &report.peer else { return s };
+    let _ = writeln!(s, "\npath tracer against the peer ({note}), equal spp:");
+    for m in report.rows.iter().filter(|r| r.method == "mitsuba") {
+        let Some(p) = report.rows.iter().find(|r| r.method == "path" && r.spp == m.spp) else { continue };
+        let _ = writeln!(
+            s,
+            "  {:5} spp  path {:7.2}s relMSE {:.3e}  mitsuba {:7.2}s relMSE {:.3e}  \
+             path/mitsuba: seconds per sample {:.2}, relMSE {:.3}",
+            m.spp,
+            p.seconds,
+            p.relmse,
+            m.seconds,
+            m.relmse,
+            p.seconds / m.seconds.max(1e-9),
+            p.relmse / m.relmse.max(1e-300)
+        );
     }
     s
 }
@@ -573,7 +712,7 @@ mod tests {
         }
         let dir = std::env::temp_dir().join(format!("icpreview-bench-write-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
-        write(&dir, &Report { rows, photon_seconds: 0.1 }).unwrap();
+        write(&dir, &Report { rows, photon_seconds: 0.1, peer: None }).unwrap();
         for name in ["error-vs-time", "records-vs-k", "error-vs-records"] {
             let svg = std::fs::read_to_string(dir.join(format!("{name}.svg"))).unwrap();
             assert!(svg.contains("cache-hessian"), "{name}.svg names every weighting");
