@@ -6,14 +6,14 @@ Usage: python3 mitsuba_peer.py SCENE.json
 SCENE.json names one PLY mesh per material (with its BSDF and emission), the camera,
 the image size, the sample counts, the seed and the thread count. The script picks a
 variant (llvm_ad_rgb where an LLVM 19 library is found or DRJIT_LIBLLVM_PATH is set,
-scalar_rgb otherwise), builds the scene, renders once at 1 spp to compile the
-kernels, then renders each sample count once, timing mi.render and the wait for the
-image with time.perf_counter. Each image is written as a float32 linear RGB EXR
-beside SCENE.json.
+scalar_rgb otherwise; ICPREVIEW_MITSUBA_VARIANT names one), builds the scene, renders
+once at 1 spp to compile the kernels, then renders each sample count once, timing
+mi.render until the image is computed with time.perf_counter. Each image is written
+as a float32 linear RGB EXR beside SCENE.json.
 
 Standard output carries one JSON object per line: first
 {"variant": ..., "threads": ...}, then {"spp": ..., "seconds": ..., "path": ...}
-per render. Everything else (Mitsuba's log, errors) goes to standard error.
+per render. Any other line there is Mitsuba's own log; errors go to standard error.
 """
 
 import glob
@@ -32,14 +32,20 @@ LLVM_GLOBS = [
 
 
 def pick_variant():
-    """llvm_ad_rgb with DRJIT_LIBLLVM_PATH set (by the caller or here, to the first
+    """ICPREVIEW_MITSUBA_VARIANT where set to llvm_ad_rgb or scalar_rgb; else
+    llvm_ad_rgb with DRJIT_LIBLLVM_PATH set (by the caller or here, to the first
     LLVM 19 library found), else scalar_rgb."""
+    forced = os.environ.get("ICPREVIEW_MITSUBA_VARIANT")
+    if forced == "scalar_rgb":
+        return forced
     if not os.environ.get("DRJIT_LIBLLVM_PATH"):
         for pattern in LLVM_GLOBS:
             found = sorted(glob.glob(pattern))
             if found:
                 os.environ["DRJIT_LIBLLVM_PATH"] = found[0]
                 break
+    if forced == "llvm_ad_rgb":
+        return forced
     return "llvm_ad_rgb" if os.environ.get("DRJIT_LIBLLVM_PATH") else "scalar_rgb"
 
 

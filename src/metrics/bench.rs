@@ -523,10 +523,9 @@ pub fn table(report: &Report, target: f64) -> String {
         "\ntime to relative MSE {target:e} (photon passes included, the longest {:.2}s):",
         report.photon_seconds
     );
-    for m in ["cache", "gather", "path", "mitsuba"] {
-        if m == "mitsuba" && !report.rows.iter().any(|r| r.method == m) {
-            continue;
-        }
+    // Each method that ran (`--mitsuba only` runs two of them).
+    let ran = |m: &str| report.rows.iter().any(|r| r.method == m);
+    for m in ["cache", "gather", "path", "mitsuba"].into_iter().filter(|m| ran(m)) {
         match t(m) {
             Some(v) => {
                 let _ = writeln!(s, "  {m:7} {v:8.2}s");
@@ -536,7 +535,7 @@ pub fn table(report: &Report, target: f64) -> String {
             }
         }
     }
-    for m in ["cache-tl", "cache-ward", "cache-hessian"] {
+    for m in ["cache-tl", "cache-ward", "cache-hessian"].into_iter().filter(|m| ran(m)) {
         if let Some(v) = t(m) {
             let _ = writeln!(s, "  {m:13} {v:8.2}s");
         } else {
@@ -595,7 +594,9 @@ pub fn table(report: &Report, target: f64) -> String {
     if let (Some(c), Some(m)) = (t("cache"), t("mitsuba")) {
         let _ = writeln!(s, "  cache / mitsuba {:.3}", c / m);
     }
-    if let Some(c) = t("cache") {
+    if let Some(c) = t("cache")
+        && ran("gather")
+    {
         match t("gather") {
             Some(g) => {
                 let _ = writeln!(s, "  cache / gather {:.3}", c / g);
@@ -689,6 +690,28 @@ mod tests {
             assert!((e - 0.4 / t).abs() < 1e-9 * e.max(1.0), "{t}: {e}");
         }
         assert_eq!(error_at_time(&rows, "c", 1.0), None);
+    }
+
+    #[test]
+    fn the_table_sets_the_path_tracer_beside_the_peer() {
+        // relMSE ∝ 1/t for both: the peer reaches 5e-3 at 2 s, the path tracer at
+        // 8 s, the cache at once (1 s); at 64 spp the path tracer takes twice the
+        // peer's time for twice its error.
+        let mut rows = vec![row("path", 2.0, 2e-2), row("path", 8.0, 5e-3), row("cache", 1.0, 1e-3)];
+        rows.extend([row("mitsuba", 1.0, 1e-2), row("mitsuba", 4.0, 2.5e-3)]);
+        for (r, spp) in rows.iter_mut().zip([16, 64, 4, 16, 64]) {
+            r.spp = spp;
+        }
+        let mut report = Report { rows, photon_seconds: 0.0, peer: Some("Mitsuba llvm_ad_rgb on 2 threads".into()) };
+        let t = table(&report, 5e-3);
+        assert!(t.contains("  mitsuba     2.00s"), "{t}");
+        assert!(t.contains("cache / mitsuba 0.500"), "{t}");
+        assert!(t.contains("against the peer (Mitsuba llvm_ad_rgb on 2 threads)"), "{t}");
+        assert!(t.contains("seconds per sample 2.00, relMSE 2.000"), "{t}");
+        assert!(!t.contains("gather"), "a method that did not run is not listed: {t}");
+        report.rows.retain(|r| r.method != "mitsuba");
+        report.peer = None;
+        assert!(!table(&report, 5e-3).contains("mitsuba"));
     }
 
     #[test]
