@@ -32,7 +32,7 @@ pub const SCRIPT: &str = include_str!("../../scripts/mitsuba_peer.py");
 
 /// How to make the peer available, for the line the bench logs without it.
 pub const HOW_TO_ENABLE: &str = "pip install mitsuba (and, for its fast llvm_ad_rgb variant, apt-get install \
-                                 libllvm19; otherwise scalar_rgb, about 4× slower)";
+                                 libllvm19; otherwise scalar_rgb, 2–4× slower)";
 
 /// Mitsuba's path tracer: unbounded depth, Russian roulette from depth 5 (its default).
 const MAX_DEPTH: i32 = -1;
