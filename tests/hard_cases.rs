@@ -28,6 +28,11 @@ fn render(path: &Path, ic: bool) -> Rendered {
 
 /// As [`render`], with the weighting replaced when `weighting` is given.
 fn render_with(path: &Path, ic: bool, weighting: Option<WeightingKind>) -> Rendered {
+    render_seeded(path, ic, weighting, 11)
+}
+
+/// As [`render_with`], with the sampler's seed given.
+fn render_seeded(path: &Path, ic: bool, weighting: Option<WeightingKind>, seed: u64) -> Rendered {
     let (scene, mut settings) = load(path);
     let s = &mut settings;
     s.integrator = IntegratorKind::Photon;
@@ -36,7 +41,7 @@ fn render_with(path: &Path, ic: bool, weighting: Option<WeightingKind>) -> Rende
         s.ic.weighting = s.ic.weighting.with_kind(w);
     }
     s.spp = 4;
-    s.seed = 11;
+    s.seed = seed;
     s.photons.photons = 100_000;
     s.photons.caustic_photons = s.photons.caustic_photons.min(50_000);
     render_scene(Arc::new(scene), settings, &|_, _, _| {})
@@ -129,14 +134,24 @@ fn the_cornell_box_at_1e_minus_3_and_1e4_renders_alike() {
     // Radiance does not depend on the unit of length: the two scaled boxes must give
     // the same image up to noise (independent noise on either side: relMSE of two
     // 4 spp renders of the same scene at 40², measured ~1e-2; allowed 3e-2) and the
-    // same number of records within 10 % (their gathers differ only in noise).
-    let a = render(&root().join("scenes/hard/cornell-1e-3.toml"), true);
-    let b = render(&root().join("scenes/hard/cornell-1e4.toml"), true);
+    // same number of records up to noise. The count varies between seeds (and runs:
+    // records are made in parallel) with a standard deviation of 4.0 % of its mean
+    // (36 renders of the two boxes, measured), so the mean over 4 seeds on either
+    // side differs by 4.0 % · √(2/4) = 2.8 % (1σ); allowed 12 % (> 4σ). A unit bug
+    // in the offsets or radii changes the count by a factor, far beyond that.
+    let (pa, pb) = (root().join("scenes/hard/cornell-1e-3.toml"), root().join("scenes/hard/cornell-1e4.toml"));
+    let a = render(&pa, true);
+    let b = render(&pb, true);
     let c = compare(&a.image, &b.image).unwrap();
-    eprintln!("1e-3 vs 1e4: relMSE {:.3e}, records {} vs {}", c.relmse, a.records.len(), b.records.len());
+    eprintln!("1e-3 vs 1e4: relMSE {:.3e}", c.relmse);
     assert!(c.relmse < 3e-2, "{:.3e}", c.relmse);
-    let (na, nb) = (a.records.len() as f64, b.records.len() as f64);
-    assert!((na / nb - 1.0).abs() < 0.1, "{na} vs {nb}");
+    let count = |p: &Path| -> f64 {
+        let n: usize = (1..=4).map(|seed| render_seeded(p, true, None, seed).records.len()).sum();
+        n as f64 / 4.0
+    };
+    let (na, nb) = (count(&pa), count(&pb));
+    eprintln!("records (mean of 4 seeds): {na} vs {nb}");
+    assert!((na / nb - 1.0).abs() < 0.12, "{na} vs {nb}");
 }
 
 #[test]
