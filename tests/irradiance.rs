@@ -455,3 +455,45 @@ fn a_change_of_k_rereads_the_last_pass_without_tracing_a_ray() {
         assert!((m[c] / f[c] - 1.0).abs() < 0.03, "channel {c}: preview mean {} vs finished {}", m[c], f[c]);
     }
 }
+
+/// The window's job (previews on) begins with a first look: one path-traced sample
+/// per pixel, on screen before the photon pass and the prepass; a headless job
+/// (previews off) has none, and a change of K, which keeps an image, needs none.
+#[test]
+fn the_windows_job_begins_with_a_path_traced_first_look() {
+    use icpreview::irradiance::Weighting;
+    use icpreview::render::progressive::{Job, Stage};
+    let scene = Scene::builtin_cornell_box();
+    let scene = Arc::new(Scene { camera: scene.camera.with_size(64, 64), ..scene });
+    let mut s = ic_settings(1, 7);
+    s.photons.photons = 20_000;
+    s.ic.samples_per_record = 32;
+    let mut job = Job::new(scene.clone(), s.clone());
+    assert_eq!(job.stage(), Stage::Glance);
+    assert!(!job.has_image());
+    assert!(job.step());
+    assert!(job.has_image(), "the first look is an image");
+    assert!(job.records().is_empty() && job.maps().is_none(), "made before the photons and records");
+    assert_ne!(job.stage(), Stage::Glance, "once");
+    let glance = job.image();
+    assert!(glance.is_finite());
+    // Its mean against an independent path tracer at 64 spp (another seed): the
+    // first look's mean over 4096 one-sample pixels varies by 3.1 % between seeds
+    // (standard deviation over 8 seeds, measured), the 64-spp one's by 0.07 %;
+    // allowed 15 % (about 5σ).
+    let mut pt = RenderSettings { integrator: IntegratorKind::Path, spp: 64, seed: 99, ..RenderSettings::default() };
+    pt.photons.caustic_photons = 0;
+    let truth = render_scene(scene.clone(), pt, &|_, _, _| {}).image;
+    let (a, b) = (glance.mean(), truth.mean());
+    let ratio = (a.x + a.y + a.z) / (b.x + b.y + b.z);
+    assert!((ratio - 1.0).abs() < 0.15, "first look's mean / path tracer's: {ratio:.3}");
+    while job.step() {}
+    // A change of K re-reads the last pass: no first look before the next step.
+    s.ic.weighting = Weighting::Tl { k: 3.0 };
+    job.set_settings(s.clone());
+    assert_ne!(job.stage(), Stage::Glance);
+    // Headless: none.
+    let mut headless = Job::new(scene, s);
+    headless.set_preview(false);
+    assert_ne!(headless.stage(), Stage::Glance);
+}

@@ -523,13 +523,20 @@ impl Viewer {
         if !frame.has_image {
             return;
         }
+        // Each line also says when the render thread published that image: the rest
+        // is the window's (the frame that uploads and draws it).
         if let Some(t) = self.opened.take() {
-            eprintln!("first image after {:.2} s", t.elapsed().as_secs_f64());
+            let ready = frame.published.saturating_duration_since(t).as_secs_f64();
+            eprintln!("first image after {:.2} s (published after {ready:.2} s)", t.elapsed().as_secs_f64());
         }
         if let (Some(t), Some(seq)) = (a.k_sent, a.settings_seq_after)
             && frame.settings_seq > seq
         {
-            eprintln!("K change on screen after {:.0} ms", 1e3 * t.elapsed().as_secs_f64());
+            let ready = 1e3 * frame.published.saturating_duration_since(t).as_secs_f64();
+            eprintln!(
+                "K change on screen after {:.0} ms (published after {ready:.0} ms)",
+                1e3 * t.elapsed().as_secs_f64()
+            );
             a.k_sent = None;
         }
     }

@@ -7,6 +7,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 /// Where the job is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Stage {
+    /// The first look: one path-traced sample per pixel, shown while the photon pass
+    /// and the prepass run (the window's jobs only).
+    Glance,
     Photons,
     /// Prepass level (index into [`PREPASS_SPACINGS`]).
     Prepass(u8),
@@ -18,6 +21,7 @@ pub enum Stage {
 impl Stage {
     pub fn name(self) -> &'static str {
         match self {
+            Stage::Glance => "first look",
             Stage::Photons => "photons",
             Stage::Prepass(_) => "prepass",
             Stage::Final(_) => "final",

@@ -1,5 +1,5 @@
-//! The progressive job: photon pass → coarse-to-fine prepass → accumulating final
-//! passes. The window's render thread and the headless
+//! The progressive job: (first look →) photon pass → coarse-to-fine prepass →
+//! accumulating final passes. The window's render thread and the headless
 //! `render` run this same code; each [`Job::step`] is one work unit, and parameter
 //! changes enter between steps ([`Job::set_settings`]) keeping what they can.
 //!
@@ -9,6 +9,11 @@
 //! passes then mostly interpolate; they still create records where a jittered sample
 //! finds none (counted as pass 5). This removes the order dependence of a single pass
 //! and gives the preview: after each level a cheap interpolation-only image.
+//!
+//! The window's jobs (with previews) begin with a first look: one path-traced sample
+//! per pixel, so that a whole image is on screen before the photon pass and the
+//! first prepass level have run (on Šibenik those take about a second); the first
+//! preview replaces it.
 
 mod passes;
 
@@ -69,6 +74,8 @@ pub struct Job {
     passes: u32,
     preview: Option<Image>,
     make_previews: bool,
+    /// Whether the current image's first look ([`Stage::Glance`]) has been rendered.
+    glanced: bool,
     depth: Vec<f32>,
     rays: u64,
     gather_rays: u64,
@@ -105,6 +112,7 @@ impl Job {
             passes: 0,
             preview: None,
             make_previews: true,
+            glanced: false,
             depth: Vec::new(),
             rays: 0,
             gather_rays: 0,
@@ -131,7 +139,11 @@ impl Job {
     }
 
     fn first_stage(&self) -> Stage {
-        if self.uses_photons() && self.maps.is_none() {
+        // A first look only where nothing else can show soon: no image yet and no
+        // records loaded (a moved camera's first preview reads those at once).
+        if self.make_previews && self.uses_photons() && !self.glanced && !self.has_image() && self.loaded == 0 {
+            Stage::Glance
+        } else if self.uses_photons() && self.maps.is_none() {
             Stage::Photons
         } else if self.uses_cache() {
             Stage::Prepass(0)
@@ -150,12 +162,19 @@ impl Job {
         for r in records {
             cache.insert(r);
         }
+        if self.stage == Stage::Glance {
+            self.stage = self.first_stage();
+        }
     }
 
-    /// Whether to render an interpolation-only preview after each prepass level (the
-    /// window wants them; a headless render does not).
+    /// Whether to render a first look and an interpolation-only preview after each
+    /// prepass level (the window wants them; a headless render does not).
     pub fn set_preview(&mut self, on: bool) {
         self.make_previews = on;
+        // Before any work (or at the first look), the first stage follows the choice.
+        if self.stage == Stage::Glance || (self.maps.is_none() && !self.has_image()) {
+            self.stage = self.first_stage();
+        }
     }
 
     pub fn scene(&self) -> &Arc<Scene> {
@@ -296,6 +315,7 @@ impl Job {
         self.sum.iter_mut().for_each(|p| *p = Vec3A::ZERO);
         self.passes = 0;
         self.preview = None;
+        self.glanced = false;
         self.lookups.clear();
     }
 
@@ -325,13 +345,14 @@ impl Job {
             }
         }
         self.reset_image();
-        self.stage = self.first_stage();
         if rebuild == Rebuild::Reinterpolate {
             self.reinterpolated_preview();
         } else {
             // The kept samples belong to the records or the settings just replaced.
             self.shading.clear();
         }
+        // After the re-interpolated preview: an image on screen needs no first look.
+        self.stage = self.first_stage();
         rebuild
     }
 
@@ -343,13 +364,14 @@ impl Job {
         let stage = self.stage;
         let ok = match stage {
             Stage::Done => return false,
+            Stage::Glance => self.glance_step(),
             Stage::Photons => self.photon_step(),
             Stage::Prepass(level) => self.prepass_step(level),
             Stage::Final(pass) => self.final_step(pass),
         };
         let slot = match stage {
             Stage::Photons => 0,
-            Stage::Prepass(_) => 1,
+            Stage::Glance | Stage::Prepass(_) => 1,
             _ => 2,
         };
         self.seconds[slot] += start.elapsed().as_secs_f64();
@@ -357,7 +379,7 @@ impl Job {
             return false;
         }
         self.stage = match stage {
-            Stage::Photons => self.first_stage(),
+            Stage::Glance | Stage::Photons => self.first_stage(),
             Stage::Prepass(l) if (l as usize) + 1 < PREPASS_SPACINGS.len() => Stage::Prepass(l + 1),
             Stage::Prepass(_) => Stage::Final(self.passes),
             Stage::Final(_) if self.passes < self.settings.spp => Stage::Final(self.passes),

@@ -119,6 +119,9 @@ pub struct Frame {
     pub rebuild: Option<String>,
     /// Increments with every settings change applied (a new error curve starts).
     pub settings_seq: u64,
+    /// When the render thread published this frame (the window's latency log
+    /// separates the engine's share from the frames').
+    pub published: std::time::Instant,
 }
 
 /// What the render thread shares with the window.
@@ -426,8 +429,8 @@ impl Worker {
         let Some(job) = &mut self.job else { return };
         let cancel = job.cancel_flag();
         cancel.store(false, Ordering::Relaxed);
-        // The photon pass is not counted as a pass (`StopAfter`).
-        let photon = job.stage() == Stage::Photons;
+        // The first look and the photon pass are not counted as passes (`StopAfter`).
+        let photon = matches!(job.stage(), Stage::Glance | Stage::Photons);
         let result = guarded(|| job.step());
         match result {
             Ok(more) => {
@@ -508,6 +511,7 @@ impl Worker {
             finished: self.finished,
             rebuild: self.rebuild.clone(),
             settings_seq: self.settings_seq,
+            published: std::time::Instant::now(),
         };
         *lock(&self.shared.frame) = Some(Arc::new(frame));
         (self.repaint)();

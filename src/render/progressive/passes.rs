@@ -26,6 +26,27 @@ impl Job {
         self.rays += (w * h) as u64;
     }
 
+    /// The first look: one sample per pixel of the path tracer (the same estimator as
+    /// `--integrator path`, so it is unbiased, only noisy), kept as the preview until
+    /// the first prepass level's replaces it. It makes no record and no lookup.
+    pub(super) fn glance_step(&mut self) -> bool {
+        let cam = &self.scene.camera;
+        let total = (cam.width * cam.height) as u64;
+        self.progress.set(Stage::Glance, total);
+        let tiles = total.div_ceil(256).max(1);
+        let progress = &*self.progress;
+        let tick = |_: usize, _: usize| progress.add(total / tiles);
+        let opts = RenderOptions { spp: 1, seed: self.settings.seed, stream: 900, first_sample: 0 };
+        let pt = PathTracer { max_depth: self.settings.max_depth, ..PathTracer::default() };
+        let Some((image, stats)) = render_cancellable(&self.scene, &pt, opts, &tick, &self.cancel) else {
+            return false;
+        };
+        self.rays += stats.rays;
+        self.preview = Some(image);
+        self.glanced = true;
+        true
+    }
+
     pub(super) fn photon_step(&mut self) -> bool {
         self.build_maps(0);
         self.ensure_depth();
