@@ -8,10 +8,12 @@
 //! E_t(y) = L_t · Ω⊥_t(y), with Ω⊥_t the projected solid angle given by Lambert's
 //! formula Ω⊥ = ½ Σ_i Θ_i (n · Γ_i) (Θ_i the angle between consecutive vertices seen
 //! from y, Γ_i the unit normal of the plane through y and them). The Hessian of E in
-//! the tangent plane is H = Σ_t L_t ∂²Ω⊥_t/∂y², evaluated edge by edge by central
-//! second differences of the closed form (in f64). Against finite differences of
-//! brute-force irradiance (tests/hessian.rs) it is within 15 % under an emitter and
-//! converges in a corner as the cells shrink.
+//! the tangent plane is H = Σ_t L_t ∂²Ω⊥_t/∂y², evaluated edge by edge, exactly to
+//! rounding, by second-order forward-mode differentiation of the closed form in f64
+//! ([`edge_hessian`]; it replaced central differences, and the records' radii moved
+//! by 3e-6 at most). Against finite differences of brute-force irradiance
+//! (tests/hessian.rs) it is within 15 % under an emitter and converges in a corner
+//! as the cells shrink.
 
 use crate::photon::gather::Gather;
 use crate::sampling::basis;
@@ -48,7 +50,7 @@ pub fn eigen(h: Sym2) -> ((f64, f64), (f64, f64)) {
 /// triangle's projected solid angle is Ω⊥ = ½ |f_ab + f_bc + f_ca|; reversing an
 /// edge negates its term, so the terms of an edge shared by two triangles of a
 /// consistently oriented mesh cancel.
-#[inline]
+#[cfg_attr(not(test), expect(dead_code, reason = "the definition the exact Hessian is tested against"))]
 fn edge_term(y: DVec3, n: DVec3, a: DVec3, b: DVec3) -> f64 {
     let ua = (a - y).normalize();
     let ub = (b - y).normalize();
@@ -57,20 +59,123 @@ fn edge_term(y: DVec3, n: DVec3, a: DVec3, b: DVec3) -> f64 {
     if len > 0.0 { ua.dot(ub).clamp(-1.0, 1.0).acos() * n.dot(g) / len } else { 0.0 }
 }
 
-/// An edge term's value at y and its tangent-plane Hessian there, by central second
-/// differences in f64 on a 7-point stencil (f_xx and f_yy from the axes, then
-/// f_xy = (f(+h,+h) + f(−h,−h) − 2f₀)/(2h²) − (f_xx + f_yy)/2); step h a thousandth
-/// of the nearer endpoint's distance: truncation O(h²/d²) ≈ 1e-6, rounding
-/// ≈ 1e-16/1e-6 relative, both far below the sampling noise.
-fn edge_hessian(y: DVec3, n: DVec3, t: DVec3, b: DVec3, e: (DVec3, DVec3)) -> (f64, Sym2) {
-    let h = 1e-3 * (e.0 - y).length().min((e.1 - y).length());
-    let f = |p: DVec3| edge_term(p, n, e.0, e.1);
-    let f0 = f(y);
-    let (th, bh) = (t * h, b * h);
-    let xx = (f(y + th) - 2.0 * f0 + f(y - th)) / (h * h);
-    let yy = (f(y + bh) - 2.0 * f0 + f(y - bh)) / (h * h);
-    let xy = (f(y + th + bh) + f(y - th - bh) - 2.0 * f0) / (2.0 * h * h) - 0.5 * (xx + yy);
-    (f0, Sym2 { xx, xy, yy })
+/// The tangent frame of the point y whose Hessian is wanted: normal n, tangents t and
+/// b (those of `basis(n)`, in f64), and the Hessian of δ·δ in the coordinates (u, v)
+/// of δ = u·t + v·b, 2·[[t·t, t·b], [t·b, b·b]] (2·I up to the f32 frame's rounding).
+#[derive(Clone, Copy, Debug)]
+struct Frame {
+    y: DVec3,
+    n: DVec3,
+    t: DVec3,
+    b: DVec3,
+    dd: Sym2,
+}
+
+impl Frame {
+    fn new(y: DVec3, n: DVec3, t: DVec3, b: DVec3) -> Self {
+        Self { y, n, t, b, dd: Sym2 { xx: 2.0 * t.dot(t), xy: 2.0 * t.dot(b), yy: 2.0 * b.dot(b) } }
+    }
+}
+
+/// A second-order jet: the value, gradient (∂u, ∂v) and Hessian of a function at
+/// (u, v) = 0 in the coordinates of y + u·t + v·b (forward-mode automatic
+/// differentiation to second order: each operation carries its result's first and
+/// second derivatives by the chain rule, so the result is exact to rounding).
+#[derive(Clone, Copy, Debug)]
+struct Jet {
+    v: f64,
+    d: [f64; 2],
+    h: Sym2,
+}
+
+impl Jet {
+    /// φ(a) from φ, φ′ and φ″ at a's value: ∇φ(a) = φ′ ∇a, Hφ(a) = φ′ H_a + φ″ ∇a ∇aᵀ.
+    fn map(self, f0: f64, f1: f64, f2: f64) -> Jet {
+        let ([x, y], h) = (self.d, self.h);
+        let hess = Sym2 { xx: f1 * h.xx + f2 * x * x, xy: f1 * h.xy + f2 * x * y, yy: f1 * h.yy + f2 * y * y };
+        Jet { v: f0, d: [f1 * x, f1 * y], h: hess }
+    }
+
+    /// √a: φ′ = 1/(2√a), φ″ = −1/(4 a√a).
+    fn sqrt(self) -> Jet {
+        let r = self.v.sqrt();
+        self.map(r, 0.5 / r, -0.25 / (r * self.v))
+    }
+
+    /// 1/a: φ′ = −1/a², φ″ = 2/a³.
+    fn recip(self) -> Jet {
+        let r = 1.0 / self.v;
+        self.map(r, -r * r, 2.0 * r * r * r)
+    }
+
+    /// a·b: ∇ = a∇b + b∇a, H = a H_b + b H_a + ∇a∇bᵀ + ∇b∇aᵀ.
+    fn mul(self, o: Jet) -> Jet {
+        let ([ax, ay], [bx, by]) = (self.d, o.d);
+        let (a, b) = (self.v, o.v);
+        let h = Sym2 {
+            xx: a * o.h.xx + b * self.h.xx + 2.0 * ax * bx,
+            xy: a * o.h.xy + b * self.h.xy + ax * by + ay * bx,
+            yy: a * o.h.yy + b * self.h.yy + 2.0 * ay * by,
+        };
+        Jet { v: a * b, d: [a * bx + b * ax, a * by + b * ay], h }
+    }
+
+    /// θ = atan2(Y, X) of two jets, with ρ² = X² + Y²: θ_Y = X/ρ², θ_X = −Y/ρ²,
+    /// θ_YY = −2XY/ρ⁴ = −θ_XX, θ_XY = (Y² − X²)/ρ⁴; then
+    /// H = θ_Y H_Y + θ_X H_X + θ_YY (∇Y∇Yᵀ − ∇X∇Xᵀ) + θ_XY (∇X∇Yᵀ + ∇Y∇Xᵀ).
+    fn atan2(y: Jet, x: Jet) -> Jet {
+        let (y0, x0) = (y.v, x.v);
+        let r2 = 1.0 / (x0 * x0 + y0 * y0);
+        let (ty, tx) = (x0 * r2, -y0 * r2);
+        let (tyy, txy) = (-2.0 * x0 * y0 * r2 * r2, (y0 - x0) * (y0 + x0) * r2 * r2);
+        let ([yu, yv], [xu, xv]) = (y.d, x.d);
+        let h = Sym2 {
+            xx: ty * y.h.xx + tx * x.h.xx + tyy * (yu * yu - xu * xu) + 2.0 * txy * xu * yu,
+            xy: ty * y.h.xy + tx * x.h.xy + tyy * (yu * yv - xu * xv) + txy * (xu * yv + xv * yu),
+            yy: ty * y.h.yy + tx * x.h.yy + tyy * (yv * yv - xv * xv) + 2.0 * txy * xv * yv,
+        };
+        Jet { v: y0.atan2(x0), d: [ty * yu + tx * xu, ty * yv + tx * xv], h }
+    }
+}
+
+/// An edge term's value at y and its exact tangent-plane Hessian there.
+///
+/// With p = a − y, q = b − y and e = b − a, the term f = Θ · n·Γ (see [`edge_term`])
+/// is written in three quantities that are polynomials in the displacement δ of y:
+/// - c = p × q (Γ = c/|c|) is linear: c(y + δ) = (p − δ) × (q − δ) = c + e × δ;
+/// - S = c·c is therefore quadratic, with c_u = e × t, c_v = e × b:
+///   S = c·c, ∇S = 2 (c·c_u, c·c_v), H_S = 2 [[c_u·c_u, c_u·c_v], [c_u·c_v, c_v·c_v]];
+/// - w = p·q is quadratic: w(y + δ) = w − δ·(p + q) + δ·δ;
+/// - n·c is linear, with gradient (n·c_u, n·c_v).
+///
+/// Since |c| = |p||q| sin Θ and w = |p||q| cos Θ, Θ = atan2(√S, w) (no acos, whose
+/// slope is infinite at Θ = 0 and π), and f = atan2(√S, w) · (n·c) / √S. The exact
+/// jets of S, w and n·c are carried through √, atan2, 1/· and products by
+/// [`Jet`], so the Hessian is exact up to rounding (Lambert's per-edge form as in
+/// Arvo 1994, "The irradiance Jacobian for partially occluded polyhedral sources";
+/// the sum of edge Hessians as in Schwarzhaupt, Jensen & Jarosz 2012, §4). It
+/// replaces central second differences of `edge_term` on a 7-point stencil (see the
+/// tests). An edge whose line passes within rounding of y (sin Θ = |c|/(|p||q|) <
+/// 1e-12, where c, computed to ε |p||q|, would have lost its direction) contributes
+/// nothing, as in [`edge_term`].
+fn edge_hessian(fr: &Frame, e: (DVec3, DVec3)) -> (f64, Sym2) {
+    let (p, q) = (e.0 - fr.y, e.1 - fr.y);
+    let (c, edge) = (p.cross(q), q - p);
+    let (cu, cv) = (edge.cross(fr.t), edge.cross(fr.b));
+    let s2 = Jet {
+        v: c.dot(c),
+        d: [2.0 * c.dot(cu), 2.0 * c.dot(cv)],
+        h: Sym2 { xx: 2.0 * cu.dot(cu), xy: 2.0 * cu.dot(cv), yy: 2.0 * cv.dot(cv) },
+    };
+    if !(s2.v > 1e-24 * p.length_squared() * q.length_squared()) {
+        return (0.0, Sym2::default());
+    }
+    let pq = p + q;
+    let w = Jet { v: p.dot(q), d: [-pq.dot(fr.t), -pq.dot(fr.b)], h: fr.dd };
+    let nc = Jet { v: fr.n.dot(c), d: [fr.n.dot(cu), fr.n.dot(cv)], h: Sym2::default() };
+    let s = s2.sqrt();
+    let f = Jet::atan2(s, w).mul(nc.mul(s.recip()));
+    (f.v, f.h)
 }
 
 /// Which radiance the triangles carry.
@@ -120,8 +225,21 @@ type GridTriangle = ([(usize, usize); 3], [usize; 3]);
 /// the triangle carries the mean luminance of its vertices (escapes counting 0), so
 /// the scene's outline is covered partly rather than as a staircase of cells.
 pub fn hessian(g: &Gather, x: Vec3A, n: Vec3A, kind: HessianKind) -> Sym2 {
+    hessian_with(g, x, n, kind, edge_hessian)
+}
+
+/// [`hessian`] with the edge Hessians from `edge_hessian` (the tests compare the exact
+/// one with central differences).
+fn hessian_with(
+    g: &Gather,
+    x: Vec3A,
+    n: Vec3A,
+    kind: HessianKind,
+    edge_hessian: impl Fn(&Frame, (DVec3, DVec3)) -> (f64, Sym2),
+) -> Sym2 {
     let (t, b) = basis(n);
-    let (xd, nd, td, bd) = (x.as_dvec3(), n.as_dvec3(), t.as_dvec3(), b.as_dvec3());
+    let (xd, nd) = (x.as_dvec3(), n.as_dvec3());
+    let fr = Frame::new(xd, nd, t.as_dvec3(), b.as_dvec3());
     let (m, nn) = (g.m, g.n);
     if m == 0 || nn == 0 || g.cells.len() < m * nn {
         return Sym2::default();
@@ -210,8 +328,8 @@ pub fn hessian(g: &Gather, x: Vec3A, n: Vec3A, kind: HessianKind) -> Sym2 {
                     let (i, j) = (ids[e], ids[(e + 1) % 3]);
                     terms[e] = if all_hit {
                         let (lo, hi) = (i.min(j), i.max(j));
-                        let (f0, h) = *edges[slots[e]]
-                            .get_or_insert_with(|| edge_hessian(xd, nd, td, bd, (verts[lo].p, verts[hi].p)));
+                        let (f0, h) =
+                            *edges[slots[e]].get_or_insert_with(|| edge_hessian(&fr, (verts[lo].p, verts[hi].p)));
                         let s = if i < j { 1.0 } else { -1.0 };
                         (s * f0, Sym2 { xx: s * h.xx, xy: s * h.xy, yy: s * h.yy })
                     } else {
@@ -221,7 +339,7 @@ pub fn hessian(g: &Gather, x: Vec3A, n: Vec3A, kind: HessianKind) -> Sym2 {
                             let v = verts[ids[q]];
                             if hit(&v) { v.p } else { xd + dir_of(tri[q].0, tri[q].1) * d_far }
                         };
-                        edge_hessian(xd, nd, td, bd, (place(e), place((e + 1) % 3)))
+                        edge_hessian(&fr, (place(e), place((e + 1) % 3)))
                     };
                 }
                 // Ω⊥ = ½ |Σ f|. Every triangle lists its vertices in the same
@@ -284,6 +402,199 @@ pub fn radii(h: Sym2, e: f64, scale: f64) -> (f64, f64, (f64, f64)) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The edge Hessian this module used before the exact one: central second
+    /// differences of [`edge_term`] in f64 on a 7-point stencil (f_xx and f_yy from
+    /// the axes, then f_xy = (f(+h,+h) + f(−h,−h) − 2f₀)/(2h²) − (f_xx + f_yy)/2),
+    /// step h a thousandth of the nearer endpoint's distance.
+    fn edge_hessian_numerical(fr: &Frame, e: (DVec3, DVec3)) -> (f64, Sym2) {
+        let h = 1e-3 * (e.0 - fr.y).length().min((e.1 - fr.y).length());
+        edge_hessian_step(fr, e, h)
+    }
+
+    /// The same stencil with step h, on the edge term `f`.
+    fn stencil(fr: &Frame, f: impl Fn(DVec3) -> f64, h: f64) -> (f64, Sym2) {
+        let (y, f0) = (fr.y, f(fr.y));
+        let (th, bh) = (fr.t * h, fr.b * h);
+        let xx = (f(y + th) - 2.0 * f0 + f(y - th)) / (h * h);
+        let yy = (f(y + bh) - 2.0 * f0 + f(y - bh)) / (h * h);
+        let xy = (f(y + th + bh) + f(y - th - bh) - 2.0 * f0) / (2.0 * h * h) - 0.5 * (xx + yy);
+        (f0, Sym2 { xx, xy, yy })
+    }
+
+    fn edge_hessian_step(fr: &Frame, e: (DVec3, DVec3), h: f64) -> (f64, Sym2) {
+        stencil(fr, |p| edge_term(p, fr.n, e.0, e.1), h)
+    }
+
+    /// The stencil at steps h and h/2 combined by Richardson extrapolation,
+    /// (4 H(h/2) − H(h))/3, which cancels the h² term of the truncation error and
+    /// leaves O(h⁴): a reference two orders finer than the stencil at the same
+    /// rounding error. Its edge term takes Θ = atan2(|p × q|, p·q), whose rounding is
+    /// relative to Θ, where acos's is ε/sin Θ absolute (amplified by 1/h² in a second
+    /// difference: at Θ ≈ 1e-3 and h = 1e-6, an error of 0.1 in an O(1) Hessian).
+    fn edge_hessian_richardson(fr: &Frame, e: (DVec3, DVec3), h: f64) -> (f64, Sym2) {
+        let f = |y: DVec3| {
+            let c = (e.0 - y).cross(e.1 - y);
+            let s = c.length();
+            if s > 0.0 { s.atan2((e.0 - y).dot(e.1 - y)) * fr.n.dot(c) / s } else { 0.0 }
+        };
+        let ((f0, a), (_, b)) = (stencil(fr, f, h), stencil(fr, f, 0.5 * h));
+        let r = |a: f64, b: f64| (4.0 * b - a) / 3.0;
+        (f0, Sym2 { xx: r(a.xx, b.xx), xy: r(a.xy, b.xy), yy: r(a.yy, b.yy) })
+    }
+
+    /// ‖a − b‖ / ‖b‖, Frobenius norms of the symmetric matrices.
+    fn rel(a: Sym2, b: Sym2) -> f64 {
+        let norm = |h: Sym2| (h.xx * h.xx + 2.0 * h.xy * h.xy + h.yy * h.yy).sqrt();
+        norm(Sym2 { xx: a.xx - b.xx, xy: a.xy - b.xy, yy: a.yy - b.yy }) / norm(b)
+    }
+
+    fn finite(h: Sym2) -> bool {
+        h.xx.is_finite() && h.xy.is_finite() && h.yy.is_finite()
+    }
+
+    /// A random unit vector.
+    fn unit(rng: &mut crate::sampling::Rng) -> DVec3 {
+        let (z, phi) = (2.0 * rng.uniform() as f64 - 1.0, std::f64::consts::TAU * rng.uniform() as f64);
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        DVec3::new(r * phi.cos(), r * phi.sin(), z)
+    }
+
+    /// A frame at a random point with a random normal (its tangents from `basis`).
+    fn random_frame(rng: &mut crate::sampling::Rng) -> Frame {
+        let y = DVec3::new(rng.uniform() as f64, rng.uniform() as f64, rng.uniform() as f64) * 2.0 - 1.0;
+        let n = unit(rng);
+        let (t, b) = basis(n.as_vec3a());
+        let n = n.as_vec3a().as_dvec3();
+        Frame::new(y, n, t.as_dvec3(), b.as_dvec3())
+    }
+
+    /// Well-conditioned edges: endpoints 0.5 to 2 away, the edge's line ℓ ≥ 0.3 d
+    /// from y (d the nearer endpoint's distance). f's derivatives grow as f⁽ᵏ⁾ ~ k! f/ℓᵏ,
+    /// so the stencil's truncation error, h² f⁗/12 against f″, is about (h/ℓ)² ≤
+    /// (1e-3/0.3)² ≈ 1.1e-5 with h = 1e-3 d, twice that in f_xy (its diagonal step is
+    /// √2 h); rounding, ε f/h² against f/ℓ², is ε (ℓ/h)² ≈ 1e-10. Hence 5e-5 (measured
+    /// worst 3.0e-5). That the difference is the stencil's own error shows against
+    /// its Richardson extrapolation (truncation O(h⁴)): within 1e-6 (measured 8e-8,
+    /// rounding where ‖H‖ ≪ f/ℓ²).
+    #[test]
+    fn exact_edge_hessian_matches_central_differences() {
+        let mut rng = crate::sampling::Rng::from_seed(11);
+        let (mut worst, mut tested) = ((0.0f64, 0.0f64), 0);
+        while tested < 2000 {
+            let fr = random_frame(&mut rng);
+            let a = fr.y + unit(&mut rng) * (0.5 + 1.5 * rng.uniform() as f64);
+            let b = fr.y + unit(&mut rng) * (0.5 + 1.5 * rng.uniform() as f64);
+            let d = (a - fr.y).length().min((b - fr.y).length());
+            let line = (a - fr.y).cross(b - a).length() / (b - a).length();
+            if line < 0.3 * d {
+                continue;
+            }
+            let (f0, h) = edge_hessian(&fr, (a, b));
+            let (g0, g) = edge_hessian_numerical(&fr, (a, b));
+            assert!((f0 - g0).abs() < 1e-12, "value {f0} vs {g0}");
+            let err = rel(h, g);
+            assert!(err < 5e-5, "{h:?} vs {g:?}: {err:e}");
+            let fine = rel(h, edge_hessian_richardson(&fr, (a, b), 1e-3 * d).1);
+            assert!(fine < 1e-6, "{h:?}: {fine:e} from the extrapolated stencil");
+            (worst.0, worst.1) = (worst.0.max(err), worst.1.max(fine));
+            tested += 1;
+        }
+        eprintln!("exact vs central differences: worst {:.2e}, {:.2e} extrapolated", worst.0, worst.1);
+    }
+
+    /// Near-degenerate edges: the edge's line passes ℓ from y, from 1e-3 down to
+    /// 1e-11 of the nearer endpoint's distance, its endpoints 1 and up to 1e6 away,
+    /// on either side of y or on the same side. No NaN or ∞ (the Hessian grows as
+    /// 1/ℓ²); where ℓ = 1e-3 it is checked against the extrapolated stencil with
+    /// steps of 3e-2 ℓ, which balance its truncation, O((h/ℓ)⁴), against the edge
+    /// term's rounding over h² (smaller steps lose to rounding where Θ ≈ ℓ, larger
+    /// ones to truncation where Θ ≈ π): 1e-4, measured 2.5e-5. Endpoints in line
+    /// with y, and lines 1e-13 from y (below the threshold of 1e-12 in sin Θ), give
+    /// exactly zero.
+    #[test]
+    fn exact_edge_hessian_is_finite_near_degenerate_edges() {
+        let mut rng = crate::sampling::Rng::from_seed(12);
+        let mut worst = 0.0f64;
+        for _ in 0..200 {
+            let fr = random_frame(&mut rng);
+            let (u, w) = (unit(&mut rng), unit(&mut rng));
+            let w = (w - u * u.dot(w)).normalize();
+            for (far, side) in [(1.0, -1.0), (1e3, -1.0), (1e6, -1.0), (1e3, 1.0), (1e6, 1.0)] {
+                let (a, b0) = (fr.y + u, fr.y + u * (side * far));
+                // The line through a and b passes about `line` from y.
+                let at = |line: f64| b0 + w * (line * (b0 - a).length());
+                for line in [0.0, 1e-13] {
+                    assert_eq!(edge_hessian(&fr, (a, at(line))), (0.0, Sym2::default()));
+                }
+                for line in [1e-3, 1e-6, 1e-9, 1e-11] {
+                    let b = at(line);
+                    let (f0, h) = edge_hessian(&fr, (a, b));
+                    assert!(f0.is_finite() && finite(h) && h != Sym2::default(), "{line:e} {far:e}: {f0} {h:?}");
+                    if line == 1e-3 {
+                        let dist = (a - fr.y).cross(b - a).length() / (b - a).length();
+                        let g = edge_hessian_richardson(&fr, (a, b), 3e-2 * dist).1;
+                        let err = rel(h, g);
+                        worst = worst.max(err);
+                        assert!(err < 1e-4, "{far:e} {side}: {h:?} vs {g:?}: {err:e}");
+                    }
+                }
+            }
+        }
+        eprintln!("near-degenerate edges: within {worst:.1e} of the extrapolated stencil");
+    }
+
+    /// Real records: 256-ray photon-guided gathers at primary hits of the Cornell box.
+    /// The radii from the exact edge Hessians agree with those from the central
+    /// differences the records were made with before to 1e-5 relative (measured
+    /// 3.2e-6: the stencil's error of up to 3e-5 in each edge's Hessian, a quarter of
+    /// it in the radii, R ∝ |λ|^-¼), and with the extrapolated stencil (h = 1e-2 d) to
+    /// 1e-6 (measured 2.1e-7, in the corners).
+    #[test]
+    fn records_radii_agree_with_the_numerical_edge_hessians() {
+        use crate::photon::gather::FinalGather;
+        use crate::photon::{PhotonMaps, PhotonSettings};
+        let scene = crate::scene::Scene::builtin_cornell_box();
+        let settings = PhotonSettings { photons: 20_000, caustic_photons: 0, ..PhotonSettings::default() };
+        let maps = PhotonMaps::build(&scene, settings, 3, &|_, _| {});
+        let fg = FinalGather::with_rays(256, true);
+        let mut rng = crate::sampling::Rng::from_seed(7);
+        let cam = &scene.camera;
+        let (mut worst, mut records) = ((0.0f64, 0.0f64), 0);
+        for i in 0..24 {
+            let raster = glam::Vec2::new((i % 6) as f32 + 0.5, (i / 6) as f32 + 0.5) * (cam.width as f32 / 6.0);
+            let d = cam.direction(raster);
+            let Some(hit) = scene.geometry.intersect(&obvhs::ray::Ray::new(cam.eye, d, 0.0, f32::INFINITY)) else {
+                continue;
+            };
+            let n = if hit.ng.dot(d) < 0.0 { hit.ng } else { -hit.ng };
+            let g = fg.gather(&scene, &maps, hit.p, hit.p_err, n, &mut rng);
+            let e = crate::scene::luminance(g.e) as f64;
+            let exact = radii(hessian(&g, hit.p, n, HessianKind::Radiance), e, scene.radius() as f64);
+            let fine = |fr: &Frame, e: (DVec3, DVec3)| {
+                edge_hessian_richardson(fr, e, 1e-2 * (e.0 - fr.y).length().min((e.1 - fr.y).length()))
+            };
+            let numerical = |extrapolated: bool| {
+                let h = if extrapolated {
+                    hessian_with(&g, hit.p, n, HessianKind::Radiance, fine)
+                } else {
+                    hessian_with(&g, hit.p, n, HessianKind::Radiance, edge_hessian_numerical)
+                };
+                radii(h, e, scene.radius() as f64)
+            };
+            for (extrapolated, tol, worst) in [(false, 1e-5, &mut worst.0), (true, 1e-6, &mut worst.1)] {
+                let old = numerical(extrapolated);
+                for (a, b) in [(exact.0, old.0), (exact.1, old.1)] {
+                    let err = ((a - b) / b).abs();
+                    assert!(a.is_finite() && err < tol, "pixel {raster}, {extrapolated}: {exact:?} vs {old:?}");
+                    *worst = worst.max(err);
+                }
+            }
+            records += 1;
+        }
+        assert!(records >= 20, "{records} records");
+        eprintln!("{records} records: radii within {:.1e} of the old stencil's, {:.1e} extrapolated", worst.0, worst.1);
+    }
 
     fn check(h: Sym2) {
         let ((l1, l2), (c, s)) = eigen(h);
