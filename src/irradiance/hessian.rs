@@ -96,16 +96,13 @@ impl Jet {
         Jet { v: f0, d: [f1 * x, f1 * y], h: hess }
     }
 
-    /// √a: φ′ = 1/(2√a), φ″ = −1/(4 a√a).
-    fn sqrt(self) -> Jet {
+    /// √a and 1/√a, from one square root and one division (i = a^-½):
+    /// (√a)′ = i/2, (√a)″ = −i³/4; (a^-½)′ = −i³/2, (a^-½)″ = 3i⁵/4.
+    fn sqrt_rsqrt(self) -> (Jet, Jet) {
         let r = self.v.sqrt();
-        self.map(r, 0.5 / r, -0.25 / (r * self.v))
-    }
-
-    /// 1/a: φ′ = −1/a², φ″ = 2/a³.
-    fn recip(self) -> Jet {
-        let r = 1.0 / self.v;
-        self.map(r, -r * r, 2.0 * r * r * r)
+        let i = 1.0 / r;
+        let i3 = i * i * i;
+        (self.map(r, 0.5 * i, -0.25 * i3), self.map(i, -0.5 * i3, 0.75 * i3 * i * i))
     }
 
     /// a·b: ∇ = a∇b + b∇a, H = a H_b + b H_a + ∇a∇bᵀ + ∇b∇aᵀ.
@@ -150,7 +147,7 @@ impl Jet {
 ///
 /// Since |c| = |p||q| sin Θ and w = |p||q| cos Θ, Θ = atan2(√S, w) (no acos, whose
 /// slope is infinite at Θ = 0 and π), and f = atan2(√S, w) · (n·c) / √S. The exact
-/// jets of S, w and n·c are carried through √, atan2, 1/· and products by
+/// jets of S, w and n·c are carried through √, 1/√, atan2 and products by
 /// [`Jet`], so the Hessian is exact up to rounding (Lambert's per-edge form as in
 /// Arvo 1994, "The irradiance Jacobian for partially occluded polyhedral sources";
 /// the sum of edge Hessians as in Schwarzhaupt, Jensen & Jarosz 2012, §4). It
@@ -173,8 +170,8 @@ fn edge_hessian(fr: &Frame, e: (DVec3, DVec3)) -> (f64, Sym2) {
     let pq = p + q;
     let w = Jet { v: p.dot(q), d: [-pq.dot(fr.t), -pq.dot(fr.b)], h: fr.dd };
     let nc = Jet { v: fr.n.dot(c), d: [fr.n.dot(cu), fr.n.dot(cv)], h: Sym2::default() };
-    let s = s2.sqrt();
-    let f = Jet::atan2(s, w).mul(nc.mul(s.recip()));
+    let (s, s_inv) = s2.sqrt_rsqrt();
+    let f = Jet::atan2(s, w).mul(nc.mul(s_inv));
     (f.v, f.h)
 }
 
@@ -191,17 +188,132 @@ pub enum HessianKind {
 }
 
 /// A vertex of the gather's triangulation: world position, hit distance (∞ on
-/// escape), luminance.
+/// escape), whether it is a hit (finite positive distance), luminance, and its
+/// direction from x (to place an escaped vertex).
 #[derive(Clone, Copy)]
 struct Vertex {
     p: DVec3,
     d: f64,
+    hit: bool,
     l: f64,
+    dir: DVec3,
 }
 
-/// A triangle of the gather's grid: its vertices as (row, column) and the edge slots
-/// of its edges from vertex i to i + 1.
-type GridTriangle = ([(usize, usize); 3], [usize; 3]);
+impl Vertex {
+    fn new(x: DVec3, dir: DVec3, d: f64, l: f64) -> Self {
+        Vertex { p: x + dir * d, d, hit: d.is_finite() && d > 0.0, l, dir }
+    }
+}
+
+/// The gather's first hits as the vertices of a triangulation around x: vertex 0 is
+/// a pole above x, row r ≥ 1, column k is vertex 1 + (r − 1)·N + k (rows 1..=M the
+/// cells, row M + 1 the horizon).
+struct Mesh {
+    fr: Frame,
+    m: usize,
+    n: usize,
+    verts: Vec<Vertex>,
+}
+
+/// One triangle of the [`Mesh`]: its vertex ids and, for its edge from vertex i to
+/// i + 1, the slot of that edge in the grid (shared with the neighbour across it).
+#[derive(Clone, Copy)]
+struct Triangle {
+    ids: [usize; 3],
+    slots: [usize; 3],
+}
+
+impl Mesh {
+    /// The pole vertex above x sits at the mean distance of the first ring, with its
+    /// mean radiance; the horizon row (M + 1) lays each last-ring direction into the
+    /// tangent plane at that cell's distance. None for an empty gather.
+    fn new(g: &Gather, fr: Frame) -> Option<Mesh> {
+        let (m, nn) = (g.m, g.n);
+        if m == 0 || nn == 0 || g.cells.len() < m * nn {
+            return None;
+        }
+        let lum = |l: Vec3A| crate::scene::luminance(l) as f64;
+        let ring0 = &g.cells[..nn];
+        let all_hit = ring0.iter().all(|c| c.dist.is_finite());
+        let pole_d = if all_hit { ring0.iter().map(|c| c.dist as f64).sum::<f64>() / nn as f64 } else { f64::INFINITY };
+        let pole_l = ring0.iter().fold(Vec3A::ZERO, |a, c| a + c.l) / nn as f32;
+        let mut verts = Vec::with_capacity(1 + (m + 1) * nn);
+        verts.push(Vertex::new(fr.y, fr.n, pole_d, lum(pole_l)));
+        for row in 1..=m + 1 {
+            for c in &g.cells[(row - 1).min(m - 1) * nn..][..nn] {
+                let mut dir = c.dir.as_dvec3();
+                if row == m + 1 {
+                    dir = (dir - fr.n * dir.dot(fr.n)).normalize_or_zero();
+                }
+                verts.push(Vertex::new(fr.y, dir, c.dist as f64, lum(c.l)));
+            }
+        }
+        Some(Mesh { fr, m, n: nn, verts })
+    }
+
+    /// Edge slots: "vertical" from row r to r + 1 in column k (row 0: from the pole),
+    /// "horizontal" in row r from column k to k + 1, and the quad's diagonal from
+    /// (r, k) to (r + 1, k + 1).
+    fn slots(&self) -> usize {
+        (3 * self.m + 2) * self.n
+    }
+
+    /// Calls `visit` with every triangle: one per sector at the pole, two per quad of
+    /// adjacent cells below it, all listing their vertices in the same rotational
+    /// order of the (θ, φ) grid.
+    fn triangles(&self, mut visit: impl FnMut(Triangle)) {
+        let (m, nn) = (self.m, self.n);
+        let id = |row: usize, k: usize| if row == 0 { 0 } else { 1 + (row - 1) * nn + k };
+        let (horiz, diag) = ((m + 1) * nn, 2 * (m + 1) * nn);
+        let v_slot = |r: usize, c: usize| r * nn + c;
+        let h_slot = |r: usize, c: usize| horiz + (r - 1) * nn + c;
+        let d_slot = |r: usize, c: usize| diag + (r - 1) * nn + c;
+        for k in 0..nn {
+            let k1 = (k + 1) % nn;
+            visit(Triangle { ids: [0, id(1, k), id(1, k1)], slots: [v_slot(0, k), h_slot(1, k), v_slot(0, k1)] });
+        }
+        for row in 1..=m {
+            for k in 0..nn {
+                let k1 = (k + 1) % nn;
+                let (a, b, c, d) = (id(row, k), id(row + 1, k), id(row + 1, k1), id(row, k1));
+                let slots = [v_slot(row, k), h_slot(row + 1, k), d_slot(row, k)];
+                visit(Triangle { ids: [a, b, c], slots });
+                visit(Triangle { ids: [a, c, d], slots: [d_slot(row, k), v_slot(row, k1), h_slot(row, k)] });
+            }
+        }
+    }
+
+    /// The radiance a triangle carries and the farthest hit distance among its
+    /// vertices (see [`hessian`]); None if none of its vertices is a hit.
+    fn radiance(&self, t: &Triangle) -> Option<(f64, f64)> {
+        let vs = t.ids.map(|i| &self.verts[i]);
+        let d_far = vs.iter().filter(|v| v.hit).map(|v| v.d).fold(0.0, f64::max);
+        if d_far <= 0.0 {
+            return None;
+        }
+        let l = if vs.iter().all(|v| v.hit) {
+            vs.iter().fold(vs[0], |a, v| if v.d > a.d { v } else { a }).l
+        } else {
+            vs.iter().map(|v| if v.hit { v.l } else { 0.0 }).sum::<f64>() / 3.0
+        };
+        Some((l, d_far))
+    }
+
+    /// Vertex `i`'s position, an escaped one placed at distance `d_far`.
+    fn placed(&self, i: usize, d_far: f64) -> DVec3 {
+        let v = &self.verts[i];
+        if v.hit { v.p } else { self.fr.y + v.dir * d_far }
+    }
+}
+
+/// Edge term sums: the weight ½ Σ ±L_t and the signed count Σ ±1 of the triangles
+/// that take an edge (+ along lower id → higher id), and its endpoints.
+#[derive(Clone, Copy, Default)]
+struct EdgeSum {
+    w: f64,
+    k: f64,
+    ends: (usize, usize),
+}
 
 /// The tangent-plane Hessian of irradiance at x (normal n) from the gather's cells,
 /// in the frame (t, b) = `basis(n)` (Schwarzhaupt, Jensen & Jarosz 2012, §4).
@@ -212,9 +324,11 @@ type GridTriangle = ([(usize, usize); 3], [usize; 3]);
 /// hemisphere). Each triangle t is a planar piece of constant radiance L_t, so
 /// E(y) ≈ Σ_t L_t Ω⊥_t(y) (their eq. 6, with Lambert's formula for Ω⊥) and
 /// H_E = Σ_t L_t ∂²Ω⊥_t/∂y² (their eq. 8). Ω⊥_t is the sum of its edges' terms
-/// ([`edge_term`]), so each edge's Hessian is evaluated once and shared by its two
-/// triangles: where neighbouring triangles carry the same radiance their shared
-/// edges cancel exactly, and only the silhouettes and radiance changes remain.
+/// ([`edge_term`]), and an edge shared by two triangles enters them with opposite
+/// signs, so H_E = Σ_e ½ (L_t − L_t′) H_e over the edges e between triangles t and
+/// t′ (in t's direction): each edge is evaluated once, with the difference of its
+/// triangles' radiances as its weight, and not at all where they carry the same
+/// radiance (their terms cancel exactly); only silhouettes and radiance changes remain.
 ///
 /// Occlusion (their §4.2): when x moves, a near occluder slides over what lies
 /// behind it, so a triangle that spans an occluding edge is taken to carry the
@@ -238,138 +352,87 @@ fn hessian_with(
     edge_hessian: impl Fn(&Frame, (DVec3, DVec3)) -> (f64, Sym2),
 ) -> Sym2 {
     let (t, b) = basis(n);
-    let (xd, nd) = (x.as_dvec3(), n.as_dvec3());
-    let fr = Frame::new(xd, nd, t.as_dvec3(), b.as_dvec3());
-    let (m, nn) = (g.m, g.n);
-    if m == 0 || nn == 0 || g.cells.len() < m * nn {
+    let fr = Frame::new(x.as_dvec3(), n.as_dvec3(), t.as_dvec3(), b.as_dvec3());
+    let Some(mesh) = Mesh::new(g, fr) else {
         return Sym2::default();
-    }
-    let cell = |j: usize, k: usize| &g.cells[j * nn + k];
-    let lum = |l: Vec3A| crate::scene::luminance(l) as f64;
-    // The pole vertex above x sits at the mean distance of the first ring, with its
-    // mean radiance; the horizon row (M + 1) lays each last-ring direction into the
-    // tangent plane at that cell's distance.
-    let ring0: Vec<f64> = (0..nn).map(|k| cell(0, k).dist as f64).filter(|d| d.is_finite()).collect();
-    let pole_d = if ring0.len() == nn { ring0.iter().sum::<f64>() / nn as f64 } else { f64::INFINITY };
-    let pole_l = (0..nn).map(|k| cell(0, k).l).fold(Vec3A::ZERO, |a, l| a + l) / nn as f32;
-    let dir_of = |row: usize, k: usize| -> DVec3 {
-        if row == 0 {
-            return nd;
-        }
-        let dir = cell((row - 1).min(m - 1), k).dir.as_dvec3();
-        if row == m + 1 { (dir - nd * dir.dot(nd)).normalize_or_zero() } else { dir }
     };
-    // Vertex ids: 0 the pole, then row r ≥ 1, column k at 1 + (r − 1)·N + k.
-    let id = |row: usize, k: usize| if row == 0 { 0 } else { 1 + (row - 1) * nn + k };
-    let mut verts = vec![Vertex { p: xd, d: f64::INFINITY, l: 0.0 }; 1 + (m + 1) * nn];
-    verts[0] = Vertex { p: xd + nd * pole_d, d: pole_d, l: lum(pole_l) };
-    for row in 1..=m + 1 {
-        for k in 0..nn {
-            let c = cell((row - 1).min(m - 1), k);
-            let d = c.dist as f64;
-            verts[id(row, k)] = Vertex { p: xd + dir_of(row, k) * d, d, l: lum(c.l) };
-        }
-    }
-    let hit = |v: &Vertex| v.d.is_finite() && v.d > 0.0;
-    // Edge terms between hit vertices, stored for the direction lower id → higher
-    // id, in slots by the edge's place in the grid: "vertical" from row r to r + 1 in
-    // column k (row 0: from the pole), "horizontal" in row r from column k to k + 1,
-    // and the quad's diagonal from (r, k) to (r + 1, k + 1).
-    let (vert, horiz, diag) = (0, (m + 1) * nn, 2 * (m + 1) * nn);
-    let mut edges: Vec<Option<(f64, Sym2)>> = vec![None; (3 * m + 2) * nn];
-    let mut out = Sym2::default();
-    // Σ of the triangles' edge terms at x: twice the signed projected solid angle
-    // they cover, whose sign is the grid's orientation.
-    let mut coverage = 0.0;
-    let add = |out: &mut Sym2, w: f64, h: Sym2| {
-        out.xx += w * h.xx;
-        out.xy += w * h.xy;
-        out.yy += w * h.yy;
+    let out = match kind {
+        HessianKind::Radiance => radiance_hessian(&mesh, edge_hessian),
+        HessianKind::Geometric => geometric_hessian(&mesh, edge_hessian),
     };
-    for row in 0..=m {
-        for k in 0..nn {
-            let k1 = (k + 1) % nn;
-            // Row 0 is a single pole vertex: one triangle per sector there. Each
-            // triangle lists its vertices and the slots of its edges (i → i + 1).
-            let v_slot = |r: usize, c: usize| vert + r * nn + c;
-            let h_slot = |r: usize, c: usize| horiz + (r - 1) * nn + c;
-            let d_slot = |r: usize, c: usize| diag + (r - 1) * nn + c;
-            let pole = [([(0, 0), (1, k), (1, k1)], [v_slot(0, k), h_slot(1, k), v_slot(0, k1)])];
-            let quad = [
-                ([(row, k), (row + 1, k), (row + 1, k1)], [v_slot(row, k), h_slot(row + 1, k), d_slot(row.max(1), k)]),
-                ([(row, k), (row + 1, k1), (row, k1)], [d_slot(row.max(1), k), v_slot(row, k1), h_slot(row.max(1), k)]),
-            ];
-            let tris: &[GridTriangle] = if row == 0 { &pole } else { &quad };
-            for (tri, slots) in tris {
-                let ids = tri.map(|(r, kk)| id(r, kk));
-                let vs = ids.map(|i| verts[i]);
-                let all_hit = vs.iter().all(hit);
-                let d_far = vs.iter().filter(|v| hit(v)).map(|v| v.d).fold(0.0, f64::max);
-                if d_far <= 0.0 {
-                    continue;
-                }
-                let radiance = if all_hit {
-                    let far = vs.iter().fold(vs[0], |a, v| if v.d > a.d { *v } else { a });
-                    far.l
-                } else {
-                    vs.iter().map(|v| if hit(v) { v.l } else { 0.0 }).sum::<f64>() / 3.0
-                };
-                let weight = match kind {
-                    HessianKind::Radiance => radiance,
-                    HessianKind::Geometric => 1.0,
-                };
-                if weight == 0.0 {
-                    continue;
-                }
-                // The three edge terms (value at x, Hessian), each oriented along the
-                // triangle's own vertex order.
-                let mut terms = [(0.0, Sym2::default()); 3];
-                for e in 0..3 {
-                    let (i, j) = (ids[e], ids[(e + 1) % 3]);
-                    terms[e] = if all_hit {
-                        let (lo, hi) = (i.min(j), i.max(j));
-                        let (f0, h) =
-                            *edges[slots[e]].get_or_insert_with(|| edge_hessian(&fr, (verts[lo].p, verts[hi].p)));
-                        let s = if i < j { 1.0 } else { -1.0 };
-                        (s * f0, Sym2 { xx: s * h.xx, xy: s * h.xy, yy: s * h.yy })
-                    } else {
-                        // An escaped vertex goes out to the farthest hit distance along
-                        // its own direction (this triangle only, so not shared).
-                        let place = |q: usize| {
-                            let v = verts[ids[q]];
-                            if hit(&v) { v.p } else { xd + dir_of(tri[q].0, tri[q].1) * d_far }
-                        };
-                        edge_hessian(&fr, (place(e), place((e + 1) % 3)))
-                    };
-                }
-                // Ω⊥ = ½ |Σ f|. Every triangle lists its vertices in the same
-                // rotational order of the (θ, φ) grid, so one sign orients them all
-                // (fixed below from the whole hemisphere): a triangle seen edge-on or
-                // folded behind its neighbours then counts with its true sign, as
-                // the tiling needs, instead of flipping with the stencil.
-                let mut ht = Sym2::default();
-                for (f0, h) in terms {
-                    coverage += f0;
-                    add(&mut ht, 0.5, h);
-                }
-                match kind {
-                    HessianKind::Radiance => add(&mut out, weight, ht),
-                    HessianKind::Geometric => {
-                        // |H| = V |Λ| Vᵀ (its sign does not matter).
-                        let ((l1, l2), (c, s)) = eigen(ht);
-                        let (a1, a2) = (l1.abs(), l2.abs());
-                        out.xx += a1 * c * c + a2 * s * s;
-                        out.xy += (a1 - a2) * c * s;
-                        out.yy += a1 * s * s + a2 * c * c;
-                    }
-                }
+    if out.xx.is_finite() && out.xy.is_finite() && out.yy.is_finite() { out } else { Sym2::default() }
+}
+
+fn add(out: &mut Sym2, w: f64, h: Sym2) {
+    out.xx += w * h.xx;
+    out.xy += w * h.xy;
+    out.yy += w * h.yy;
+}
+
+/// H_E = Σ_e w_e H_e with w_e = ½ Σ ±L_t over the triangles on either side of e
+/// (see [`hessian`]). Edges between hit vertices are shared by the grid's slots;
+/// an edge to an escaped vertex, placed per triangle, is its triangle's own.
+///
+/// Σ of the triangles' edge terms at x is twice the signed projected solid angle
+/// they cover, whose sign is the grid's orientation: every triangle lists its
+/// vertices in the same rotational order, so one sign, fixed from the whole
+/// hemisphere, orients them all (a triangle seen edge-on or folded behind its
+/// neighbours then counts with its true sign, as the tiling needs).
+fn radiance_hessian(mesh: &Mesh, edge_hessian: impl Fn(&Frame, (DVec3, DVec3)) -> (f64, Sym2)) -> Sym2 {
+    let mut sums = vec![EdgeSum::default(); mesh.slots()];
+    let (mut out, mut coverage) = (Sym2::default(), 0.0);
+    mesh.triangles(|t| {
+        let Some((l, d_far)) = mesh.radiance(&t) else { return };
+        if l == 0.0 {
+            return;
+        }
+        for e in 0..3 {
+            let (i, j) = (t.ids[e], t.ids[(e + 1) % 3]);
+            if mesh.verts[i].hit && mesh.verts[j].hit {
+                let s = if i < j { 1.0 } else { -1.0 };
+                let sum = &mut sums[t.slots[e]];
+                (sum.w, sum.k, sum.ends) = (sum.w + 0.5 * s * l, sum.k + s, (i.min(j), i.max(j)));
+            } else {
+                let (f0, h) = edge_hessian(&mesh.fr, (mesh.placed(i, d_far), mesh.placed(j, d_far)));
+                coverage += f0;
+                add(&mut out, 0.5 * l, h);
             }
         }
+    });
+    for sum in sums.iter().filter(|s| s.w != 0.0 || s.k != 0.0) {
+        let (f0, h) = edge_hessian(&mesh.fr, (mesh.verts[sum.ends.0].p, mesh.verts[sum.ends.1].p));
+        coverage += sum.k * f0;
+        add(&mut out, sum.w, h);
     }
-    if kind == HessianKind::Radiance && coverage < 0.0 {
-        out = Sym2 { xx: -out.xx, xy: -out.xy, yy: -out.yy };
-    }
-    if out.xx.is_finite() && out.xy.is_finite() && out.yy.is_finite() { out } else { Sym2::default() }
+    if coverage < 0.0 { Sym2 { xx: -out.xx, xy: -out.xy, yy: -out.yy } } else { out }
+}
+
+/// Every triangle with a hit weighs 1 and its Hessian's magnitude |H_t| = V |Λ| Vᵀ
+/// is summed (its sign does not matter); shared edges are evaluated once.
+fn geometric_hessian(mesh: &Mesh, edge_hessian: impl Fn(&Frame, (DVec3, DVec3)) -> (f64, Sym2)) -> Sym2 {
+    let mut edges: Vec<Option<Sym2>> = vec![None; mesh.slots()];
+    let mut out = Sym2::default();
+    mesh.triangles(|t| {
+        let Some((_, d_far)) = mesh.radiance(&t) else { return };
+        let mut ht = Sym2::default();
+        for e in 0..3 {
+            let (i, j) = (t.ids[e], t.ids[(e + 1) % 3]);
+            let h = if mesh.verts[i].hit && mesh.verts[j].hit {
+                let (lo, hi) = (i.min(j), i.max(j));
+                let s = if i < j { 1.0 } else { -1.0 };
+                let h = *edges[t.slots[e]]
+                    .get_or_insert_with(|| edge_hessian(&mesh.fr, (mesh.verts[lo].p, mesh.verts[hi].p)).1);
+                Sym2 { xx: s * h.xx, xy: s * h.xy, yy: s * h.yy }
+            } else {
+                edge_hessian(&mesh.fr, (mesh.placed(i, d_far), mesh.placed(j, d_far))).1
+            };
+            add(&mut ht, 0.5, h);
+        }
+        let ((l1, l2), (c, s)) = eigen(ht);
+        let (a1, a2) = (l1.abs(), l2.abs());
+        add(&mut out, 1.0, Sym2 { xx: a1 * c * c + a2 * s * s, xy: (a1 - a2) * c * s, yy: a1 * s * s + a2 * c * c });
+    });
+    out
 }
 
 /// The Hessian strategy's error budget per record, in units of the scene radius s:
