@@ -1,7 +1,8 @@
 //! Irradiance-cache and photon-map throughput on the Cornell box: cache lookups
 //! (interpolations) per second over the records of a real render, records created
-//! per second (one 256-ray gather plus gradients each), and photon-map queries per
-//! second (the 64-nearest search and the precomputed-irradiance lookup).
+//! per second (one 256-ray gather plus gradients each, and the same with the Hessian
+//! strategy's radii; on-CPU time, see [`OnCpu`]), and photon-map queries per second
+//! (the 64-nearest search and the precomputed-irradiance lookup).
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::{Vec2, Vec3A};
@@ -14,6 +15,7 @@ use icpreview::settings::IntegratorKind;
 use obvhs::ray::Ray;
 use std::hint::black_box;
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 fn cache(c: &mut Criterion) {
     let scene = Scene::builtin_cornell_box();
@@ -72,14 +74,20 @@ fn cache(c: &mut Criterion) {
     g.throughput(Throughput::Elements(few.len() as u64));
     for (name, creator) in [("create_record_256_rays", &creator), ("create_record_hessian_256_rays", &hessian)] {
         g.bench_function(name, |b| {
-            b.iter(|| {
-                let mut rng = Rng::from_seed(6);
-                few.iter()
-                    .map(|&(x, p_err, n)| {
-                        let site = Site { x, p_err, n, pixel_size: 0.01, pass: 0 };
-                        creator.create(&scene, site, &mut rng).0.e.x
-                    })
-                    .sum::<f32>()
+            b.iter_custom(|iters| {
+                let t0 = OnCpu::now();
+                for _ in 0..iters {
+                    let mut rng = Rng::from_seed(6);
+                    black_box(
+                        few.iter()
+                            .map(|&(x, p_err, n)| {
+                                let site = Site { x, p_err, n, pixel_size: 0.01, pass: 0 };
+                                creator.create(&scene, site, &mut rng).0.e.x
+                            })
+                            .sum::<f32>(),
+                    );
+                }
+                t0.elapsed()
             })
         });
     }
@@ -100,6 +108,34 @@ fn cache(c: &mut Criterion) {
         })
     });
     g.finish();
+}
+
+/// The time the calling thread has spent on a core: the first field of
+/// `/proc/thread-self/schedstat` (ns), or wall time where that is missing. The record
+/// benchmarks (one thread) are timed by it, so that on a machine shared with other
+/// work their ratio does not depend on how long the thread waited for a core in each;
+/// on an idle machine the two agree.
+enum OnCpu {
+    Ns(u64),
+    Wall(Instant),
+}
+
+impl OnCpu {
+    fn read() -> Option<u64> {
+        std::fs::read_to_string("/proc/thread-self/schedstat").ok()?.split_whitespace().next()?.parse().ok()
+    }
+
+    fn now() -> Self {
+        Self::read().map_or_else(|| OnCpu::Wall(Instant::now()), OnCpu::Ns)
+    }
+
+    fn elapsed(&self) -> Duration {
+        match (self, Self::read()) {
+            (OnCpu::Ns(t0), Some(t1)) => Duration::from_nanos(t1.saturating_sub(*t0)),
+            (OnCpu::Wall(t0), _) => t0.elapsed(),
+            (OnCpu::Ns(_), None) => Duration::ZERO,
+        }
+    }
 }
 
 criterion_group!(benches, cache);
