@@ -59,21 +59,28 @@ fn edge_term(y: DVec3, n: DVec3, a: DVec3, b: DVec3) -> f64 {
     if len > 0.0 { ua.dot(ub).clamp(-1.0, 1.0).acos() * n.dot(g) / len } else { 0.0 }
 }
 
-/// The tangent frame of the point y whose Hessian is wanted: normal n, tangents t and
-/// b (those of `basis(n)`, in f64), and the Hessian of δ·δ in the coordinates (u, v)
-/// of δ = u·t + v·b, 2·[[t·t, t·b], [t·b, b·b]] (2·I up to the f32 frame's rounding).
+/// The tangent frame at the point y whose Hessian is wanted: its unit normal n and
+/// the tangents t, b of `basis(n)`, made orthonormal in f64 (the f32 ones are to
+/// ~1e-7), with t × b = n as `basis` has it. Positions relative to y are taken in
+/// its coordinates (t, b, n) ("local"), in which y moves by δ = (u, v, 0).
 #[derive(Clone, Copy, Debug)]
 struct Frame {
-    y: DVec3,
     n: DVec3,
     t: DVec3,
     b: DVec3,
-    dd: Sym2,
 }
 
 impl Frame {
-    fn new(y: DVec3, n: DVec3, t: DVec3, b: DVec3) -> Self {
-        Self { y, n, t, b, dd: Sym2 { xx: 2.0 * t.dot(t), xy: 2.0 * t.dot(b), yy: 2.0 * b.dot(b) } }
+    fn new(n: Vec3A) -> Self {
+        let nd = n.as_dvec3().normalize();
+        let t = basis(n).0.as_dvec3();
+        let t = (t - nd * nd.dot(t)).normalize();
+        Self { n: nd, t, b: nd.cross(t) }
+    }
+
+    /// A world-space vector in local coordinates.
+    fn local(&self, v: DVec3) -> DVec3 {
+        DVec3::new(v.dot(self.t), v.dot(self.b), v.dot(self.n))
     }
 }
 
@@ -135,15 +142,18 @@ impl Jet {
     }
 }
 
-/// An edge term's value at y and its exact tangent-plane Hessian there.
+/// An edge term's value at y and its exact tangent-plane Hessian there, from the
+/// edge's endpoints p = a − y and q = b − y in local coordinates (see [`Frame`]).
 ///
-/// With p = a − y, q = b − y and e = b − a, the term f = Θ · n·Γ (see [`edge_term`])
-/// is written in three quantities that are polynomials in the displacement δ of y:
-/// - c = p × q (Γ = c/|c|) is linear: c(y + δ) = (p − δ) × (q − δ) = c + e × δ;
-/// - S = c·c is therefore quadratic, with c_u = e × t, c_v = e × b:
-///   S = c·c, ∇S = 2 (c·c_u, c·c_v), H_S = 2 [[c_u·c_u, c_u·c_v], [c_u·c_v, c_v·c_v]];
-/// - w = p·q is quadratic: w(y + δ) = w − δ·(p + q) + δ·δ;
-/// - n·c is linear, with gradient (n·c_u, n·c_v).
+/// With e = q − p, the term f = Θ · n·Γ (see [`edge_term`]) is written in three
+/// quantities that are polynomials in the displacement δ = (u, v, 0) of y:
+/// - c = p × q (Γ = c/|c|) is linear: c(y + δ) = (p − δ) × (q − δ) = c + e × δ, with
+///   c_u = e × t = (0, e_n, −e_b) and c_v = e × b = (−e_n, 0, e_t);
+/// - S = c·c is therefore quadratic: ∇S = 2 (c·c_u, c·c_v) = 2 (c_b e_n − c_n e_b,
+///   c_n e_t − c_t e_n), H_S = 2 [[e_b² + e_n², −e_t e_b], [−e_t e_b, e_t² + e_n²]];
+/// - w = p·q is quadratic: w(y + δ) = w − δ·(p + q) + δ·δ, so ∇w = −(p_t + q_t,
+///   p_b + q_b) and H_w = 2 I;
+/// - n·c = c_n is linear, with gradient (−e_b, e_t).
 ///
 /// Since |c| = |p||q| sin Θ and w = |p||q| cos Θ, Θ = atan2(√S, w) (no acos, whose
 /// slope is infinite at Θ = 0 and π), and f = atan2(√S, w) · (n·c) / √S. The exact
@@ -155,21 +165,18 @@ impl Jet {
 /// tests). An edge whose line passes within rounding of y (sin Θ = |c|/(|p||q|) <
 /// 1e-12, where c, computed to ε |p||q|, would have lost its direction) contributes
 /// nothing, as in [`edge_term`].
-fn edge_hessian(fr: &Frame, e: (DVec3, DVec3)) -> (f64, Sym2) {
-    let (p, q) = (e.0 - fr.y, e.1 - fr.y);
-    let (c, edge) = (p.cross(q), q - p);
-    let (cu, cv) = (edge.cross(fr.t), edge.cross(fr.b));
+fn edge_hessian(p: DVec3, q: DVec3) -> (f64, Sym2) {
+    let (c, e) = (p.cross(q), q - p);
     let s2 = Jet {
         v: c.dot(c),
-        d: [2.0 * c.dot(cu), 2.0 * c.dot(cv)],
-        h: Sym2 { xx: 2.0 * cu.dot(cu), xy: 2.0 * cu.dot(cv), yy: 2.0 * cv.dot(cv) },
+        d: [2.0 * (c.y * e.z - c.z * e.y), 2.0 * (c.z * e.x - c.x * e.z)],
+        h: Sym2 { xx: 2.0 * (e.y * e.y + e.z * e.z), xy: -2.0 * e.x * e.y, yy: 2.0 * (e.x * e.x + e.z * e.z) },
     };
     if !(s2.v > 1e-24 * p.length_squared() * q.length_squared()) {
         return (0.0, Sym2::default());
     }
-    let pq = p + q;
-    let w = Jet { v: p.dot(q), d: [-pq.dot(fr.t), -pq.dot(fr.b)], h: fr.dd };
-    let nc = Jet { v: fr.n.dot(c), d: [fr.n.dot(cu), fr.n.dot(cv)], h: Sym2::default() };
+    let w = Jet { v: p.dot(q), d: [-(p.x + q.x), -(p.y + q.y)], h: Sym2 { xx: 2.0, xy: 0.0, yy: 2.0 } };
+    let nc = Jet { v: c.z, d: [-e.y, e.x], h: Sym2::default() };
     let (s, s_inv) = s2.sqrt_rsqrt();
     let f = Jet::atan2(s, w).mul(nc.mul(s_inv));
     (f.v, f.h)
@@ -187,9 +194,9 @@ pub enum HessianKind {
     Geometric,
 }
 
-/// A vertex of the gather's triangulation: world position, hit distance (∞ on
-/// escape), whether it is a hit (finite positive distance), luminance, and its
-/// direction from x (to place an escaped vertex).
+/// A vertex of the gather's triangulation: its position relative to x and its
+/// direction from x (to place an escaped vertex), both in local coordinates, hit
+/// distance (∞ on escape), whether it is a hit (finite positive distance), luminance.
 #[derive(Clone, Copy)]
 struct Vertex {
     p: DVec3,
@@ -200,8 +207,8 @@ struct Vertex {
 }
 
 impl Vertex {
-    fn new(x: DVec3, dir: DVec3, d: f64, l: f64) -> Self {
-        Vertex { p: x + dir * d, d, hit: d.is_finite() && d > 0.0, l, dir }
+    fn new(dir: DVec3, d: f64, l: f64) -> Self {
+        Vertex { p: dir * d, d, hit: d.is_finite() && d > 0.0, l, dir }
     }
 }
 
@@ -238,14 +245,14 @@ impl Mesh {
         let pole_d = if all_hit { ring0.iter().map(|c| c.dist as f64).sum::<f64>() / nn as f64 } else { f64::INFINITY };
         let pole_l = ring0.iter().fold(Vec3A::ZERO, |a, c| a + c.l) / nn as f32;
         let mut verts = Vec::with_capacity(1 + (m + 1) * nn);
-        verts.push(Vertex::new(fr.y, fr.n, pole_d, lum(pole_l)));
+        verts.push(Vertex::new(DVec3::Z, pole_d, lum(pole_l)));
         for row in 1..=m + 1 {
             for c in &g.cells[(row - 1).min(m - 1) * nn..][..nn] {
-                let mut dir = c.dir.as_dvec3();
+                let mut dir = fr.local(c.dir.as_dvec3());
                 if row == m + 1 {
-                    dir = (dir - fr.n * dir.dot(fr.n)).normalize_or_zero();
+                    dir = DVec3::new(dir.x, dir.y, 0.0).normalize_or_zero();
                 }
-                verts.push(Vertex::new(fr.y, dir, c.dist as f64, lum(c.l)));
+                verts.push(Vertex::new(dir, c.dist as f64, lum(c.l)));
             }
         }
         Some(Mesh { fr, m, n: nn, verts })
@@ -299,10 +306,10 @@ impl Mesh {
         Some((l, d_far))
     }
 
-    /// Vertex `i`'s position, an escaped one placed at distance `d_far`.
+    /// Vertex `i`'s position (local), an escaped one placed at distance `d_far`.
     fn placed(&self, i: usize, d_far: f64) -> DVec3 {
         let v = &self.verts[i];
-        if v.hit { v.p } else { self.fr.y + v.dir * d_far }
+        if v.hit { v.p } else { v.dir * d_far }
     }
 }
 
@@ -316,7 +323,8 @@ struct EdgeSum {
 }
 
 /// The tangent-plane Hessian of irradiance at x (normal n) from the gather's cells,
-/// in the frame (t, b) = `basis(n)` (Schwarzhaupt, Jensen & Jarosz 2012, §4).
+/// in the frame (t, b) = `basis(n)` (Schwarzhaupt, Jensen & Jarosz 2012, §4). The
+/// cells hold directions and distances from x, so x itself is not read.
 ///
 /// The first-ray hits of the M × N cells are the vertices of a triangulation of the
 /// visible scene (two triangles per quad of adjacent cells, wrapping in φ, closed by a
@@ -338,21 +346,20 @@ struct EdgeSum {
 /// radiance) is no occluder: it is placed at its triangle's farthest hit distance and
 /// the triangle carries the mean luminance of its vertices (escapes counting 0), so
 /// the scene's outline is covered partly rather than as a staircase of cells.
-pub fn hessian(g: &Gather, x: Vec3A, n: Vec3A, kind: HessianKind) -> Sym2 {
-    hessian_with(g, x, n, kind, edge_hessian)
+pub fn hessian(g: &Gather, _x: Vec3A, n: Vec3A, kind: HessianKind) -> Sym2 {
+    hessian_with(g, n, kind, |_, (p, q)| edge_hessian(p, q))
 }
 
-/// [`hessian`] with the edge Hessians from `edge_hessian` (the tests compare the exact
-/// one with central differences).
+/// [`hessian`] with the edge Hessians from `edge_hessian`, given the frame and the
+/// edge's endpoints in local coordinates (the tests compare the exact one with
+/// central differences).
 fn hessian_with(
     g: &Gather,
-    x: Vec3A,
     n: Vec3A,
     kind: HessianKind,
     edge_hessian: impl Fn(&Frame, (DVec3, DVec3)) -> (f64, Sym2),
 ) -> Sym2 {
-    let (t, b) = basis(n);
-    let fr = Frame::new(x.as_dvec3(), n.as_dvec3(), t.as_dvec3(), b.as_dvec3());
+    let fr = Frame::new(n);
     let Some(mesh) = Mesh::new(g, fr) else {
         return Sym2::default();
     };
@@ -470,14 +477,22 @@ mod tests {
     /// differences of [`edge_term`] in f64 on a 7-point stencil (f_xx and f_yy from
     /// the axes, then f_xy = (f(+h,+h) + f(−h,−h) − 2f₀)/(2h²) − (f_xx + f_yy)/2),
     /// step h a thousandth of the nearer endpoint's distance.
-    fn edge_hessian_numerical(fr: &Frame, e: (DVec3, DVec3)) -> (f64, Sym2) {
-        let h = 1e-3 * (e.0 - fr.y).length().min((e.1 - fr.y).length());
-        edge_hessian_step(fr, e, h)
+    fn edge_hessian_numerical(fr: &Frame, y: DVec3, e: (DVec3, DVec3)) -> (f64, Sym2) {
+        edge_hessian_step(fr, y, e, 1e-3 * e.0.length().min(e.1.length()))
+    }
+
+    /// Where the random edges' stencils put y: a point off the origin, so that
+    /// their coordinates carry rounding as a scene's do.
+    const Y: DVec3 = DVec3::new(0.3, -0.7, 0.5);
+
+    /// A local position p relative to y in world space.
+    fn world(fr: &Frame, y: DVec3, p: DVec3) -> DVec3 {
+        y + fr.t * p.x + fr.b * p.y + fr.n * p.z
     }
 
     /// The same stencil with step h, on the edge term `f`.
-    fn stencil(fr: &Frame, f: impl Fn(DVec3) -> f64, h: f64) -> (f64, Sym2) {
-        let (y, f0) = (fr.y, f(fr.y));
+    fn stencil(fr: &Frame, y: DVec3, f: impl Fn(DVec3) -> f64, h: f64) -> (f64, Sym2) {
+        let f0 = f(y);
         let (th, bh) = (fr.t * h, fr.b * h);
         let xx = (f(y + th) - 2.0 * f0 + f(y - th)) / (h * h);
         let yy = (f(y + bh) - 2.0 * f0 + f(y - bh)) / (h * h);
@@ -485,8 +500,10 @@ mod tests {
         (f0, Sym2 { xx, xy, yy })
     }
 
-    fn edge_hessian_step(fr: &Frame, e: (DVec3, DVec3), h: f64) -> (f64, Sym2) {
-        stencil(fr, |p| edge_term(p, fr.n, e.0, e.1), h)
+    /// The stencil on [`edge_term`], for endpoints in local coordinates.
+    fn edge_hessian_step(fr: &Frame, y: DVec3, e: (DVec3, DVec3), h: f64) -> (f64, Sym2) {
+        let (a, b) = (world(fr, y, e.0), world(fr, y, e.1));
+        stencil(fr, y, |y| edge_term(y, fr.n, a, b), h)
     }
 
     /// The stencil at steps h and h/2 combined by Richardson extrapolation,
@@ -495,13 +512,14 @@ mod tests {
     /// rounding error. Its edge term takes Θ = atan2(|p × q|, p·q), whose rounding is
     /// relative to Θ, where acos's is ε/sin Θ absolute (amplified by 1/h² in a second
     /// difference: at Θ ≈ 1e-3 and h = 1e-6, an error of 0.1 in an O(1) Hessian).
-    fn edge_hessian_richardson(fr: &Frame, e: (DVec3, DVec3), h: f64) -> (f64, Sym2) {
+    fn edge_hessian_richardson(fr: &Frame, y: DVec3, e: (DVec3, DVec3), h: f64) -> (f64, Sym2) {
+        let (a, b) = (world(fr, y, e.0), world(fr, y, e.1));
         let f = |y: DVec3| {
-            let c = (e.0 - y).cross(e.1 - y);
+            let c = (a - y).cross(b - y);
             let s = c.length();
-            if s > 0.0 { s.atan2((e.0 - y).dot(e.1 - y)) * fr.n.dot(c) / s } else { 0.0 }
+            if s > 0.0 { s.atan2((a - y).dot(b - y)) * fr.n.dot(c) / s } else { 0.0 }
         };
-        let ((f0, a), (_, b)) = (stencil(fr, f, h), stencil(fr, f, 0.5 * h));
+        let ((f0, a), (_, b)) = (stencil(fr, y, f, h), stencil(fr, y, f, 0.5 * h));
         let r = |a: f64, b: f64| (4.0 * b - a) / 3.0;
         (f0, Sym2 { xx: r(a.xx, b.xx), xy: r(a.xy, b.xy), yy: r(a.yy, b.yy) })
     }
@@ -523,13 +541,21 @@ mod tests {
         DVec3::new(r * phi.cos(), r * phi.sin(), z)
     }
 
-    /// A frame at a random point with a random normal (its tangents from `basis`).
+    /// A frame with a random normal (its tangents from `basis`).
     fn random_frame(rng: &mut crate::sampling::Rng) -> Frame {
-        let y = DVec3::new(rng.uniform() as f64, rng.uniform() as f64, rng.uniform() as f64) * 2.0 - 1.0;
-        let n = unit(rng);
-        let (t, b) = basis(n.as_vec3a());
-        let n = n.as_vec3a().as_dvec3();
-        Frame::new(y, n, t.as_dvec3(), b.as_dvec3())
+        Frame::new(unit(rng).as_vec3a())
+    }
+
+    /// The frame is `basis(n)`'s (to its f32 rounding), orthonormal and right-handed.
+    #[test]
+    fn frame_is_the_basis_made_orthonormal() {
+        let mut rng = crate::sampling::Rng::from_seed(13);
+        for _ in 0..1000 {
+            let n = unit(&mut rng).as_vec3a();
+            let (fr, (t, b)) = (Frame::new(n), basis(n));
+            assert!((fr.t - t.as_dvec3()).length() < 1e-6 && (fr.b - b.as_dvec3()).length() < 1e-6, "{n}");
+            assert!((fr.t.cross(fr.b) - fr.n).length() < 1e-15 && fr.t.dot(fr.n).abs() < 1e-15, "{n}");
+        }
     }
 
     /// Well-conditioned edges: endpoints 0.5 to 2 away, the edge's line ℓ ≥ 0.3 d
@@ -537,28 +563,29 @@ mod tests {
     /// so the stencil's truncation error, h² f⁗/12 against f″, is about (h/ℓ)² ≤
     /// (1e-3/0.3)² ≈ 1.1e-5 with h = 1e-3 d, twice that in f_xy (its diagonal step is
     /// √2 h); rounding, ε f/h² against f/ℓ², is ε (ℓ/h)² ≈ 1e-10. Hence 5e-5 (measured
-    /// worst 3.0e-5). That the difference is the stencil's own error shows against
-    /// its Richardson extrapolation (truncation O(h⁴)): within 1e-6 (measured 8e-8,
+    /// worst 3.6e-5). That the difference is the stencil's own error shows against
+    /// its Richardson extrapolation (truncation O(h⁴)): within 1e-6 (measured 2e-8,
     /// rounding where ‖H‖ ≪ f/ℓ²).
     #[test]
     fn exact_edge_hessian_matches_central_differences() {
         let mut rng = crate::sampling::Rng::from_seed(11);
         let (mut worst, mut tested) = ((0.0f64, 0.0f64), 0);
         while tested < 2000 {
+            // The endpoints relative to y, in local coordinates.
             let fr = random_frame(&mut rng);
-            let a = fr.y + unit(&mut rng) * (0.5 + 1.5 * rng.uniform() as f64);
-            let b = fr.y + unit(&mut rng) * (0.5 + 1.5 * rng.uniform() as f64);
-            let d = (a - fr.y).length().min((b - fr.y).length());
-            let line = (a - fr.y).cross(b - a).length() / (b - a).length();
+            let a = unit(&mut rng) * (0.5 + 1.5 * rng.uniform() as f64);
+            let b = unit(&mut rng) * (0.5 + 1.5 * rng.uniform() as f64);
+            let d = a.length().min(b.length());
+            let line = a.cross(b - a).length() / (b - a).length();
             if line < 0.3 * d {
                 continue;
             }
-            let (f0, h) = edge_hessian(&fr, (a, b));
-            let (g0, g) = edge_hessian_numerical(&fr, (a, b));
+            let (f0, h) = edge_hessian(a, b);
+            let (g0, g) = edge_hessian_numerical(&fr, Y, (a, b));
             assert!((f0 - g0).abs() < 1e-12, "value {f0} vs {g0}");
             let err = rel(h, g);
             assert!(err < 5e-5, "{h:?} vs {g:?}: {err:e}");
-            let fine = rel(h, edge_hessian_richardson(&fr, (a, b), 1e-3 * d).1);
+            let fine = rel(h, edge_hessian_richardson(&fr, Y, (a, b), 1e-3 * d).1);
             assert!(fine < 1e-6, "{h:?}: {fine:e} from the extrapolated stencil");
             (worst.0, worst.1) = (worst.0.max(err), worst.1.max(fine));
             tested += 1;
@@ -572,7 +599,7 @@ mod tests {
     /// 1/ℓ²); where ℓ = 1e-3 it is checked against the extrapolated stencil with
     /// steps of 3e-2 ℓ, which balance its truncation, O((h/ℓ)⁴), against the edge
     /// term's rounding over h² (smaller steps lose to rounding where Θ ≈ ℓ, larger
-    /// ones to truncation where Θ ≈ π): 1e-4, measured 2.5e-5. Endpoints in line
+    /// ones to truncation where Θ ≈ π): 1e-4, measured 1.9e-5. Endpoints in line
     /// with y, and lines 1e-13 from y (below the threshold of 1e-12 in sin Θ), give
     /// exactly zero.
     #[test]
@@ -584,19 +611,19 @@ mod tests {
             let (u, w) = (unit(&mut rng), unit(&mut rng));
             let w = (w - u * u.dot(w)).normalize();
             for (far, side) in [(1.0, -1.0), (1e3, -1.0), (1e6, -1.0), (1e3, 1.0), (1e6, 1.0)] {
-                let (a, b0) = (fr.y + u, fr.y + u * (side * far));
+                let (a, b0) = (u, u * (side * far));
                 // The line through a and b passes about `line` from y.
                 let at = |line: f64| b0 + w * (line * (b0 - a).length());
                 for line in [0.0, 1e-13] {
-                    assert_eq!(edge_hessian(&fr, (a, at(line))), (0.0, Sym2::default()));
+                    assert_eq!(edge_hessian(a, at(line)), (0.0, Sym2::default()));
                 }
                 for line in [1e-3, 1e-6, 1e-9, 1e-11] {
                     let b = at(line);
-                    let (f0, h) = edge_hessian(&fr, (a, b));
+                    let (f0, h) = edge_hessian(a, b);
                     assert!(f0.is_finite() && finite(h) && h != Sym2::default(), "{line:e} {far:e}: {f0} {h:?}");
                     if line == 1e-3 {
-                        let dist = (a - fr.y).cross(b - a).length() / (b - a).length();
-                        let g = edge_hessian_richardson(&fr, (a, b), 3e-2 * dist).1;
+                        let dist = a.cross(b - a).length() / (b - a).length();
+                        let g = edge_hessian_richardson(&fr, Y, (a, b), 3e-2 * dist).1;
                         let err = rel(h, g);
                         worst = worst.max(err);
                         assert!(err < 1e-4, "{far:e} {side}: {h:?} vs {g:?}: {err:e}");
@@ -634,14 +661,17 @@ mod tests {
             let g = fg.gather(&scene, &maps, hit.p, hit.p_err, n, &mut rng);
             let e = crate::scene::luminance(g.e) as f64;
             let exact = radii(hessian(&g, hit.p, n, HessianKind::Radiance), e, scene.radius() as f64);
+            // The stencils around x itself, as the old code took them.
+            let x = hit.p.as_dvec3();
             let fine = |fr: &Frame, e: (DVec3, DVec3)| {
-                edge_hessian_richardson(fr, e, 1e-2 * (e.0 - fr.y).length().min((e.1 - fr.y).length()))
+                edge_hessian_richardson(fr, x, e, 1e-2 * e.0.length().min(e.1.length()))
             };
+            let old = |fr: &Frame, e: (DVec3, DVec3)| edge_hessian_numerical(fr, x, e);
             let numerical = |extrapolated: bool| {
                 let h = if extrapolated {
-                    hessian_with(&g, hit.p, n, HessianKind::Radiance, fine)
+                    hessian_with(&g, n, HessianKind::Radiance, fine)
                 } else {
-                    hessian_with(&g, hit.p, n, HessianKind::Radiance, edge_hessian_numerical)
+                    hessian_with(&g, n, HessianKind::Radiance, old)
                 };
                 radii(h, e, scene.radius() as f64)
             };
