@@ -10,10 +10,16 @@
 //! from y, Γ_i the unit normal of the plane through y and them). The Hessian of E in
 //! the tangent plane is H = Σ_t L_t ∂²Ω⊥_t/∂y², evaluated edge by edge, exactly to
 //! rounding, by second-order forward-mode differentiation of the closed form in f64
-//! ([`edge_hessian`]; it replaced central differences, and the records' radii moved
-//! by 3e-6 at most). Against finite differences of brute-force irradiance
-//! (tests/hessian.rs) it is within 15 % under an emitter and converges in a corner
-//! as the cells shrink.
+//! ([`edge_hessian`]), each edge once with its two triangles' radiance difference as
+//! its weight, and not at all where that is zero ([`hessian`]). Against finite
+//! differences of brute-force irradiance (tests/hessian.rs) it is within 15 % under
+//! an emitter and converges in a corner as the cells shrink.
+//!
+//! Cost: a Hessian record takes 1.23–1.28× a Tabellion–Lamorlette record's time
+//! (`cargo bench --bench cache`, 256 rays; the gather is the rest). It took 2×
+//! when each edge's Hessian came from central differences on a 7-point stencil,
+//! which the exact one replaced: the radii of real records moved by 1e-5 at most,
+//! the stencil's own truncation error.
 
 use crate::photon::gather::Gather;
 use crate::sampling::basis;
