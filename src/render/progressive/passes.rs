@@ -5,7 +5,7 @@
 
 use super::*;
 use crate::irradiance::{Lookup, with_discriminator};
-use crate::render::ic::IcIntegrator;
+use crate::render::ic::{IcIntegrator, Shading};
 
 impl Job {
     pub(super) fn ensure_depth(&mut self) {
@@ -73,7 +73,7 @@ impl Job {
         let ok = with_discriminator!(ic.weighting, self.scene, |d| self.prepass_level(d, level));
         if ok && self.make_previews && !self.cancel.load(Ordering::Relaxed) {
             self.preview =
-                with_discriminator!(ic.weighting, self.scene, |d| self.ic_pass(d, false, 500 + level as u64));
+                with_discriminator!(ic.weighting, self.scene, |d| self.ic_pass(d, false, 500 + level as u64, None));
         }
         ok
     }
@@ -139,6 +139,7 @@ impl Job {
             64,
             self.settings.seed,
             100 + level as u64,
+            None,
             &self.cancel,
             &tick,
             |x, y, ctx| {
@@ -156,8 +157,9 @@ impl Job {
     }
 
     /// One sample per pixel with the cached integrator (`create`: make missing
-    /// records); keeps what each pixel's lookup did ([`Job::lookups`]).
-    fn ic_pass<D: Discriminator>(&mut self, d: D, create: bool, stream: u64) -> Option<Image> {
+    /// records), sample `sample` of each pixel's Sobol sequence where given; keeps
+    /// what each pixel's lookup did ([`Job::lookups`]).
+    fn ic_pass<D: Discriminator>(&mut self, d: D, create: bool, stream: u64, sample: Option<u32>) -> Option<Image> {
         let cam = &self.scene.camera;
         let (w, h) = (cam.width, cam.height);
         let pixels = crate::render::tile_order(w, h);
@@ -174,27 +176,31 @@ impl Job {
             chunk,
             self.settings.seed,
             stream,
+            sample,
             &self.cancel,
             &tick,
             |x, y, ctx| {
                 // As `render_cancellable` with one sample: a jittered ray, a non-finite
                 // sample discarded (black).
-                let raster = Vec2::new(x as f32, y as f32) + ctx.rng.uniform2();
+                let raster = Vec2::new(x as f32, y as f32) + ctx.sample_2d();
                 let ray = Ray::new(cam.eye, cam.direction(raster), 0.0, f32::INFINITY);
-                integrator.radiance_traced(scene, ray, ctx)
+                integrator.radiance_shaded(scene, ray, ctx)
             },
         )?;
         let mut image = Image::new(w, h);
         let mut lookups = vec![Lookup::default(); pixels.len()];
-        for (&(x, y), &(l, lookup)) in pixels.iter().zip(&run.values) {
+        let mut shading = vec![Shading::default(); pixels.len()];
+        for (&(x, y), &(l, lookup, s)) in pixels.iter().zip(&run.values) {
             let i = (y * w + x) as usize;
             if l.is_finite() {
                 image.pixels[i] = l;
+                shading[i] = s;
             } else {
                 self.discarded += 1;
             }
             lookups[i] = lookup;
         }
+        self.shading = shading;
         self.rays += run.rays;
         self.gather_rays += run.gather_rays;
         self.lookups = lookups;
@@ -203,17 +209,38 @@ impl Job {
 
     /// After a change of K (or a), when previews are on: the records re-interpolated
     /// at once, one interpolation-only sample per pixel (holes filled at the loosest
-    /// K), so the change shows before the prepass adds the records it needs.
+    /// K), so the change shows before the prepass adds the records it needs. Where
+    /// the latest cached pass kept its samples' [`Shading`], only their irradiance is
+    /// read again (a lookup per pixel, no rays); otherwise a preview pass is traced.
     pub(super) fn reinterpolated_preview(&mut self) {
         if !(self.make_previews && self.maps.is_some() && self.cache.is_some()) {
+            return;
+        }
+        let w = self.settings.ic.weighting;
+        let cam = &self.scene.camera;
+        if self.shading.len() == (cam.width * cam.height) as usize {
+            self.preview = Some(with_discriminator!(w, self.scene, |d| self.reread_pass(d)));
             return;
         }
         // One short pass, not cancellable: the interrupt that brought this change
         // in may still arrive, on the job's flag, and is left for the next step.
         let flag = std::mem::replace(&mut self.cancel, Arc::new(AtomicBool::new(false)));
-        let w = self.settings.ic.weighting;
-        self.preview = with_discriminator!(w, self.scene, |d| self.ic_pass(d, false, 499));
+        self.preview = with_discriminator!(w, self.scene, |d| self.ic_pass(d, false, 499, None));
         self.cancel = flag;
+    }
+
+    /// Every pixel's kept [`Shading`] re-read under `d` ([`IcIntegrator::reread`]).
+    fn reread_pass<D: Discriminator>(&mut self, d: D) -> Image {
+        let creator = self.creator(d.clone());
+        let integrator = self.integrator(&creator, d, false, 0);
+        let out: Vec<(Vec3A, Lookup)> = self.shading.par_iter().map(|s| integrator.reread(s)).collect();
+        let cam = &self.scene.camera;
+        let mut image = Image::new(cam.width, cam.height);
+        for (p, (l, _)) in image.pixels.iter_mut().zip(&out) {
+            *p = if l.is_finite() { *l } else { Vec3A::ZERO };
+        }
+        self.lookups = out.into_iter().map(|(_, lookup)| lookup).collect();
+        image
     }
 
     /// One round of record refinement (see [`crate::irradiance::IcSettings::refine`]):
@@ -286,7 +313,7 @@ impl Job {
         let image = if self.uses_cache() {
             self.ensure_cache();
             let ic = self.settings.ic;
-            let image = with_discriminator!(ic.weighting, self.scene, |d| self.ic_pass(d, true, stream));
+            let image = with_discriminator!(ic.weighting, self.scene, |d| self.ic_pass(d, true, stream, Some(pass)));
             let refine = image.is_some() && ic.refine && pass >= crate::irradiance::REFINE_FROM;
             if refine && !with_discriminator!(ic.weighting, self.scene, |d| self.refine_records(d, pass)) {
                 return false;
@@ -296,7 +323,7 @@ impl Job {
             let total = (cam.width * cam.height) as u64;
             let tiles = total.div_ceil(256).max(1);
             let progress = &*self.progress;
-            let opts = RenderOptions { spp: 1, seed: self.settings.seed, stream };
+            let opts = RenderOptions { spp: 1, seed: self.settings.seed, stream, first_sample: pass };
             let tick = |_: usize, _: usize| progress.add(total / tiles);
             let out = if self.uses_photons() {
                 let integrator = PhotonIntegrator {
