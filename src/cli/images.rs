@@ -4,6 +4,7 @@
 use anyhow::{Context, Result};
 use icpreview::metrics;
 use icpreview::render::Image;
+use icpreview::scene::Scene;
 use std::path::Path;
 
 /// Merges two halves into a reference and its JSON.
@@ -31,15 +32,56 @@ pub fn reference(a: &Path, b: &Path, out: &Path, spp_per_half: u32, made_with: &
     Ok(())
 }
 
-/// Prints the comparison of `test` against `reference`.
-pub fn compare(test: &Path, reference: &Path, json: bool) -> Result<()> {
+/// Prints the comparison of `test` against `reference`, over the pixels away from
+/// the edges of `mask_scene`'s camera where one is given (written to `save_mask`
+/// as an image where that is given).
+pub fn compare(
+    test: &Path,
+    reference: &Path,
+    json: bool,
+    mask_scene: Option<&Scene>,
+    save_mask: Option<&Path>,
+) -> Result<()> {
     let t = Image::load(test)?;
     let r = Image::load(reference)?;
-    let c = metrics::compare(&t, &r).with_context(|| format!("{} vs {}", test.display(), reference.display()))?;
+    let mask = match mask_scene {
+        Some(scene) => {
+            let cam = &scene.camera;
+            if (cam.width, cam.height) != (r.width, r.height) {
+                anyhow::bail!(
+                    "{}: {}×{}, but the scene's camera for --away-from-edges is {}×{}",
+                    reference.display(),
+                    r.width,
+                    r.height,
+                    cam.width,
+                    cam.height
+                );
+            }
+            Some(metrics::mask::away_from_edges(scene))
+        }
+        None => None,
+    };
+    if let (Some(m), Some(out)) = (&mask, save_mask) {
+        icpreview::output::check_files(&[("--save-mask", out)])?;
+        let mut img = Image::new(m.width, m.height);
+        for (p, &inside) in img.pixels.iter_mut().zip(&m.inside) {
+            *p = glam::Vec3A::splat(if inside { 1.0 } else { 0.0 });
+        }
+        img.save(out, 0.0)?;
+    }
+    let c = metrics::compare_where(&t, &r, mask.as_ref().map(|m| m.inside.as_slice()))
+        .with_context(|| format!("{} vs {}", test.display(), reference.display()))?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&c)?);
+        let mut v = serde_json::to_value(&c)?;
+        if let Some(m) = &mask {
+            v["mask_fraction"] = serde_json::json!(m.fraction());
+        }
+        println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!("size        {}×{}", c.width, c.height);
+        if let Some(m) = &mask {
+            println!("compared    {} pixels ({:.1} % away from edges)", c.pixels, 100.0 * m.fraction());
+        }
         println!("rmse        {:.6}", c.rmse);
         println!("relmse      {:.6e}", c.relmse);
         let r = c.mean_ratio.map(|r| r.map_or("undefined".to_string(), |v| format!("{v:.4}")));

@@ -58,6 +58,15 @@ enum Command {
         /// Print the result as a JSON object.
         #[arg(long)]
         json: bool,
+        /// Compare only the pixels away from edges of this scene's camera (where all
+        /// five primary rays through a pixel's centre and corners hit one plane with
+        /// one material), so that renderers sampling points in a pixel and the box
+        /// filter agree; the images must have the camera's size.
+        #[arg(long, value_name = "SCENE")]
+        away_from_edges: Option<PathBuf>,
+        /// Also write that mask as an image (white = compared, black = edge).
+        #[arg(long, value_name = "FILE", requires = "away_from_edges")]
+        save_mask: Option<PathBuf>,
     },
 }
 
@@ -65,7 +74,13 @@ enum Command {
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Some(Command::Render(args)) => render::run(args),
-        Some(Command::Compare { test, reference, json }) => images::compare(&test, &reference, json),
+        Some(Command::Compare { test, reference, json, away_from_edges, save_mask }) => {
+            let scene = match &away_from_edges {
+                Some(p) => Some(load_scene(Some(p))?.0),
+                None => None,
+            };
+            images::compare(&test, &reference, json, scene.as_ref(), save_mask.as_deref())
+        }
         Some(Command::Reference { half_a, half_b, output, spp_per_half, made_with }) => {
             images::reference(&half_a, &half_b, &output, spp_per_half, &made_with)
         }

@@ -4,12 +4,13 @@
 //! images. Must not touch: rendering, files other than through [`Image`].
 //! Its submodules: the speed-vs-error benchmark ([`bench`], [`plot`]), references
 //! from two halves ([`reference`]), and the benchmark's optional external peer,
-//! Mitsuba 3 ([`mitsuba`]).
+//! Mitsuba 3 ([`mitsuba`]), and the mask of the pixels away from edges ([`mask`]).
 //!
 //! Relative MSE follows Mitsuba's convention, used by the references:
 //! relMSE = mean over pixels and channels of (t − r)² / (r² + 0.01).
 
 pub mod bench;
+pub mod mask;
 pub mod mitsuba;
 pub mod plot;
 pub mod reference;
@@ -23,6 +24,8 @@ use serde::Serialize;
 pub struct Comparison {
     pub width: u32,
     pub height: u32,
+    /// The pixels compared (all of them, or those of the mask).
+    pub pixels: usize,
     /// √(mean over pixels and channels of (t − r)²).
     pub rmse: f64,
     /// Mean over pixels and channels of (t − r)² / (r² + 0.01).
@@ -40,6 +43,13 @@ pub struct Comparison {
 /// Compares `test` against `reference`; an error when the sizes differ or the
 /// reference holds NaN or ∞ (it is the truth: nothing can be measured against it).
 pub fn compare(test: &Image, reference: &Image) -> Result<Comparison> {
+    compare_where(test, reference, None)
+}
+
+/// As [`compare`], over the pixels whose flag in `mask` (row-major, one per pixel) is
+/// true; an error when the mask's length is not the images'. Means are over those
+/// pixels too.
+pub fn compare_where(test: &Image, reference: &Image, mask: Option<&[bool]>) -> Result<Comparison> {
     let bad = reference.pixels.iter().filter(|p| !p.is_finite()).count();
     if bad > 0 {
         return Err(Error::Images(format!("the reference has {bad} pixel(s) with NaN or infinite values")));
@@ -50,12 +60,27 @@ pub fn compare(test: &Image, reference: &Image) -> Result<Comparison> {
             test.width, test.height, reference.width, reference.height
         )));
     }
+    if let Some(m) = mask
+        && m.len() != reference.pixels.len()
+    {
+        return Err(Error::Images(format!(
+            "the mask has {} pixels, the images {}×{}",
+            m.len(),
+            reference.width,
+            reference.height
+        )));
+    }
     let mut se = 0.0f64;
     let mut rel = 0.0f64;
     let mut sum_t = [0.0f64; 3];
     let mut sum_r = [0.0f64; 3];
     let mut non_finite = 0;
-    for (t, r) in test.pixels.iter().zip(&reference.pixels) {
+    let mut n = 0usize;
+    for (i, (t, r)) in test.pixels.iter().zip(&reference.pixels).enumerate() {
+        if mask.is_some_and(|m| !m[i]) {
+            continue;
+        }
+        n += 1;
         for c in 0..3 {
             let (t, r) = (t[c] as f64, r[c] as f64);
             if !t.is_finite() {
@@ -69,7 +94,8 @@ pub fn compare(test: &Image, reference: &Image) -> Result<Comparison> {
             sum_r[c] += r;
         }
     }
-    let n = test.pixels.len().max(1) as f64;
+    let pixels = n;
+    let n = n.max(1) as f64;
     let samples = 3.0 * n;
     let ratio = |c: usize| {
         if sum_r[c] != 0.0 {
@@ -83,6 +109,7 @@ pub fn compare(test: &Image, reference: &Image) -> Result<Comparison> {
     Ok(Comparison {
         width: test.width,
         height: test.height,
+        pixels,
         rmse: (se / samples).sqrt(),
         relmse: rel / samples,
         mean_ratio: [ratio(0), ratio(1), ratio(2)],
@@ -137,5 +164,23 @@ mod tests {
         let mut nan = r.clone();
         nan.pixels[1].y = f32::NAN;
         assert!(compare(&t, &nan).unwrap_err().to_string().contains("NaN"));
+    }
+
+    #[test]
+    fn a_mask_keeps_only_its_pixels() {
+        let mut r = Image::new(3, 1);
+        r.pixels = vec![Vec3A::splat(1.0), Vec3A::splat(2.0), Vec3A::splat(0.5)];
+        let mut t = r.clone();
+        t.pixels[1] = Vec3A::splat(3.0);
+        // Without the differing pixel the images agree exactly.
+        let c = compare_where(&t, &r, Some(&[true, false, true])).unwrap();
+        assert_eq!((c.pixels, c.rmse, c.relmse), (2, 0.0, 0.0));
+        assert!((c.mean_reference[0] - 0.75).abs() < 1e-9);
+        // With it, its error is averaged over the two pixels kept.
+        let c = compare_where(&t, &r, Some(&[false, true, true])).unwrap();
+        assert!((c.rmse - 0.5f64.sqrt()).abs() < 1e-6, "{}", c.rmse);
+        assert_eq!(compare(&t, &r).unwrap().pixels, 3);
+        let e = compare_where(&t, &r, Some(&[true])).unwrap_err().to_string();
+        assert!(e.contains("mask has 1 pixels"), "{e}");
     }
 }
