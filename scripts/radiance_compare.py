@@ -1,0 +1,169 @@
+"""The irradiance cache against Radiance's (rpict), on one thread each, in one session.
+
+Usage (from the repository root, after `cargo build --release` and
+`pip install pyradiance`):
+
+  python3 scripts/radiance_compare.py [--out docs/bench/radiance] [--aa .4,.2,.1]
+      [--spp 4,8,16,32,64,128,256] [--scene scenes/cornell-box.toml]
+      [--reference references/cornell-box/full_256.exr]
+
+Runs Radiance (scripts/radiance_peer.py: -ad 256 and each -aa) and icpreview
+(`render --ic on --threads 1` at each spp) side by side, one process of each at a
+time, and compares every image with the reference over the pixels away from edges
+(`icpreview compare --away-from-edges`). CPU time is getrusage(RUSAGE_CHILDREN) of
+each renderer's process (user + system). For each Radiance setting it finds the CPU
+time icpreview needs for Radiance's error, interpolating log-log between the two
+sample counts around it, and the ratio to Radiance's.
+
+Writes OUT/results.csv (one row per render), OUT/summary.csv (one row per Radiance
+setting), OUT/log.txt (every command, its output and timings) and the images in
+OUT/images/ (not meant to be committed).
+"""
+
+import argparse
+import csv
+import json
+import math
+import os
+import tempfile
+import subprocess
+import sys
+import threading
+import time
+
+ICPREVIEW = os.path.join("target", "release", "icpreview")
+LOG_LOCK = threading.Lock()
+
+
+def log(out, text):
+    with LOG_LOCK:
+        with open(os.path.join(out, "log.txt"), "a") as f:
+            f.write(text.rstrip("\n") + "\n")
+        print(text.rstrip("\n"), flush=True)
+
+
+def compare(image, reference, scene):
+    p = subprocess.run(
+        [ICPREVIEW, "compare", image, reference, "--json", "--away-from-edges", scene],
+        capture_output=True,
+        text=True,
+    )
+    if p.returncode != 0:
+        raise RuntimeError(f"compare {image}: {p.stderr}")
+    return json.loads(p.stdout)
+
+
+def run_radiance(args, aa, images):
+    path = os.path.join(images, f"radiance_aa{aa}_ad{args.ad}.exr")
+    cmd = [sys.executable, "scripts/radiance_peer.py", args.scene, path, "--aa", str(aa), "--ad", str(args.ad), "--ds", args.ds]
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    log(args.out, f"$ {' '.join(cmd)}\n{p.stdout}{p.stderr}")
+    if p.returncode != 0:
+        raise RuntimeError(f"radiance_peer failed: {p.stderr}")
+    run = json.loads(p.stdout.strip().splitlines()[-1])
+    return {"renderer": "radiance", "setting": f"-aa {aa} -ad {args.ad} -ds {args.ds}", "cpu_s": run["cpu_s"], "wall_s": run["wall_s"], "records": run["records"], "image": path}
+
+
+def run_icpreview(args, spp, images):
+    path = os.path.join(images, f"icpreview_{spp}spp.exr")
+    stats = path.replace(".exr", ".json")
+    cmd = [ICPREVIEW, "render", args.scene, "--ic", "on", "--spp", str(spp), "--threads", "1", "--seed", "0", "-o", path, "--stats", stats]
+    cpu, wall, rc, text = cpu_of(cmd)
+    log(args.out, f"$ {' '.join(cmd)}\n{text}")
+    if rc != 0:
+        raise RuntimeError(f"render failed: {text}")
+    with open(stats) as f:
+        records = json.load(f).get("records")
+    return {"renderer": "icpreview", "setting": f"--ic on --spp {spp}", "spp": spp, "cpu_s": cpu, "wall_s": wall, "records": records, "image": path}
+
+
+def cpu_of(cmd):
+    """(CPU s, wall s, exit status, output) of one child: its own rusage from
+    wait4, so a child of the other lane running meanwhile is not counted."""
+    with tempfile.TemporaryFile() as out:
+        t0 = time.perf_counter()
+        p = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT)
+        _, status, usage = os.wait4(p.pid, 0)
+        wall = time.perf_counter() - t0
+        p.returncode = os.waitstatus_to_exitcode(status)
+        out.seek(0)
+        text = out.read().decode(errors="replace")
+    return usage.ru_utime + usage.ru_stime, wall, p.returncode, text
+
+
+def lane(jobs, results, errors):
+    """Runs jobs one after another."""
+    for job in jobs:
+        try:
+            results.append(job())
+        except Exception as e:  # reported after both lanes end
+            errors.append(str(e))
+
+
+def equal_error_cpu(ic_rows, target):
+    """icpreview's CPU time at relMSE `target`: log-log interpolation between the
+    two neighbouring sample counts whose errors bracket it; None where no render
+    reached it (the largest sample count's error is above it)."""
+    rows = sorted(ic_rows, key=lambda r: r["spp"])
+    for a, b in zip(rows, rows[1:]):
+        if a["relmse"] >= target >= b["relmse"] and a["relmse"] > b["relmse"]:
+            f = (math.log(a["relmse"]) - math.log(target)) / (math.log(a["relmse"]) - math.log(b["relmse"]))
+            return math.exp(math.log(a["cpu_s"]) + f * (math.log(b["cpu_s"]) - math.log(a["cpu_s"])))
+    if rows and rows[0]["relmse"] <= target:
+        return rows[0]["cpu_s"]
+    return None
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--out", default="docs/bench/radiance")
+    ap.add_argument("--scene", default="scenes/cornell-box.toml")
+    ap.add_argument("--reference", default="references/cornell-box/full_256.exr")
+    ap.add_argument("--aa", default=".4,.2,.1")
+    ap.add_argument("--ad", type=int, default=256)
+    ap.add_argument("--spp", default="4,8,16,32,64,128,256")
+    ap.add_argument("--ds", default="0.05", help="Radiance's -ds (direct sampling)")
+    args = ap.parse_args()
+    if not os.path.exists(ICPREVIEW):
+        print(f"{ICPREVIEW} not found: cargo build --release first", file=sys.stderr)
+        return 1
+    images = os.path.join(args.out, "images")
+    os.makedirs(images, exist_ok=True)
+    open(os.path.join(args.out, "log.txt"), "w").close()
+    log(args.out, f"{time.strftime('%Y-%m-%d %H:%M:%S UTC', time.gmtime())}, {os.cpu_count()} cores")
+    version = subprocess.run([sys.executable, "-c", "import sys; sys.path.insert(0, 'scripts'); import radiance_peer as r, os, subprocess; b, l = r.radiance_bin(); print(subprocess.run([os.path.join(b, 'rpict'), '-version'], capture_output=True, text=True, env=dict(os.environ, RAYPATH=l)).stdout.strip())"], capture_output=True, text=True).stdout.strip()
+    log(args.out, f"Radiance: {version}")
+    rad_jobs = [lambda aa=aa: run_radiance(args, aa, images) for aa in args.aa.split(",")]
+    ic_jobs = [lambda s=s: run_icpreview(args, int(s), images) for s in args.spp.split(",")]
+    rad_rows, ic_rows, errors = [], [], []
+    lanes = [threading.Thread(target=lane, args=(rad_jobs, rad_rows, errors)), threading.Thread(target=lane, args=(ic_jobs, ic_rows, errors))]
+    for t in lanes:
+        t.start()
+    for t in lanes:
+        t.join()
+    if errors:
+        for e in errors:
+            log(args.out, f"error: {e}")
+        return 1
+    for row in rad_rows + ic_rows:
+        c = compare(row["image"], args.reference, args.scene)
+        row.update(relmse=c["relmse"], rmse=c["rmse"], mean_ratio=c["mean_ratio"], mask_fraction=c["mask_fraction"])
+    fields = ["renderer", "setting", "cpu_s", "wall_s", "records", "relmse", "rmse", "ratio_r", "ratio_g", "ratio_b", "mask_fraction"]
+    with open(os.path.join(args.out, "results.csv"), "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(fields)
+        for r in rad_rows + sorted(ic_rows, key=lambda r: r["spp"]):
+            w.writerow([r["renderer"], r["setting"], f"{r['cpu_s']:.2f}", f"{r['wall_s']:.2f}", r["records"], f"{r['relmse']:.4e}", f"{r['rmse']:.5f}", *(f"{v:.4f}" for v in r["mean_ratio"]), f"{r['mask_fraction']:.4f}"])
+    with open(os.path.join(args.out, "summary.csv"), "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["radiance", "radiance_cpu_s", "radiance_relmse", "radiance_records", "icpreview_cpu_s_at_that_error", "time_ratio", "target_one_third_met"])
+        for r in rad_rows:
+            t = equal_error_cpu(ic_rows, r["relmse"])
+            ratio = t / r["cpu_s"] if t is not None else None
+            w.writerow([r["setting"], f"{r['cpu_s']:.2f}", f"{r['relmse']:.4e}", r["records"], "not reached" if t is None else f"{t:.2f}", "" if ratio is None else f"{ratio:.3f}", "no" if ratio is None or ratio > 1 / 3 else "yes"])
+            log(args.out, f"{r['setting']}: Radiance {r['relmse']:.3e} in {r['cpu_s']:.2f} CPU s; icpreview " + ("never reaches it" if t is None else f"{t:.2f} CPU s ({ratio:.2f}×)"))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
