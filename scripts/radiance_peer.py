@@ -2,7 +2,7 @@
 process and one thread, and reports its CPU time and its ambient record count.
 
 Usage:
-  python3 radiance_peer.py SCENE.toml OUT.hdr --aa A --ad D [--ab N] [--seed S] ...
+  python3 radiance_peer.py SCENE.toml OUT.exr --aa A --ad D [--ab N] [--ds S] ...
 
 What it owns: the translation of a scene file (the TOML's OBJ + MTL + camera JSON)
 into a Radiance scene, the rpict view and settings, running rpict and measuring it.
@@ -13,9 +13,9 @@ The translation:
 - `Kd` becomes `plastic` with that colour, zero specularity and zero roughness: a
   Lambertian reflector with albedo Kd, two-sided (Radiance shades both sides);
 - `Ke` becomes `light` with radiance Ke (Radiance's light radiance is W/sr/m² per
-  channel, the unit of the images; a polygon source emits from its front only, the
-  winding's side, as the reference's one-sided emitter; a `brightfunc` on Rdot makes
-  its back black for the rays that meet it, which a bare `light` is not). Radiance's `light` does not
+  channel, the unit of the images). A polygon source is sampled from its front only,
+  the winding's side, as the reference's one-sided emitter; a `brightfunc` on Rdot
+  also makes its back black for the rays that meet it. Radiance's `light` does not
   reflect, while the reference's emitter also reflects with its Kd: the light's
   radiance is raised by Kd·E/π with E the irradiance Radiance itself computes at the
   emitter's front (`rtrace -I` over a grid on the emitter, see `emitter_irradiance`),
@@ -25,12 +25,15 @@ The translation:
 
 The view is the camera JSON's pinhole (`-vtv`, eye, direction, up, `-vh`/`-vv` the
 full angles), `-x W -y H -pa 0`, every pixel traced (`-ps 1`) through its centre
-(`-pj 0`). The output is Radiance's RGBE picture, row 0 on top, exposure 1: its
-values are the radiance, which `icpreview compare` reads directly.
+(`-pj 0`). rpict writes Radiance's RGBE picture (row 0 on top, exposure 1: its
+values are the radiance); an .exr output is that picture decoded by Radiance's own
+pvalue (mantissas read at the centre of their bins) and written as float32 RGB.
 
 Standard output: one JSON line {"cpu_s", "user_s", "sys_s", "wall_s", "records",
-"options", "light_radiance", "output"}; CPU time is getrusage(RUSAGE_CHILDREN) of the
-rpict process alone (user + system), the scene conversion and oconv excluded.
+"options", "light_radiance", "emitter_irradiance", "output"}; CPU time is
+getrusage(RUSAGE_CHILDREN) of the rpict process alone (user + system): the scene
+conversion, oconv and the emitter's rtrace are excluded. `records` counts the
+ambient file's records (`lookamb -d`, one line each).
 """
 
 import argparse
@@ -338,7 +341,6 @@ def main():
     ap.add_argument("--lw", type=float, default=1e-5)
     ap.add_argument("--ds", type=float, default=0.05)
     ap.add_argument("--dj", type=float, default=1.0)
-    ap.add_argument("--seed", type=int, default=0, help="rpict's random seed (-SEED via environment is not offered; kept for the record)")
     ap.add_argument("--no-light-reflection", action="store_true", help="the emitter without its own Kd reflection")
     ap.add_argument("--keep", help="a folder to keep the scene, octree and ambient file in")
     args = ap.parse_args()
