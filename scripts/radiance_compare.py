@@ -42,9 +42,9 @@ def log(out, text):
         print(text.rstrip("\n"), flush=True)
 
 
-def compare(image, reference, scene):
+def compare(image, reference, scene, margin):
     p = subprocess.run(
-        [ICPREVIEW, "compare", image, reference, "--json", "--away-from-edges", scene],
+        [ICPREVIEW, "compare", image, reference, "--json", "--away-from-edges", scene, "--edge-margin", str(margin)],
         capture_output=True,
         text=True,
     )
@@ -123,45 +123,58 @@ def main():
     ap.add_argument("--ad", type=int, default=256)
     ap.add_argument("--spp", default="4,8,16,32,64,128,256")
     ap.add_argument("--ds", default="0.05", help="Radiance's -ds (direct sampling)")
+    ap.add_argument("--recompare", action="store_true", help="compare the renders of OUT/runs.json again without rendering")
     args = ap.parse_args()
     if not os.path.exists(ICPREVIEW):
         print(f"{ICPREVIEW} not found: cargo build --release first", file=sys.stderr)
         return 1
     images = os.path.join(args.out, "images")
-    os.makedirs(images, exist_ok=True)
-    open(os.path.join(args.out, "log.txt"), "w").close()
-    log(args.out, f"{time.strftime('%Y-%m-%d %H:%M:%S UTC', time.gmtime())}, {os.cpu_count()} cores")
-    version = subprocess.run([sys.executable, "-c", "import sys; sys.path.insert(0, 'scripts'); import radiance_peer as r, os, subprocess; b, l = r.radiance_bin(); print(subprocess.run([os.path.join(b, 'rpict'), '-version'], capture_output=True, text=True, env=dict(os.environ, RAYPATH=l)).stdout.strip())"], capture_output=True, text=True).stdout.strip()
-    log(args.out, f"Radiance: {version}")
-    rad_jobs = [lambda aa=aa: run_radiance(args, aa, images) for aa in args.aa.split(",")]
-    ic_jobs = [lambda s=s: run_icpreview(args, int(s), images) for s in args.spp.split(",")]
-    rad_rows, ic_rows, errors = [], [], []
-    lanes = [threading.Thread(target=lane, args=(rad_jobs, rad_rows, errors)), threading.Thread(target=lane, args=(ic_jobs, ic_rows, errors))]
-    for t in lanes:
-        t.start()
-    for t in lanes:
-        t.join()
-    if errors:
-        for e in errors:
-            log(args.out, f"error: {e}")
-        return 1
+    runs = os.path.join(args.out, "runs.json")
+    if args.recompare:
+        with open(runs) as f:
+            saved = json.load(f)
+        rad_rows, ic_rows = saved["radiance"], saved["icpreview"]
+    else:
+        os.makedirs(images, exist_ok=True)
+        open(os.path.join(args.out, "log.txt"), "w").close()
+        log(args.out, f"{time.strftime('%Y-%m-%d %H:%M:%S UTC', time.gmtime())}, {os.cpu_count()} cores")
+        version = subprocess.run([sys.executable, "-c", "import sys; sys.path.insert(0, 'scripts'); import radiance_peer as r, os, subprocess; b, l = r.radiance_bin(); print(subprocess.run([os.path.join(b, 'rpict'), '-version'], capture_output=True, text=True, env=dict(os.environ, RAYPATH=l)).stdout.strip())"], capture_output=True, text=True).stdout.strip()
+        log(args.out, f"Radiance: {version}")
+        rad_jobs = [lambda aa=aa: run_radiance(args, aa, images) for aa in args.aa.split(",")]
+        ic_jobs = [lambda s=s: run_icpreview(args, int(s), images) for s in args.spp.split(",")]
+        rad_rows, ic_rows, errors = [], [], []
+        lanes = [threading.Thread(target=lane, args=(rad_jobs, rad_rows, errors)), threading.Thread(target=lane, args=(ic_jobs, ic_rows, errors))]
+        for t in lanes:
+            t.start()
+        for t in lanes:
+            t.join()
+        if errors:
+            for e in errors:
+                log(args.out, f"error: {e}")
+            return 1
+        with open(runs, "w") as f:
+            json.dump({"radiance": rad_rows, "icpreview": ic_rows}, f, indent=1)
     for row in rad_rows + ic_rows:
-        c = compare(row["image"], args.reference, args.scene)
+        c = compare(row["image"], args.reference, args.scene, 0)
         row.update(relmse=c["relmse"], rmse=c["rmse"], mean_ratio=c["mean_ratio"], mask_fraction=c["mask_fraction"])
-    fields = ["renderer", "setting", "cpu_s", "wall_s", "records", "relmse", "rmse", "ratio_r", "ratio_g", "ratio_b", "mask_fraction"]
+        c = compare(row["image"], args.reference, args.scene, 1)
+        row.update(relmse_m1=c["relmse"], mask_fraction_m1=c["mask_fraction"])
+    fields = ["renderer", "setting", "cpu_s", "wall_s", "records", "relmse", "rmse", "ratio_r", "ratio_g", "ratio_b", "mask_fraction", "relmse_margin1", "mask_fraction_margin1"]
     with open(os.path.join(args.out, "results.csv"), "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(fields)
         for r in rad_rows + sorted(ic_rows, key=lambda r: r["spp"]):
-            w.writerow([r["renderer"], r["setting"], f"{r['cpu_s']:.2f}", f"{r['wall_s']:.2f}", r["records"], f"{r['relmse']:.4e}", f"{r['rmse']:.5f}", *(f"{v:.4f}" for v in r["mean_ratio"]), f"{r['mask_fraction']:.4f}"])
+            w.writerow([r["renderer"], r["setting"], f"{r['cpu_s']:.2f}", f"{r['wall_s']:.2f}", r["records"], f"{r['relmse']:.4e}", f"{r['rmse']:.5f}", *(f"{v:.4f}" for v in r["mean_ratio"]), f"{r['mask_fraction']:.4f}", f"{r['relmse_m1']:.4e}", f"{r['mask_fraction_m1']:.4f}"])
     with open(os.path.join(args.out, "summary.csv"), "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["radiance", "radiance_cpu_s", "radiance_relmse", "radiance_records", "icpreview_cpu_s_at_that_error", "time_ratio", "target_one_third_met"])
-        for r in rad_rows:
-            t = equal_error_cpu(ic_rows, r["relmse"])
-            ratio = t / r["cpu_s"] if t is not None else None
-            w.writerow([r["setting"], f"{r['cpu_s']:.2f}", f"{r['relmse']:.4e}", r["records"], "not reached" if t is None else f"{t:.2f}", "" if ratio is None else f"{ratio:.3f}", "no" if ratio is None or ratio > 1 / 3 else "yes"])
-            log(args.out, f"{r['setting']}: Radiance {r['relmse']:.3e} in {r['cpu_s']:.2f} CPU s; icpreview " + ("never reaches it" if t is None else f"{t:.2f} CPU s ({ratio:.2f}×)"))
+        w.writerow(["radiance", "edge_margin", "radiance_cpu_s", "radiance_relmse", "radiance_records", "icpreview_cpu_s_at_that_error", "time_ratio", "target_one_third_met"])
+        for key, margin in (("relmse", 0), ("relmse_m1", 1)):
+            ic = [dict(r, relmse=r[key]) for r in ic_rows]
+            for r in rad_rows:
+                t = equal_error_cpu(ic, r[key])
+                ratio = t / r["cpu_s"] if t is not None else None
+                w.writerow([r["setting"], margin, f"{r['cpu_s']:.2f}", f"{r[key]:.4e}", r["records"], "not reached" if t is None else f"{t:.2f}", "" if ratio is None else f"{ratio:.3f}", "no" if ratio is None or ratio > 1 / 3 else "yes"])
+                log(args.out, f"margin {margin}, {r['setting']}: Radiance {r[key]:.3e} in {r['cpu_s']:.2f} CPU s; icpreview " + ("never reaches it" if t is None else f"{t:.2f} CPU s ({ratio:.3f}×)"))
     return 0
 
 

@@ -33,19 +33,19 @@ pub fn reference(a: &Path, b: &Path, out: &Path, spp_per_half: u32, made_with: &
 }
 
 /// Prints the comparison of `test` against `reference`, over the pixels away from
-/// the edges of `mask_scene`'s camera where one is given (written to `save_mask`
-/// as an image where that is given).
+/// the edges of `mask_scene`'s camera (with its margin in pixels) where one is given
+/// (written to `save_mask` as an image where that is given).
 pub fn compare(
     test: &Path,
     reference: &Path,
     json: bool,
-    mask_scene: Option<&Scene>,
+    mask_scene: Option<(&Scene, u32)>,
     save_mask: Option<&Path>,
 ) -> Result<()> {
     let t = Image::load(test)?;
     let r = Image::load(reference)?;
     let mask = match mask_scene {
-        Some(scene) => {
+        Some((scene, margin)) => {
             let cam = &scene.camera;
             if (cam.width, cam.height) != (r.width, r.height) {
                 anyhow::bail!(
@@ -57,7 +57,7 @@ pub fn compare(
                     cam.height
                 );
             }
-            Some(metrics::mask::away_from_edges(scene))
+            Some(metrics::mask::away_from_edges(scene, margin))
         }
         None => None,
     };

@@ -64,6 +64,10 @@ enum Command {
         /// filter agree; the images must have the camera's size.
         #[arg(long, value_name = "SCENE")]
         away_from_edges: Option<PathBuf>,
+        /// With --away-from-edges: also drop the pixels within this many pixels (in x
+        /// and in y) of an edge pixel.
+        #[arg(long, default_value_t = 0, requires = "away_from_edges")]
+        edge_margin: u32,
         /// Also write that mask as an image (white = compared, black = edge).
         #[arg(long, value_name = "FILE", requires = "away_from_edges")]
         save_mask: Option<PathBuf>,
@@ -74,12 +78,12 @@ enum Command {
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Some(Command::Render(args)) => render::run(args),
-        Some(Command::Compare { test, reference, json, away_from_edges, save_mask }) => {
+        Some(Command::Compare { test, reference, json, away_from_edges, edge_margin, save_mask }) => {
             let scene = match &away_from_edges {
                 Some(p) => Some(load_scene(Some(p))?.0),
                 None => None,
             };
-            images::compare(&test, &reference, json, scene.as_ref(), save_mask.as_deref())
+            images::compare(&test, &reference, json, scene.as_ref().map(|s| (s, edge_margin)), save_mask.as_deref())
         }
         Some(Command::Reference { half_a, half_b, output, spp_per_half, made_with }) => {
             images::reference(&half_a, &half_b, &output, spp_per_half, &made_with)

@@ -8,7 +8,10 @@
 //! surfaces with the same material that lie in one plane (normals within 0.08° of
 //! parallel, the points within 1e-4 of the scene's radius of the centre hit's
 //! plane). Pixels whose rays escape, or straddle a silhouette, a crease or a
-//! change of material, are edges. Must not touch: rendering, the metrics' sums
+//! change of material, are edges; a margin of m pixels also drops every pixel within
+//! m pixels (in x and in y) of an edge: where radiance changes fast right beside one
+//! (the ceiling seen through the gap behind an emitter's edge, contact shadows),
+//! a pixel's centre and its box average differ though the pixel is on one plane. Must not touch: rendering, the metrics' sums
 //! (they take the mask as a slice of flags).
 
 use crate::scene::Scene;
@@ -50,8 +53,9 @@ const PARALLEL: f32 = 0.999_999;
 /// Distance from a plane (in units of the scene's radius) within which a point lies in it.
 const IN_PLANE: f32 = 1e-4;
 
-/// The mask of the scene's camera at its image size.
-pub fn away_from_edges(scene: &Scene) -> EdgeMask {
+/// The mask of the scene's camera at its image size, with a margin of `margin`
+/// pixels around every edge pixel.
+pub fn away_from_edges(scene: &Scene, margin: u32) -> EdgeMask {
     let cam = &scene.camera;
     let (w, h) = (cam.width, cam.height);
     let trace = |raster: Vec2| -> Option<Surface> {
@@ -77,7 +81,22 @@ pub fn away_from_edges(scene: &Scene) -> EdgeMask {
             });
         }
     }
-    EdgeMask { width: w, height: h, inside }
+    EdgeMask { width: w, height: h, inside: widen(&inside, w, h, margin) }
+}
+
+/// The flags with every false flag spread `margin` pixels in x and in y.
+fn widen(inside: &[bool], w: u32, h: u32, margin: u32) -> Vec<bool> {
+    if margin == 0 {
+        return inside.to_vec();
+    }
+    let (w, h, m) = (w as i64, h as i64, margin as i64);
+    let at = |x: i64, y: i64| inside[(y * w + x) as usize];
+    (0..h)
+        .flat_map(|y| (0..w).map(move |x| (x, y)))
+        .map(|(x, y)| {
+            { (y - m).max(0)..=(y + m).min(h - 1) }.all(|yy| ((x - m).max(0)..=(x + m).min(w - 1)).all(|xx| at(xx, yy)))
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -87,7 +106,7 @@ mod tests {
     #[test]
     fn the_cornell_box_mask_drops_silhouettes_creases_and_the_background() {
         let scene = Scene::builtin_cornell_box();
-        let m = away_from_edges(&scene);
+        let m = away_from_edges(&scene, 0);
         assert_eq!((m.width, m.height), (scene.camera.width, scene.camera.height));
         let f = m.fraction();
         // About 6 % of the image is outside the box; the edges take a few % more.
@@ -137,5 +156,29 @@ mod tests {
             }
         }
         assert!(changes > 50, "only {changes} changes found: the test checks nothing");
+        // A margin of one pixel drops the neighbours of every edge pixel, and only them.
+        let wide = away_from_edges(&scene, 1);
+        assert!(wide.fraction() < f - 0.02, "{} against {f}", wide.fraction());
+        for y in 1..m.height - 1 {
+            for x in 1..m.width - 1 {
+                let near = (y - 1..=y + 1).all(|yy| (x - 1..=x + 1).all(|xx| m.get(xx, yy)));
+                assert_eq!(wide.get(x, y), near, "({x}, {y})");
+            }
+        }
+    }
+
+    #[test]
+    fn a_margin_spreads_each_edge_pixel_into_a_square() {
+        let mut flags = vec![true; 25];
+        flags[2 * 5 + 2] = false; // the centre of 5 × 5
+        let wide = widen(&flags, 5, 5, 1);
+        let dropped: Vec<usize> = (0..25).filter(|&i| !wide[i]).collect();
+        assert_eq!(dropped, vec![6, 7, 8, 11, 12, 13, 16, 17, 18]);
+        assert_eq!(widen(&flags, 5, 5, 0), flags);
+        // At the border the square is cut, not wrapped around.
+        let mut corner = vec![true; 9];
+        corner[0] = false;
+        let wide = widen(&corner, 3, 3, 1);
+        assert_eq!(wide, vec![false, false, true, false, false, true, true, true, true]);
     }
 }
