@@ -13,11 +13,13 @@ time, and compares every image with the reference over the pixels away from edge
 (`icpreview compare --away-from-edges`). CPU time is getrusage(RUSAGE_CHILDREN) of
 each renderer's process (user + system). For each Radiance setting it finds the CPU
 time icpreview needs for Radiance's error, interpolating log-log between the two
-sample counts around it, and the ratio to Radiance's.
+sample counts around it, and the ratio to Radiance's; both over the plain mask and
+with a margin of one pixel around every edge pixel (`--edge-margin 1`).
 
 Writes OUT/results.csv (one row per render), OUT/summary.csv (one row per Radiance
-setting), OUT/log.txt (every command, its output and timings) and the images in
-OUT/images/ (not meant to be committed).
+setting and margin), OUT/log.txt (every command, its output and timings),
+OUT/runs.json (the timings and image paths, which --recompare reads to compare
+again without rendering) and the images in OUT/images/ (not committed).
 """
 
 import argparse
