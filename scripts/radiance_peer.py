@@ -69,13 +69,23 @@ def radiance_bin():
 
 
 def read_scene(toml_path):
-    """(triangles per material, materials, camera) of a TOML scene file."""
+    """(triangles per material, materials, camera) of a TOML scene file, or of a
+    scene folder holding one .obj and camera.json."""
+    if os.path.isdir(toml_path):
+        objs = sorted(f for f in os.listdir(toml_path) if f.endswith(".obj"))
+        if len(objs) != 1 or not os.path.exists(os.path.join(toml_path, "camera.json")):
+            raise SceneError(f"{toml_path}: a scene folder needs one .obj and camera.json")
+        spec, base = {"obj": objs[0], "camera_file": "camera.json"}, toml_path
+        return read_parts(toml_path, spec, base)
     try:
         with open(toml_path, "rb") as f:
             spec = tomllib.load(f)
     except (OSError, tomllib.TOMLDecodeError) as e:
         raise SceneError(f"{toml_path}: {e}")
-    base = os.path.dirname(os.path.abspath(toml_path))
+    return read_parts(toml_path, spec, os.path.dirname(os.path.abspath(toml_path)))
+
+
+def read_parts(toml_path, spec, base):
     if "obj" not in spec or "camera_file" not in spec:
         raise SceneError(f"{toml_path}: needs `obj` and `camera_file`")
     obj = os.path.join(base, spec["obj"])
