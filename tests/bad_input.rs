@@ -159,6 +159,18 @@ fn compare_rejects_size_mismatch() {
 }
 
 #[test]
+fn compare_away_from_edges_names_the_file_whose_size_differs_from_the_camera() {
+    let d = scene_dir("cmp-mask", OBJ_OK, MTL_OK, CAMERA_JSON);
+    assert_eq!(run(&["render", ".", "--spp", "1", "--width", "8", "--height", "8", "-o", "a.exr"], &d).0, 0);
+    let (code, err) = run(&["compare", "a.exr", "a.exr", "--away-from-edges", "."], &d);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("a.exr: 8×8") && err.contains("--away-from-edges"), "{err}");
+    let (code, err) = run(&["compare", "a.exr", "a.exr", "--away-from-edges", "missing"], &d);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("missing"), "{err}");
+}
+
+#[test]
 fn one_number_colours_are_grey_and_two_name_the_line() {
     // `Kd 0.5` is legal MTL (grey); tobj alone would panic on it.
     let d = scene_dir("kd-grey", OBJ_OK, &MTL_OK.replace("Kd 0.8 0.8 0.8", "Kd 0.8"), CAMERA_JSON);
