@@ -119,14 +119,13 @@ mod tests {
         // The middle of the back wall and of the floor are inside.
         let (x, y) = pixel(Vec3A::new(0.0, 0.5, -1.0));
         assert!(m.get(x, y));
-        let (x, y) = pixel(Vec3A::new(0.0, -1.0, 0.6));
+        // (The floor's open part left of the short box: its front edge crosses the
+        // image's centre column near z = 0.6.)
+        let (x, y) = pixel(Vec3A::new(-0.6, -1.0, 0.5));
         assert!(m.get(x, y));
-        // The crease between the floor and the back wall, and the one between the
-        // back wall and the red wall, are edges.
-        let (x, y) = pixel(Vec3A::new(0.3, -1.0, -1.0));
-        assert!(!m.get(x, y) || !m.get(x, y.saturating_sub(1)) || !m.get(x, y + 1));
-        let (x, y) = pixel(Vec3A::new(-1.0, 0.3, -1.0));
-        assert!(!m.get(x, y) || !m.get(x.saturating_sub(1), y) || !m.get(x + 1, y));
+        // (The back wall's creases are not checked by position: at 256² they fall
+        // exactly on pixel boundaries, row 201 and column 55, so no pixel straddles
+        // them. The silhouettes below are the edges that cut through pixels.)
         // Outside the box (the top-left corner of the image) nothing is hit.
         assert!(!m.get(0, 0));
         // Every box silhouette is an edge: along each image row, a change of the
