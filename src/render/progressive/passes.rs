@@ -31,20 +31,38 @@ impl Job {
     /// the first prepass level's replaces it. It makes no record and no lookup.
     pub(super) fn glance_step(&mut self) -> bool {
         let cam = &self.scene.camera;
-        let total = (cam.width * cam.height) as u64;
-        self.progress.set(Stage::Glance, total);
-        let tiles = total.div_ceil(256).max(1);
-        let progress = &*self.progress;
-        let tick = |_: usize, _: usize| progress.add(total / tiles);
+        self.progress.set(Stage::Glance, (cam.width * cam.height) as u64);
         let opts = RenderOptions { spp: 1, seed: self.settings.seed, stream: 900, first_sample: 0 };
-        let pt = PathTracer { max_depth: self.settings.max_depth, ..PathTracer::default() };
-        let Some((image, stats)) = render_cancellable(&self.scene, &pt, opts, &tick, &self.cancel) else {
+        let Some((image, stats)) = self.uncached_pass(opts, false) else {
             return false;
         };
         self.rays += stats.rays;
         self.preview = Some(image);
         self.glanced = true;
         true
+    }
+
+    /// One pass without the cache through [`render_cancellable`], reporting into the
+    /// progress by tiles: the per-pixel gather on the photon maps when `photons`,
+    /// else the path tracer. None when cancelled.
+    fn uncached_pass(&self, opts: RenderOptions, photons: bool) -> Option<(Image, RenderStats)> {
+        let cam = &self.scene.camera;
+        let total = (cam.width * cam.height) as u64;
+        let tiles = total.div_ceil(256).max(1);
+        let progress = &*self.progress;
+        let tick = |_: usize, _: usize| progress.add(total / tiles);
+        if photons {
+            let integrator = PhotonIntegrator {
+                maps: self.maps.as_deref().expect("photon maps are built before the final passes"),
+                gather: self.gather(),
+                direct_samples: self.settings.direct_samples,
+                max_specular: MAX_SPECULAR,
+            };
+            render_cancellable(&self.scene, &integrator, opts, &tick, &self.cancel)
+        } else {
+            let pt = PathTracer { max_depth: self.settings.max_depth, ..PathTracer::default() };
+            render_cancellable(&self.scene, &pt, opts, &tick, &self.cancel)
+        }
     }
 
     pub(super) fn photon_step(&mut self) -> bool {
@@ -341,24 +359,8 @@ impl Job {
             }
             image
         } else {
-            let total = (cam.width * cam.height) as u64;
-            let tiles = total.div_ceil(256).max(1);
-            let progress = &*self.progress;
             let opts = RenderOptions { spp: 1, seed: self.settings.seed, stream, first_sample: pass };
-            let tick = |_: usize, _: usize| progress.add(total / tiles);
-            let out = if self.uses_photons() {
-                let integrator = PhotonIntegrator {
-                    maps: self.maps.as_deref().expect("photon maps are built before the final passes"),
-                    gather: self.gather(),
-                    direct_samples: self.settings.direct_samples,
-                    max_specular: MAX_SPECULAR,
-                };
-                render_cancellable(&self.scene, &integrator, opts, &tick, &self.cancel)
-            } else {
-                let pt = PathTracer { max_depth: self.settings.max_depth, ..PathTracer::default() };
-                render_cancellable(&self.scene, &pt, opts, &tick, &self.cancel)
-            };
-            out.map(|(image, stats)| {
+            self.uncached_pass(opts, self.uses_photons()).map(|(image, stats)| {
                 self.rays += stats.rays;
                 self.gather_rays += stats.gather_rays;
                 self.discarded += stats.discarded_samples;
