@@ -108,17 +108,24 @@ def read_parts(toml_path, spec, base):
     return faces, materials, camera
 
 
-def read_obj(path):
-    """Faces grouped by material name: {name: [[(x, y, z), ...], ...]}."""
-    verts, faces, mtllibs, current = [], {}, [], None
+def statements(path):
+    """The non-empty statements of an OBJ or MTL file, comments removed, as
+    (line number, line, its words); an unreadable file is a SceneError naming it."""
     try:
-        lines = open(path).read().splitlines()
+        with open(path) as f:
+            lines = f.read().splitlines()
     except OSError as e:
         raise SceneError(f"{path}: {e}")
     for n, line in enumerate(lines, 1):
         parts = line.split("#", 1)[0].split()
-        if not parts:
-            continue
+        if parts:
+            yield n, line, parts
+
+
+def read_obj(path):
+    """Faces grouped by material name: {name: [[(x, y, z), ...], ...]}."""
+    verts, faces, mtllibs, current = [], {}, [], None
+    for n, line, parts in statements(path):
         try:
             if parts[0] == "v":
                 verts.append(tuple(float(p) for p in parts[1:4]))
@@ -142,14 +149,7 @@ def read_obj(path):
 def read_mtl(path):
     """{name: {"Kd": [r, g, b], "Ke": [r, g, b] or None}} of the diffuse materials."""
     out, current = {}, None
-    try:
-        lines = open(path).read().splitlines()
-    except OSError as e:
-        raise SceneError(f"{path}: {e}")
-    for n, line in enumerate(lines, 1):
-        parts = line.split("#", 1)[0].split()
-        if not parts:
-            continue
+    for n, line, parts in statements(path):
         key = parts[0]
         if key == "newmtl":
             current = out.setdefault(parts[1], {"Kd": [0.0, 0.0, 0.0], "Ke": None})
