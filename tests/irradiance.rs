@@ -23,6 +23,12 @@ fn ic_settings(spp: u32, seed: u64) -> RenderSettings {
     s
 }
 
+/// The built-in Cornell box at 64 × 64, for the progressive job's tests.
+fn box_64() -> Arc<Scene> {
+    let scene = Scene::builtin_cornell_box();
+    Arc::new(Scene { camera: scene.camera.with_size(64, 64), ..scene })
+}
+
 fn run(scene: &Scene, settings: RenderSettings) -> Rendered {
     let scene = Scene::build(
         scene.name.clone(),
@@ -384,11 +390,10 @@ fn k_at_its_extremes_renders_without_nan_and_orders_record_counts() {
 fn the_lookups_of_a_pass_match_the_records_it_made() {
     use icpreview::irradiance::Outcome;
     use icpreview::render::progressive::{Job, Stage};
-    let scene = Arc::new(Scene::builtin_cornell_box());
     let mut s = ic_settings(2, 5);
     s.photons.photons = 20_000;
     s.ic.samples_per_record = 32;
-    let scene = Arc::new(Scene { camera: scene.camera.with_size(64, 64), ..Scene::clone(&scene) });
+    let scene = box_64();
     let mut job = Job::new(scene, s);
     while !matches!(job.stage(), Stage::Final(_)) {
         assert!(job.step());
@@ -419,8 +424,7 @@ fn a_change_of_k_rereads_the_last_pass_without_tracing_a_ray() {
     use icpreview::irradiance::{Outcome, Weighting};
     use icpreview::render::invalidation::Rebuild;
     use icpreview::render::progressive::Job;
-    let scene = Scene::builtin_cornell_box();
-    let scene = Arc::new(Scene { camera: scene.camera.with_size(64, 64), ..scene });
+    let scene = box_64();
     // One final pass: the finished image is made of the very samples the change
     // re-reads, so the two differ by the irradiance's interpolation alone.
     let mut s = ic_settings(1, 3);
@@ -463,8 +467,7 @@ fn a_change_of_k_rereads_the_last_pass_without_tracing_a_ray() {
 fn the_windows_job_begins_with_a_path_traced_first_look() {
     use icpreview::irradiance::Weighting;
     use icpreview::render::progressive::{Job, Stage};
-    let scene = Scene::builtin_cornell_box();
-    let scene = Arc::new(Scene { camera: scene.camera.with_size(64, 64), ..scene });
+    let scene = box_64();
     let mut s = ic_settings(1, 7);
     s.photons.photons = 20_000;
     s.ic.samples_per_record = 32;
