@@ -2,7 +2,9 @@
 //! (interpolations) per second over the records of a real render, records created
 //! per second (one 256-ray gather plus gradients each, and the same with the Hessian
 //! strategy's radii; on-CPU time, see [`OnCpu`]), and photon-map queries per second
-//! (the 64-nearest search and the precomputed-irradiance lookup).
+//! (the 64-nearest search and the precomputed-irradiance lookup). `reread_k_*`: the
+//! re-read after a change of K at 512² (one lookup per pixel, as the window does),
+//! on one thread and on every core.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::{Vec2, Vec3A};
@@ -107,6 +109,42 @@ fn cache(c: &mut Criterion) {
                 .sum::<f32>()
         })
     });
+    g.finish();
+    reread(c);
+}
+
+/// The re-read of a 512² image of the Cornell box after K moves 3 → 1.5 and back
+/// (about 14 k records at K 3, six passes), as the window's slider does it: a
+/// [`Job::set_settings`] whose kept samples are looked up again, no ray traced.
+fn reread(c: &mut Criterion) {
+    let mut scene = Scene::builtin_cornell_box();
+    scene.camera = scene.camera.with_size(512, 512);
+    let at = |k: f32| icpreview::settings::RenderSettings {
+        integrator: IntegratorKind::Photon,
+        ic: IcSettings {
+            enabled: true,
+            weighting: icpreview::irradiance::Weighting::Tl { k },
+            ..IcSettings::default()
+        },
+        spp: 6,
+        ..Default::default()
+    };
+    let mut job = Job::new(Arc::new(scene), at(3.0));
+    while job.step() {}
+    let mut g = c.benchmark_group("cornell-box-reread");
+    g.sample_size(10);
+    g.throughput(Throughput::Elements(512 * 512));
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    for threads in [1, cores] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a pool");
+        let mut k = 1.5;
+        g.bench_function(format!("reread_k_{threads}_threads"), |b| {
+            b.iter(|| {
+                pool.install(|| job.set_settings(at(k)));
+                k = if k == 1.5 { 3.0 } else { 1.5 };
+            })
+        });
+    }
     g.finish();
 }
 

@@ -17,7 +17,6 @@ impl Viewer {
         let ui_ms = 1e3 * self.ui_times.iter().rev().take(idle.len()).sum::<f32>() / idle.len().max(1) as f32;
         let records = self.frame.as_ref().map_or(0, |f| f.records.len());
         let Some(a) = &mut self.automation else { return };
-        ctx.request_repaint();
         if let Some(r) = lock(&a.result).take() {
             let code = match (&r, &error) {
                 (Err(e), _) => {
@@ -41,6 +40,8 @@ impl Viewer {
             return;
         }
         if a.requested {
+            // The capture arrives with a later frame.
+            ctx.request_repaint();
             return;
         }
         if a.started.elapsed().as_secs_f64() > AUTOMATION_TIMEOUT_S {
@@ -54,8 +55,14 @@ impl Viewer {
                 (f.passes_done >= a.passes || f.finished) && a.settings_seq_after.is_none_or(|s| f.settings_seq > s)
             });
         if !ready {
+            // As in interactive use, the render thread's new images wake the window
+            // (and a running step's progress bar does, 10 times a second); frames
+            // drawn for nothing would take cores from it and lengthen the latencies
+            // measured here. The timeout is checked at least 4 times a second.
+            ctx.request_repaint_after(std::time::Duration::from_millis(250));
             return;
         }
+        ctx.request_repaint();
         if let Some(c) = a.then_camera.take()
             && error.is_none()
         {

@@ -172,6 +172,75 @@ impl Inner {
     fn update_reach(&mut self, id: usize) {
         self.reaches[id] = Reach::new(self.reach, &self.records[id]);
     }
+
+    /// Calls `f` for every record valid at (x, n) under `d` (see
+    /// [`Cache::for_each_valid`]); with `path_only`, a discriminator looser than the
+    /// octree's bucketing sees only the records on x's path through it. Returns the
+    /// leak tests made (the caller counts them).
+    fn visit_valid<D: Discriminator>(
+        &self,
+        d: &D,
+        x: Vec3A,
+        n: Vec3A,
+        path_only: bool,
+        mut f: impl FnMut(usize, &Record, f32),
+    ) -> LeakCount {
+        let mut leaks = LeakCount::default();
+        // The support test holds for a discriminator no looser than the bucketing.
+        let prefilter = d.reach() <= self.reach;
+        let mut visit = |i: u32| {
+            if prefilter && !self.reaches[i as usize].covers(x) {
+                return;
+            }
+            let r = &self.records[i as usize];
+            if let Some(w) = valid_weight(d, r, x, n, &mut leaks) {
+                f(i as usize, r, w);
+            }
+        };
+        if d.reach() > self.reach && !path_only {
+            // The octree holds a record only in the nodes its support at the
+            // bucketing reach overlaps; a looser discriminator reaches beyond them,
+            // so every record is tested.
+            (0..self.records.len() as u32).for_each(&mut visit);
+        } else {
+            let mut node = &self.root;
+            loop {
+                node.items.iter().for_each(|&i| visit(i));
+                let Some(ch) = &node.children else { break };
+                let c = node.center;
+                let idx = usize::from(x.x >= c.x) | usize::from(x.y >= c.y) << 1 | usize::from(x.z >= c.z) << 2;
+                node = &ch[idx];
+            }
+        }
+        leaks
+    }
+
+    /// Σ w_i E_i(x, n_s) / Σ w_i over the valid records, with what went into it.
+    fn weighted_mean<D: Discriminator>(&self, d: &D, x: Vec3A, n: Vec3A, n_s: Vec3A) -> Mean {
+        let mut sum = Vec3A::ZERO;
+        let mut wsum = 0.0f32;
+        let (mut negative, mut used) = (0, 0);
+        let leaks = self.visit_valid(d, x, n, false, |_, r, w| {
+            let (e, clamped) = extrapolate(r, x, n_s);
+            negative += u64::from(clamped);
+            used += 1;
+            sum += w * e;
+            wsum += w;
+        });
+        let e = sum / wsum;
+        Mean { e: (wsum > 0.0 && e.is_finite()).then_some(e), negative, used, leaks }
+    }
+
+    /// [`Cache::interpolate_nearby`] without its counting.
+    fn interpolate_nearby<D: Discriminator>(&self, d: &D, x: Vec3A, n: Vec3A) -> (Option<Vec3A>, LeakCount) {
+        let (mut sum, mut wsum) = (Vec3A::ZERO, 0.0f32);
+        let leaks = self.visit_valid(d, x, n, true, |_, r, w| {
+            sum += w * extrapolate(r, x, n).0;
+            wsum += w;
+        });
+        let e = sum / wsum;
+        ((wsum > 0.0 && e.is_finite()).then_some(e), leaks)
+    }
 }
 
 /// Leak tests made and records they rejected, counted by [`valid_weight`].
@@ -272,7 +341,70 @@ struct Mean {
     e: Option<Vec3A>,
     negative: u64,
     used: u32,
-    leaks_lost: u64,
+    leaks: LeakCount,
+}
+
+/// What a batch of lookups did, for [`Cache::count`] ([`LookupStats`]'s fields).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Tally {
+    pub lookups: u64,
+    pub failures: u64,
+    pub negative: u64,
+    pub leak_tests: u64,
+    pub leak_rejections: u64,
+}
+
+impl Tally {
+    fn leaks(l: LeakCount) -> Self {
+        Tally { leak_tests: l.tests, leak_rejections: l.rejections, ..Tally::default() }
+    }
+}
+
+impl std::ops::Add for Tally {
+    type Output = Tally;
+    fn add(self, o: Tally) -> Tally {
+        Tally {
+            lookups: self.lookups + o.lookups,
+            failures: self.failures + o.failures,
+            negative: self.negative + o.negative,
+            leak_tests: self.leak_tests + o.leak_tests,
+            leak_rejections: self.leak_rejections + o.leak_rejections,
+        }
+    }
+}
+
+/// The cache read-locked for a batch of lookups ([`Cache::batch`]).
+pub struct Batch<'a> {
+    inner: std::sync::RwLockReadGuard<'a, Inner>,
+}
+
+impl Batch<'_> {
+    /// [`Cache::lookup`], with its counts returned instead of added.
+    pub fn lookup<D: Discriminator>(&self, d: &D, x: Vec3A, n: Vec3A, n_s: Vec3A) -> (Option<Vec3A>, Lookup, Tally) {
+        let mean = self.inner.weighted_mean(d, x, n, n_s);
+        let outcome = if mean.leaks.rejections > 0 {
+            Outcome::LeakLost
+        } else if mean.e.is_none() {
+            Outcome::Created
+        } else if mean.negative > 0 {
+            Outcome::NegativeClamped
+        } else {
+            Outcome::Interpolated
+        };
+        let tally = Tally {
+            lookups: 1,
+            failures: u64::from(mean.e.is_none()),
+            negative: mean.negative,
+            ..Tally::leaks(mean.leaks)
+        };
+        (mean.e, Lookup { outcome, records: mean.used.min(u16::MAX as u32) as u16 }, tally)
+    }
+
+    /// [`Cache::interpolate_nearby`], with its counts returned instead of added.
+    pub fn interpolate_nearby<D: Discriminator>(&self, d: &D, x: Vec3A, n: Vec3A) -> (Option<Vec3A>, Tally) {
+        let (e, leaks) = self.inner.interpolate_nearby(d, x, n);
+        (e, Tally::leaks(leaks))
+    }
 }
 
 /// The irradiance cache.
@@ -474,49 +606,42 @@ impl Cache {
         self.visit_valid(d, x, n, false, f)
     }
 
-    /// [`Cache::for_each_valid`]; with `path_only`, a discriminator looser than the
-    /// octree's bucketing sees only the records on x's path through it.
+    /// [`Inner::visit_valid`] under the read lock, its leak tests counted.
     fn visit_valid<D: Discriminator>(
         &self,
         d: &D,
         x: Vec3A,
         n: Vec3A,
         path_only: bool,
-        mut f: impl FnMut(usize, &Record, f32),
+        f: impl FnMut(usize, &Record, f32),
     ) -> LeakCount {
-        let g = self.read();
-        let mut leaks = LeakCount::default();
-        // The support test holds for a discriminator no looser than the bucketing.
-        let prefilter = d.reach() <= g.reach;
-        let mut visit = |i: u32| {
-            if prefilter && !g.reaches[i as usize].covers(x) {
-                return;
-            }
-            let r = &g.records[i as usize];
-            if let Some(w) = valid_weight(d, r, x, n, &mut leaks) {
-                f(i as usize, r, w);
-            }
-        };
-        if d.reach() > g.reach && !path_only {
-            // The octree holds a record only in the nodes its support at the
-            // bucketing reach overlaps; a looser discriminator reaches beyond them,
-            // so every record is tested.
-            (0..g.records.len() as u32).for_each(&mut visit);
-        } else {
-            let mut node = &g.root;
-            loop {
-                node.items.iter().for_each(|&i| visit(i));
-                let Some(ch) = &node.children else { break };
-                let c = node.center;
-                let idx = usize::from(x.x >= c.x) | usize::from(x.y >= c.y) << 1 | usize::from(x.z >= c.z) << 2;
-                node = &ch[idx];
-            }
-        }
-        if leaks.tests > 0 {
-            self.leak_tests.fetch_add(leaks.tests, Ordering::Relaxed);
-            self.leak_rejections.fetch_add(leaks.rejections, Ordering::Relaxed);
-        }
+        let leaks = self.read().visit_valid(d, x, n, path_only, f);
+        self.count(Tally::leaks(leaks));
         leaks
+    }
+
+    /// Adds a batch's counts to the statistics.
+    pub fn count(&self, t: Tally) {
+        for (counter, v) in [
+            (&self.lookups, t.lookups),
+            (&self.failures, t.failures),
+            (&self.negative, t.negative),
+            (&self.leak_tests, t.leak_tests),
+            (&self.leak_rejections, t.leak_rejections),
+        ] {
+            if v > 0 {
+                counter.fetch_add(v, Ordering::Relaxed);
+            }
+        }
+    }
+
+    /// A read view for a batch of lookups with no record added between them (the
+    /// re-read after a change of K): the lock is taken once for all of them and
+    /// nothing is counted per lookup, so rayon workers share it without contending
+    /// on the lock's or the counters' cache lines. Its lookups return their
+    /// [`Tally`]; add the sum with [`Cache::count`]. Inserts wait while it lives.
+    pub fn batch(&self) -> Batch<'_> {
+        Batch { inner: self.read() }
     }
 
     /// The interpolated irradiance at (x, n) (Ward 1988):
@@ -537,24 +662,9 @@ impl Cache {
     /// [`Cache::interpolate_shaded`], also saying what the lookup did (the outcome
     /// is [`Outcome::Created`] for none valid: the caller makes the record).
     pub fn lookup<D: Discriminator>(&self, d: &D, x: Vec3A, n: Vec3A, n_s: Vec3A) -> (Option<Vec3A>, Lookup) {
-        self.lookups.fetch_add(1, Ordering::Relaxed);
-        let mean = self.weighted_mean(d, x, n, n_s);
-        if mean.negative > 0 {
-            self.negative.fetch_add(mean.negative, Ordering::Relaxed);
-        }
-        if mean.e.is_none() {
-            self.failures.fetch_add(1, Ordering::Relaxed);
-        }
-        let outcome = if mean.leaks_lost > 0 {
-            Outcome::LeakLost
-        } else if mean.e.is_none() {
-            Outcome::Created
-        } else if mean.negative > 0 {
-            Outcome::NegativeClamped
-        } else {
-            Outcome::Interpolated
-        };
-        (mean.e, Lookup { outcome, records: mean.used.min(u16::MAX as u32) as u16 })
+        let (e, lookup, tally) = self.batch().lookup(d, x, n, n_s);
+        self.count(tally);
+        (e, lookup)
     }
 
     /// A preview's hole filler: [`Cache::interpolate`] under a loose `d` over only
@@ -562,36 +672,18 @@ impl Cache {
     /// current K lies near x), so it costs a lookup where testing every record
     /// would cost a scan of the cache per pixel. Left out of the statistics.
     pub fn interpolate_nearby<D: Discriminator>(&self, d: &D, x: Vec3A, n: Vec3A) -> Option<Vec3A> {
-        let (mut sum, mut wsum) = (Vec3A::ZERO, 0.0f32);
-        self.visit_valid(d, x, n, true, |_, r, w| {
-            sum += w * extrapolate(r, x, n).0;
-            wsum += w;
-        });
-        let e = sum / wsum;
-        (wsum > 0.0 && e.is_finite()).then_some(e)
+        let (e, tally) = self.batch().interpolate_nearby(d, x, n);
+        self.count(tally);
+        e
     }
 
     /// [`Cache::interpolate_shaded`] for a gather path's vertex (see
     /// [`crate::irradiance::IcSettings::bounce`]): the same estimate, left out of
     /// the lookup statistics, which count what the image's pixels did.
     pub fn interpolate_bounce<D: Discriminator>(&self, d: &D, x: Vec3A, n: Vec3A, n_s: Vec3A) -> Option<Vec3A> {
-        self.weighted_mean(d, x, n, n_s).e
-    }
-
-    /// Σ w_i E_i(x, n_s) / Σ w_i, with what went into it.
-    fn weighted_mean<D: Discriminator>(&self, d: &D, x: Vec3A, n: Vec3A, n_s: Vec3A) -> Mean {
-        let mut sum = Vec3A::ZERO;
-        let mut wsum = 0.0f32;
-        let (mut negative, mut used) = (0, 0);
-        let leaks = self.for_each_valid(d, x, n, |_, r, w| {
-            let (e, clamped) = extrapolate(r, x, n_s);
-            negative += u64::from(clamped);
-            used += 1;
-            sum += w * e;
-            wsum += w;
-        });
-        let e = sum / wsum;
-        Mean { e: (wsum > 0.0 && e.is_finite()).then_some(e), negative, used, leaks_lost: leaks.rejections }
+        let mean = self.read().weighted_mean(d, x, n, n_s);
+        self.count(Tally::leaks(mean.leaks));
+        mean.e
     }
 
     /// The cache as a gather path's [`BounceCache`], read with weighting `d`.

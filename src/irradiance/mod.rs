@@ -21,7 +21,7 @@ pub mod gradient;
 pub mod hessian;
 pub mod weight;
 
-pub use cache::{Cache, GatherSite, Lookup, LookupStats, Outcome};
+pub use cache::{Batch, Cache, GatherSite, Lookup, LookupStats, Outcome, Tally};
 pub use create::{Creator, GatherCreator, PixelClamp, RadiusClamp, Site};
 pub use weight::{Discriminator, HessianWeight, TabellionLamorlette, Ward};
 

@@ -11,7 +11,9 @@
 //! happens at the hit itself, about its geometric normal.
 
 use super::{Integrator, SampleContext};
-use crate::irradiance::{Cache, Creator, Discriminator, GatherSite, Lookup, Outcome, Site, TabellionLamorlette};
+use crate::irradiance::{
+    Batch, Cache, Creator, Discriminator, GatherSite, Lookup, Outcome, Site, TabellionLamorlette, Tally,
+};
 use crate::photon::PhotonMaps;
 use crate::scene::Scene;
 use crate::scene::bsdf::{DiffuseHit, first_diffuse};
@@ -49,6 +51,9 @@ pub struct IcIntegrator<'a, D: Discriminator, C: Creator> {
 }
 
 impl<D: Discriminator, C: Creator> IcIntegrator<'_, D, C> {
+    /// The loosest K the slider allows: a preview's holes are filled at it.
+    const LOOSE: TabellionLamorlette = TabellionLamorlette { k: crate::irradiance::K_RANGE.0 };
+
     /// The cached irradiance at a diffuse hit, making a record if needed (and
     /// allowed), and what the lookup did.
     pub fn irradiance(&self, scene: &Scene, dh: &DiffuseHit, ctx: &mut SampleContext) -> (Vec3A, Lookup) {
@@ -81,20 +86,27 @@ impl<D: Discriminator, C: Creator> IcIntegrator<'_, D, C> {
         if lookup.outcome == Outcome::Created {
             lookup.outcome = Outcome::Fallback;
         }
-        let loose = TabellionLamorlette { k: crate::irradiance::K_RANGE.0 };
-        (self.cache.interpolate_nearby(&loose, x, n).unwrap_or(Vec3A::ZERO), lookup)
+        (self.cache.interpolate_nearby(&Self::LOOSE, x, n).unwrap_or(Vec3A::ZERO), lookup)
     }
 
     /// A sample's radiance from its [`Shading`] under this integrator's weighting,
     /// without tracing: L = rest + weight · E(x, n → n_s), holes filled as in a
-    /// preview. No records are made.
-    pub fn reread(&self, s: &Shading) -> (Vec3A, Lookup) {
+    /// preview. No records are made: the lookups read `batch` (the cache, locked
+    /// once for all of them) and return their counts.
+    pub fn reread(&self, batch: &Batch<'_>, s: &Shading) -> (Vec3A, Lookup, Tally) {
         if s.weight == Vec3A::ZERO {
-            return (s.rest, Lookup::default());
+            return (s.rest, Lookup::default(), Tally::default());
         }
-        let (e, lookup) = self.cache.lookup(&self.weighting, s.x, s.n, s.n_s);
-        let (e, lookup) = self.hole_filled(e, lookup, s.x, s.n);
-        (s.rest + s.weight * e, lookup)
+        let (e, mut lookup, mut tally) = batch.lookup(&self.weighting, s.x, s.n, s.n_s);
+        let e = e.unwrap_or_else(|| {
+            if lookup.outcome == Outcome::Created {
+                lookup.outcome = Outcome::Fallback;
+            }
+            let (e, t) = batch.interpolate_nearby(&Self::LOOSE, s.x, s.n);
+            tally = tally + t;
+            e.unwrap_or(Vec3A::ZERO)
+        });
+        (s.rest + s.weight * e, lookup, tally)
     }
 
     /// [`Integrator::radiance`], also saying what the first diffuse hit's lookup

@@ -160,6 +160,8 @@ pub fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
 /// Starts the render thread; returns the sender its controls go to. The job's
 /// parallel loops run on their own pool of `threads` threads, by default one core
 /// short of all, so a window keeps a core to draw with (on one core they share it).
+/// The re-read after a change of K runs on every core instead (a burst pool): it is
+/// short, and the window is waiting for its image, not drawing.
 pub fn spawn(
     shared: Arc<Shared>,
     repaint: Arc<dyn Fn() + Send + Sync>,
@@ -173,9 +175,16 @@ pub fn spawn(
         .thread_name(|i| format!("render-{i}"))
         .build()
         .map_err(std::io::Error::other)?;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let burst = (cores > threads)
+        .then(|| {
+            rayon::ThreadPoolBuilder::new().num_threads(cores).thread_name(|i| format!("render-burst-{i}")).build()
+        })
+        .transpose()
+        .map_err(std::io::Error::other)?;
     std::thread::Builder::new()
         .name("render".into())
-        .spawn(move || pool.install(|| Worker::new(shared, repaint, rx).run()))?;
+        .spawn(move || pool.install(|| Worker::new(shared, repaint, rx, burst).run()))?;
     Ok(tx)
 }
 
@@ -183,6 +192,9 @@ struct Worker {
     shared: Arc<Shared>,
     repaint: Arc<dyn Fn() + Send + Sync>,
     rx: Receiver<Control>,
+    /// Every core, for a change of settings's re-read (see [`spawn`]); `None` where
+    /// the job's pool has them all.
+    burst: Option<rayon::ThreadPool>,
     job: Option<Job>,
     scene: Option<(Arc<Scene>, SceneSource)>,
     /// The loaded scene's own camera.
@@ -203,11 +215,17 @@ struct Worker {
 }
 
 impl Worker {
-    fn new(shared: Arc<Shared>, repaint: Arc<dyn Fn() + Send + Sync>, rx: Receiver<Control>) -> Self {
+    fn new(
+        shared: Arc<Shared>,
+        repaint: Arc<dyn Fn() + Send + Sync>,
+        rx: Receiver<Control>,
+        burst: Option<rayon::ThreadPool>,
+    ) -> Self {
         Self {
             shared,
             repaint,
             rx,
+            burst,
             job: None,
             scene: None,
             home_camera: None,
@@ -294,7 +312,12 @@ impl Worker {
                         (self.repaint)();
                         return true;
                     }
-                    match guarded(|| job.set_settings(s)) {
+                    let apply = || guarded(|| job.set_settings(s));
+                    let applied = match &self.burst {
+                        Some(pool) => pool.install(apply),
+                        None => apply(),
+                    };
+                    match applied {
                         Ok(what) => {
                             *lock(&self.shared.error) = None;
                             self.rebuild = Some(what.name().to_string());

@@ -4,7 +4,7 @@
 //! weighting's discriminator statically ([`with_discriminator`]).
 
 use super::*;
-use crate::irradiance::{Lookup, with_discriminator};
+use crate::irradiance::{Lookup, Tally, with_discriminator};
 use crate::render::ic::{IcIntegrator, Shading};
 
 impl Job {
@@ -272,13 +272,17 @@ impl Job {
     fn reread_pass<D: Discriminator>(&mut self, d: D) -> Image {
         let creator = self.creator(d.clone());
         let integrator = self.integrator(&creator, d, false, 0);
-        let out: Vec<(Vec3A, Lookup)> = self.shading.par_iter().map(|s| integrator.reread(s)).collect();
+        let cache = self.cache.as_ref().expect("a re-read needs the cache");
+        let batch = cache.batch();
+        let out: Vec<(Vec3A, Lookup, Tally)> = self.shading.par_iter().map(|s| integrator.reread(&batch, s)).collect();
+        drop(batch);
+        cache.count(out.iter().fold(Tally::default(), |a, o| a + o.2));
         let cam = &self.scene.camera;
         let mut image = Image::new(cam.width, cam.height);
-        for (p, (l, _)) in image.pixels.iter_mut().zip(&out) {
+        for (p, (l, ..)) in image.pixels.iter_mut().zip(&out) {
             *p = if l.is_finite() { *l } else { Vec3A::ZERO };
         }
-        self.lookups = out.into_iter().map(|(_, lookup)| lookup).collect();
+        self.lookups = out.into_iter().map(|(_, lookup, _)| lookup).collect();
         image
     }
 
