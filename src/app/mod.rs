@@ -192,11 +192,14 @@ pub fn run(args: ViewArgs) -> Result<i32> {
         persist_window: !automated,
         ..Default::default()
     };
+    // The scene loads and its first look renders while the window and its GPU
+    // device are made.
+    let started = Started::new(&args)?;
     eframe::run_native(
         "icpreview",
         options,
         Box::new(move |cc| {
-            let app = Viewer::new(cc, args, reference, exit_app)?;
+            let app = Viewer::new(cc, args, started, reference, exit_app)?;
             Ok(Box::new(app))
         }),
     )
@@ -228,6 +231,8 @@ struct Automation {
     settings_seq_after: Option<u64>,
     /// When `--then-k` was sent (for the log line of when it shows).
     k_sent: Option<Instant>,
+    /// Images this frame set as the texture whose latency is to be logged.
+    pending: Vec<Shown>,
     /// Frames painted with the final frame's texture.
     shown: u32,
     requested: bool,
@@ -323,16 +328,74 @@ struct Viewer {
     texture_seconds: f32,
     /// When the window opened, until the first full image is on screen.
     opened: Option<Instant>,
+    /// When the render thread started, before the window opened.
+    render_started: Instant,
     /// Recent intervals between frames (seconds).
     frame_times: std::collections::VecDeque<f32>,
     /// CPU time of the last `ui` calls (seconds), without the GPU's drawing.
     ui_times: std::collections::VecDeque<f32>,
 }
 
+/// An image whose time on screen the automated mode logs ([`Viewer::log_shown`]).
+enum Shown {
+    First { opened: Instant, published: Instant, render_started: Instant },
+    K { sent: Instant, published: Instant },
+}
+
+/// The render thread, started before the window opens (see [`run`]), and what the
+/// window takes over from it.
+struct Started {
+    shared: Arc<Shared>,
+    tx: std::sync::mpsc::Sender<Control>,
+    /// The window's context once it exists: the render thread's new images wake it.
+    wake: Arc<std::sync::OnceLock<egui::Context>>,
+    then_camera: Option<icpreview::scene::Camera>,
+    /// When the render thread was started.
+    at: Instant,
+}
+
+impl Started {
+    /// Spawns the render thread and sends it the command line's scene, cache and
+    /// camera.
+    fn new(args: &ViewArgs) -> Result<Self> {
+        let at = Instant::now();
+        let shared = Arc::new(Shared::default());
+        let wake = Arc::new(std::sync::OnceLock::<egui::Context>::new());
+        let w = wake.clone();
+        let repaint = Arc::new(move || {
+            if let Some(ctx) = w.get() {
+                ctx.request_repaint();
+            }
+        });
+        let tx = session::spawn(shared.clone(), repaint, args.threads).context("cannot start the render thread")?;
+        if let Some(n) = args.exit_after_passes {
+            let _ = tx.send(Control::StopAfter(Some(n)));
+        }
+        let source = match &args.scene {
+            None => SceneSource::Builtin,
+            Some(p) if p.as_os_str() == "builtin" => SceneSource::Builtin,
+            Some(p) => SceneSource::Path(p.clone()),
+        };
+        // Checked in `run` before.
+        let read_camera =
+            |p: &Option<PathBuf>| p.as_deref().and_then(|p| icpreview::scene::Scene::camera_from_file(p).ok());
+        let (camera, then_camera) = (read_camera(&args.camera), read_camera(&args.then_camera));
+        let _ = tx.send(Control::Open(source, args.settings.clone()));
+        if let Some(p) = &args.load_cache {
+            let _ = tx.send(Control::LoadCache(p.clone()));
+        }
+        if let Some(c) = camera {
+            let _ = tx.send(Control::SetCamera(c));
+        }
+        Ok(Self { shared, tx, wake, then_camera, at })
+    }
+}
+
 impl Viewer {
     fn new(
         cc: &eframe::CreationContext<'_>,
         args: ViewArgs,
+        started: Started,
         reference: Option<plot::Reference>,
         exit: Arc<AtomicI32>,
     ) -> Result<Self> {
@@ -355,29 +418,10 @@ impl Viewer {
             }
             None => false,
         };
-        let shared = Arc::new(Shared::default());
-        let ctx = cc.egui_ctx.clone();
-        let tx = session::spawn(shared.clone(), Arc::new(move || ctx.request_repaint()), args.threads)
-            .context("cannot start the render thread")?;
-        if let Some(n) = args.exit_after_passes {
-            let _ = tx.send(Control::StopAfter(Some(n)));
-        }
-        let source = match &args.scene {
-            None => SceneSource::Builtin,
-            Some(p) if p.as_os_str() == "builtin" => SceneSource::Builtin,
-            Some(p) => SceneSource::Path(p.clone()),
-        };
-        // Checked in `run` before the window opened.
-        let read_camera =
-            |p: &Option<PathBuf>| p.as_deref().and_then(|p| icpreview::scene::Scene::camera_from_file(p).ok());
-        let (camera, then_camera) = (read_camera(&args.camera), read_camera(&args.then_camera));
-        let _ = tx.send(Control::Open(source, args.settings.clone()));
-        if let Some(p) = &args.load_cache {
-            let _ = tx.send(Control::LoadCache(p.clone()));
-        }
-        if let Some(c) = camera {
-            let _ = tx.send(Control::SetCamera(c));
-        }
+        let Started { shared, tx, wake, then_camera, at: render_started } = started;
+        // Images published before the window existed are drawn in its first frame.
+        let _ = wake.set(cc.egui_ctx.clone());
+        cc.egui_ctx.request_repaint();
         let automation = args.screenshot.map(|screenshot| Automation {
             passes: args.exit_after_passes.unwrap_or(1),
             screenshot,
@@ -388,6 +432,7 @@ impl Viewer {
             then_camera,
             settings_seq_after: None,
             k_sent: None,
+            pending: Vec::new(),
             shown: 0,
             requested: false,
             result: Arc::new(Mutex::new(None)),
@@ -432,6 +477,7 @@ impl Viewer {
             title: TITLE.to_string(),
             texture_seconds: 0.0,
             opened: Some(Instant::now()),
+            render_started,
             frame_times: std::collections::VecDeque::new(),
             ui_times: std::collections::VecDeque::new(),
         })
@@ -515,29 +561,48 @@ impl Viewer {
         }
     }
 
-    /// In the automated mode, logs when the first full image (a preview or a final
-    /// pass) reaches the screen, and when the image of a `--then-k` change does; the
-    /// texture set now is drawn in this frame.
+    /// In the automated mode, notes when the first full image (a preview or a final
+    /// pass) and the image of a `--then-k` change are set as the texture; the line
+    /// is printed at the start of the next frame ([`Viewer::log_shown`]), once the
+    /// frame that drew it has been presented.
     fn log_latency(&mut self, frame: &Frame) {
         let Some(a) = &mut self.automation else { return };
         if !frame.has_image {
             return;
         }
-        // Each line also says when the render thread published that image: the rest
-        // is the window's (the frame that uploads and draws it).
         if let Some(t) = self.opened.take() {
-            let ready = frame.published.saturating_duration_since(t).as_secs_f64();
-            eprintln!("first image after {:.2} s (published after {ready:.2} s)", t.elapsed().as_secs_f64());
+            a.pending.push(Shown::First { opened: t, published: frame.published, render_started: self.render_started });
         }
         if let (Some(t), Some(seq)) = (a.k_sent, a.settings_seq_after)
             && frame.settings_seq > seq
         {
-            let ready = 1e3 * frame.published.saturating_duration_since(t).as_secs_f64();
-            eprintln!(
-                "K change on screen after {:.0} ms (published after {ready:.0} ms)",
-                1e3 * t.elapsed().as_secs_f64()
-            );
+            a.pending.push(Shown::K { sent: t, published: frame.published });
             a.k_sent = None;
+        }
+    }
+
+    /// Prints the latencies of the images the last frame drew. Each line also says
+    /// when the render thread published that image: the rest is the window's (the
+    /// frame that uploads, draws and presents it).
+    fn log_shown(&mut self) {
+        let Some(a) = &mut self.automation else { return };
+        for shown in a.pending.drain(..) {
+            match shown {
+                Shown::First { opened, published, render_started: r } => eprintln!(
+                    "first image after {:.2} s (published after {:.2} s); the window opened {:.2} s and the image was published {:.2} s after the render thread started",
+                    opened.elapsed().as_secs_f64(),
+                    // The render thread starts first: an image may be published
+                    // before the window opens (then "published after 0.00 s").
+                    published.saturating_duration_since(opened).as_secs_f64(),
+                    opened.saturating_duration_since(r).as_secs_f64(),
+                    published.saturating_duration_since(r).as_secs_f64()
+                ),
+                Shown::K { sent, published } => eprintln!(
+                    "K change on screen after {:.0} ms (published after {:.0} ms)",
+                    1e3 * sent.elapsed().as_secs_f64(),
+                    1e3 * published.saturating_duration_since(sent).as_secs_f64()
+                ),
+            }
         }
     }
 
@@ -764,7 +829,12 @@ impl eframe::App for Viewer {
             }
             self.frame_times.push_back(dt);
         }
+        self.log_shown();
         self.sync_frame(&ctx);
+        if self.automation.as_ref().is_some_and(|a| !a.pending.is_empty()) {
+            // The frame after this one prints when this one was presented.
+            ctx.request_repaint();
+        }
         while let Ok(r) = self.jobs_rx.try_recv() {
             self.message = Some(match r {
                 Ok(dir) => (format!("snapshot saved in {dir}"), false),
