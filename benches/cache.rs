@@ -71,28 +71,23 @@ fn cache(c: &mut Criterion) {
         bounce: icpreview::photon::gather::NoBounceCache,
     };
     let hessian = GatherCreator { hessian: true, ..creator };
+    // As the default pipeline makes most of its records: gather paths end where the
+    // cache (here the render's ~950 records) is valid (`IcSettings::bounce`).
+    let ending = GatherCreator {
+        maps: creator.maps,
+        gather: creator.gather,
+        radius: creator.radius,
+        gradients: creator.gradients,
+        clamp: creator.clamp,
+        hessian: false,
+        bounce: cache.as_bounce(tl),
+    };
     let few = &hits[..64];
     g.sample_size(10);
     g.throughput(Throughput::Elements(few.len() as u64));
-    for (name, creator) in [("create_record_256_rays", &creator), ("create_record_hessian_256_rays", &hessian)] {
-        g.bench_function(name, |b| {
-            b.iter_custom(|iters| {
-                let t0 = OnCpu::now();
-                for _ in 0..iters {
-                    let mut rng = Rng::from_seed(6);
-                    black_box(
-                        few.iter()
-                            .map(|&(x, p_err, n)| {
-                                let site = Site { x, p_err, n, pixel_size: 0.01, pass: 0 };
-                                creator.create(&scene, site, &mut rng).0.e.x
-                            })
-                            .sum::<f32>(),
-                    );
-                }
-                t0.elapsed()
-            })
-        });
-    }
+    bench_creation(&mut g, "create_record_256_rays", &scene, few, &creator);
+    bench_creation(&mut g, "create_record_hessian_256_rays", &scene, few, &hessian);
+    bench_creation(&mut g, "create_record_256_rays_ending_on_records", &scene, few, &ending);
     g.throughput(Throughput::Elements(hits.len() as u64));
     let k = maps.settings.k_nearest as usize;
     g.bench_function("photon_knn_64", |b| {
@@ -111,6 +106,34 @@ fn cache(c: &mut Criterion) {
     });
     g.finish();
     reread(c);
+}
+
+/// Records made at `sites` by `creator`, timed by the thread's on-CPU time.
+fn bench_creation(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    name: &str,
+    scene: &Scene,
+    sites: &[(Vec3A, Vec3A, Vec3A)],
+    creator: &impl Creator,
+) {
+    g.bench_function(name, |b| {
+        b.iter_custom(|iters| {
+            let t0 = OnCpu::now();
+            for _ in 0..iters {
+                let mut rng = Rng::from_seed(6);
+                black_box(
+                    sites
+                        .iter()
+                        .map(|&(x, p_err, n)| {
+                            let site = Site { x, p_err, n, pixel_size: 0.01, pass: 0 };
+                            creator.create(scene, site, &mut rng).0.e.x
+                        })
+                        .sum::<f32>(),
+                );
+            }
+            t0.elapsed()
+        })
+    });
 }
 
 /// The re-read of a 512² image of the Cornell box after K moves 3 → 1.5 and back
