@@ -747,6 +747,48 @@ mod tests {
         }
     }
 
+    /// A batch (one read lock, counts returned) gives each lookup exactly what a
+    /// single [`Cache::lookup`] gives, and its summed tally leaves the statistics
+    /// where the single lookups leave them: lookups, failures (query points beyond
+    /// every record) and clamped extrapolations (steep gradients) all occur.
+    #[test]
+    fn a_batch_reads_and_counts_as_single_lookups_do() {
+        let bounds = (Vec3A::splat(-2.0), Vec3A::splat(2.0));
+        let (single, batched) = (Cache::new(bounds, 1.0, false), Cache::new(bounds, 1.0, false));
+        let mut rng = Rng::from_seed(11);
+        for i in 0..300 {
+            let p = Vec3A::new(rng.uniform() * 2.0 - 1.0, rng.uniform() * 2.0 - 1.0, 0.0);
+            let mut r = rec(p, 0.02 + 0.1 * rng.uniform());
+            if i % 3 == 0 {
+                r.grad_t = [Vec3A::X * 40.0; 3];
+            }
+            single.insert(r);
+            batched.insert(r);
+        }
+        let d = TabellionLamorlette { k: 1.0 };
+        let points: Vec<Vec3A> =
+            (0..2000).map(|_| Vec3A::new(rng.uniform() * 3.0 - 1.5, rng.uniform() * 3.0 - 1.5, 0.0)).collect();
+        let one_by_one: Vec<_> = points.iter().map(|&x| single.lookup(&d, x, Vec3A::Z, Vec3A::Z)).collect();
+        let batch = batched.batch();
+        let mut tally = Tally::default();
+        let in_batch: Vec<_> = points
+            .iter()
+            .map(|&x| {
+                let (e, lookup, t) = batch.lookup(&d, x, Vec3A::Z, Vec3A::Z);
+                tally = tally + t;
+                (e, lookup)
+            })
+            .collect();
+        drop(batch);
+        batched.count(tally);
+        assert_eq!(one_by_one, in_batch);
+        let stats = single.stats();
+        assert_eq!(stats, batched.stats());
+        assert_eq!(stats.lookups, 2000);
+        assert!(stats.failures > 0 && stats.failures < 2000, "{stats:?}");
+        assert!(stats.negative_clamps > 0, "{stats:?}");
+    }
+
     /// The read-out applies the lookup's tests beyond the ellipse: a record facing
     /// the other way (the far side of a thin wall) or one the query is behind is not
     /// shown, however near; the Hessian ellipse holds along its axis, not across.
