@@ -1,6 +1,7 @@
-//! Triangles, the BVH (obvhs CWBVH) and ray queries.
+//! Triangles, the BVH (obvhs's build, collapsed 8-wide: [`super::wide_bvh`]) and ray
+//! queries.
 //!
-//! Owns: the triangle soup in BVH order, per-triangle attributes (geometric normal,
+//! Owns: the triangle soup in the BVH's leaf order, per-triangle attributes (geometric normal,
 //! area, shading normals, texture coordinates, tangents, material, the undisplaced
 //! base surface of displaced triangles), closest-hit and occlusion queries, the
 //! shading normal of a hit (with the material's normal or bump map applied, see
@@ -16,20 +17,16 @@
 //! scene at 1e-3 units and one at 1e4 units render alike.
 
 use super::surface_map::SurfaceMap;
+use super::wide_bvh::WideBvh;
 use glam::{Vec2, Vec3A};
-use obvhs::{
-    BvhBuildParams,
-    cwbvh::{CwBvh, builder::build_cwbvh_from_tris},
-    ray::{Ray, RayHit},
-    triangle::Triangle,
-};
+use obvhs::{BvhBuildParams, bvh2::builder::build_bvh2_from_tris, ray::Ray, triangle::Triangle};
 use std::time::Duration;
 
 /// γ₇ · 4: error bound of a barycentric interpolation (γ₇ = 7ε/(1−7ε), ε = 2⁻²⁴),
 /// with a safety factor of 4 for the intersection's own rounding.
 const OFFSET_GAMMA: f32 = 4.0 * 7.0 * (f32::EPSILON * 0.5) / (1.0 - 7.0 * f32::EPSILON * 0.5);
 
-/// Attributes of one triangle, stored in BVH order beside its vertices.
+/// Attributes of one triangle, stored in the geometry's order beside its vertices.
 #[derive(Clone, Debug)]
 pub struct Prim {
     /// Unit geometric normal, cross(p₁ − p₀, p₂ − p₀) normalised: the front side.
@@ -76,7 +73,7 @@ pub struct Hit {
     /// Whether `ns` comes from a normal or bump map, or the triangle is displaced.
     pub perturbed: bool,
     pub uv: Option<Vec2>,
-    /// Triangle index in BVH order.
+    /// Triangle index in the geometry.
     pub prim: u32,
     pub material: u32,
     /// Whether the ray arrived on the front (winding) side.
@@ -112,58 +109,100 @@ pub fn interpolation_error(v: &[Vec3A; 3], b: [f32; 3]) -> Vec3A {
     ((v[0] * b[0]).abs() + (v[1] * b[1]).abs() + (v[2] * b[2]).abs()) * OFFSET_GAMMA
 }
 
-/// The traversal frame's size: the scene's largest coordinate maps to about 2^16.
-///
-/// obvhs's CWBVH node test clamps the entry distance to an absolute 1e-4 (its
-/// `EPSILON`), which would hide every hit closer than 1e-4 scene units: all contact
-/// corners of a millimetre-sized scene. Traversal therefore runs in a frame scaled by
-/// a power of two (exact in floating point, so no precision is lost and world-space
-/// hit points and offsets are unchanged) in which that clamp is ~1e-9 of the scene.
-const TRAVERSAL_EXTENT_LOG2: i32 = 16;
+/// The BVH build: obvhs's `medium_build` (PLOC, reinsertion, then leaves collapsed
+/// where the surface-area cost says so), with leaves of at most four triangles,
+/// collapsed to 8-wide nodes ([`WideBvh`]). Four measured faster than eight (its
+/// default) and than two on Šibenik's path tracer; see the README.
+const BUILD: BvhBuildParams = BvhBuildParams { max_prims_per_leaf: 4, ..BvhBuildParams::medium_build() };
 
-/// A BVH over some of the triangles (the emitters, see [`super::light::Lights`]) in
-/// the geometry's traversal frame: the closest of them along a ray, without
-/// traversing the rest of the scene.
+/// A leaf triangle laid out for the intersection test: p₀, the edges
+/// e₁ = p₀ − p₁, e₂ = p₂ − p₀ and n = e₁ × e₂, precomputed (obvhs's
+/// `Triangle::intersect` computes them per test, with the same arithmetic).
+#[derive(Clone, Copy, Debug)]
+struct LeafTri {
+    v0: Vec3A,
+    e1: Vec3A,
+    e2: Vec3A,
+    n: Vec3A,
+}
+
+impl LeafTri {
+    fn new(t: &Triangle) -> Self {
+        let e1 = t.v0 - t.v1;
+        let e2 = t.v2 - t.v0;
+        Self { v0: t.v0, e1, e2, n: e1.cross(e2) }
+    }
+
+    /// The ray's t at the triangle, or ∞ for a miss (Möller & Trumbore 1997, "Fast,
+    /// minimum storage ray/triangle intersection", in the form of obvhs's
+    /// `Triangle::intersect`): with c = p₀ − o and r = d × c, the barycentrics are
+    /// u = (r·e₂)/(n·d), v = (r·e₁)/(n·d), w = 1 − u − v, a hit where none is
+    /// negative, at t = (n·c)/(n·d) within (tmin, tmax]. A ray that starts exactly on
+    /// a triangle's plane (t = 0: a spawned ray on an axis-aligned surface, whose
+    /// error bound along its normal is 0) does not hit it.
+    #[inline(always)]
+    fn intersect(&self, ray: &Ray) -> f32 {
+        let c = self.v0 - ray.origin;
+        let r = ray.direction.cross(c);
+        let inv_det = 1.0 / self.n.dot(ray.direction);
+        let u = r.dot(self.e2) * inv_det;
+        let v = r.dot(self.e1) * inv_det;
+        let w = 1.0 - u - v;
+        // One sign test for all three (a −0.0 counts as negative, as in obvhs).
+        let signs = u.to_bits() | v.to_bits() | w.to_bits();
+        if inv_det != 0.0 && signs & 0x8000_0000 == 0 {
+            let t = self.n.dot(c) * inv_det;
+            if t > ray.tmin && t <= ray.tmax {
+                return t;
+            }
+        }
+        f32::INFINITY
+    }
+}
+
+/// A BVH over some of the triangles (the emitters, see [`super::light::Lights`]):
+/// the closest of them along a ray, without traversing the rest of the scene.
 #[derive(Clone, Debug)]
 pub struct SubsetBvh {
-    bvh: CwBvh,
+    bvh: WideBvh,
     /// The subset's triangles in its BVH's order, and their indices in the geometry's.
-    tris: Vec<Triangle>,
+    tris: Vec<LeafTri>,
     prims: Vec<u32>,
 }
 
 /// Triangles with their BVH.
 #[derive(Clone)]
 pub struct Geometry {
-    /// Triangles in the traversal frame (world × `to_frame`), BVH order.
+    /// Triangles in the BVH's leaf order.
     tris: Vec<Triangle>,
-    /// Power of two taking world coordinates into the traversal frame.
-    to_frame: f32,
     prims: Vec<Prim>,
-    bvh: CwBvh,
+    bvh: WideBvh,
+    /// The leaf triangles laid out for intersection, in the same order.
+    leaves: Vec<LeafTri>,
     /// Each material's normal or bump map (indexed by material).
     surface_maps: Vec<Option<SurfaceMap>>,
 }
 
+/// obvhs's binary tree over `tris` and its 4-wide collapse, with the triangles
+/// (and `attrs`) in leaf order: a hit's index addresses them directly.
+fn build<T: Clone>(tris: &[Triangle], attrs: &[T]) -> (WideBvh, Vec<Triangle>, Vec<T>) {
+    let bvh2 = build_bvh2_from_tris(tris, BUILD, &mut Duration::default());
+    let bvh = WideBvh::from_bvh2(&bvh2);
+    let order = bvh2.primitive_indices.iter().map(|&i| i as usize);
+    let (tris, attrs) = order.map(|i| (tris[i], attrs[i].clone())).unzip();
+    (bvh, tris, attrs)
+}
+
 impl Geometry {
-    /// Builds the BVH and reorders triangles and attributes into BVH order.
+    /// Builds the BVH and reorders triangles and attributes into its leaf order.
     /// At least one triangle is required.
     pub fn new(tris: Vec<Triangle>, prims: Vec<Prim>) -> Self {
         assert_eq!(tris.len(), prims.len());
         assert!(!tris.is_empty(), "geometry needs at least one triangle");
-        let extent =
-            tris.iter().map(|t| t.v0.abs().max(t.v1.abs()).max(t.v2.abs()).max_element()).fold(0.0f32, f32::max);
-        let k = if extent > 0.0 && extent.is_finite() { extent.log2().ceil() as i32 } else { 0 };
-        let to_frame = 2f32.powi((TRAVERSAL_EXTENT_LOG2 - k).clamp(-100, 100));
-        let tris: Vec<Triangle> =
-            tris.iter().map(|t| Triangle { v0: t.v0 * to_frame, v1: t.v1 * to_frame, v2: t.v2 * to_frame }).collect();
-        let bvh = build_cwbvh_from_tris(&tris, BvhBuildParams::medium_build(), &mut Duration::default());
-        // obvhs reports hits by position in `primitive_indices`: lay the data out in
-        // that order so a hit index addresses it directly.
-        let order: Vec<usize> = bvh.primitive_indices.iter().map(|&i| i as usize).collect();
-        let tris = order.iter().map(|&i| tris[i]).collect();
-        let prims = order.iter().map(|&i| prims[i].clone()).collect();
-        Self { tris, to_frame, prims, bvh, surface_maps: Vec::new() }
+        let (bvh, tris, prims) = build(&tris, &prims);
+        assert_eq!(tris.len(), prims.len(), "the build places each triangle in one leaf");
+        let leaves = tris.iter().map(LeafTri::new).collect();
+        Self { tris, prims, bvh, leaves, surface_maps: Vec::new() }
     }
 
     /// The geometry with each material's normal or bump map (indexed by material):
@@ -172,8 +211,7 @@ impl Geometry {
         Self { surface_maps, ..self }
     }
 
-    /// Number of triangles (in BVH order; a triangle may appear once only, since
-    /// the build uses no spatial splits).
+    /// Number of triangles (each once, however many leaves hold it).
     pub fn len(&self) -> usize {
         self.tris.len()
     }
@@ -187,8 +225,7 @@ impl Geometry {
     #[inline]
     pub fn vertices(&self, i: u32) -> [Vec3A; 3] {
         let t = &self.tris[i as usize];
-        let s = 1.0 / self.to_frame;
-        [t.v0 * s, t.v1 * s, t.v2 * s]
+        [t.v0, t.v1, t.v2]
     }
 
     /// Triangle `i`'s attributes.
@@ -197,7 +234,7 @@ impl Geometry {
         &self.prims[i as usize]
     }
 
-    /// All attributes, in BVH order.
+    /// All attributes, in leaf order.
     pub fn prims(&self) -> &[Prim] {
         &self.prims
     }
@@ -205,22 +242,8 @@ impl Geometry {
     /// The closest intersection along `ray`, if any. Does not count the ray.
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
-        let mut hit = RayHit::none();
-        if !self.bvh.ray_traverse(self.to_frame_ray(ray), &mut hit, |r, id| self.tris[id].intersect(r)) {
-            return None;
-        }
-        Some(self.hit_at(ray, hit.primitive_id, hit.t / self.to_frame))
-    }
-
-    /// The ray in the traversal frame (origin and range scaled, direction kept).
-    #[inline]
-    fn to_frame_ray(&self, ray: &Ray) -> Ray {
-        Ray {
-            origin: ray.origin * self.to_frame,
-            tmin: ray.tmin * self.to_frame,
-            tmax: ray.tmax * self.to_frame,
-            ..*ray
-        }
+        let (prim, t) = self.bvh.closest(ray, |r, id| self.leaves[id].intersect(r))?;
+        Some(self.hit_at(ray, prim, t))
     }
 
     /// A BVH over triangles `prims` (geometry indices) alone; `None` for none.
@@ -229,27 +252,22 @@ impl Geometry {
             return None;
         }
         let tris: Vec<Triangle> = prims.iter().map(|&p| self.tris[p as usize]).collect();
-        let bvh = build_cwbvh_from_tris(&tris, BvhBuildParams::medium_build(), &mut Duration::default());
-        let order = bvh.primitive_indices.iter().map(|&i| i as usize);
-        let (tris, prims) = order.map(|i| (tris[i], prims[i])).unzip();
-        Some(SubsetBvh { bvh, tris, prims })
+        let (bvh, tris, prims) = build(&tris, prims);
+        Some(SubsetBvh { bvh, tris: tris.iter().map(LeafTri::new).collect(), prims })
     }
 
     /// The closest triangle of `subset` along `ray`: its geometry index and the
-    /// ray's t there (world units). The rest of the scene is not looked at.
+    /// ray's t there. The rest of the scene is not looked at.
     #[inline]
     pub fn closest_in(&self, subset: &SubsetBvh, ray: &Ray) -> Option<(u32, f32)> {
-        let mut hit = RayHit::none();
-        if !subset.bvh.ray_traverse(self.to_frame_ray(ray), &mut hit, |r, id| subset.tris[id].intersect(r)) {
-            return None;
-        }
-        Some((subset.prims[hit.primitive_id as usize], hit.t / self.to_frame))
+        let (i, t) = subset.bvh.closest(ray, |r, id| subset.tris[id].intersect(r))?;
+        Some((subset.prims[i as usize], t))
     }
 
     /// Whether anything blocks `ray` between its tmin and tmax. Does not count the ray.
     #[inline]
     pub fn occluded(&self, ray: &Ray) -> bool {
-        !self.bvh.ray_traverse_miss(self.to_frame_ray(ray), |r, id| self.tris[id].intersect(r))
+        self.bvh.any(ray, |r, id| self.leaves[id].intersect(r))
     }
 
     /// Whether the segment between two surface points is blocked; both ends are

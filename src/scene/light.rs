@@ -36,14 +36,14 @@ pub struct LightSample {
     pub le: Vec3A,
     /// Density with respect to area (probability of the triangle / its area).
     pub pdf_area: f32,
-    /// The triangle, in BVH order.
+    /// The triangle, its index in the geometry.
     pub prim: u32,
 }
 
 /// All emitters of a scene.
 #[derive(Clone, Debug)]
 pub struct Lights {
-    /// Emitting triangles (BVH order).
+    /// Emitting triangles (geometry indices).
     prims: Vec<u32>,
     distribution: Distribution1D,
     /// For each triangle of the scene: its area density as a light sample (0 for

@@ -17,6 +17,7 @@ mod load;
 pub mod material;
 mod prepass;
 pub mod surface_map;
+mod wide_bvh;
 
 pub use camera::Camera;
 pub use geometry::{BaseSurface, Geometry, Hit, Prim};
