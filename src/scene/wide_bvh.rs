@@ -169,27 +169,23 @@ impl WideBvh {
             // the inner children are looked at; the nearest inner child is visited
             // next, the others pushed farthest first.
             let mut next = None;
-            let mut inner = [(0u32, 0f32); WIDTH];
-            let mut m = 0;
             for &(c, t) in &order[..n] {
                 let child = node.child[c];
-                if child & LEAF != 0 {
-                    if t <= r.tmax {
-                        leaf(&mut r, child & !LEAF, node.count[c], &mut best);
-                    }
-                } else if next.is_none() {
-                    next = Some(child);
-                } else {
-                    inner[m] = (child, t);
-                    m += 1;
+                if child & LEAF != 0 && t <= r.tmax {
+                    leaf(&mut r, child & !LEAF, node.count[c], &mut best);
                 }
             }
-            for &item in inner[..m].iter().rev() {
-                stack[top] = item;
-                top += 1;
+            for &(c, t) in order[..n].iter().rev() {
+                let child = node.child[c];
+                if child & LEAF == 0 {
+                    if let Some(farther) = next.replace((child, t)) {
+                        stack[top] = farther;
+                        top += 1;
+                    }
+                }
             }
             current = match next {
-                Some(c) => c,
+                Some((c, _)) => c,
                 None => loop {
                     if top == 0 {
                         return best;
