@@ -177,11 +177,11 @@ impl WideBvh {
             }
             for &(c, t) in order[..n].iter().rev() {
                 let child = node.child[c];
-                if child & LEAF == 0 {
-                    if let Some(farther) = next.replace((child, t)) {
-                        stack[top] = farther;
-                        top += 1;
-                    }
+                if child & LEAF == 0
+                    && let Some(farther) = next.replace((child, t))
+                {
+                    stack[top] = farther;
+                    top += 1;
                 }
             }
             current = match next {
