@@ -91,7 +91,7 @@ impl SlabRay {
     /// The slab test of a node's boxes, four at a time (Kay & Kajiya 1986): per axis the ray's
     /// parameter at the near and far planes, t = (b − o)/d; the box is entered at the
     /// largest near t and left at the smallest far t. Returns each child's entry
-    /// distance and the mask of children entered within [tmin, tmax].
+    /// distance and the mask of children entered within (tmin, tmax].
     #[inline(always)]
     fn test(&self, node: &Node, tmin: f32, tmax: f32) -> ([f32; WIDTH], u32) {
         let b = &node.bounds;
@@ -104,7 +104,9 @@ impl SlabRay {
             let t0 = near(0).max(near(1)).max(near(2)).max(Vec4::splat(tmin));
             let t1 = (far(0).min(far(1)).min(far(2)) * FAR_SCALE).min(Vec4::splat(tmax));
             entry[4 * g..4 * g + 4].copy_from_slice(&t0.to_array());
-            mask |= t0.cmple(t1).bitmask() << (4 * g);
+            // A box left at t ≤ tmin holds no hit past tmin (the triangle test wants
+            // t > tmin): rays spawned on an axis-aligned surface skip its flat leaf.
+            mask |= (t0.cmple(t1) & t1.cmpgt(Vec4::splat(tmin))).bitmask() << (4 * g);
         }
         (entry, mask)
     }
@@ -165,36 +167,44 @@ impl WideBvh {
                 order[k] = (c, t0[c]);
                 n += 1;
             }
-            // Leaves are intersected at once, nearest first, so tmax shrinks before
-            // the inner children are looked at; the nearest inner child is visited
-            // next, the others pushed farthest first.
+            // Children in order of entry: leaves before the nearest inner child are
+            // intersected at once (shrinking tmax), that inner child is visited
+            // next, and everything after it is pushed, farthest first, for later.
             let mut next = None;
+            let mut later = [(0u32, 0f32); WIDTH];
+            let mut m = 0;
             for &(c, t) in &order[..n] {
                 let child = node.child[c];
-                if child & LEAF != 0 && t <= r.tmax {
+                if next.is_some() {
+                    later[m] = (child_entry(node, current, c), t);
+                    m += 1;
+                } else if child & LEAF == 0 {
+                    next = Some(child);
+                } else if t <= r.tmax {
                     leaf(&mut r, child & !LEAF, node.count[c], &mut best);
                 }
             }
-            for &(c, t) in order[..n].iter().rev() {
-                let child = node.child[c];
-                if child & LEAF == 0
-                    && let Some(farther) = next.replace((child, t))
-                {
-                    stack[top] = farther;
-                    top += 1;
-                }
+            for &item in later[..m].iter().rev() {
+                stack[top] = item;
+                top += 1;
             }
             current = match next {
-                Some((c, _)) => c,
+                Some(c) => c,
                 None => loop {
                     if top == 0 {
                         return best;
                     }
                     top -= 1;
-                    let (c, t) = stack[top];
-                    if t <= r.tmax {
-                        break c;
+                    let (entry, t) = stack[top];
+                    if t > r.tmax {
+                        continue;
                     }
+                    if entry & LEAF == 0 {
+                        break entry;
+                    }
+                    let node = &self.nodes[(entry & !LEAF) as usize >> SLOT_BITS];
+                    let slot = entry as usize & (WIDTH - 1);
+                    leaf(&mut r, node.child[slot] & !LEAF, node.count[slot], &mut best);
                 },
             };
         }
