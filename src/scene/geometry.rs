@@ -115,22 +115,19 @@ pub fn interpolation_error(v: &[Vec3A; 3], b: [f32; 3]) -> Vec3A {
 /// default) and than two on Šibenik's path tracer; see the README.
 const BUILD: BvhBuildParams = BvhBuildParams { max_prims_per_leaf: 4, ..BvhBuildParams::medium_build() };
 
-/// A leaf triangle laid out for the intersection test: p₀, the edges
-/// e₁ = p₀ − p₁, e₂ = p₂ − p₀ and n = e₁ × e₂, precomputed (obvhs's
-/// `Triangle::intersect` computes them per test, with the same arithmetic).
+/// A triangle as the rays and hits read it: its vertices and its unnormalised
+/// normal n = e₁ × e₂ (e₁ = p₀ − p₁, e₂ = p₂ − p₀, obvhs's `Triangle::intersect`
+/// arithmetic), 64 bytes, so the intersection test and the hit's barycentrics read
+/// one cache line.
 #[derive(Clone, Copy, Debug)]
 struct LeafTri {
-    v0: Vec3A,
-    e1: Vec3A,
-    e2: Vec3A,
+    v: [Vec3A; 3],
     n: Vec3A,
 }
 
 impl LeafTri {
     fn new(t: &Triangle) -> Self {
-        let e1 = t.v0 - t.v1;
-        let e2 = t.v2 - t.v0;
-        Self { v0: t.v0, e1, e2, n: e1.cross(e2) }
+        Self { v: [t.v0, t.v1, t.v2], n: (t.v0 - t.v1).cross(t.v2 - t.v0) }
     }
 
     /// The ray's t at the triangle, or ∞ for a miss (Möller & Trumbore 1997, "Fast,
@@ -142,11 +139,12 @@ impl LeafTri {
     /// error bound along its normal is 0) does not hit it.
     #[inline(always)]
     fn intersect(&self, ray: &Ray) -> f32 {
-        let c = self.v0 - ray.origin;
+        let [v0, v1, v2] = self.v;
+        let c = v0 - ray.origin;
         let r = ray.direction.cross(c);
         let inv_det = 1.0 / self.n.dot(ray.direction);
-        let u = r.dot(self.e2) * inv_det;
-        let v = r.dot(self.e1) * inv_det;
+        let u = r.dot(v2 - v0) * inv_det;
+        let v = r.dot(v0 - v1) * inv_det;
         let w = 1.0 - u - v;
         // One sign test for all three (a −0.0 counts as negative, as in obvhs).
         let signs = u.to_bits() | v.to_bits() | w.to_bits();
@@ -173,17 +171,15 @@ pub struct SubsetBvh {
 /// Triangles with their BVH.
 #[derive(Clone)]
 pub struct Geometry {
-    /// Triangles in the BVH's leaf order.
-    tris: Vec<Triangle>,
+    /// Triangles in the BVH's leaf order, and their attributes.
+    tris: Vec<LeafTri>,
     prims: Vec<Prim>,
     bvh: WideBvh,
-    /// The leaf triangles laid out for intersection, in the same order.
-    leaves: Vec<LeafTri>,
     /// Each material's normal or bump map (indexed by material).
     surface_maps: Vec<Option<SurfaceMap>>,
 }
 
-/// obvhs's binary tree over `tris` and its 4-wide collapse, with the triangles
+/// obvhs's binary tree over `tris` and its 8-wide collapse, with the triangles
 /// (and `attrs`) in leaf order: a hit's index addresses them directly.
 fn build<T: Clone>(tris: &[Triangle], attrs: &[T]) -> (WideBvh, Vec<Triangle>, Vec<T>) {
     let bvh2 = build_bvh2_from_tris(tris, BUILD, &mut Duration::default());
@@ -201,8 +197,7 @@ impl Geometry {
         assert!(!tris.is_empty(), "geometry needs at least one triangle");
         let (bvh, tris, prims) = build(&tris, &prims);
         assert_eq!(tris.len(), prims.len(), "the build places each triangle in one leaf");
-        let leaves = tris.iter().map(LeafTri::new).collect();
-        Self { tris, prims, bvh, leaves, surface_maps: Vec::new() }
+        Self { tris: tris.iter().map(LeafTri::new).collect(), prims, bvh, surface_maps: Vec::new() }
     }
 
     /// The geometry with each material's normal or bump map (indexed by material):
@@ -211,7 +206,7 @@ impl Geometry {
         Self { surface_maps, ..self }
     }
 
-    /// Number of triangles (each once, however many leaves hold it).
+    /// Number of triangles.
     pub fn len(&self) -> usize {
         self.tris.len()
     }
@@ -224,8 +219,7 @@ impl Geometry {
     /// Triangle `i`'s vertices.
     #[inline]
     pub fn vertices(&self, i: u32) -> [Vec3A; 3] {
-        let t = &self.tris[i as usize];
-        [t.v0, t.v1, t.v2]
+        self.tris[i as usize].v
     }
 
     /// Triangle `i`'s attributes.
@@ -242,7 +236,7 @@ impl Geometry {
     /// The closest intersection along `ray`, if any. Does not count the ray.
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
-        let (prim, t) = self.bvh.closest(ray, |r, id| self.leaves[id].intersect(r))?;
+        let (prim, t) = self.bvh.closest(ray, |r, id| self.tris[id].intersect(r))?;
         Some(self.hit_at(ray, prim, t))
     }
 
@@ -251,7 +245,13 @@ impl Geometry {
         if prims.is_empty() {
             return None;
         }
-        let tris: Vec<Triangle> = prims.iter().map(|&p| self.tris[p as usize]).collect();
+        let tris: Vec<Triangle> = prims
+            .iter()
+            .map(|&p| {
+                let [v0, v1, v2] = self.vertices(p);
+                Triangle { v0, v1, v2 }
+            })
+            .collect();
         let (bvh, tris, prims) = build(&tris, prims);
         Some(SubsetBvh { bvh, tris: tris.iter().map(LeafTri::new).collect(), prims })
     }
@@ -267,7 +267,7 @@ impl Geometry {
     /// Whether anything blocks `ray` between its tmin and tmax. Does not count the ray.
     #[inline]
     pub fn occluded(&self, ray: &Ray) -> bool {
-        self.bvh.any(ray, |r, id| self.leaves[id].intersect(r))
+        self.bvh.any(ray, |r, id| self.tris[id].intersect(r))
     }
 
     /// Whether the segment between two surface points is blocked; both ends are
