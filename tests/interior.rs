@@ -45,8 +45,10 @@ fn the_default_pipeline_matches_the_path_tracer_where_reading_the_map_at_the_gat
     }
     // One render's mean moves with its records: at 16 spp its spread over seeds was
     // measured at 0.7–0.9 % (8 seeds, with and without gather paths ending on the
-    // cache), so the default is judged by the mean of 6 seeds (SE ≈ 0.35 %).
-    const SEEDS: u64 = 6;
+    // cache), and once at 1.2 % over 6 seeds (a run whose SE came to 0.50 %, at the
+    // guard below: 6 seeds estimate the spread too loosely for it), so the default
+    // is judged by the mean of 8 seeds (SE ≈ 0.3 %).
+    const SEEDS: u64 = 8;
     let runs: Vec<[f64; 3]> = (1..=SEEDS).map(|seed| cached_mean(GatherRadiance::default(), 16, seed)).collect();
     let old = cached_mean(GatherRadiance::Map, 16, 1);
     for c in 0..3 {
@@ -69,7 +71,7 @@ fn the_default_pipeline_matches_the_path_tracer_where_reading_the_map_at_the_gat
         // remains is the cache's interpolation bias, which grows with the records'
         // world size (the pixel clamps): measured +0.2 to +0.6 % over 8 seeds at
         // 192 × 144 (single renders at 128 × 96 and 64 × 48 were brighter, hence
-        // the size). Bound 1.5 % (the issue's): the bias plus 3 SE of the 6-seed mean.
+        // the size). Bound 1.5 % (the issue's): the bias plus 3 SE of the 8-seed mean.
         assert!(d_se < 0.005, "channel {c}: the seeds' spread ({d_se:.4}) is too wide for the bound to mean much");
         assert!((d - 1.0).abs() < 0.015, "channel {c}: default pipeline mean ratio {d:.4} ± {d_se:.4}");
     }
