@@ -171,7 +171,7 @@ pub struct SubsetBvh {
 /// Triangles with their BVH.
 #[derive(Clone)]
 pub struct Geometry {
-    /// Triangles in the BVH's leaf order, and their attributes.
+    /// Triangles in the BVH's leaf order, and (same order) their attributes.
     tris: Vec<LeafTri>,
     prims: Vec<Prim>,
     bvh: WideBvh,
@@ -181,11 +181,11 @@ pub struct Geometry {
 
 /// obvhs's binary tree over `tris` and its 8-wide collapse, with the triangles
 /// (and `attrs`) in leaf order: a hit's index addresses them directly.
-fn build<T: Clone>(tris: &[Triangle], attrs: &[T]) -> (WideBvh, Vec<Triangle>, Vec<T>) {
+fn build<T: Clone>(tris: &[Triangle], attrs: &[T]) -> (WideBvh, Vec<LeafTri>, Vec<T>) {
     let bvh2 = build_bvh2_from_tris(tris, BUILD, &mut Duration::default());
     let bvh = WideBvh::from_bvh2(&bvh2);
     let order = bvh2.primitive_indices.iter().map(|&i| i as usize);
-    let (tris, attrs) = order.map(|i| (tris[i], attrs[i].clone())).unzip();
+    let (tris, attrs) = order.map(|i| (LeafTri::new(&tris[i]), attrs[i].clone())).unzip();
     (bvh, tris, attrs)
 }
 
@@ -197,7 +197,7 @@ impl Geometry {
         assert!(!tris.is_empty(), "geometry needs at least one triangle");
         let (bvh, tris, prims) = build(&tris, &prims);
         assert_eq!(tris.len(), prims.len(), "the build places each triangle in one leaf");
-        Self { tris: tris.iter().map(LeafTri::new).collect(), prims, bvh, surface_maps: Vec::new() }
+        Self { tris, prims, bvh, surface_maps: Vec::new() }
     }
 
     /// The geometry with each material's normal or bump map (indexed by material):
@@ -253,7 +253,7 @@ impl Geometry {
             })
             .collect();
         let (bvh, tris, prims) = build(&tris, prims);
-        Some(SubsetBvh { bvh, tris: tris.iter().map(LeafTri::new).collect(), prims })
+        Some(SubsetBvh { bvh, tris, prims })
     }
 
     /// The closest triangle of `subset` along `ray`: its geometry index and the

@@ -145,28 +145,15 @@ impl WideBvh {
             return best;
         }
         let slab = SlabRay::new(ray);
-        // Inner nodes to visit later, with their entry distances.
+        // Children to visit later (inner nodes and leaves), with their entry distances.
         let (mut inline, mut heap) = ([(0u32, 0f32); INLINE_STACK], Vec::new());
         let stack = self.stack(&mut inline, &mut heap);
         let mut top = 0;
         let mut current = 0u32;
         loop {
             let node = &self.nodes[current as usize];
-            let (t0, mut mask) = slab.test(node, r.tmin, r.tmax);
-            // The entered children, nearest first (an insertion sort).
-            let mut order = [(0usize, 0f32); WIDTH];
-            let mut n = 0;
-            while mask != 0 {
-                let c = mask.trailing_zeros() as usize;
-                mask &= mask - 1;
-                let mut k = n;
-                while k > 0 && order[k - 1].1 > t0[c] {
-                    order[k] = order[k - 1];
-                    k -= 1;
-                }
-                order[k] = (c, t0[c]);
-                n += 1;
-            }
+            let (t0, mask) = slab.test(node, r.tmin, r.tmax);
+            let (order, n) = nearest_first(&t0, mask);
             // Children in order of entry: leaves before the nearest inner child are
             // intersected at once (shrinking tmax), that inner child is visited
             // next, and everything after it is pushed, farthest first, for later.
@@ -202,9 +189,8 @@ impl WideBvh {
                     if entry & LEAF == 0 {
                         break entry;
                     }
-                    let node = &self.nodes[(entry & !LEAF) as usize >> SLOT_BITS];
-                    let slot = entry as usize & (WIDTH - 1);
-                    leaf(&mut r, node.child[slot] & !LEAF, node.count[slot], &mut best);
+                    let (first, count) = self.leaf_range(entry);
+                    leaf(&mut r, first, count, &mut best);
                 },
             };
         }
@@ -226,9 +212,8 @@ impl WideBvh {
             top -= 1;
             let entry = stack[top];
             if entry & LEAF != 0 {
-                let node = &self.nodes[(entry & !LEAF) as usize >> SLOT_BITS];
-                let slot = entry as usize & (WIDTH - 1);
-                if leaf(node.child[slot] & !LEAF, node.count[slot]) {
+                let (first, count) = self.leaf_range(entry);
+                if leaf(first, count) {
                     return true;
                 }
                 continue;
@@ -245,6 +230,15 @@ impl WideBvh {
         false
     }
 
+    /// A leaf's stack entry (see [`child_entry`]) read back: its first primitive and
+    /// their number.
+    #[inline(always)]
+    fn leaf_range(&self, entry: u32) -> (u32, u32) {
+        let node = &self.nodes[(entry & !LEAF) as usize >> SLOT_BITS];
+        let slot = entry as usize & (WIDTH - 1);
+        (node.child[slot] & !LEAF, node.count[slot])
+    }
+
     /// The traversal stack, zeroed (entry 0 is the root): `inline` when the tree fits
     /// it, else `heap` grown to the tree's bound.
     #[inline(always)]
@@ -258,9 +252,29 @@ impl WideBvh {
     }
 }
 
+/// The children in `mask` with their entry distances `t0`, nearest first (an
+/// insertion sort of at most [`WIDTH`]), and how many there are.
+#[inline(always)]
+fn nearest_first(t0: &[f32; WIDTH], mut mask: u32) -> ([(usize, f32); WIDTH], usize) {
+    let mut order = [(0usize, 0f32); WIDTH];
+    let mut n = 0;
+    while mask != 0 {
+        let c = mask.trailing_zeros() as usize;
+        mask &= mask - 1;
+        let mut k = n;
+        while k > 0 && order[k - 1].1 > t0[c] {
+            order[k] = order[k - 1];
+            k -= 1;
+        }
+        order[k] = (c, t0[c]);
+        n += 1;
+    }
+    (order, n)
+}
+
 /// The stack entry of child `c` of node `index`: an inner child's node index, or a
-/// leaf's place (node index · 4 + slot, with [`LEAF`] set) so its range is read
-/// from the node when it is popped.
+/// leaf's place (node index · [`WIDTH`] + slot, with [`LEAF`] set) so its range is
+/// read from the node when it is popped ([`WideBvh::leaf_range`]).
 #[inline(always)]
 fn child_entry(node: &Node, index: u32, c: usize) -> u32 {
     let child = node.child[c];
