@@ -519,16 +519,21 @@ impl PhotonMaps {
             settings.caustic_photons = 0;
         }
         let total = settings.photons as u64 + settings.caustic_photons as u64;
-        let g = settings.photons as u64;
-        let (global, emitted, rays_g) =
-            photon_pass(scene, Pass::Global, settings.photons, seed, settings.max_depth, &|d, _| progress(d, total));
-        let (caustic, _, rays_c) =
-            photon_pass(scene, Pass::Caustic, settings.caustic_photons, seed, settings.max_depth, &|d, _| {
-                progress(g + d, total)
+        // The two passes and their trees run side by side on the pool (each tree's
+        // build is one thread's work); the progress counts both.
+        let done = [AtomicU64::new(0), AtomicU64::new(0)];
+        let pass = |p: Pass, n: u32, slot: usize| {
+            let (photons, emitted, rays) = photon_pass(scene, p, n, seed, settings.max_depth, &|d, _| {
+                done[slot].fetch_max(d, Ordering::Relaxed);
+                progress(done[0].load(Ordering::Relaxed) + done[1].load(Ordering::Relaxed), total)
             });
+            (PhotonMap::new(photons), emitted, rays)
+        };
+        let ((global, emitted, rays_g), (caustic, _, rays_c)) = rayon::join(
+            || pass(Pass::Global, settings.photons, 0),
+            || pass(Pass::Caustic, settings.caustic_photons, 1),
+        );
         let max_radius = 0.1 * scene.radius();
-        let global = PhotonMap::new(global);
-        let caustic = PhotonMap::new(caustic);
         let t_irr = Instant::now();
         let irradiance = if precompute {
             IrradianceMap::new(&global, settings.precompute_every as usize, settings.k_nearest as usize, max_radius)

@@ -9,21 +9,10 @@ use crate::render::ic::{IcIntegrator, Shading};
 
 impl Job {
     pub(super) fn ensure_depth(&mut self) {
-        if !self.depth.is_empty() {
-            return;
+        if self.depth.is_empty() {
+            self.depth = primary_depth(&self.scene);
+            self.rays += self.depth.len() as u64;
         }
-        let cam = &self.scene.camera;
-        let (w, h) = (cam.width, cam.height);
-        let scene = &self.scene;
-        self.depth = (0..w * h)
-            .into_par_iter()
-            .map(|i| {
-                let raster = Vec2::new((i % w) as f32 + 0.5, (i / w) as f32 + 0.5);
-                let ray = Ray::new(cam.eye, cam.direction(raster), 0.0, f32::INFINITY);
-                scene.geometry.intersect(&ray).map_or(f32::INFINITY, |hit| hit.t)
-            })
-            .collect();
-        self.rays += (w * h) as u64;
     }
 
     /// The first look: one sample per pixel of the path tracer (the same estimator as
@@ -65,18 +54,31 @@ impl Job {
         }
     }
 
+    /// The photon maps, and beside them on the pool the depth buffer (camera rays
+    /// that need no photon), so the cores one part leaves idle work on the other.
     pub(super) fn photon_step(&mut self) -> bool {
-        self.build_maps(0);
-        self.ensure_depth();
+        let scene = self.scene.clone();
+        let need_depth = self.depth.is_empty();
+        let (maps, depth) = rayon::join(|| self.maps_of(0), || need_depth.then(|| primary_depth(&scene)));
+        self.maps = Some(Arc::new(maps));
+        if let Some(depth) = depth {
+            self.rays += depth.len() as u64;
+            self.depth = depth;
+        }
         true
     }
 
-    /// Builds the photon maps of generation `g` in place of the current ones,
-    /// reporting into the progress as the photon stage: generation 0 is the job's
-    /// own maps; later ones are progressive maps
+    /// Builds the photon maps of generation `g` in place of the current ones (see
+    /// [`Job::maps_of`]).
+    fn build_maps(&mut self, g: u32) {
+        self.maps = Some(Arc::new(self.maps_of(g)));
+    }
+
+    /// The photon maps of generation `g`, reporting into the progress as the photon
+    /// stage: generation 0 is the job's own maps; later ones are progressive maps
     /// ([`crate::photon::PhotonSettings::generation`]), each with a seed of its own,
     /// so it is independent of the maps before it.
-    fn build_maps(&mut self, g: u32) {
+    fn maps_of(&self, g: u32) -> PhotonMaps {
         let photons = self.settings.photon_pass_for(&self.scene).generation(g);
         self.progress.set(Stage::Photons, photons.photons as u64 + photons.caustic_photons as u64);
         let seed = self.settings.seed ^ 0x9E37_79B9_7F4A_7C15u64.wrapping_mul(g as u64);
@@ -84,7 +86,7 @@ impl Job {
         let p = self.progress.clone();
         let mut maps = PhotonMaps::build_with(&self.scene, photons, seed, precompute, &|d, _| p.set_done(d));
         maps.stats.generation = g;
-        self.maps = Some(Arc::new(maps));
+        maps
     }
 
     /// Whether the final passes rebuild the maps progressively
@@ -274,8 +276,10 @@ impl Job {
         let integrator = self.integrator(&creator, d, false, 0);
         let cache = self.cache.as_ref().expect("a re-read needs the cache");
         let batch = cache.batch();
+        let t = std::time::Instant::now();
         let out: Vec<(Vec3A, Lookup, Tally)> = self.shading.par_iter().map(|s| integrator.reread(&batch, s)).collect();
         drop(batch);
+        eprintln!("TRACE lookups {:.1} ms", t.elapsed().as_secs_f64() * 1e3);
         cache.count(out.iter().fold(Tally::default(), |a, o| a + o.2));
         let cam = &self.scene.camera;
         let mut image = Image::new(cam.width, cam.height);
@@ -378,4 +382,19 @@ impl Job {
         self.passes += 1;
         true
     }
+}
+
+/// The distance to the first hit through each pixel's centre (∞ where the ray
+/// escapes), row-major: the viewer's overlay hides records behind surfaces with it.
+fn primary_depth(scene: &Scene) -> Vec<f32> {
+    let cam = &scene.camera;
+    let w = cam.width;
+    (0..w * cam.height)
+        .into_par_iter()
+        .map(|i| {
+            let raster = Vec2::new((i % w) as f32 + 0.5, (i / w) as f32 + 0.5);
+            let ray = Ray::new(cam.eye, cam.direction(raster), 0.0, f32::INFINITY);
+            scene.geometry.intersect(&ray).map_or(f32::INFINITY, |hit| hit.t)
+        })
+        .collect()
 }
