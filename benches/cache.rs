@@ -2,7 +2,8 @@
 //! (interpolations) per second over the records of a real render, records created
 //! per second (one 256-ray gather plus gradients each, and the same with the Hessian
 //! strategy's radii; on-CPU time, see [`OnCpu`]), and photon-map queries per second
-//! (the 64-nearest search and the precomputed-irradiance lookup). `reread_k_*`: the
+//! (the 64-nearest search and the precomputed-irradiance lookup, on a map of 200 k
+//! photon paths). `reread_k_*`: the
 //! re-read after a change of K at 512² (one lookup per pixel, as the window does),
 //! on one thread and on every core.
 
@@ -89,6 +90,11 @@ fn cache(c: &mut Criterion) {
     bench_creation(&mut g, "create_record_hessian_256_rays", &scene, few, &hessian);
     bench_creation(&mut g, "create_record_256_rays_ending_on_records", &scene, few, &ending);
     g.throughput(Throughput::Elements(hits.len() as u64));
+    // The default pipeline stores no global photons (its gathers trace paths), so
+    // the queries run on a map of the photon modes' default 200 k paths.
+    let photon_settings = icpreview::photon::PhotonSettings { caustic_photons: 0, ..Default::default() };
+    let maps = icpreview::photon::PhotonMaps::build(&scene, photon_settings, 1, &|_, _| {});
+    assert!(!maps.global.is_empty(), "the queries need photons");
     let k = maps.settings.k_nearest as usize;
     g.bench_function("photon_knn_64", |b| {
         b.iter(|| {

@@ -44,6 +44,34 @@ pub struct Photon {
 
 type Tree = ImmutableKdTree<f32, u32, 3, 32>;
 
+/// The frame the k-d trees hold their points in: the world turned by a fixed
+/// rotation (about the axis (1, 2, 3)/√14 by 1 radian), so that no wall of a scene
+/// modelled along the axes lies on a splitting plane. Photons on such a wall share
+/// one coordinate exactly; every split on that axis then has the query on its
+/// plane, and a search must descend both sides (4096 64-nearest queries on the
+/// Cornell box's 200 k photon paths took 61 ms, 13 ms in this frame). Distances do
+/// not change under a rotation, so the neighbours found are the same (up to
+/// rounding in the last bit).
+fn tree_point(p: Vec3A) -> [f32; 3] {
+    const R: glam::Mat3A = glam::Mat3A::from_cols_array(&TREE_ROTATION);
+    (R * p).to_array()
+}
+
+/// [`tree_point`]'s rotation, column-major: Rodrigues' formula
+/// R = cos θ I + sin θ [a]× + (1 − cos θ) a aᵀ for the unit axis a = (1, 2, 3)/√14
+/// and θ = 1 (checked by a test).
+const TREE_ROTATION: [f32; 9] = [
+    0.573_137_9,
+    0.740_348_8,
+    -0.351_278_5,
+    -0.609_006_64,
+    0.671_644_5,
+    0.421_905_88,
+    0.548_291_8,
+    -0.027_879_283,
+    0.835_822_2,
+];
+
 /// A photon map: photons and a k-d tree over their positions.
 pub struct PhotonMap {
     photons: Vec<Photon>,
@@ -72,7 +100,7 @@ impl PhotonMap {
     /// Builds the k-d tree over the photons.
     pub fn new(photons: Vec<Photon>) -> Self {
         let tree = (!photons.is_empty()).then(|| {
-            let points: Vec<[f32; 3]> = photons.iter().map(|p| p.p.to_array()).collect();
+            let points: Vec<[f32; 3]> = photons.iter().map(|p| tree_point(p.p)).collect();
             Tree::new_from_slice(&points)
         });
         Self { photons, tree }
@@ -97,7 +125,7 @@ impl PhotonMap {
     pub fn nearest(&self, x: Vec3A, n: Vec3A, k: usize, max_r: f32) -> (Vec<&Photon>, f32) {
         let Some(tree) = &self.tree else { return (Vec::new(), max_r * max_r) };
         let found = tree.nearest_n_within::<SquaredEuclidean>(
-            &x.to_array(),
+            &tree_point(x),
             max_r * max_r,
             NonZero::new(k.max(1)).expect("k ≥ 1"),
             true,
@@ -154,7 +182,7 @@ impl IrradianceMap {
             })
             .collect();
         let tree = (!points.is_empty()).then(|| {
-            let pts: Vec<[f32; 3]> = points.iter().map(|p| p.p.to_array()).collect();
+            let pts: Vec<[f32; 3]> = points.iter().map(|p| tree_point(p.p)).collect();
             Tree::new_from_slice(&pts)
         });
         Self { points, tree }
@@ -174,13 +202,13 @@ impl IrradianceMap {
         let tree = self.tree.as_ref()?;
         // The nearest point almost always agrees (a point on the same surface); only
         // near corners and thin walls is a wider search needed.
-        let one = tree.nearest_one::<SquaredEuclidean>(&x.to_array());
+        let q = tree_point(x);
+        let one = tree.nearest_one::<SquaredEuclidean>(&q);
         let nearest = &self.points[one.item as usize];
         if one.distance <= max_r * max_r && on_surface(x, n, nearest.p, nearest.n) {
             return Some(nearest);
         }
-        let found =
-            tree.nearest_n_within::<SquaredEuclidean>(&x.to_array(), max_r * max_r, NonZero::new(8).unwrap(), true);
+        let found = tree.nearest_n_within::<SquaredEuclidean>(&q, max_r * max_r, NonZero::new(8).unwrap(), true);
         found.iter().map(|f| &self.points[f.item as usize]).find(|q| on_surface(x, n, q.p, q.n))
     }
 }
@@ -609,6 +637,55 @@ impl PhotonMaps {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_tree_frame_is_the_stated_rotation() {
+        let a = Vec3A::new(1.0, 2.0, 3.0).normalize();
+        let (c, s) = (1.0f32.cos(), 1.0f32.sin());
+        let r = glam::Mat3A::from_cols_array(&TREE_ROTATION);
+        for e in [Vec3A::X, Vec3A::Y, Vec3A::Z] {
+            // Rodrigues: R v = v cos θ + (a × v) sin θ + a (a·v)(1 − cos θ).
+            let want = e * c + a.cross(e) * s + a * a.dot(e) * (1.0 - c);
+            assert!((r * e - want).length() < 1e-6, "{e}");
+        }
+        assert!((r.determinant() - 1.0).abs() < 1e-6);
+    }
+
+    /// Photons on two axis-aligned walls meeting at a corner (every photon of a wall
+    /// shares one coordinate exactly, the case the tree frame is for): the k nearest
+    /// within the radius are those a scan of every photon finds.
+    #[test]
+    fn nearest_photons_on_axis_aligned_walls_match_a_scan() {
+        let mut rng = Rng::from_seed(11);
+        let photon = |p: Vec3A, n: Vec3A| Photon { p, wi: n, power: Vec3A::ONE, n };
+        let mut photons = Vec::new();
+        for _ in 0..5000 {
+            let (u, v) = (rng.uniform() * 2.0 - 1.0, rng.uniform() * 2.0 - 1.0);
+            photons.push(photon(Vec3A::new(u, -1.0, v), Vec3A::Y));
+            photons.push(photon(Vec3A::new(-1.0, u, v), Vec3A::X));
+        }
+        let map = PhotonMap::new(photons.clone());
+        for _ in 0..200 {
+            let (u, v) = (rng.uniform() * 2.0 - 1.0, rng.uniform() * 2.0 - 1.0);
+            let (x, n) = if rng.uniform() < 0.5 {
+                (Vec3A::new(u, -1.0, v), Vec3A::Y)
+            } else {
+                (Vec3A::new(-1.0, u, v), Vec3A::X)
+            };
+            let (k, max_r) = (16, 0.3);
+            let (found, r2) = map.nearest(x, n, k, max_r);
+            let mut d2: Vec<f32> = photons.iter().map(|p| (p.p - x).length_squared()).collect();
+            d2.sort_by(f32::total_cmp);
+            let want_r2 = if d2[k - 1] <= max_r * max_r { d2[k - 1] } else { max_r * max_r };
+            // The k-th distance agrees to rounding (the tree measures in its frame).
+            assert!((r2 - want_r2).abs() <= 1e-5 * want_r2.max(1e-3), "{r2} vs {want_r2}");
+            let want = photons
+                .iter()
+                .filter(|p| (p.p - x).length_squared() <= want_r2 * (1.0 - 1e-5) && on_surface(x, n, p.p, p.n))
+                .count();
+            assert!(found.len() >= want && found.len() <= want + 1, "{} vs {want}", found.len());
+        }
+    }
 
     /// The schedule: new maps before passes 8, 16, 32, …; photons double up to the
     /// cap while k grows by 2^{1/3}, so k / N (∝ the estimate's r², its bias) falls
