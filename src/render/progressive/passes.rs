@@ -276,10 +276,8 @@ impl Job {
         let integrator = self.integrator(&creator, d, false, 0);
         let cache = self.cache.as_ref().expect("a re-read needs the cache");
         let batch = cache.batch();
-        let t = std::time::Instant::now();
         let out: Vec<(Vec3A, Lookup, Tally)> = self.shading.par_iter().map(|s| integrator.reread(&batch, s)).collect();
         drop(batch);
-        eprintln!("TRACE lookups {:.1} ms", t.elapsed().as_secs_f64() * 1e3);
         cache.count(out.iter().fold(Tally::default(), |a, o| a + o.2));
         let cam = &self.scene.camera;
         let mut image = Image::new(cam.width, cam.height);
