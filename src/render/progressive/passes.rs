@@ -275,16 +275,32 @@ impl Job {
         let creator = self.creator(d.clone());
         let integrator = self.integrator(&creator, d, false, 0);
         let cache = self.cache.as_ref().expect("a re-read needs the cache");
-        let batch = cache.batch();
-        let out: Vec<(Vec3A, Lookup, Tally)> = self.shading.par_iter().map(|s| integrator.reread(&batch, s)).collect();
-        drop(batch);
-        cache.count(out.iter().fold(Tally::default(), |a, o| a + o.2));
         let cam = &self.scene.camera;
         let mut image = Image::new(cam.width, cam.height);
-        for (p, (l, ..)) in image.pixels.iter_mut().zip(&out) {
-            *p = if l.is_finite() { *l } else { Vec3A::ZERO };
-        }
-        self.lookups = out.into_iter().map(|(_, lookup, _)| lookup).collect();
+        let mut lookups = vec![Lookup::default(); self.shading.len()];
+        // Each chunk writes its pixels and lookups in place and sums its counts, so
+        // nothing is collected and walked again on one thread.
+        const CHUNK: usize = 1024;
+        let batch = cache.batch();
+        let tally = image
+            .pixels
+            .par_chunks_mut(CHUNK)
+            .zip(lookups.par_chunks_mut(CHUNK))
+            .zip(self.shading.par_chunks(CHUNK))
+            .map(|((pixels, looked), shading)| {
+                let mut tally = Tally::default();
+                for ((p, l), s) in pixels.iter_mut().zip(looked).zip(shading) {
+                    let (e, lookup, t) = integrator.reread(&batch, s);
+                    *p = if e.is_finite() { e } else { Vec3A::ZERO };
+                    *l = lookup;
+                    tally = tally + t;
+                }
+                tally
+            })
+            .reduce(Tally::default, |a, b| a + b);
+        drop(batch);
+        cache.count(tally);
+        self.lookups = lookups;
         image
     }
 
