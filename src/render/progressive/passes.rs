@@ -10,9 +10,15 @@ use crate::render::ic::{IcIntegrator, Shading};
 impl Job {
     pub(super) fn ensure_depth(&mut self) {
         if self.depth.is_empty() {
-            self.depth = primary_depth(&self.scene);
-            self.rays += self.depth.len() as u64;
+            let depth = primary_depth(&self.scene);
+            self.set_depth(depth);
         }
+    }
+
+    /// Keeps the depth buffer, counting its camera rays.
+    fn set_depth(&mut self, depth: Vec<f32>) {
+        self.rays += depth.len() as u64;
+        self.depth = depth;
     }
 
     /// The first look: one sample per pixel of the path tracer (the same estimator as
@@ -57,13 +63,11 @@ impl Job {
     /// The photon maps, and beside them on the pool the depth buffer (camera rays
     /// that need no photon), so the cores one part leaves idle work on the other.
     pub(super) fn photon_step(&mut self) -> bool {
-        let scene = self.scene.clone();
         let need_depth = self.depth.is_empty();
-        let (maps, depth) = rayon::join(|| self.maps_of(0), || need_depth.then(|| primary_depth(&scene)));
+        let (maps, depth) = rayon::join(|| self.maps_of(0), || need_depth.then(|| primary_depth(&self.scene)));
         self.maps = Some(Arc::new(maps));
         if let Some(depth) = depth {
-            self.rays += depth.len() as u64;
-            self.depth = depth;
+            self.set_depth(depth);
         }
         true
     }
