@@ -14,8 +14,10 @@
 //! four children (glam's `Vec4`, SSE on x86-64), as in Embree's wide BVHs (Wald et
 //! al. 2014, "Embree: A Kernel Framework for Efficient CPU Ray Tracing", §4), and
 //! the closest-hit traversal visits children nearest first by their entry distance.
-//! On Šibenik's path tracer that measured 0.77× the time of obvhs's traversal, on the
-//! Cornell box about the same (README, "Where the time goes").
+//! In paired runs of the path tracer this took 0.83–0.90× the time of obvhs's
+//! traversal on Šibenik and 1.05–1.18× on the Cornell box, whose few nodes are mostly
+//! leaves; the shared vertex record of the triangles then gave a further 0.95–0.96×
+//! on both (README, "Where the time goes").
 //!
 //! A node is built by opening, from a binary node's two children, the inner child
 //! of largest surface area until eight remain (Wald, Benthin & Boulos 2008, "Getting
