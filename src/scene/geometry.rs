@@ -236,7 +236,15 @@ impl Geometry {
     /// The closest intersection along `ray`, if any. Does not count the ray.
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
-        let (prim, t) = self.bvh.closest(ray, |r, id| self.tris[id].intersect(r))?;
+        let (prim, t) = self.bvh.closest(ray, |r, id| {
+            let t = self.tris[id].intersect(r);
+            // A finite t is the nearest hit so far (the test is against the shrunk
+            // tmax): fetch its attributes while the traversal goes on.
+            if t.is_finite() {
+                prefetch(&self.prims[id]);
+            }
+            t
+        })?;
         Some(self.hit_at(ray, prim, t))
     }
 
@@ -324,6 +332,30 @@ impl Geometry {
         let front = ray.direction.dot(ng) < 0.0;
         Hit { t, p, p_err, ng, ns, base_p, base_n, perturbed, uv, prim, material: info.material, front }
     }
+}
+
+/// Asks the CPU to bring `x`'s cache lines in, without waiting for them. A hit's
+/// attributes ([`Prim`], 176 bytes, 12.9 MB over Šibenik's triangles) are
+/// read once the traversal ends, and that first read was most of [`Geometry::hit_at`]'s
+/// profile: the line was not in cache.
+#[inline(always)]
+#[allow(unsafe_code)]
+fn prefetch<T>(x: &T) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use core::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let p = (x as *const T).cast::<i8>();
+        for line in (0..size_of::<T>()).step_by(64) {
+            // SAFETY: PREFETCHT0 is a hint that never faults and changes no memory or
+            // register state visible to the program, whatever the address (Intel SDM,
+            // Vol. 2B, "PREFETCHh"); `wrapping_add` makes the address without
+            // asserting that it is in bounds. SSE, which the instruction needs, is
+            // part of every x86-64 target.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(line)) };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = x;
 }
 
 /// Barycentric weights (b₀, b₁, b₂) of the intersection of the line o + t d with
