@@ -1,7 +1,8 @@
 //! Triangles, the BVH (obvhs's build, collapsed 8-wide: [`super::wide_bvh`]) and ray
 //! queries.
 //!
-//! Owns: the triangle soup in the BVH's leaf order, per-triangle attributes (geometric normal,
+//! Owns: the triangle soup in the BVH's leaf order and in its leaves' packets of four
+//! (tested in four lanes), per-triangle attributes (geometric normal,
 //! area, shading normals, texture coordinates, tangents, material, the undisplaced
 //! base surface of displaced triangles), closest-hit and occlusion queries, the
 //! shading normal of a hit (with the material's normal or bump map applied, see
@@ -18,7 +19,7 @@
 
 use super::surface_map::SurfaceMap;
 use super::wide_bvh::WideBvh;
-use glam::{Vec2, Vec3A};
+use glam::{Vec2, Vec3A, Vec4};
 use obvhs::{BvhBuildParams, bvh2::builder::build_bvh2_from_tris, ray::Ray, triangle::Triangle};
 use std::time::Duration;
 
@@ -115,46 +116,92 @@ pub fn interpolation_error(v: &[Vec3A; 3], b: [f32; 3]) -> Vec3A {
 /// default) and than two on Šibenik's path tracer; see the README.
 const BUILD: BvhBuildParams = BvhBuildParams { max_prims_per_leaf: 4, ..BvhBuildParams::medium_build() };
 
-/// A triangle as the rays and hits read it: its vertices and its unnormalised
-/// normal n = e₁ × e₂ (e₁ = p₀ − p₁, e₂ = p₂ − p₀, obvhs's `Triangle::intersect`
-/// arithmetic), 64 bytes, so the intersection test and the hit's barycentrics read
-/// one cache line.
+/// Up to four triangles of one leaf, tested at once: each triangle's vertex p₀,
+/// edges e₁ = p₀ − p₁ and e₂ = p₂ − p₀ and unnormalised normal n = e₁ × e₂ (obvhs's
+/// `Triangle::intersect` arithmetic), one lane per triangle and one vector per
+/// coordinate (structure of arrays, as Embree's `Triangle4` leaves; Wald et al.
+/// 2014, "Embree: A Kernel Framework for Efficient CPU Ray Tracing", §4). Unused
+/// lanes are all zero: their determinant is 0, so their t is NaN and never a hit.
+/// Three cache lines; the packet's first triangle is kept beside it
+/// ([`Packets::first`]), read only for a hit.
 #[derive(Clone, Copy, Debug)]
-struct LeafTri {
-    v: [Vec3A; 3],
-    n: Vec3A,
+#[repr(C, align(64))]
+struct Tri4 {
+    v0: [Vec4; 3],
+    e1: [Vec4; 3],
+    e2: [Vec4; 3],
+    n: [Vec4; 3],
 }
 
-impl LeafTri {
-    fn new(t: &Triangle) -> Self {
-        Self { v: [t.v0, t.v1, t.v2], n: (t.v0 - t.v1).cross(t.v2 - t.v0) }
-    }
+/// The packets of a BVH's leaves, in the order the leaves' item ranges number them.
+#[derive(Clone, Debug, Default)]
+struct Packets {
+    tri4: Vec<Tri4>,
+    /// Each packet's first triangle: its lane k is triangle `first + k`.
+    first: Vec<u32>,
+}
 
-    /// The ray's t at the triangle, or ∞ for a miss (Möller & Trumbore 1997, "Fast,
-    /// minimum storage ray/triangle intersection", in the form of obvhs's
-    /// `Triangle::intersect`): with c = p₀ − o and r = d × c, the barycentrics are
-    /// u = (r·e₂)/(n·d), v = (r·e₁)/(n·d), w = 1 − u − v, a hit where none is
-    /// negative, at t = (n·c)/(n·d) within (tmin, tmax]. A ray that starts exactly on
-    /// a triangle's plane (t = 0: a spawned ray on an axis-aligned surface, whose
-    /// error bound along its normal is 0) does not hit it.
+impl Packets {
+    /// Packet `i`'s nearest hit within (tmin, tmax] as (triangle, t), t = ∞ for none.
     #[inline(always)]
-    fn intersect(&self, ray: &Ray) -> f32 {
-        let [v0, v1, v2] = self.v;
-        let c = v0 - ray.origin;
-        let r = ray.direction.cross(c);
-        let inv_det = 1.0 / self.n.dot(ray.direction);
-        let u = r.dot(v2 - v0) * inv_det;
-        let v = r.dot(v0 - v1) * inv_det;
-        let w = 1.0 - u - v;
-        // One sign test for all three (a −0.0 counts as negative, as in obvhs).
-        let signs = u.to_bits() | v.to_bits() | w.to_bits();
-        if inv_det != 0.0 && signs & 0x8000_0000 == 0 {
-            let t = self.n.dot(c) * inv_det;
-            if t > ray.tmin && t <= ray.tmax {
-                return t;
+    fn intersect(&self, i: usize, ray: &Ray) -> (u32, f32) {
+        match self.tri4[i].intersect(ray) {
+            (k, t) if t.is_finite() => (self.first[i] + k, t),
+            miss => miss,
+        }
+    }
+}
+
+impl Tri4 {
+    /// The packet of triangles (at most four).
+    fn new(tris: &[[Vec3A; 3]]) -> Self {
+        let mut p = Self { v0: [Vec4::ZERO; 3], e1: [Vec4::ZERO; 3], e2: [Vec4::ZERO; 3], n: [Vec4::ZERO; 3] };
+        assert!(tris.len() <= 4, "a packet holds four triangles");
+        for (k, &[v0, v1, v2]) in tris.iter().enumerate() {
+            let (e1, e2) = (v0 - v1, v2 - v0);
+            for (field, v) in [(&mut p.v0, v0), (&mut p.e1, e1), (&mut p.e2, e2), (&mut p.n, e1.cross(e2))] {
+                for axis in 0..3 {
+                    field[axis][k] = v[axis];
+                }
             }
         }
-        f32::INFINITY
+        p
+    }
+
+    /// The nearest of the four hits within (tmin, tmax] as (lane, t), t = ∞ for
+    /// none (Möller & Trumbore 1997, "Fast, minimum storage ray/triangle
+    /// intersection", in the form of obvhs's `Triangle::intersect`): with c = p₀ − o
+    /// and r = d × c, the barycentrics are u = (r·e₂)/(n·d), v = (r·e₁)/(n·d),
+    /// w = 1 − u − v, a hit where none is negative, at t = (n·c)/(n·d). A ray that
+    /// starts exactly on a triangle's plane (t = 0: a spawned ray on an axis-aligned
+    /// surface, whose error bound along its normal is 0) does not hit it.
+    #[inline(always)]
+    fn intersect(&self, ray: &Ray) -> (u32, f32) {
+        let s = Vec4::splat;
+        let dot = |a: [Vec4; 3], b: [Vec4; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        let (o, d) = (ray.origin, ray.direction);
+        let c = [self.v0[0] - s(o.x), self.v0[1] - s(o.y), self.v0[2] - s(o.z)];
+        let d = [s(d.x), s(d.y), s(d.z)];
+        let r = [d[1] * c[2] - d[2] * c[1], d[2] * c[0] - d[0] * c[2], d[0] * c[1] - d[1] * c[0]];
+        let inv_det = Vec4::ONE / dot(self.n, d);
+        let u = dot(r, self.e2) * inv_det;
+        let v = dot(r, self.e1) * inv_det;
+        let w = Vec4::ONE - u - v;
+        let t = dot(self.n, c) * inv_det;
+        // One sign test for all three (a −0.0 counts as negative, as in obvhs).
+        let negative = u.is_negative_bitmask() | v.is_negative_bitmask() | w.is_negative_bitmask();
+        let within = inv_det.cmpne(Vec4::ZERO) & t.cmpgt(s(ray.tmin)) & t.cmple(s(ray.tmax));
+        let t = t.to_array();
+        let mut best = (u32::MAX, f32::INFINITY);
+        let mut lanes = within.bitmask() & !negative;
+        while lanes != 0 {
+            let k = lanes.trailing_zeros();
+            lanes &= lanes - 1;
+            if t[k as usize] < best.1 {
+                best = (k, t[k as usize]);
+            }
+        }
+        best
     }
 }
 
@@ -163,30 +210,47 @@ impl LeafTri {
 #[derive(Clone, Debug)]
 pub struct SubsetBvh {
     bvh: WideBvh,
-    /// The subset's triangles in its BVH's order, and their indices in the geometry's.
-    tris: Vec<LeafTri>,
+    /// The subset's triangles in its BVH's leaf order, in its leaves' packets, and
+    /// their indices in the geometry's.
+    packets: Packets,
     prims: Vec<u32>,
 }
 
 /// Triangles with their BVH.
 #[derive(Clone)]
 pub struct Geometry {
-    /// Triangles in the BVH's leaf order, and (same order) their attributes.
-    tris: Vec<LeafTri>,
+    /// Triangles' vertices in the BVH's leaf order, and (same order) their attributes.
+    tris: Vec<[Vec3A; 3]>,
     prims: Vec<Prim>,
     bvh: WideBvh,
+    /// The triangles again, in the packets the BVH's leaves hold.
+    packets: Packets,
     /// Each material's normal or bump map (indexed by material).
     surface_maps: Vec<Option<SurfaceMap>>,
 }
 
-/// obvhs's binary tree over `tris` and its 8-wide collapse, with the triangles
-/// (and `attrs`) in leaf order: a hit's index addresses them directly.
-fn build<T: Clone>(tris: &[Triangle], attrs: &[T]) -> (WideBvh, Vec<LeafTri>, Vec<T>) {
+/// The output of [`build`]: the tree, its leaves' packets, and the vertices and
+/// attributes in leaf order (a hit's index addresses them directly).
+type Built<T> = (WideBvh, Packets, Vec<[Vec3A; 3]>, Vec<T>);
+
+/// obvhs's binary tree over `tris` and its 8-wide collapse, each leaf holding its
+/// triangles in packets of four.
+fn build<T: Clone>(tris: &[Triangle], attrs: &[T]) -> Built<T> {
     let bvh2 = build_bvh2_from_tris(tris, BUILD, &mut Duration::default());
-    let bvh = WideBvh::from_bvh2(&bvh2);
     let order = bvh2.primitive_indices.iter().map(|&i| i as usize);
-    let (tris, attrs) = order.map(|i| (LeafTri::new(&tris[i]), attrs[i].clone())).unzip();
-    (bvh, tris, attrs)
+    let (tris, attrs): (Vec<[Vec3A; 3]>, Vec<T>) =
+        order.map(|i| ([tris[i].v0, tris[i].v1, tris[i].v2], attrs[i].clone())).unzip();
+    let mut packets = Packets::default();
+    let bvh = WideBvh::from_bvh2(&bvh2, |first, count| {
+        let at = packets.tri4.len() as u32;
+        for start in (first..first + count).step_by(4) {
+            let end = (start + 4).min(first + count);
+            packets.tri4.push(Tri4::new(&tris[start as usize..end as usize]));
+            packets.first.push(start);
+        }
+        (at, packets.tri4.len() as u32 - at)
+    });
+    (bvh, packets, tris, attrs)
 }
 
 impl Geometry {
@@ -195,9 +259,9 @@ impl Geometry {
     pub fn new(tris: Vec<Triangle>, prims: Vec<Prim>) -> Self {
         assert_eq!(tris.len(), prims.len());
         assert!(!tris.is_empty(), "geometry needs at least one triangle");
-        let (bvh, tris, prims) = build(&tris, &prims);
+        let (bvh, packets, tris, prims) = build(&tris, &prims);
         assert_eq!(tris.len(), prims.len(), "the build places each triangle in one leaf");
-        Self { tris, prims, bvh, surface_maps: Vec::new() }
+        Self { tris, prims, bvh, packets, surface_maps: Vec::new() }
     }
 
     /// The geometry with each material's normal or bump map (indexed by material):
@@ -219,7 +283,7 @@ impl Geometry {
     /// Triangle `i`'s vertices.
     #[inline]
     pub fn vertices(&self, i: u32) -> [Vec3A; 3] {
-        self.tris[i as usize].v
+        self.tris[i as usize]
     }
 
     /// Triangle `i`'s attributes.
@@ -236,14 +300,15 @@ impl Geometry {
     /// The closest intersection along `ray`, if any. Does not count the ray.
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
-        let (prim, t) = self.bvh.closest(ray, |r, id| {
-            let t = self.tris[id].intersect(r);
+        let (prim, t) = self.bvh.closest(ray, |r, i| {
+            let (prim, t) = self.packets.intersect(i, r);
             // A finite t is the nearest hit so far (the test is against the shrunk
             // tmax): fetch its attributes while the traversal goes on.
             if t.is_finite() {
-                prefetch(&self.prims[id]);
+                prefetch(&self.prims[prim as usize]);
+                prefetch(&self.tris[prim as usize]);
             }
-            t
+            (prim, t)
         })?;
         Some(self.hit_at(ray, prim, t))
     }
@@ -260,22 +325,22 @@ impl Geometry {
                 Triangle { v0, v1, v2 }
             })
             .collect();
-        let (bvh, tris, prims) = build(&tris, prims);
-        Some(SubsetBvh { bvh, tris, prims })
+        let (bvh, packets, _, prims) = build(&tris, prims);
+        Some(SubsetBvh { bvh, packets, prims })
     }
 
     /// The closest triangle of `subset` along `ray`: its geometry index and the
     /// ray's t there. The rest of the scene is not looked at.
     #[inline]
     pub fn closest_in(&self, subset: &SubsetBvh, ray: &Ray) -> Option<(u32, f32)> {
-        let (i, t) = subset.bvh.closest(ray, |r, id| subset.tris[id].intersect(r))?;
+        let (i, t) = subset.bvh.closest(ray, |r, p| subset.packets.intersect(p, r))?;
         Some((subset.prims[i as usize], t))
     }
 
     /// Whether anything blocks `ray` between its tmin and tmax. Does not count the ray.
     #[inline]
     pub fn occluded(&self, ray: &Ray) -> bool {
-        self.bvh.any(ray, |r, id| self.tris[id].intersect(r))
+        self.bvh.any(ray, |r, p| self.packets.tri4[p].intersect(r).1)
     }
 
     /// Whether the segment between two surface points is blocked; both ends are
@@ -406,6 +471,66 @@ mod tests {
             })
             .collect();
         Geometry::new(tris, prims)
+    }
+
+    /// The packet test against obvhs's own scalar `Triangle::intersect`, triangle by
+    /// triangle, on packets of one to four random triangles and rays aimed near them.
+    /// The two round differently (different operation order), so hits are compared
+    /// only away from a triangle's edges (every barycentric above 1e-3, far past the
+    /// ~1e-6 relative rounding of either) and t to 1e-5 relative.
+    #[test]
+    fn packets_hit_what_obvhs_triangle_test_hits() {
+        let mut rng = crate::sampling::Rng::from_seed(11);
+        let mut p = || Vec3A::new(rng.uniform(), rng.uniform(), rng.uniform());
+        let (mut checked, mut hits) = (0, 0);
+        for _ in 0..2000 {
+            let n = 1 + (p().x * 4.0) as usize % 4;
+            let tris: Vec<Triangle> = (0..n)
+                .map(|_| {
+                    let c = p() * 4.0;
+                    Triangle { v0: c + p() - 0.5, v1: c + p() - 0.5, v2: c + p() - 0.5 }
+                })
+                .collect();
+            let verts: Vec<[Vec3A; 3]> = tris.iter().map(|t| [t.v0, t.v1, t.v2]).collect();
+            let packet = Tri4::new(&verts);
+            let o = p() * 8.0 - 2.0;
+            let aim = tris[0].v0 * 0.4 + tris[0].v1 * 0.3 + tris[0].v2 * 0.3 + (p() - 0.5) * 0.5;
+            let ray = Ray::new(o, (aim - o).normalize(), 0.0, if p().x < 0.5 { f32::INFINITY } else { 6.0 });
+            let (id, t) = packet.intersect(&ray);
+            // The nearest of obvhs's hits, and whether any hit lies near an edge.
+            let mut nearest = (u32::MAX, f32::INFINITY);
+            let mut near_edge = false;
+            for (k, tri) in tris.iter().enumerate() {
+                let tk = tri.intersect(&ray);
+                let plane = o + ray.direction * (tri.v0 - o).dot(tri.compute_normal())
+                    / ray.direction.dot(tri.compute_normal());
+                let b = barycentric_weights(tri, plane);
+                near_edge |= b.iter().any(|w| w.abs() < 1e-3);
+                if tk < nearest.1 {
+                    nearest = (k as u32, tk);
+                }
+            }
+            if near_edge {
+                continue;
+            }
+            checked += 1;
+            hits += usize::from(nearest.1.is_finite());
+            assert_eq!(id, nearest.0, "the same triangle");
+            if nearest.1.is_finite() {
+                assert!((t - nearest.1).abs() <= 1e-5 * nearest.1, "t {t} against {}", nearest.1);
+            } else {
+                assert!(t.is_infinite(), "a hit at {t} where obvhs finds none");
+            }
+        }
+        assert!(checked > 1000 && hits > 200, "{checked} rays checked, {hits} hits: the test would test little");
+    }
+
+    /// Barycentric weights of a point in the triangle's plane (areas of the
+    /// sub-triangles over the whole, signed by the normal).
+    fn barycentric_weights(t: &Triangle, p: Vec3A) -> [f32; 3] {
+        let n = (t.v1 - t.v0).cross(t.v2 - t.v0);
+        let area = |a: Vec3A, b: Vec3A, c: Vec3A| (b - a).cross(c - a).dot(n) / n.length_squared();
+        [area(p, t.v1, t.v2), area(t.v0, p, t.v2), area(t.v0, t.v1, p)]
     }
 
     #[test]

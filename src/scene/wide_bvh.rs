@@ -3,7 +3,7 @@
 //!
 //! Owns: the collapse, the node layout, the closest-hit and any-hit traversals.
 //! Must not touch: triangles' meaning (the caller's closure intersects a leaf's
-//! primitives), hits' shading.
+//! items, which the caller chose when the tree was built), hits' shading.
 //!
 //! obvhs builds the tree (PLOC, reinsertion, leaf collapse): that part is its
 //! strength. Its compressed-wide traversal was written for GPUs: eight children whose
@@ -17,7 +17,9 @@
 //! In paired runs of the path tracer this took 0.83–0.90× the time of obvhs's
 //! traversal on Šibenik and 1.05–1.18× on the Cornell box, whose few nodes are mostly
 //! leaves; the shared vertex record of the triangles then gave a further 0.95–0.96×
-//! on both (README, "Where the time goes").
+//! on both, and the leaves' packets of four triangles (tested in four lanes) about
+//! 0.82–0.93× on the Cornell box and no change on Šibenik (README, "Where the time
+//! goes", items 12–14).
 //!
 //! A node is built by opening, from a binary node's two children, the inner child
 //! of largest surface area until eight remain (Wald, Benthin & Boulos 2008, "Getting
@@ -27,7 +29,8 @@ use glam::{Vec3A, Vec4};
 use obvhs::{aabb::Aabb, bvh2::Bvh2, ray::Ray};
 
 /// Children whose index has this bit set are leaves: the rest of the value is the
-/// first primitive, and [`Node::count`] the number of primitives.
+/// leaf's first item, and [`Node::count`] the number of its items (what an item is,
+/// the caller says when the tree is built: see [`WideBvh::from_bvh2`]).
 const LEAF: u32 = 1 << 31;
 /// An unused child slot (its box is empty, so it is never entered).
 const EMPTY: u32 = u32::MAX;
@@ -53,8 +56,7 @@ const GROUPS: usize = WIDTH / 4;
 /// log₂ of [`WIDTH`]: a leaf's stack entry is its node's index shifted by this, plus its slot.
 const SLOT_BITS: u32 = WIDTH.trailing_zeros();
 
-/// An 8-wide BVH over primitives numbered as obvhs's `primitive_indices` lays them
-/// out: leaf ranges index that order.
+/// An 8-wide BVH whose leaves each hold a range of the caller's items.
 #[derive(Clone, Debug)]
 pub struct WideBvh {
     nodes: Vec<Node>,
@@ -115,30 +117,32 @@ impl SlabRay {
 }
 
 impl WideBvh {
-    /// Collapses obvhs's binary tree (leaf ranges in `bvh2.primitive_indices` order).
-    pub fn from_bvh2(bvh2: &Bvh2) -> Self {
+    /// Collapses obvhs's binary tree. `items(first, count)` is called for each leaf
+    /// with its range of `bvh2.primitive_indices` and returns the leaf's range of
+    /// items, which the traversals hand to their `intersect` closures.
+    pub fn from_bvh2(bvh2: &Bvh2, mut items: impl FnMut(u32, u32) -> (u32, u32)) -> Self {
         let root = &bvh2.nodes[0];
         if root.is_leaf() {
-            return Self { nodes: Vec::new(), root_leaf: Some((root.first_index, root.prim_count)), stack_len: 0 };
+            return Self { nodes: Vec::new(), root_leaf: Some(items(root.first_index, root.prim_count)), stack_len: 0 };
         }
         let mut nodes = Vec::with_capacity(bvh2.nodes.len() / 2);
-        let (_, depth) = collapse(bvh2, 0, &mut nodes);
+        let (_, depth) = collapse(bvh2, 0, &mut nodes, &mut items);
         Self { nodes, root_leaf: None, stack_len: (WIDTH - 1) * depth + 1 }
     }
 
-    /// The closest primitive along `ray`: `intersect(ray, i)` returns primitive i's t
-    /// (∞ for a miss) and is called with the ray's tmax shrunk to the nearest hit so
-    /// far. Returns (primitive, t).
+    /// The closest hit along `ray`: `intersect(ray, i)` returns item i's nearest hit
+    /// as (an id of the caller's, t), with t = ∞ for a miss, and is called with the
+    /// ray's tmax shrunk to the nearest hit so far. Returns (id, t).
     #[inline]
-    pub fn closest(&self, ray: &Ray, mut intersect: impl FnMut(&Ray, usize) -> f32) -> Option<(u32, f32)> {
+    pub fn closest(&self, ray: &Ray, mut intersect: impl FnMut(&Ray, usize) -> (u32, f32)) -> Option<(u32, f32)> {
         let mut r = *ray;
         let mut best = None;
         let mut leaf = |r: &mut Ray, first: u32, count: u32, best: &mut Option<(u32, f32)>| {
             for i in first..first + count {
-                let t = intersect(r, i as usize);
+                let (id, t) = intersect(r, i as usize);
                 if t < r.tmax {
                     r.tmax = t;
-                    *best = Some((i, t));
+                    *best = Some((id, t));
                 }
             }
         };
@@ -198,8 +202,8 @@ impl WideBvh {
         }
     }
 
-    /// Whether any primitive meets `ray` within its range (`intersect` as for
-    /// [`WideBvh::closest`]; the first hit ends the search).
+    /// Whether any item meets `ray` within its range: `intersect(ray, i)` returns
+    /// item i's nearest t, ∞ for a miss (the first hit ends the search).
     #[inline]
     pub fn any(&self, ray: &Ray, mut intersect: impl FnMut(&Ray, usize) -> f32) -> bool {
         let mut leaf = |first: u32, count: u32| (first..first + count).any(|i| intersect(ray, i as usize) < ray.tmax);
@@ -232,7 +236,7 @@ impl WideBvh {
         false
     }
 
-    /// A leaf's stack entry (see [`child_entry`]) read back: its first primitive and
+    /// A leaf's stack entry (see [`child_entry`]) read back: its first item and
     /// their number.
     #[inline(always)]
     fn leaf_range(&self, entry: u32) -> (u32, u32) {
@@ -285,7 +289,12 @@ fn child_entry(node: &Node, index: u32, c: usize) -> u32 {
 
 /// Writes the wide node for binary node `b` (an inner node) and, depth first, those
 /// below it; returns its index and the levels of inner nodes from it down.
-fn collapse(bvh2: &Bvh2, b: usize, nodes: &mut Vec<Node>) -> (u32, usize) {
+fn collapse(
+    bvh2: &Bvh2,
+    b: usize,
+    nodes: &mut Vec<Node>,
+    items: &mut impl FnMut(u32, u32) -> (u32, u32),
+) -> (u32, usize) {
     let index = nodes.len();
     nodes.push(Node {
         bounds: [[[Vec4::INFINITY; GROUPS]; 3], [[Vec4::NEG_INFINITY; GROUPS]; 3]],
@@ -310,10 +319,12 @@ fn collapse(bvh2: &Bvh2, b: usize, nodes: &mut Vec<Node>) -> (u32, usize) {
         let n = &bvh2.nodes[k];
         set_box(&mut nodes[index], c, n.aabb());
         let child = if n.is_leaf() {
-            nodes[index].count[c] = n.prim_count;
-            LEAF | n.first_index
+            let (first, count) = items(n.first_index, n.prim_count);
+            assert!(first & LEAF == 0, "leaf items are numbered below 2³¹");
+            nodes[index].count[c] = count;
+            LEAF | first
         } else {
-            let (child, d) = collapse(bvh2, k, nodes);
+            let (child, d) = collapse(bvh2, k, nodes, items);
             depth = depth.max(d + 1);
             child
         };
@@ -351,7 +362,8 @@ mod tests {
     fn check(tris: &[Triangle], rng: &mut Rng, rays: usize) {
         let params = BvhBuildParams { max_prims_per_leaf: 4, ..BvhBuildParams::medium_build() };
         let bvh2 = build_bvh2_from_tris(tris, params, &mut Duration::default());
-        let bvh = WideBvh::from_bvh2(&bvh2);
+        // Items are the triangles themselves here, one per primitive.
+        let bvh = WideBvh::from_bvh2(&bvh2, |first, count| (first, count));
         let leaf: Vec<Triangle> = bvh2.primitive_indices.iter().map(|&i| tris[i as usize]).collect();
         let mut hits = 0;
         for _ in 0..rays {
@@ -363,7 +375,7 @@ mod tests {
             let tmax = if rng.uniform() < 0.5 { f32::INFINITY } else { rng.uniform() * 8.0 };
             let ray = Ray::new(o, d, 0.0, tmax);
             let brute = leaf.iter().map(|t| t.intersect(&ray)).fold(f32::INFINITY, f32::min);
-            let found = bvh.closest(&ray, |r, i| leaf[i].intersect(r));
+            let found = bvh.closest(&ray, |r, i| (i as u32, leaf[i].intersect(r)));
             match found {
                 Some((i, t)) => {
                     assert_eq!(t, brute, "closest t");
@@ -402,7 +414,7 @@ mod tests {
             })
             .collect();
         let bvh2 = build_bvh2_from_tris(&tris, BvhBuildParams::medium_build(), &mut Duration::default());
-        assert!(WideBvh::from_bvh2(&bvh2).stack_len > INLINE_STACK, "the test needs a deep tree");
+        assert!(WideBvh::from_bvh2(&bvh2, |f, c| (f, c)).stack_len > INLINE_STACK, "the test needs a deep tree");
         check(&tris, &mut Rng::from_seed(4), 2000);
     }
 }
