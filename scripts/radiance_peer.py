@@ -54,8 +54,16 @@ class SceneError(Exception):
 
 
 def radiance_bin():
-    """The folder of Radiance's binaries and of its library (RAYPATH): pyradiance's
-    where it is installed, else whatever `rpict` is on PATH."""
+    """The folder of Radiance's binaries and of its library (RAYPATH): those of the
+    Radiance build at $RADIANCE_ROOT (its bin/ and lib/, e.g. a CMake build from
+    source) where that is set, else pyradiance's where it is installed, else
+    whatever `rpict` is on PATH."""
+    root = os.environ.get("RADIANCE_ROOT")
+    if root:
+        bindir, lib = os.path.join(root, "bin"), os.path.join(root, "lib")
+        if not os.path.isfile(os.path.join(bindir, "rpict")):
+            raise SceneError(f"RADIANCE_ROOT={root}: no rpict in {bindir}")
+        return bindir, lib
     try:
         import pyradiance
 
