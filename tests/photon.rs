@@ -70,6 +70,21 @@ fn caustic_map_is_empty_without_specular_surfaces() {
 }
 
 #[test]
+fn photon_progress_never_steps_back_and_reaches_the_total() {
+    // cornell-caustics has a mirror and glass, so both passes run at once and both
+    // report; every report is kept in the order the callback received it.
+    let scene = icpreview::settings::load(&root().join("scenes/cornell-caustics")).unwrap().0;
+    let settings = PhotonSettings { photons: 40_000, caustic_photons: 40_000, ..PhotonSettings::default() };
+    let seen = std::sync::Mutex::new(Vec::new());
+    PhotonMaps::build(&scene, settings, 3, &|d, t| seen.lock().unwrap().push((d, t)));
+    let seen = seen.into_inner().unwrap();
+    assert!(seen.len() > 2, "{} reports: the test would test little", seen.len());
+    assert!(seen.iter().all(|&(_, t)| t == 80_000), "the total counts both passes");
+    assert!(seen.windows(2).all(|w| w[1].0 > w[0].0), "progress stepped back: {seen:?}");
+    assert_eq!(seen.last().unwrap().0, 80_000, "the last report is the total");
+}
+
+#[test]
 fn furnace_holds_with_the_photon_integrator() {
     // L = Le/(1 − ρ) everywhere. The photon estimate is biased only where its
     // density-estimation disc reaches over a wall's edge (the photons of the

@@ -550,12 +550,20 @@ impl PhotonMaps {
         }
         let total = settings.photons as u64 + settings.caustic_photons as u64;
         // The two passes and their trees run side by side on the pool (each tree's
-        // build is one thread's work); the progress counts both.
+        // build is one thread's work); the progress counts both. The sum is reported
+        // under a lock and only when it grows, so the bar never steps back when the
+        // two passes report at once.
         let done = [AtomicU64::new(0), AtomicU64::new(0)];
+        let shown = std::sync::Mutex::new(0u64);
         let pass = |p: Pass, n: u32, slot: usize| {
             let (photons, emitted, rays) = photon_pass(scene, p, n, seed, settings.max_depth, &|d, _| {
                 done[slot].fetch_max(d, Ordering::Relaxed);
-                progress(done[0].load(Ordering::Relaxed) + done[1].load(Ordering::Relaxed), total)
+                let mut shown = shown.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+                let sum = done[0].load(Ordering::Relaxed) + done[1].load(Ordering::Relaxed);
+                if sum > *shown {
+                    *shown = sum;
+                    progress(sum, total);
+                }
             });
             (PhotonMap::new(photons), emitted, rays)
         };
