@@ -159,27 +159,41 @@ impl WideBvh {
         loop {
             let node = &self.nodes[current as usize];
             let (t0, mask) = slab.test(node, r.tmin, r.tmax);
-            let (order, n) = nearest_first(&t0, mask);
-            // Children in order of entry: leaves before the nearest inner child are
-            // intersected at once (shrinking tmax), that inner child is visited
-            // next, and everything after it is pushed, farthest first, for later.
             let mut next = None;
-            let mut later = [(0u32, 0f32); WIDTH];
-            let mut m = 0;
-            for &(c, t) in &order[..n] {
-                let child = node.child[c];
-                if next.is_some() {
-                    later[m] = (child_entry(node, current, c), t);
-                    m += 1;
-                } else if child & LEAF == 0 {
-                    next = Some(child);
-                } else if t <= r.tmax {
-                    leaf(&mut r, child & !LEAF, node.count[c], &mut best);
+            if mask & mask.wrapping_sub(1) == 0 {
+                // None or one child entered (most visits: 1.3 children per node on
+                // Šibenik): nothing to order or push.
+                if mask != 0 {
+                    let c = mask.trailing_zeros() as usize;
+                    let child = node.child[c];
+                    if child & LEAF == 0 {
+                        next = Some(child);
+                    } else {
+                        leaf(&mut r, child & !LEAF, node.count[c], &mut best);
+                    }
                 }
-            }
-            for &item in later[..m].iter().rev() {
-                stack[top] = item;
-                top += 1;
+            } else {
+                // Children in order of entry: leaves before the nearest inner child
+                // are intersected at once (shrinking tmax), that inner child is
+                // visited next, and everything after it is pushed, farthest first.
+                let (order, n) = nearest_first(&t0, mask);
+                let mut later = [(0u32, 0f32); WIDTH];
+                let mut m = 0;
+                for &(c, t) in &order[..n] {
+                    let child = node.child[c];
+                    if next.is_some() {
+                        later[m] = (child_entry(node, current, c), t);
+                        m += 1;
+                    } else if child & LEAF == 0 {
+                        next = Some(child);
+                    } else if t <= r.tmax {
+                        leaf(&mut r, child & !LEAF, node.count[c], &mut best);
+                    }
+                }
+                for &item in later[..m].iter().rev() {
+                    stack[top] = item;
+                    top += 1;
+                }
             }
             current = match next {
                 Some(c) => c,
@@ -211,29 +225,38 @@ impl WideBvh {
             return leaf(first, count);
         }
         let slab = SlabRay::new(ray);
+        // Inner nodes to visit later; a node's leaves are tested when it is visited.
         let (mut inline, mut heap) = ([0u32; INLINE_STACK], Vec::new());
         let stack = self.stack(&mut inline, &mut heap);
-        let mut top = 1;
-        while top > 0 {
-            top -= 1;
-            let entry = stack[top];
-            if entry & LEAF != 0 {
-                let (first, count) = self.leaf_range(entry);
-                if leaf(first, count) {
-                    return true;
-                }
-                continue;
-            }
-            let node = &self.nodes[entry as usize];
+        let mut top = 0;
+        let mut current = 0u32;
+        loop {
+            let node = &self.nodes[current as usize];
             let (_, mut mask) = slab.test(node, ray.tmin, ray.tmax);
+            // The first inner child entered is visited next, the others pushed.
+            let mut next = None;
             while mask != 0 {
                 let c = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
-                stack[top] = child_entry(node, entry, c);
-                top += 1;
+                let child = node.child[c];
+                if child & LEAF != 0 {
+                    if leaf(child & !LEAF, node.count[c]) {
+                        return true;
+                    }
+                } else if let Some(n) = next.replace(child) {
+                    stack[top] = n;
+                    top += 1;
+                }
             }
+            current = match next {
+                Some(c) => c,
+                None if top == 0 => return false,
+                None => {
+                    top -= 1;
+                    stack[top]
+                }
+            };
         }
-        false
     }
 
     /// A leaf's stack entry (see [`child_entry`]) read back: its first item and
