@@ -3,8 +3,11 @@
 //! A lookup walks the one path from the root to the leaf holding x and tests the
 //! records on it, first against a compact copy of each record's centre and support
 //! ([`Reach`]: 16 bytes, where the record is 200), so the many candidates a node
-//! holds beyond their reach cost one squared distance each. Readers share an `RwLock`; an insert takes it briefly for writing,
-//! so rayon workers interpolate while others add records.
+//! holds beyond their reach cost one squared distance each. Readers share a
+//! read-mostly lock (crossbeam's `ShardedLock`: a reader takes only its own thread's
+//! shard, so lookups on different threads do not write one shared lock word); an
+//! insert takes every shard briefly for writing, so rayon workers interpolate while
+//! others add records.
 //!
 //! **Keys.** Records are stored, weighted and tested "in front" at a key point and
 //! normal ([`Cache::key`]), which need not be where their hemisphere was gathered:
@@ -22,8 +25,9 @@ use super::Record;
 use super::weight::{Discriminator, extrapolate, in_front};
 use crate::photon::gather::BounceCache;
 use crate::scene::Hit;
+use crossbeam_utils::CachePadded;
+use crossbeam_utils::sync::{ShardedLock, ShardedLockReadGuard, ShardedLockWriteGuard};
 use glam::Vec3A;
-use std::sync::RwLock;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 /// The cache read by gather paths (see [`Cache::interpolate_bounce`]).
@@ -375,7 +379,7 @@ impl std::ops::Add for Tally {
 
 /// The cache read-locked for a batch of lookups ([`Cache::batch`]).
 pub struct Batch<'a> {
-    inner: std::sync::RwLockReadGuard<'a, Inner>,
+    inner: ShardedLockReadGuard<'a, Inner>,
 }
 
 impl Batch<'_> {
@@ -409,10 +413,21 @@ impl Batch<'_> {
 
 /// The irradiance cache.
 pub struct Cache {
-    inner: RwLock<Inner>,
+    inner: ShardedLock<Inner>,
     neighbor_clamp: bool,
     /// Mapped and displaced hits are keyed on the base surface (see the module doc).
     base_surface: bool,
+    /// The lookup statistics, one copy per pool thread (modulo [`COUNTER_SHARDS`]),
+    /// each on its own cache lines, summed by [`Cache::stats`]: a counter shared by
+    /// every thread was most of a lookup's own cost.
+    counters: Box<[CachePadded<Counters>]>,
+}
+
+/// Copies of [`Cache`]'s counters: enough that the pool's threads rarely share one.
+const COUNTER_SHARDS: usize = 16;
+
+#[derive(Default)]
+struct Counters {
     lookups: AtomicU64,
     failures: AtomicU64,
     negative: AtomicU64,
@@ -428,7 +443,7 @@ impl Cache {
         let center = 0.5 * (bounds.0 + bounds.1);
         let half = (0.5 * (bounds.1 - bounds.0)).max_element().max(1e-30) * 1.01;
         Self {
-            inner: RwLock::new(Inner {
+            inner: ShardedLock::new(Inner {
                 records: Vec::new(),
                 reaches: Vec::new(),
                 sites: Vec::new(),
@@ -438,13 +453,13 @@ impl Cache {
             }),
             neighbor_clamp,
             base_surface: true,
-            lookups: AtomicU64::new(0),
-            failures: AtomicU64::new(0),
-            negative: AtomicU64::new(0),
-            neighbor: AtomicU64::new(0),
-            leak_tests: AtomicU64::new(0),
-            leak_rejections: AtomicU64::new(0),
+            counters: (0..COUNTER_SHARDS).map(|_| CachePadded::default()).collect(),
         }
+    }
+
+    /// This thread's copy of the counters (a thread outside the pool uses the first).
+    fn counters(&self) -> &Counters {
+        &self.counters[rayon::current_thread_index().unwrap_or(0) % COUNTER_SHARDS]
     }
 
     /// The cache with mapped and displaced hits keyed on the base surface (`true`,
@@ -463,13 +478,13 @@ impl Cache {
         key(hit, n_g, n_s, self.base_surface)
     }
 
-    fn read(&self) -> std::sync::RwLockReadGuard<'_, Inner> {
+    fn read(&self) -> ShardedLockReadGuard<'_, Inner> {
         // A panic while holding the lock leaves the records valid (inserts push whole
         // records), so a poisoned lock is still safe to read.
         self.inner.read().unwrap_or_else(|e| e.into_inner())
     }
 
-    fn write(&self) -> std::sync::RwLockWriteGuard<'_, Inner> {
+    fn write(&self) -> ShardedLockWriteGuard<'_, Inner> {
         self.inner.write().unwrap_or_else(|e| e.into_inner())
     }
 
@@ -567,7 +582,7 @@ impl Cache {
                     g.update_reach(i as usize);
                 }
             }
-            self.neighbor.fetch_add(clamps, Ordering::Relaxed);
+            self.counters().neighbor.fetch_add(clamps, Ordering::Relaxed);
         }
         g.max_radius = g.max_radius.max(rec.radius);
         let id = g.records.len() as u32;
@@ -622,12 +637,13 @@ impl Cache {
 
     /// Adds a batch's counts to the statistics.
     pub fn count(&self, t: Tally) {
+        let c = self.counters();
         for (counter, v) in [
-            (&self.lookups, t.lookups),
-            (&self.failures, t.failures),
-            (&self.negative, t.negative),
-            (&self.leak_tests, t.leak_tests),
-            (&self.leak_rejections, t.leak_rejections),
+            (&c.lookups, t.lookups),
+            (&c.failures, t.failures),
+            (&c.negative, t.negative),
+            (&c.leak_tests, t.leak_tests),
+            (&c.leak_rejections, t.leak_rejections),
         ] {
             if v > 0 {
                 counter.fetch_add(v, Ordering::Relaxed);
@@ -692,13 +708,14 @@ impl Cache {
     }
 
     pub fn stats(&self) -> LookupStats {
+        let sum = |f: fn(&Counters) -> &AtomicU64| self.counters.iter().map(|c| f(c).load(Ordering::Relaxed)).sum();
         LookupStats {
-            lookups: self.lookups.load(Ordering::Relaxed),
-            failures: self.failures.load(Ordering::Relaxed),
-            negative_clamps: self.negative.load(Ordering::Relaxed),
-            neighbor_clamps: self.neighbor.load(Ordering::Relaxed),
-            leak_tests: self.leak_tests.load(Ordering::Relaxed),
-            leak_rejections: self.leak_rejections.load(Ordering::Relaxed),
+            lookups: sum(|c| &c.lookups),
+            failures: sum(|c| &c.failures),
+            negative_clamps: sum(|c| &c.negative),
+            neighbor_clamps: sum(|c| &c.neighbor),
+            leak_tests: sum(|c| &c.leak_tests),
+            leak_rejections: sum(|c| &c.leak_rejections),
         }
     }
 }
