@@ -550,16 +550,17 @@ impl PhotonMaps {
         }
         let total = settings.photons as u64 + settings.caustic_photons as u64;
         // The two passes and their trees run side by side on the pool (each tree's
-        // build is one thread's work); the progress counts both. The sum is reported
-        // under a lock and only when it grows, so the bar never steps back when the
-        // two passes report at once.
-        let done = [AtomicU64::new(0), AtomicU64::new(0)];
-        let shown = std::sync::Mutex::new(0u64);
+        // build is one thread's work); the progress counts both. Each pass's count
+        // and the sum last shown are kept under one lock, and the sum is reported
+        // only when it grows, so the bar never steps back when the two passes (or
+        // one pass's chunks, out of order) report at once.
+        let counts = std::sync::Mutex::new(([0u64; 2], 0u64));
         let pass = |p: Pass, n: u32, slot: usize| {
             let (photons, emitted, rays) = photon_pass(scene, p, n, seed, settings.max_depth, &|d, _| {
-                done[slot].fetch_max(d, Ordering::Relaxed);
-                let mut shown = shown.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-                let sum = done[0].load(Ordering::Relaxed) + done[1].load(Ordering::Relaxed);
+                let mut guard = counts.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+                let (done, shown) = &mut *guard;
+                done[slot] = done[slot].max(d);
+                let sum = done[0] + done[1];
                 if sum > *shown {
                     *shown = sum;
                     progress(sum, total);
