@@ -5,6 +5,7 @@
 
 mod common;
 use common::*;
+use glam::Vec3A;
 use icpreview::irradiance::WeightingKind;
 use icpreview::metrics::compare;
 use icpreview::render::{Image, Rendered, render_scene};
@@ -57,56 +58,83 @@ fn scenes() -> Vec<std::path::PathBuf> {
     v
 }
 
-/// Checks one cached render of `name` against the path-traced `truth` (per-channel
-/// standard error `se` of its mean); `what` names the variant in messages.
-fn check_against_truth(name: &str, what: &str, on: &Rendered, truth: &Image, se: [f64; 3], noise: f64) {
+/// The seeds of the cached renders each case is judged by. One 4 spp render at 40²
+/// holds 100–150 records, so its image mean is only as steady as that many gathers:
+/// single renders over seeds 11–16 reached a mean ratio of 1.036 (the 1e-3 box, seed
+/// 14) and 0.903 (the caustic case, seeds 13 and 15), beyond the bounds below, so one
+/// seed passed or failed by chance. The mean of three has √3 less of that spread.
+const SEEDS: [u64; 3] = [11, 12, 13];
+
+/// The relMSE (the metric's (t − r)² / (r² + 0.01) per channel, averaged) with each
+/// pixel's term capped at 1: a pixel counts in full once it is off by about its own
+/// value (a splotch that doubles a region, light in a region the truth has dark), and
+/// no more, so the figure is the share of grossly wrong pixels. A single firefly (one
+/// path through the glass finding the light) cannot exceed 1/1600 of it, where
+/// uncapped it alone made relMSE 0.57 at 40².
+fn capped_relmse(test: &Image, truth: &Image) -> f64 {
+    let term = |t: Vec3A, r: Vec3A| {
+        let d = t - r;
+        ((d * d / (r * r + Vec3A::splat(0.01))).element_sum() as f64 / 3.0).min(1.0)
+    };
+    let sum: f64 = test.pixels.iter().zip(&truth.pixels).map(|(&t, &r)| term(t, r)).sum();
+    sum / test.pixels.len() as f64
+}
+
+/// Checks the cached renders `on` (one per seed of [`SEEDS`]) of `name` against the
+/// path-traced `truth` (per-channel standard error `se` of its mean); `what` names
+/// the variant in messages.
+fn check_against_truth(name: &str, what: &str, on: &[Rendered], truth: &Image, se: [f64; 3]) {
     let pixels = (SIZE * SIZE) as usize;
-    assert!(on.image.is_finite(), "{name} ({what}): NaN/inf");
-    assert!(on.image.pixels.iter().all(|p| p.min_element() >= 0.0), "{name} ({what}): negative pixel");
-    assert!(on.records.iter().all(|r| r.e.is_finite() && r.radius.is_finite() && r.radius > 0.0), "{name}");
-    // K = 20 caps each record's reach at its own pixel, so about one record per
-    // pixel at most; every other case stays far below.
-    let bound = if name.contains("k-max") { 2 * pixels } else { pixels / 3 };
-    assert!(on.records.len() <= bound, "{name} ({what}): {} records for {pixels} pixels", on.records.len());
-    let c = compare(&on.image, truth).unwrap();
-    let (m_on, m_truth) = (on.image.mean(), truth.mean());
+    for r in on {
+        assert!(r.image.is_finite(), "{name} ({what}): NaN/inf");
+        assert!(r.image.pixels.iter().all(|p| p.min_element() >= 0.0), "{name} ({what}): negative pixel");
+        assert!(r.records.iter().all(|r| r.e.is_finite() && r.radius.is_finite() && r.radius > 0.0), "{name}");
+        // K = 20 caps each record's reach at its own pixel, so about one record per
+        // pixel at most; every other case stays far below.
+        let bound = if name.contains("k-max") { 2 * pixels } else { pixels / 3 };
+        assert!(r.records.len() <= bound, "{name} ({what}): {} records for {pixels} pixels", r.records.len());
+    }
+    let m_truth = truth.mean();
+    let records = on.iter().map(|r| r.records.len()).sum::<usize>() / on.len();
     if m_truth.max_element() == 0.0 {
         // The truth is black (the thin wall's closed room: the path tracer gives
         // exactly 0 in every pixel). Black it must be: nothing may leak in.
-        let brightest = on.image.pixels.iter().map(|p| p.max_element()).fold(0.0, f32::max);
-        eprintln!("{name:32} {what:8} records {:5}  truth black, brightest pixel {brightest:e}", on.records.len());
+        let brightest = on.iter().flat_map(|r| &r.image.pixels).map(|p| p.max_element()).fold(0.0, f32::max);
+        eprintln!("{name:32} {what:8} records {records:5}  truth black, brightest pixel {brightest:e}");
         assert!(brightest == 0.0, "{name} ({what}): light leaks into the black room (brightest pixel {brightest})");
         return;
     }
+    let m_on = on.iter().map(|r| r.image.mean()).sum::<Vec3A>() / on.len() as f32;
     let se_rel = (se[0] + se[1] + se[2]) / (m_truth.element_sum() as f64);
     let ratio = m_on.element_sum() as f64 / m_truth.element_sum() as f64;
+    let capped = on.iter().map(|r| capped_relmse(&r.image, truth)).fold(0.0, f64::max);
+    let relmse = on.iter().map(|r| compare(&r.image, truth).unwrap().relmse).fold(0.0, f64::max);
     eprintln!(
-        "{name:32} {what:8} records {:5}  relMSE vs truth {:.3e} (truth's noise {noise:.3e})  mean ratio {ratio:.4} (truth SE {se_rel:.4})",
-        on.records.len(),
-        c.relmse
+        "{name:32} {what:8} records {records:5}  capped relMSE {capped:.3e} (uncapped {relmse:.3e})  mean ratio {ratio:.4} (truth SE {se_rel:.4})",
     );
     // The mean: the cache interpolates an unbiased gather, so what is left is its
-    // interpolation error and the records' noise (about 100 records of one 256-ray
-    // gather each, so the image mean is only as steady as ~100 samples: measured
-    // within ±2.6 % over the suite), plus the truth's own noise. Bound 3 % plus 4
-    // truth SEs. K = 0.05 (the loosest setting) interpolates across the whole box
-    // (measured 1.18). Without caustic photons the caustics of the glass sphere are
-    // missing by construction (measured 0.957; the case checks robustness).
+    // interpolation error and the records' noise, plus the truth's own noise. Bound
+    // 3 % plus 4 truth SEs (the three renders' mean, seeds 11–13 and 14–16, stayed
+    // within 0.994–1.022 on every case but these two). K = 0.05 (the loosest
+    // setting) interpolates across the whole box (measured 1.05–1.13). Without
+    // caustic photons the glass sphere's caustics reach the records only along gather
+    // paths that find the light by chance (measured 0.92–0.94 for three renders; the
+    // case checks robustness).
     let tol = if name.contains("k-min") {
         0.25
     } else if name.contains("no-caustic") {
-        0.08
+        0.12
     } else {
         0.03 + 4.0 * se_rel
     };
     assert!((ratio - 1.0).abs() < tol, "{name} ({what}): mean ratio {ratio:.4}, allowed ±{tol:.4}");
-    // Per pixel: the truth's own noise adds to the comparison (E[relMSE] = the
-    // cache's error + the truth's noise), so the cache's part is the difference.
-    // At 4 spp it is mostly the cache's own noise (one light sample per sample:
-    // 0.19 through the blinds' slats, 1e-3 to 4e-2 elsewhere), so this bound only
-    // catches gross errors (splotches, leaks) that double a region's value.
-    let own = c.relmse - noise;
-    assert!(own < 0.3, "{name} ({what}): relMSE {:.3e} beyond the truth's noise {noise:.3e}", c.relmse);
+    // Per pixel, on the worst of the renders: at most a quarter of the pixels grossly
+    // wrong ([`capped_relmse`]; the truth's own noise, below 3e-2 uncapped, is
+    // inside it). At 4 spp most of it is the cache's own noise (one light sample per
+    // sample): measured up to 0.162 through the blinds' slats and 0.154 at K = 0.05,
+    // at most 0.07 elsewhere, so the bound only catches splotches and leaks over a
+    // region.
+    assert!(capped < 0.25, "{name} ({what}): {capped:.3e} of the pixels grossly wrong");
 }
 
 #[test]
@@ -115,17 +143,19 @@ fn every_hard_case_is_finite_bounded_and_close_to_the_path_tracer() {
     assert!(all.len() >= 12, "the suite: {all:?}");
     for path in &all {
         let name = path.file_name().unwrap().to_string_lossy().to_string();
-        let (truth, se, noise) = path_reference(&load(path).0, 128);
-        check_against_truth(&name, "tl", &render(path, true), &truth, se, noise);
+        let (truth, se, _) = path_reference(&load(path).0, 128);
+        let tl: Vec<Rendered> = SEEDS.iter().map(|&s| render_seeded(path, true, None, s)).collect();
+        check_against_truth(&name, "tl", &tl, &truth, se);
         // The Hessian strategy on the same case: also ellipses no more than 2:1.
-        let h = render_with(path, true, Some(WeightingKind::Hessian));
-        for r in &h.records {
+        let h: Vec<Rendered> =
+            SEEDS.iter().map(|&s| render_seeded(path, true, Some(WeightingKind::Hessian), s)).collect();
+        for r in h.iter().flat_map(|h| &h.records) {
             assert!(
                 r.e.is_finite() && r.radius2 > 0.0 && r.radius2 <= r.radius && r.radius <= 2.0 * r.radius2 * 1.0001
             );
             assert!((r.axis.length() - 1.0).abs() < 1e-3 && r.axis.dot(r.n).abs() < 1e-3, "{name}: {r:?}");
         }
-        check_against_truth(&name, "hessian", &h, &truth, se, noise);
+        check_against_truth(&name, "hessian", &h, &truth, se);
     }
 }
 
