@@ -93,13 +93,11 @@ impl Image {
         Ok(out)
     }
 
-    /// The tone-mapped 8-bit sRGB pixels (exposure in stops, then the sRGB curve).
+    /// The tone-mapped 8-bit sRGB pixels (exposure in stops, then the sRGB curve,
+    /// encoded by [`srgb8`]).
     pub fn to_srgb8(&self, exposure: f32) -> Vec<u8> {
         let scale = 2f32.powf(exposure);
-        self.pixels
-            .iter()
-            .flat_map(|p| (*p * scale).to_array().map(|c| (linear_to_srgb(c) * 255.0 + 0.5) as u8))
-            .collect()
+        self.pixels.iter().flat_map(|p| (*p * scale).to_array().map(srgb8)).collect()
     }
 
     fn encode_png(&self, exposure: f32) -> Result<Vec<u8>, String> {
@@ -118,6 +116,59 @@ pub fn srgb_to_linear(c: f32) -> f32 {
     if c <= 0.040_45 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
 }
 
+/// The 8-bit sRGB code of a linear value: ⌊255 · [`linear_to_srgb`](c) + ½⌋, found
+/// by table instead of a power per channel (the window re-encodes every new image,
+/// 786 k channels at 512²: 8.5 ms with the power, 2.3–2.8 ms with the table). Code k
+/// begins at the linear value t_k = srgb_to_linear((k − ½)/255). The table maps the
+/// top bits of c (its exponent and 7 mantissa bits, c ≥ 2⁻¹³) to the code at the
+/// start of that bucket; a bucket spans a relative width of 2⁻⁷ = 0.78 %, less than
+/// the relative gap between consecutive t_k (0.89 % at c = 1, more below), so it
+/// holds at most one t_k and one comparison with the next threshold finishes.
+/// Below 2⁻¹³ the code is 0 (t_1 = 1.52e-4). Agrees with the formula except within
+/// rounding of a threshold (36 of the test's 13 million values, each by one code).
+#[inline]
+pub fn srgb8(c: f32) -> u8 {
+    let t = srgb8_table();
+    // NaN fails both comparisons and is black, as in `linear_to_srgb`.
+    if !(c >= SRGB8_LOW) {
+        return 0;
+    }
+    if c >= 1.0 {
+        return 255;
+    }
+    let code = t.bucket[((c.to_bits() - SRGB8_LOW.to_bits()) >> 16) as usize];
+    code + u8::from(c >= t.threshold[code as usize + 1])
+}
+
+/// 2⁻¹³: below it every value encodes to 0.
+const SRGB8_LOW: f32 = 1.0 / 8192.0;
+
+/// [`srgb8`]'s tables: the thresholds t_k (t_0 = 0, t_256 = ∞) and the code at the
+/// start of each bucket of [2⁻¹³, 1).
+struct Srgb8Table {
+    threshold: [f32; 257],
+    bucket: Vec<u8>,
+}
+
+fn srgb8_table() -> &'static Srgb8Table {
+    static TABLE: std::sync::OnceLock<Srgb8Table> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut threshold = [f32::INFINITY; 257];
+        threshold[0] = 0.0;
+        for (k, t) in threshold.iter_mut().enumerate().take(256).skip(1) {
+            *t = srgb_to_linear((k as f32 - 0.5) / 255.0);
+        }
+        let buckets = ((1.0f32.to_bits() - SRGB8_LOW.to_bits()) >> 16) as usize;
+        let bucket = (0..buckets)
+            .map(|b| {
+                let start = f32::from_bits(SRGB8_LOW.to_bits() + ((b as u32) << 16));
+                threshold.partition_point(|&t| t <= start).saturating_sub(1) as u8
+            })
+            .collect();
+        Srgb8Table { threshold, bucket }
+    })
+}
+
 /// The sRGB transfer curve (IEC 61966-2-1), input clipped to [0, 1].
 #[inline]
 pub fn linear_to_srgb(c: f32) -> f32 {
@@ -129,6 +180,40 @@ pub fn linear_to_srgb(c: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_srgb8_table_matches_the_curve() {
+        // Every value the window can meet: a dense sweep over [0, 1.2] plus every
+        // seventh float of three decades (13 M values). The table's code equals the
+        // formula's except where the formula's own rounding puts a value on the other
+        // side of a threshold (within a few ulps of it), and then by one.
+        let formula = |c: f32| (linear_to_srgb(c) * 255.0 + 0.5) as u8;
+        let mut off = 0;
+        let mut check = |c: f32| {
+            let (a, b) = (srgb8(c), formula(c));
+            if a != b {
+                off += 1;
+                assert!(a.abs_diff(b) == 1, "{c}: table {a}, formula {b}");
+                let near = (1..=255).any(|k| {
+                    let t = srgb_to_linear((k as f32 - 0.5) / 255.0);
+                    (c - t).abs() <= 4.0 * f32::EPSILON * t
+                });
+                assert!(near, "{c}: table {a}, formula {b}, not at a threshold");
+            }
+        };
+        for i in 0..=1_200_000 {
+            check(i as f32 * 1e-6);
+        }
+        for bits in 0.001f32.to_bits()..=1.0f32.to_bits() {
+            if bits % 7 == 0 {
+                check(f32::from_bits(bits));
+            }
+        }
+        assert!(off < 200, "{off} values off by one");
+        for (c, code) in [(f32::NAN, 0), (-1.0, 0), (0.0, 0), (1.0, 255), (f32::INFINITY, 255), (0.18, 118)] {
+            assert_eq!(srgb8(c), code, "{c}");
+        }
+    }
 
     #[test]
     fn png_is_read_back_through_the_srgb_curve() {
