@@ -190,6 +190,13 @@ pub fn run(args: ViewArgs) -> Result<i32> {
             .with_inner_size([1280.0, 820.0])
             .with_drag_and_drop(true),
         persist_window: !automated,
+        // The window's GPU work is light (egui's shapes and one instanced draw), so a
+        // second frame queued behind the one being shown would only delay a new image
+        // or a K change by a frame: one in flight (egui-wgpu's low-latency setting).
+        wgpu_options: eframe::egui_wgpu::WgpuConfiguration {
+            surface: eframe::egui_wgpu::SurfaceConfig::LOW_LATENCY,
+            ..Default::default()
+        },
         ..Default::default()
     };
     // The scene loads and its first look renders while the window and its GPU
