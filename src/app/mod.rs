@@ -826,6 +826,11 @@ impl Viewer {
 }
 
 impl eframe::App for Viewer {
+    /// The panels' colour: the panels themselves draw no background (see `ui`).
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        visuals.panel_fill.to_normalized_gamma_f32()
+    }
+
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let started = Instant::now();
         let ctx = ui.ctx().clone();
@@ -872,9 +877,15 @@ impl eframe::App for Viewer {
             // The automated check compares the image pixel for pixel.
             self.one_to_one(&ctx);
         }
-        egui::Panel::right("side").resizable(true).default_size(340.0).show(ui, |ui| self.side_panel(ui));
-        egui::Panel::bottom("error").resizable(false).show(ui, |ui| self.error_panel(ui));
-        egui::CentralPanel::default().show(ui, |ui| self.image_view(ui));
+        // The panels leave their background to the clear colour (`clear_color`): under
+        // a software rasteriser (lavapipe here; llvmpipe in virtual machines and remote
+        // sessions) each fill is a window-sized layer of blended fragments.
+        let style = ui.style().clone();
+        let side = egui::Frame::side_top_panel(&style).fill(egui::Color32::TRANSPARENT);
+        let central = egui::Frame::central_panel(&style).fill(egui::Color32::TRANSPARENT);
+        egui::Panel::right("side").frame(side).resizable(true).default_size(340.0).show(ui, |ui| self.side_panel(ui));
+        egui::Panel::bottom("error").frame(side).resizable(false).show(ui, |ui| self.error_panel(ui));
+        egui::CentralPanel::default().frame(central).show(ui, |ui| self.image_view(ui));
         self.help(&ctx);
         if self.shared.progress().is_some() && !self.paused {
             // The progress bar moves while a step runs.
