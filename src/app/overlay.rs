@@ -459,8 +459,16 @@ impl egui_wgpu::CallbackTrait for Draw {
         pass.set_pipeline(&res.pipeline);
         pass.set_bind_group(0, bind, &[]);
         pass.set_vertex_buffer(0, res.instances.slice(..));
-        // Three vertices for the dot, six more for the ellipse unless only dots are shown.
-        let vertices = if self.disc == DiscStyle::Off { 3 } else { 9 };
+        // Three vertices for the dot, six more for the ellipse where one can show: not
+        // with dots only, nor with the lens while the pointer is off the image (on the
+        // side panel's K slider, say), when the shader would collapse every ellipse
+        // anyway; a software rasteriser spends its time on those vertices.
+        let ellipses = match self.disc {
+            DiscStyle::Off => false,
+            DiscStyle::Near => self.cursor.is_some(),
+            DiscStyle::Outline | DiscStyle::Filled => true,
+        };
+        let vertices = if ellipses { 9 } else { 3 };
         pass.draw(0..vertices, 0..res.count);
     }
 }
