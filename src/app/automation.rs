@@ -4,6 +4,10 @@
 
 use super::*;
 
+/// Frames that draw the last pass's image before `--then-k` or `--then-camera`
+/// changes it.
+const SETTLE_FRAMES: u32 = 2;
+
 impl Viewer {
     pub(super) fn automate(&mut self, ctx: &egui::Context) {
         let error = lock(&self.shared.error).clone();
@@ -62,13 +66,24 @@ impl Viewer {
             ctx.request_repaint_after(std::time::Duration::from_millis(250));
             return;
         }
-        ctx.request_repaint();
+        if (a.then_camera.is_some() || a.then_k.is_some()) && a.shown < SETTLE_FRAMES {
+            // A user's change finds the window settled: the last pass's image (and
+            // its records' overlay layer) drawn, the job idle.
+            a.shown += 1;
+            ctx.request_repaint();
+            return;
+        }
+        // After a camera or K change, as after a slider's release, nothing asks for a
+        // frame until the render thread publishes the new image (a frame of the old
+        // one would take the cores its re-read needs); the timeout still runs.
+        let wait = std::time::Duration::from_millis(250);
         if let Some(c) = a.then_camera.take()
             && error.is_none()
         {
             a.settings_seq_after = self.frame.as_ref().map(|f| f.settings_seq);
             a.shown = 0;
             let _ = self.tx.send(Control::SetCamera(c));
+            ctx.request_repaint_after(wait);
             return;
         }
         if let Some(k) = a.then_k.take()
@@ -83,8 +98,10 @@ impl Viewer {
                 s.ic.weighting = s.ic.weighting.with_k(Some(k));
                 self.send_settings(s);
             }
+            ctx.request_repaint_after(wait);
             return;
         }
+        ctx.request_repaint();
         a.shown += 1;
         // The frame's texture has been painted before capturing; the frames painted
         // meanwhile (job idle) give the frame time reported at exit.
