@@ -251,6 +251,8 @@ struct Automation {
 struct InstanceCache {
     key: (u64, ColorMode, u32),
     gpu_key: u64,
+    /// Changes with the records or the colour mode, not with K (the dots' key).
+    dots_key: u64,
     instances: Arc<Vec<overlay::Instance>>,
     range: (f32, f32),
 }
@@ -563,8 +565,12 @@ impl Viewer {
         if self.instances.as_ref().is_none_or(|c| c.key != ikey) {
             let (inst, range) = overlay::instances(self.prefs.color_mode, &frame.records, reach);
             self.gpu_keys += 1;
+            let dots_key = match &self.instances {
+                Some(c) if (c.key.0, c.key.1) == (ikey.0, ikey.1) => c.dots_key,
+                _ => self.gpu_keys,
+            };
             self.instances =
-                Some(InstanceCache { key: ikey, gpu_key: self.gpu_keys, instances: Arc::new(inst), range });
+                Some(InstanceCache { key: ikey, gpu_key: self.gpu_keys, dots_key, instances: Arc::new(inst), range });
         }
     }
 

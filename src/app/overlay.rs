@@ -6,6 +6,9 @@
 //! the split-sphere weightings, where `radius2 == radius`). The shader, the cursor
 //! read-out ([`covering`]) and the unit tests use that one definition.
 //!
+//! The records are drawn into a layer only when what they show changes, and the
+//! layer is composited over the image every frame ([`layer`]).
+//!
 //! Owns: the overlay's GPU resources (pipeline, instance buffer, uploaded only when
 //! the records or their colours change, the primary-hit depth texture used to hide
 //! occluded discs), the colour and disc styles, the shader-side culling (records
@@ -19,7 +22,10 @@ use icpreview::irradiance::Record;
 use icpreview::irradiance::weight::support;
 use icpreview::scene::Camera;
 use serde::{Deserialize, Serialize};
+use std::hash::{Hash, Hasher};
 use std::sync::Arc;
+
+mod layer;
 
 /// How records are coloured.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -230,6 +236,7 @@ struct Resources {
     instances_key: u64,
     depth: Option<(wgpu::Texture, wgpu::BindGroup, [u32; 2])>,
     depth_key: u64,
+    layer: layer::Layer,
 }
 
 /// Creates the pipeline; call once with the app's wgpu render state.
@@ -317,6 +324,7 @@ pub fn init(rs: &egui_wgpu::RenderState) {
         instances_key: u64::MAX,
         depth: None,
         depth_key: u64::MAX,
+        layer: layer::Layer::new(device, rs.target_format),
     });
 }
 
@@ -335,6 +343,9 @@ pub struct Draw {
     pub instances: Arc<Vec<Instance>>,
     /// Changes whenever `instances` does.
     pub instances_key: u64,
+    /// Changes whenever the instances' dots do (their centres and colours, not the
+    /// ellipses' semi-axes, which follow K).
+    pub dots_key: u64,
     pub depth: Arc<Vec<f32>>,
     pub depth_key: u64,
     /// The image's rectangle and the viewport (the callback's rectangle), in points.
@@ -380,18 +391,34 @@ impl Draw {
     }
 }
 
-impl egui_wgpu::CallbackTrait for Draw {
-    fn prepare(
-        &self,
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
-        screen: &egui_wgpu::ScreenDescriptor,
-        _encoder: &mut wgpu::CommandEncoder,
-        resources: &mut egui_wgpu::CallbackResources,
-    ) -> Vec<wgpu::CommandBuffer> {
-        let Some(res) = resources.get_mut::<Resources>() else { return Vec::new() };
-        let u = self.uniforms(screen.pixels_per_point, screen.size_in_pixels);
-        queue.write_buffer(&res.uniforms, 0, bytemuck::bytes_of(&u));
+impl Draw {
+    /// Three vertices for the dot, six more for the ellipse where one can show: not
+    /// with dots only, nor with the lens while the pointer is off the image (on the
+    /// side panel's K slider, say), when the shader would collapse every ellipse
+    /// anyway; a software rasteriser spends its time on those vertices.
+    fn vertices(&self) -> u32 {
+        let ellipses = match self.disc {
+            DiscStyle::Off => false,
+            DiscStyle::Near => self.cursor.is_some(),
+            DiscStyle::Outline | DiscStyle::Filled => true,
+        };
+        if ellipses { 9 } else { 3 }
+    }
+
+    /// What the layer shows: the records' uniforms, the instances (their dots alone
+    /// when no ellipse is drawn), the depth they are hidden by.
+    fn layer_key(&self, u: &Uniforms, vertices: u32) -> u64 {
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        bytemuck::bytes_of(u).hash(&mut h);
+        vertices.hash(&mut h);
+        if vertices > 3 { self.instances_key } else { self.dots_key }.hash(&mut h);
+        self.depth_key.hash(&mut h);
+        h.finish()
+    }
+
+    /// Uploads the instances (when they changed) and the primary-hit depth (when it
+    /// changed or its size did).
+    fn upload(&self, device: &wgpu::Device, queue: &wgpu::Queue, res: &mut Resources) {
         if res.instances_key != self.instances_key {
             if self.instances.len() > res.capacity {
                 res.capacity = self.instances.len().next_power_of_two();
@@ -441,35 +468,60 @@ impl egui_wgpu::CallbackTrait for Draw {
             }
             res.depth_key = self.depth_key;
         }
+    }
+}
+
+impl egui_wgpu::CallbackTrait for Draw {
+    fn prepare(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        screen: &egui_wgpu::ScreenDescriptor,
+        encoder: &mut wgpu::CommandEncoder,
+        resources: &mut egui_wgpu::CallbackResources,
+    ) -> Vec<wgpu::CommandBuffer> {
+        let Some(res) = resources.get_mut::<Resources>() else { return Vec::new() };
+        self.upload(device, queue, res);
+        let mut u = self.uniforms(screen.pixels_per_point, screen.size_in_pixels);
+        let (size, origin) = ([u.viewport[0], u.viewport[1]], [u.viewport[2], u.viewport[3]]);
+        // The layer is the viewport: its pixels start at 0.
+        u.viewport[2] = 0.0;
+        u.viewport[3] = 0.0;
+        let vertices = self.vertices();
+        if vertices == 3 {
+            // Only the ellipses read the lens.
+            u.cursor = [0.0; 4];
+        }
+        let key = self.layer_key(&u, vertices);
+        let Resources { pipeline, uniforms, instances, count, depth, layer, .. } = res;
+        let (Some((_, bind, _)), true) = (depth.as_ref(), *count > 0) else {
+            layer.place(queue, None);
+            return Vec::new();
+        };
+        layer.update(device, encoder, [size[0] as u32, size[1] as u32], key, |pass| {
+            queue.write_buffer(uniforms, 0, bytemuck::bytes_of(&u));
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, &*bind, &[]);
+            pass.set_vertex_buffer(0, instances.slice(..));
+            pass.draw(0..vertices, 0..*count);
+        });
+        // The composite covers the image only: the shader discards every fragment
+        // off it.
+        let min = [u.img_rect[0], u.img_rect[1]];
+        let max = [min[0] + u.img_rect[2] * u.image[0], min[1] + u.img_rect[3] * u.image[1]];
+        layer.place(queue, layer::Placement::new(min, max, size, origin));
         Vec::new()
     }
 
     fn paint(
         &self,
-        info: egui::PaintCallbackInfo,
+        _info: egui::PaintCallbackInfo,
         pass: &mut wgpu::RenderPass<'static>,
         resources: &egui_wgpu::CallbackResources,
     ) {
-        let Some(res) = resources.get::<Resources>() else { return };
-        let Some((_, bind, _)) = &res.depth else { return };
-        if res.count == 0 {
-            return;
+        if let Some(res) = resources.get::<Resources>() {
+            res.layer.paint(pass);
         }
-        let _ = info;
-        pass.set_pipeline(&res.pipeline);
-        pass.set_bind_group(0, bind, &[]);
-        pass.set_vertex_buffer(0, res.instances.slice(..));
-        // Three vertices for the dot, six more for the ellipse where one can show: not
-        // with dots only, nor with the lens while the pointer is off the image (on the
-        // side panel's K slider, say), when the shader would collapse every ellipse
-        // anyway; a software rasteriser spends its time on those vertices.
-        let ellipses = match self.disc {
-            DiscStyle::Off => false,
-            DiscStyle::Near => self.cursor.is_some(),
-            DiscStyle::Outline | DiscStyle::Filled => true,
-        };
-        let vertices = if ellipses { 9 } else { 3 };
-        pass.draw(0..vertices, 0..res.count);
     }
 }
 

@@ -99,6 +99,7 @@ impl Viewer {
                 camera: frame.camera.clone(),
                 instances: inst.instances.clone(),
                 instances_key: inst.gpu_key,
+                dots_key: inst.dots_key,
                 depth: frame.depth.clone(),
                 depth_key: Arc::as_ptr(&frame.depth) as u64,
                 image_rect: img_rect,
