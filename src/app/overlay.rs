@@ -246,8 +246,43 @@ pub fn init(rs: &egui_wgpu::RenderState) {
         label: Some("record overlay"),
         source: wgpu::ShaderSource::Wgsl(include_str!("overlay.wgsl").into()),
     });
-    let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-        label: Some("record overlay"),
+    let layout = uniform_and_texture_layout(device, "record overlay");
+    let attrs = wgpu::vertex_attr_array![0 => Float32x4, 1 => Float32x4, 2 => Float32x4, 3 => Float32x4];
+    let instance = wgpu::VertexBufferLayout {
+        array_stride: std::mem::size_of::<Instance>() as u64,
+        step_mode: wgpu::VertexStepMode::Instance,
+        attributes: &attrs,
+    };
+    let stages = Stages { label: "record overlay", shader: &shader, vs: "vs_main", fs: "fs_main" };
+    let pipeline = premultiplied_pipeline(device, &stages, &layout, &[Some(instance)], rs.target_format);
+    let uniforms = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("record overlay uniforms"),
+        size: std::mem::size_of::<Uniforms>() as u64,
+        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let capacity = 1024;
+    let instances = instance_buffer(device, capacity);
+    rs.renderer.write().callback_resources.insert(Resources {
+        pipeline,
+        layout,
+        uniforms,
+        instances,
+        capacity,
+        count: 0,
+        instances_key: u64::MAX,
+        depth: None,
+        depth_key: u64::MAX,
+        layer: layer::Layer::new(device, rs.target_format),
+    });
+}
+
+/// A bind group layout of a uniform buffer (binding 0, both stages) and an
+/// unfilterable 2-D texture the fragment stage loads from (binding 1): what both of
+/// the overlay's pipelines bind.
+fn uniform_and_texture_layout(device: &wgpu::Device, label: &str) -> wgpu::BindGroupLayout {
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some(label),
         entries: &[
             wgpu::BindGroupLayoutEntry {
                 binding: 0,
@@ -270,32 +305,46 @@ pub fn init(rs: &egui_wgpu::RenderState) {
                 count: None,
             },
         ],
-    });
+    })
+}
+
+/// A shader's entry points, named for a pipeline.
+struct Stages<'a> {
+    label: &'a str,
+    shader: &'a wgpu::ShaderModule,
+    vs: &'a str,
+    fs: &'a str,
+}
+
+/// A pipeline of `stages` over one bind group of `layout` that blends premultiplied
+/// colour into targets of `format` (no depth, one sample).
+fn premultiplied_pipeline(
+    device: &wgpu::Device,
+    stages: &Stages<'_>,
+    layout: &wgpu::BindGroupLayout,
+    buffers: &[Option<wgpu::VertexBufferLayout<'_>>],
+    format: wgpu::TextureFormat,
+) -> wgpu::RenderPipeline {
     let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-        label: Some("record overlay"),
-        bind_group_layouts: &[Some(&layout)],
+        label: Some(stages.label),
+        bind_group_layouts: &[Some(layout)],
         immediate_size: 0,
     });
-    let attrs = wgpu::vertex_attr_array![0 => Float32x4, 1 => Float32x4, 2 => Float32x4, 3 => Float32x4];
-    let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-        label: Some("record overlay"),
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(stages.label),
         layout: Some(&pipeline_layout),
         vertex: wgpu::VertexState {
-            module: &shader,
-            entry_point: Some("vs_main"),
+            module: stages.shader,
+            entry_point: Some(stages.vs),
             compilation_options: Default::default(),
-            buffers: &[Some(wgpu::VertexBufferLayout {
-                array_stride: std::mem::size_of::<Instance>() as u64,
-                step_mode: wgpu::VertexStepMode::Instance,
-                attributes: &attrs,
-            })],
+            buffers,
         },
         fragment: Some(wgpu::FragmentState {
-            module: &shader,
-            entry_point: Some("fs_main"),
+            module: stages.shader,
+            entry_point: Some(stages.fs),
             compilation_options: Default::default(),
             targets: &[Some(wgpu::ColorTargetState {
-                format: rs.target_format,
+                format,
                 blend: Some(wgpu::BlendState::PREMULTIPLIED_ALPHA_BLENDING),
                 write_mask: wgpu::ColorWrites::ALL,
             })],
@@ -305,27 +354,7 @@ pub fn init(rs: &egui_wgpu::RenderState) {
         multisample: wgpu::MultisampleState::default(),
         multiview_mask: None,
         cache: None,
-    });
-    let uniforms = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("record overlay uniforms"),
-        size: std::mem::size_of::<Uniforms>() as u64,
-        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
-    let capacity = 1024;
-    let instances = instance_buffer(device, capacity);
-    rs.renderer.write().callback_resources.insert(Resources {
-        pipeline,
-        layout,
-        uniforms,
-        instances,
-        capacity,
-        count: 0,
-        instances_key: u64::MAX,
-        depth: None,
-        depth_key: u64::MAX,
-        layer: layer::Layer::new(device, rs.target_format),
-    });
+    })
 }
 
 fn instance_buffer(device: &wgpu::Device, capacity: usize) -> wgpu::Buffer {
