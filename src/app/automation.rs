@@ -68,9 +68,11 @@ impl Viewer {
         }
         if (a.then_camera.is_some() || a.then_k.is_some()) && a.shown < SETTLE_FRAMES {
             // A user's change finds the window settled: the last pass's image (and
-            // its records' overlay layer) drawn, the job idle.
+            // its records' overlay layer) drawn, the job idle. (A zero delay would
+            // make egui draw the frame after the change too, with the old image,
+            // on the cores the re-read needs: it repaints twice per such request.)
             a.shown += 1;
-            ctx.request_repaint();
+            ctx.request_repaint_after(std::time::Duration::from_millis(1));
             return;
         }
         // After a camera or K change, as after a slider's release, nothing asks for a

@@ -160,8 +160,9 @@ pub fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
 /// Starts the render thread; returns the sender its controls go to. The job's
 /// parallel loops run on their own pool of `threads` threads, by default one core
 /// short of all, so a window keeps a core to draw with (on one core they share it).
-/// The re-read after a change of K runs on every core instead (a burst pool): it is
-/// short, and the window is waiting for its image, not drawing.
+/// The re-read after a change of K, a scene's load and its first look run on every
+/// core instead (a burst pool): they are short, and the window is waiting for their
+/// image, not drawing.
 pub fn spawn(
     shared: Arc<Shared>,
     repaint: Arc<dyn Fn() + Send + Sync>,
@@ -400,9 +401,9 @@ impl Worker {
         (self.repaint)();
         let loaded = match &source {
             SceneSource::Builtin => guarded(|| (Scene::builtin_cornell_box(), RenderSettings::default())),
-            SceneSource::Path(p) => {
-                guarded(|| crate::settings::load(p)).and_then(|r| r.map_err(|e| format!("cannot open the scene: {e}")))
-            }
+            SceneSource::Path(p) => self
+                .on_every_core(|| guarded(|| crate::settings::load(p)))
+                .and_then(|r| r.map_err(|e| format!("cannot open the scene: {e}"))),
         };
         *lock(&self.shared.loading) = None;
         let started = loaded.and_then(|(scene, file)| {
@@ -454,7 +455,12 @@ impl Worker {
         cancel.store(false, Ordering::Relaxed);
         // The first look and the photon pass are not counted as passes (`StopAfter`).
         let photon = matches!(job.stage(), Stage::Glance | Stage::Photons);
-        let result = guarded(|| job.step());
+        // The first look runs on every core, as the re-read does: the window has
+        // nothing to draw until it is done.
+        let result = match (&self.burst, job.stage()) {
+            (Some(pool), Stage::Glance) => pool.install(|| guarded(|| job.step())),
+            _ => guarded(|| job.step()),
+        };
         match result {
             Ok(more) => {
                 let cancelled = cancel.swap(false, Ordering::Relaxed);
@@ -468,6 +474,15 @@ impl Worker {
                 self.publish();
             }
             Err(e) => self.fail(e),
+        }
+    }
+
+    /// Runs `f` on every core (the burst pool) where there are more cores than the
+    /// job's threads: for work the window waits on, with nothing else to draw.
+    fn on_every_core<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
+        match &self.burst {
+            Some(pool) => pool.install(f),
+            None => f(),
         }
     }
 
