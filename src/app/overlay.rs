@@ -308,6 +308,24 @@ fn uniform_and_texture_layout(device: &wgpu::Device, label: &str) -> wgpu::BindG
     })
 }
 
+/// The bind group of [`uniform_and_texture_layout`]: `uniforms` and `view`.
+fn uniform_and_texture_group(
+    device: &wgpu::Device,
+    label: &str,
+    layout: &wgpu::BindGroupLayout,
+    uniforms: &wgpu::Buffer,
+    view: &wgpu::TextureView,
+) -> wgpu::BindGroup {
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(label),
+        layout,
+        entries: &[
+            wgpu::BindGroupEntry { binding: 0, resource: uniforms.as_entire_binding() },
+            wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(view) },
+        ],
+    })
+}
+
 /// A shader's entry points, named for a pipeline.
 struct Stages<'a> {
     label: &'a str,
@@ -474,14 +492,7 @@ impl Draw {
                     view_formats: &[],
                 });
                 let view = tex.create_view(&wgpu::TextureViewDescriptor::default());
-                let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                    label: Some("record overlay"),
-                    layout: &res.layout,
-                    entries: &[
-                        wgpu::BindGroupEntry { binding: 0, resource: res.uniforms.as_entire_binding() },
-                        wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&view) },
-                    ],
-                });
+                let bind = uniform_and_texture_group(device, "record overlay", &res.layout, &res.uniforms, &view);
                 res.depth = Some((tex, bind, [w, h]));
             }
             if let Some((tex, _, _)) = &res.depth {

@@ -189,6 +189,16 @@ pub fn spawn(
     Ok(tx)
 }
 
+/// Runs `f` on `burst` (the pool of every core, where there are more cores than
+/// the job's threads), else on the calling thread: for work the window waits on,
+/// with nothing else to draw.
+fn on_every_core<R: Send>(burst: Option<&rayon::ThreadPool>, f: impl FnOnce() -> R + Send) -> R {
+    match burst {
+        Some(pool) => pool.install(f),
+        None => f(),
+    }
+}
+
 struct Worker {
     shared: Arc<Shared>,
     repaint: Arc<dyn Fn() + Send + Sync>,
@@ -313,11 +323,7 @@ impl Worker {
                         (self.repaint)();
                         return true;
                     }
-                    let apply = || guarded(|| job.set_settings(s));
-                    let applied = match &self.burst {
-                        Some(pool) => pool.install(apply),
-                        None => apply(),
-                    };
+                    let applied = on_every_core(self.burst.as_ref(), || guarded(|| job.set_settings(s)));
                     match applied {
                         Ok(what) => {
                             *lock(&self.shared.error) = None;
@@ -401,8 +407,7 @@ impl Worker {
         (self.repaint)();
         let loaded = match &source {
             SceneSource::Builtin => guarded(|| (Scene::builtin_cornell_box(), RenderSettings::default())),
-            SceneSource::Path(p) => self
-                .on_every_core(|| guarded(|| crate::settings::load(p)))
+            SceneSource::Path(p) => on_every_core(self.burst.as_ref(), || guarded(|| crate::settings::load(p)))
                 .and_then(|r| r.map_err(|e| format!("cannot open the scene: {e}"))),
         };
         *lock(&self.shared.loading) = None;
@@ -457,10 +462,8 @@ impl Worker {
         let photon = matches!(job.stage(), Stage::Glance | Stage::Photons);
         // The first look runs on every core, as the re-read does: the window has
         // nothing to draw until it is done.
-        let result = match (&self.burst, job.stage()) {
-            (Some(pool), Stage::Glance) => pool.install(|| guarded(|| job.step())),
-            _ => guarded(|| job.step()),
-        };
+        let burst = self.burst.as_ref().filter(|_| job.stage() == Stage::Glance);
+        let result = on_every_core(burst, || guarded(|| job.step()));
         match result {
             Ok(more) => {
                 let cancelled = cancel.swap(false, Ordering::Relaxed);
@@ -474,15 +477,6 @@ impl Worker {
                 self.publish();
             }
             Err(e) => self.fail(e),
-        }
-    }
-
-    /// Runs `f` on every core (the burst pool) where there are more cores than the
-    /// job's threads: for work the window waits on, with nothing else to draw.
-    fn on_every_core<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
-        match &self.burst {
-            Some(pool) => pool.install(f),
-            None => f(),
         }
     }
 

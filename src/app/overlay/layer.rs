@@ -93,14 +93,13 @@ impl Layer {
                 view_formats: &[],
             });
             let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
-            let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("record overlay layer"),
-                layout: &self.bind_layout,
-                entries: &[
-                    wgpu::BindGroupEntry { binding: 0, resource: self.uniforms.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&view) },
-                ],
-            });
+            let bind = super::uniform_and_texture_group(
+                device,
+                "record overlay layer",
+                &self.bind_layout,
+                &self.uniforms,
+                &view,
+            );
             self.target = Some(Target { view, bind, size });
             self.key = None;
         }
@@ -108,7 +107,7 @@ impl Layer {
 
     /// Redraws the layer when `key` (what it is to show) differs from what it holds:
     /// clears it to transparent and lets `draw` record the records' draw into the
-    /// pass. Returns whether it redrew.
+    /// pass.
     pub fn update(
         &mut self,
         device: &wgpu::Device,
@@ -116,12 +115,12 @@ impl Layer {
         size: [u32; 2],
         key: u64,
         draw: impl FnOnce(&mut wgpu::RenderPass<'_>),
-    ) -> bool {
+    ) {
         let size = [size[0].max(1), size[1].max(1)];
         self.resize(device, size);
-        let Some(Target { view, .. }) = &self.target else { return false };
+        let Some(Target { view, .. }) = &self.target else { return };
         if self.key == Some(key) {
-            return false;
+            return;
         }
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("record overlay layer"),
@@ -142,7 +141,6 @@ impl Layer {
         draw(&mut pass);
         drop(pass);
         self.key = Some(key);
-        true
     }
 
     /// Where the next composite goes (None: nowhere).
