@@ -107,8 +107,9 @@ fn bad_cache_files_are_refused_with_what_is_wrong() {
         let e = cache_file::load(&p, scene, s).unwrap_err().to_string();
         assert!(e.contains(name) && e.contains(want), "{name}: {e}");
     };
-    for cut in [0, 7, 12, 13, bytes.len() / 2, bytes.len() - 1] {
-        let want = if cut < 12 { "not an icpreview cache file" } else { "truncated or corrupt" };
+    let header = cache_file::HEADER_LEN;
+    for cut in [0, 7, 12, 13, header, header + 1, bytes.len() / 2, bytes.len() - 1] {
+        let want = if cut < 12 { "not an icpreview cache file" } else { "truncated" };
         refused(&format!("cut-{cut}.icc"), &bytes[..cut], &scene, &s, want);
     }
     refused("garbage.icc", &[0x5a; 4096], &scene, &s, "not an icpreview cache file");
@@ -139,5 +140,48 @@ fn bad_cache_files_are_refused_with_what_is_wrong() {
     cache_file::save(&nan, &scene, &s, &bad).unwrap();
     let e = cache_file::load(&nan, &scene, &s).unwrap_err().to_string();
     assert!(e.contains("record 1"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A byte flipped anywhere in a cache file is refused, and the error says which part
+/// it hit: the magic, the version, the contents' length, the checksum, or (through
+/// the checksum) the contents: the keys, the settings' text and the records. A
+/// flipped record byte would otherwise decode into a valid-looking record and change
+/// the image silently.
+#[test]
+fn a_flipped_byte_in_any_part_of_a_cache_file_is_refused() {
+    let (scene, s) = setup(32);
+    let a = render_scene(scene.clone(), s.clone(), &|_, _, _| {});
+    let dir = temp_dir("cache-file-flips");
+    let good = dir.join("good.icc");
+    cache_file::save(&good, &scene, &s, &a.records).unwrap();
+    let bytes = std::fs::read(&good).unwrap();
+    let header = cache_file::HEADER_LEN;
+    // The contents' parts: the keys come first, the settings' JSON text next, the
+    // records after it to the end.
+    let json = bytes.windows(2).position(|w| w == b"{\"").expect("the settings' text");
+    let json_end = json + serde_json::to_string(&s).unwrap().len() - 1;
+    assert_eq!(bytes[json_end], b'}');
+    let spread = |lo: usize, hi: usize| (0..5).map(move |i| lo + (hi - lo) * i / 5);
+    let parts: Vec<(&str, Vec<usize>, &str)> = vec![
+        ("magic", spread(0, 8).collect(), "not an icpreview cache file"),
+        ("version", spread(8, 12).collect(), "version"),
+        ("length", spread(12, 20).collect(), "bytes"),
+        ("checksum", spread(20, header).collect(), "checksum"),
+        ("keys", spread(header, json).collect(), "checksum"),
+        ("settings", spread(json, json_end).collect(), "checksum"),
+        ("records", spread(json_end + 1, bytes.len()).collect(), "checksum"),
+    ];
+    for (part, at, want) in parts {
+        for i in at {
+            let mut flipped = bytes.clone();
+            flipped[i] ^= 0x10;
+            let p = dir.join(format!("{part}-{i}.icc"));
+            std::fs::write(&p, &flipped).unwrap();
+            let e = cache_file::load(&p, &scene, &s).unwrap_err().to_string();
+            assert!(e.contains(&format!("{part}-{i}.icc")) && e.contains(want), "{part} byte {i}: {e}");
+        }
+    }
+    assert_eq!(cache_file::load(&good, &scene, &s).unwrap(), a.records);
     let _ = std::fs::remove_dir_all(&dir);
 }

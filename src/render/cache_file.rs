@@ -5,20 +5,22 @@
 //! is loaded for. Must not touch: the cache's lookups; a file is decoded and
 //! checked whole before any record enters a cache.
 //!
-//! **Format (version [`FORMAT_VERSION`]).** The 8 bytes [`MAGIC`], the version as a
-//! little-endian u32, then a [`postcard`]-encoded [`CacheFile`]: the [`Keys`], the
-//! render settings the records were made with (as JSON text), and the records
-//! (every field of [`Record`], as the CSV export has them). Written
-//! atomically. A newer or older version is refused, not guessed at.
+//! **Format (version [`FORMAT_VERSION`]).** A header of [`HEADER_LEN`] bytes: the 8
+//! bytes [`MAGIC`], the version as a little-endian u32, the length of the contents
+//! and their xxh3-64 checksum (little-endian u64s); then the contents, a
+//! [`postcard`]-encoded [`CacheFile`]: the [`Keys`], the render settings the records
+//! were made with (as JSON text), and the records (every field of [`Record`], as the
+//! CSV export has them). Written atomically. A newer or older version is refused, not
+//! guessed at; so are contents of another length or checksum (a file cut short,
+//! altered or damaged), before any of it is decoded.
 //!
 //! **What a record depends on, and so what must match** ([`Keys`], each an xxh3-64
 //! hash, kept apart so a refusal says what differs): the geometry (vertices, shading
 //! normals, texture coordinates, material indices), the materials (BSDF, albedo and
 //! its texture, emission, the normal or bump map), the lights (the emitting triangles and their radiance),
-//! the photon pass, and the gather (where its radiance comes from, guiding, path
-//! length, samples per record, the radius estimate, gradients, the pixel clamps,
-//! neighbour clamping, paths ending on records, Hessian radii, the keys on mapped
-//! surfaces). Not in it: K or
+//! the photon pass the settings need, and the gather: every setting whose entry in
+//! the settings table puts it in the key ([`crate::settings::table::InKey`]; the
+//! same entries say a live change of it rebuilds the records). Not in it: K or
 //! Ward's a (they apply at lookup only), the seed, and the camera. A record keeps
 //! the pixel clamps of the view that made it (its `pixel_size`); in another view it
 //! serves as it is, and the lookup's pixel floor uses that stored size.
@@ -27,15 +29,18 @@ use crate::error::{Error, Result};
 use crate::irradiance::Record;
 use crate::scene::surface_map::SurfaceMap;
 use crate::scene::{Bsdf, Scene};
-use crate::settings::RenderSettings;
+use crate::settings::{RenderSettings, table};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-use xxhash_rust::xxh3::Xxh3;
+use xxhash_rust::xxh3::{Xxh3, xxh3_64};
 
 /// The first bytes of every cache file.
 pub const MAGIC: &[u8; 8] = b"ICPCACHE";
 /// The format this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
+/// Bytes before the contents: the magic, the version, the contents' length and
+/// their checksum.
+pub const HEADER_LEN: usize = 28;
 
 /// Hashes of what a cache's records depend on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -62,26 +67,6 @@ fn hash_f32s(h: &mut Xxh3, v: impl IntoIterator<Item = f32>) {
     for x in v {
         h.update(&x.to_bits().to_le_bytes());
     }
-}
-
-/// The settings the gather's records depend on, as text to hash.
-fn gather_key(s: &RenderSettings) -> String {
-    let ic = &s.ic;
-    format!(
-        "{:?}|{}|{}|{}|{:?}|{:?}|{}|{}|{}|{}|{}|{}",
-        s.gather_radiance,
-        s.guided,
-        s.max_depth,
-        ic.samples_per_record,
-        ic.radius,
-        ic.gradients,
-        ic.min_px,
-        ic.max_px,
-        ic.neighbor_clamp,
-        ic.bounce,
-        ic.weighting.hessian_radii(),
-        ic.base_surface
-    )
 }
 
 impl Keys {
@@ -125,8 +110,8 @@ impl Keys {
                 hash_f32s(&mut materials, t.texels.iter().flat_map(|c| c.to_array()).chain([scale]));
             }
         }
-        let photons = xxhash_rust::xxh3::xxh3_64(format!("{:?}", settings.photon_pass()).as_bytes());
-        let gather = xxhash_rust::xxh3::xxh3_64(gather_key(settings).as_bytes());
+        let photons = xxh3_64(format!("{:?}", settings.photon_pass()).as_bytes());
+        let gather = xxh3_64(table::gather_key(settings).as_bytes());
         Keys { geometry: geometry.digest(), materials: materials.digest(), lights: lights.digest(), photons, gather }
     }
 
@@ -148,31 +133,21 @@ pub fn save(path: &Path, scene: &Scene, settings: &RenderSettings, records: &[Re
     let json = serde_json::to_string(settings).map_err(|e| Error::file(path, format!("cannot encode: {e}")))?;
     let file = CacheFile { keys: Keys::of(scene, settings), settings: json, records: records.to_vec() };
     let body = postcard::to_allocvec(&file).map_err(|e| Error::file(path, format!("cannot encode: {e}")))?;
-    let mut bytes = Vec::with_capacity(12 + body.len());
+    let mut bytes = Vec::with_capacity(HEADER_LEN + body.len());
     bytes.extend_from_slice(MAGIC);
     bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    bytes.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    bytes.extend_from_slice(&xxh3_64(&body).to_le_bytes());
     bytes.extend_from_slice(&body);
     crate::output::write_atomic(path, &bytes)
 }
 
 /// Reads a cache file and checks it against `scene` and `settings`; errors name the
-/// file and say what is wrong (not a cache file, another version, truncated or
-/// corrupt, or which of the keys differ).
+/// file and say what is wrong (not a cache file, another version, truncated,
+/// altered or damaged contents, or which of the keys differ).
 pub fn load(path: &Path, scene: &Scene, settings: &RenderSettings) -> Result<Vec<Record>> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, "cannot read", e))?;
-    if bytes.len() < 12 || &bytes[..8] != MAGIC {
-        return Err(Error::file(path, "not an icpreview cache file"));
-    }
-    let version = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
-    if version != FORMAT_VERSION {
-        let msg = format!("cache format version {version}; this icpreview reads version {FORMAT_VERSION}");
-        return Err(Error::file(path, msg));
-    }
-    let (file, rest): (CacheFile, &[u8]) =
-        postcard::take_from_bytes(&bytes[12..]).map_err(|e| Error::file(path, format!("truncated or corrupt: {e}")))?;
-    if !rest.is_empty() {
-        return Err(Error::file(path, format!("corrupt: {} bytes after the records", rest.len())));
-    }
+    let file = decode(&bytes).map_err(|msg| Error::file(path, msg))?;
     let differ = Keys::of(scene, settings).differences(&file.keys);
     if !differ.is_empty() {
         let msg = format!(
@@ -185,6 +160,38 @@ pub fn load(path: &Path, scene: &Scene, settings: &RenderSettings) -> Result<Vec
         return Err(Error::file(path, format!("corrupt: record {} holds a non-finite or negative value", i + 1)));
     }
     Ok(file.records)
+}
+
+/// Decodes a cache file's bytes after checking its header, its length and the
+/// checksum over everything after the header.
+fn decode(bytes: &[u8]) -> std::result::Result<CacheFile, String> {
+    if bytes.len() < 12 || &bytes[..8] != MAGIC {
+        return Err("not an icpreview cache file".into());
+    }
+    let word = |at: usize| u64::from_le_bytes(bytes[at..at + 8].try_into().expect("8 bytes"));
+    let version = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
+    if version != FORMAT_VERSION {
+        return Err(format!("cache format version {version}; this icpreview reads version {FORMAT_VERSION}"));
+    }
+    if bytes.len() < HEADER_LEN {
+        return Err(format!("truncated: the header ends after {} of its {HEADER_LEN} bytes", bytes.len()));
+    }
+    let (len, sum, body) = (word(12), word(20), &bytes[HEADER_LEN..]);
+    if (body.len() as u64) < len {
+        return Err(format!("truncated: {} of its {len} bytes of records", body.len()));
+    }
+    if body.len() as u64 > len {
+        return Err(format!("corrupt: {} bytes after the records", body.len() as u64 - len));
+    }
+    if xxh3_64(body) != sum {
+        return Err("corrupt: its contents do not match the checksum in its header (altered or damaged)".into());
+    }
+    let (file, rest): (CacheFile, &[u8]) =
+        postcard::take_from_bytes(body).map_err(|e| format!("truncated or corrupt: {e}"))?;
+    if !rest.is_empty() {
+        return Err(format!("corrupt: {} bytes after the records", rest.len()));
+    }
+    Ok(file)
 }
 
 /// Whether a decoded record could have come from the cache: finite position,
