@@ -375,7 +375,7 @@ fn k_at_its_extremes_renders_without_nan_and_orders_record_counts() {
     let mut s = ic_settings(1, 1);
     s.ic.weighting = irradiance::Weighting::Tl { k: 0.0 };
     let field = |s: &RenderSettings| s.validate().unwrap_err().field;
-    let k = icpreview::settings::Field::Ic(irradiance::IcField::K);
+    let k = icpreview::settings::Field::of("ic.k");
     assert_eq!(field(&s), k);
     assert_eq!((k.key(), k.flag().as_deref()), ("ic.k".into(), Some("--k")));
     s.ic.weighting = irradiance::Weighting::Tl { k: f32::NAN };

@@ -220,28 +220,27 @@ fn guided_gathering_lowers_variance_through_a_narrow_opening() {
 
 #[test]
 fn bad_photon_parameters_are_rejected() {
-    use icpreview::photon::PhotonField;
     use icpreview::settings::{Field, RenderSettings};
     let mut s = RenderSettings { integrator: IntegratorKind::Photon, ..RenderSettings::default() };
     let field = |s: &RenderSettings| s.validate().unwrap_err().field;
     s.photons.photons = 0;
-    assert_eq!(field(&s), Field::Photons(PhotonField::Photons));
+    assert_eq!(field(&s), Field::of("photons.photons"));
     s.photons.photons = icpreview::photon::MAX_PHOTONS + 1;
-    assert_eq!(field(&s), Field::Photons(PhotonField::Photons));
+    assert_eq!(field(&s), Field::of("photons.photons"));
     assert_eq!((field(&s).key(), field(&s).flag().as_deref()), ("photons.photons".into(), Some("--photons")));
     s.photons.photons = 1000;
     s.photons.caustic_photons = u32::MAX;
-    assert_eq!(field(&s), Field::Photons(PhotonField::CausticPhotons));
+    assert_eq!(field(&s), Field::of("photons.caustic_photons"));
     assert_eq!(field(&s).flag().as_deref(), Some("--caustic-photons"));
     s.photons.caustic_photons = 0; // documented: no caustic map
     assert!(s.validate().is_ok());
     s.photons.k_nearest = 0;
-    assert_eq!(field(&s), Field::Photons(PhotonField::KNearest));
+    assert_eq!(field(&s), Field::of("photons.k_nearest"));
     // Only the scene file sets it: its key, and no flag.
     assert_eq!((field(&s).key(), field(&s).flag()), ("photons.k_nearest".into(), None));
     s.photons.k_nearest = 64;
     s.gather_rays = 0;
-    assert_eq!(field(&s), Field::GatherRays);
+    assert_eq!(field(&s), Field::of("gather_rays"));
 }
 
 #[test]

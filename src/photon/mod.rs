@@ -332,51 +332,6 @@ impl PhotonSettings {
     }
 }
 
-/// A field of [`PhotonSettings`] that validation can reject.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum PhotonField {
-    Photons,
-    CausticPhotons,
-    KNearest,
-    PrecomputeEvery,
-    MaxDepth,
-}
-
-impl PhotonField {
-    /// The field's key in a scene file's `[render.photons]` table.
-    pub fn key(self) -> &'static str {
-        match self {
-            PhotonField::Photons => "photons",
-            PhotonField::CausticPhotons => "caustic_photons",
-            PhotonField::KNearest => "k_nearest",
-            PhotonField::PrecomputeEvery => "precompute_every",
-            PhotonField::MaxDepth => "max_depth",
-        }
-    }
-}
-
-impl PhotonSettings {
-    /// Checks the values; on error the field and the reason.
-    pub fn validate(&self) -> Result<(), (PhotonField, String)> {
-        if self.photons > MAX_PHOTONS {
-            return Err((PhotonField::Photons, format!("must be at most {MAX_PHOTONS}")));
-        }
-        if self.caustic_photons > MAX_PHOTONS {
-            return Err((PhotonField::CausticPhotons, format!("must be at most {MAX_PHOTONS}")));
-        }
-        if !(1..=10_000).contains(&self.k_nearest) {
-            return Err((PhotonField::KNearest, "must be between 1 and 10000".into()));
-        }
-        if !(1..=1000).contains(&self.precompute_every) {
-            return Err((PhotonField::PrecomputeEvery, "must be between 1 and 1000".into()));
-        }
-        if !(1..=10_000).contains(&self.max_depth) {
-            return Err((PhotonField::MaxDepth, "must be between 1 and 10000".into()));
-        }
-        Ok(())
-    }
-}
-
 /// What the photon pass did.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct PhotonStats {

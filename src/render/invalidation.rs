@@ -1,40 +1,12 @@
 //! What a settings change invalidates: a pure function of the old and the new
 //! settings (and of what the job has built), so the window's live edits keep every
 //! photon, record and sample they can (Mitsuba 3's `parameters_changed` is the
-//! model). The job applies the answer ([`super::progressive::Job::set_settings`]).
+//! model). What each setting's change needs is its entry in the settings table;
+//! this adds what the job has built. The job applies the answer
+//! ([`super::progressive::Job::set_settings`]).
 
-use crate::settings::{IntegratorKind, RenderSettings};
-use serde::Serialize;
-
-/// What a settings change made the job rebuild, least to most.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Rebuild {
-    /// Nothing to redo (e.g. more samples per pixel: the job just goes on).
-    Nothing,
-    /// The image restarts; photon maps and records are kept.
-    Restart,
-    /// K, a or the weighting changed: every record is kept, the octree is re-bucketed,
-    /// the prepass adds only the records now missing, the image re-interpolates.
-    Reinterpolate,
-    /// The records depend on what changed (samples per record, radius, gradients,
-    /// clamps): the cache is cleared.
-    Records,
-    /// The photon maps depend on what changed: maps, cache and image are rebuilt.
-    Photons,
-}
-
-impl Rebuild {
-    pub fn name(self) -> &'static str {
-        match self {
-            Rebuild::Nothing => "nothing",
-            Rebuild::Restart => "image restarted",
-            Rebuild::Reinterpolate => "re-interpolated (records kept)",
-            Rebuild::Records => "cache rebuilt",
-            Rebuild::Photons => "photon maps rebuilt",
-        }
-    }
-}
+pub use crate::settings::Rebuild;
+use crate::settings::{RenderSettings, table};
 
 /// What the job's photon maps hold (None: no maps built yet).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -46,48 +18,16 @@ pub struct Built {
 }
 
 /// What going from `old` to `new` makes the job rebuild, given what its photon maps
-/// hold (`built`). The most a change needs wins:
-/// - photons: the photon settings, the seed (with the photon integrator), or maps
-///   that lack what the new settings read;
-/// - records: what records are made from (samples per record, radius mode, Hessian
-///   radii, gradients, clamps, neighbour clamping, bounce reads, the keys on mapped
-///   surfaces, guiding, where the gather's radiance comes from);
-/// - re-interpolation: what lookups use (K, a, the weighting);
-/// - restart: what the image is made with (integrator, cache on/off, seed, depth,
-///   direct samples, per-pixel gather rays);
-/// - nothing: the sample count (the job goes on or stops earlier) and refinement.
+/// hold (`built`): the most that any changed setting needs, by its entry in the
+/// settings table ([`crate::settings::table::ALL`]), or the photon maps where they
+/// lack what the new settings read.
 pub fn invalidation(old: &RenderSettings, new: &RenderSettings, built: Option<Built>) -> Rebuild {
-    let (oi, ni) = (&old.ic, &new.ic);
     let lacks = built
         .is_some_and(|b| (new.gather_radiance.reads_map() && !b.irradiance) || (new.needs_global_map() && !b.global));
-    let photon_integrator = new.integrator == IntegratorKind::Photon;
-    if old.photons != new.photons || (old.seed != new.seed && photon_integrator) || lacks {
+    if lacks {
         return Rebuild::Photons;
     }
-    let records = oi.samples_per_record != ni.samples_per_record
-        || oi.weighting.hessian_radii() != ni.weighting.hessian_radii()
-        || oi.radius != ni.radius
-        || oi.gradients != ni.gradients
-        || oi.min_px != ni.min_px
-        || oi.max_px != ni.max_px
-        || oi.neighbor_clamp != ni.neighbor_clamp
-        || oi.bounce != ni.bounce
-        || oi.base_surface != ni.base_surface
-        || old.guided != new.guided
-        || old.gather_radiance != new.gather_radiance;
-    if records {
-        return Rebuild::Records;
-    }
-    if oi.weighting != ni.weighting {
-        return Rebuild::Reinterpolate;
-    }
-    let image = old.integrator != new.integrator
-        || oi.enabled != ni.enabled
-        || old.seed != new.seed
-        || old.max_depth != new.max_depth
-        || old.direct_samples != new.direct_samples
-        || old.gather_rays != new.gather_rays;
-    if image { Rebuild::Restart } else { Rebuild::Nothing }
+    table::ALL.iter().map(|e| e.rebuild(old, new)).max().unwrap_or(Rebuild::Nothing)
 }
 
 #[cfg(test)]
@@ -95,6 +35,7 @@ mod tests {
     use super::*;
     use crate::irradiance::Weighting;
     use crate::photon::gather::GatherRadiance;
+    use crate::settings::IntegratorKind;
 
     fn base() -> RenderSettings {
         let mut s = RenderSettings { integrator: IntegratorKind::Photon, ..RenderSettings::default() };
@@ -126,6 +67,9 @@ mod tests {
         case(Rebuild::Records, all, |s| s.guided = !s.guided);
         case(Rebuild::Records, all, |s| s.gather_radiance = GatherRadiance::Map);
         case(Rebuild::Restart, all, |s| s.direct_samples = 4);
+        // The gather's paths are capped at max_depth too: records depend on it (and
+        // the cache file's key holds it).
+        case(Rebuild::Records, all, |s| s.max_depth = 8);
         case(Rebuild::Restart, all, |s| s.ic.enabled = false);
         case(Rebuild::Photons, all, |s| s.seed = 9);
         case(Rebuild::Photons, all, |s| s.photons.photons = 1000);

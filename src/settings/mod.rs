@@ -3,20 +3,24 @@
 //! code that reads each value.
 //!
 //! Owns: the integrator choice, the render settings with the cache's
-//! ([`IcSettings`]) and the photon pass's ([`PhotonSettings`]) inside them, their
-//! validation with typed field paths ([`Field`], [`Invalid`]), the command-line
+//! ([`IcSettings`]) and the photon pass's ([`PhotonSettings`]) inside them, the
+//! table that declares each setting once ([`table`]: key, type, range, default,
+//! flag, panel widget, what a change invalidates, the cache key), their validation
+//! with the rejected setting named ([`Field`], [`Invalid`]), the command-line
 //! overrides ([`Overrides`]) and loading a scene file together with its settings
 //! ([`load`]). The scene module reads the `[render]` table into this struct without
 //! knowing it (through [`RenderSection`]). Must not touch: integrators, films, the
 //! window.
 
 mod overrides;
+pub mod table;
 
 pub use overrides::Overrides;
+pub use table::{MAX_SPP, Rebuild, Setting};
 
-use crate::irradiance::{IcField, IcSettings};
+use crate::irradiance::IcSettings;
+use crate::photon::PhotonSettings;
 use crate::photon::gather::GatherRadiance;
-use crate::photon::{PhotonField, PhotonSettings};
 use crate::scene::{RenderSection, Scene, SceneError};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -73,9 +77,9 @@ pub struct RenderSettings {
     pub gather_rays: u32,
     /// Photon-guided importance sampling of the gather (Jensen 1995). Off by
     /// default: with path-traced gather rays it needs a global photon pass of its
-    /// own, which on Šibenik (200 × 150, 16 spp) cost 5 s of 32 for no gain
-    /// (relMSE 8.55e-3 guided, 8.48e-3 not). It pays where the light arrives
-    /// through a small opening (`tests/photon.rs`: variance × 0.26).
+    /// own, which costs more than it saves in a room lit through wide openings; it
+    /// pays where the light arrives through a small opening (`tests/photon.rs`
+    /// checks the variance falls there; [figures](../../docs/defaults.md#photon-guiding)).
     pub guided: bool,
     /// Where a gather ray's radiance comes from (`map`, `secondary`, `short`, `path`).
     pub gather_radiance: GatherRadiance,
@@ -102,47 +106,37 @@ impl Default for RenderSettings {
     }
 }
 
-/// The largest samples-per-pixel count accepted.
-pub const MAX_SPP: u32 = 1 << 20;
-
-/// A field of [`RenderSettings`] that validation can reject.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Field {
-    Spp,
-    MaxDepth,
-    GatherRays,
-    DirectSamples,
-    Ic(IcField),
-    Photons(PhotonField),
-}
+/// A setting that validation rejected, by its table entry: its scene-file key and
+/// its flag.
+#[derive(Clone, Copy)]
+pub struct Field(pub &'static Setting);
 
 impl Field {
-    /// The field's key in a scene file's `[render]` table: `spp`, `ic.k`,
-    /// `photons.k_nearest`.
-    pub fn key(self) -> String {
-        match self {
-            Field::Spp => "spp".into(),
-            Field::MaxDepth => "max_depth".into(),
-            Field::GatherRays => "gather_rays".into(),
-            Field::DirectSamples => "direct_samples".into(),
-            Field::Ic(f) => format!("ic.{}", f.key()),
-            Field::Photons(f) => format!("photons.{}", f.key()),
-        }
+    /// The setting with scene-file key `key` (`spp`, `ic.k`, `photons.k_nearest`).
+    pub fn of(key: &str) -> Self {
+        Field(table::setting(key))
     }
 
-    /// The command-line flag that sets the field (`--spp`, `--k`, `--photons`), where
-    /// one does ([`Overrides`]).
+    /// The field's key in a scene file's `[render]` table.
+    pub fn key(self) -> String {
+        self.0.key.into()
+    }
+
+    /// The command-line flag that sets the field (`--spp`, `--k`), where one does.
     pub fn flag(self) -> Option<String> {
-        let flag = |k: &str| Some(format!("--{}", k.replace('_', "-")));
-        match self {
-            Field::Spp => flag("spp"),
-            Field::MaxDepth => None,
-            Field::GatherRays => flag("gather_rays"),
-            Field::DirectSamples => flag("direct_samples"),
-            Field::Ic(f) => flag(f.key()),
-            Field::Photons(f @ (PhotonField::Photons | PhotonField::CausticPhotons)) => flag(f.key()),
-            Field::Photons(_) => None,
-        }
+        self.0.flag_name().map(String::from)
+    }
+}
+
+impl PartialEq for Field {
+    fn eq(&self, other: &Self) -> bool {
+        self.0.key == other.0.key
+    }
+}
+
+impl std::fmt::Debug for Field {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Field({})", self.0.key)
     }
 }
 
@@ -155,8 +149,8 @@ pub struct Invalid {
 }
 
 impl Invalid {
-    fn new(field: Field, msg: impl Into<String>) -> Self {
-        Self { field, msg: msg.into() }
+    fn new(key: &str, msg: impl Into<String>) -> Self {
+        Self { field: Field::of(key), msg: msg.into() }
     }
 }
 
@@ -190,26 +184,23 @@ impl RenderSettings {
         p
     }
 
-    /// Checks the values; on error names the field and the reason.
+    /// Checks the values; on error names the field and the reason. Each setting's
+    /// range is its table entry's ([`table::ALL`]); the rules between settings follow.
     pub fn validate(&self) -> Result<(), Invalid> {
-        if self.spp == 0 || self.spp > MAX_SPP {
-            return Err(Invalid::new(Field::Spp, format!("must be between 1 and {MAX_SPP}")));
+        for e in table::ALL {
+            if let Some(msg) = e.ty.reject((e.get)(self)) {
+                return Err(Invalid { field: Field(e), msg });
+            }
         }
-        if self.max_depth == 0 || self.max_depth > 100_000 {
-            return Err(Invalid::new(Field::MaxDepth, "must be between 1 and 100000"));
-        }
-        if self.gather_rays == 0 || self.gather_rays > 65_536 {
-            return Err(Invalid::new(Field::GatherRays, "must be between 1 and 65536"));
-        }
-        if self.direct_samples == 0 || self.direct_samples > 4096 {
-            return Err(Invalid::new(Field::DirectSamples, "must be between 1 and 4096"));
+        if self.ic.max_px < self.ic.min_px {
+            let msg = format!("must be at least min_px = {}, got {}", self.ic.min_px, self.ic.max_px);
+            return Err(Invalid::new("ic.max_px", msg));
         }
         if self.integrator == IntegratorKind::Photon && self.photons.photons == 0 {
             let msg = "the photon integrator needs at least 1 global photon";
-            return Err(Invalid::new(Field::Photons(PhotonField::Photons), msg));
+            return Err(Invalid::new("photons.photons", msg));
         }
-        self.ic.validate().map_err(|(f, m)| Invalid::new(Field::Ic(f), m))?;
-        self.photons.validate().map_err(|(f, m)| Invalid::new(Field::Photons(f), m))
+        Ok(())
     }
 }
 

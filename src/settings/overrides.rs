@@ -1,9 +1,11 @@
 //! The render settings' command-line overrides: one set of flags (`--spp`, `--k`,
 //! `--ic`, …) that `render`, `view` and `bench` share, applied over what the scene
-//! file says and validated together. Owns: which flag sets which field, and the rules
-//! between flags (a flag for a part that does not run is an error).
+//! file says and validated together. Owns: clap's view of the flags (one optional
+//! field each; the settings table names each field's flag, and its tests check the
+//! two agree) and the rules between flags (the integrator, the cache switch and the
+//! weighting's parameter).
 
-use super::{IntegratorKind, OnOff, RenderSettings};
+use super::{IntegratorKind, OnOff, RenderSettings, table};
 use crate::error::{Error, Result};
 use crate::irradiance::{Gradients, RadiusMode, Weighting, WeightingKind};
 use crate::photon::gather::GatherRadiance;
@@ -95,35 +97,62 @@ pub struct Overrides {
 
 impl Overrides {
     /// Applies the flags given to `s` and validates the result; errors name the flag.
+    ///
+    /// The integrator, the cache switch and the weighting with its K or a are applied
+    /// here, together (each decides how the others read); every other flag by its
+    /// entry in the settings table ([`table::ALL`]), which also says which part of
+    /// the renderer reads it: a flag for a part that does not run is an error, as
+    /// `--ic on` with the path tracer is (silently ignoring it would surprise).
     pub fn apply(&self, s: &mut RenderSettings) -> Result<()> {
+        self.apply_integrator(s)?;
+        self.apply_weighting(s)?;
+        for e in table::ALL {
+            let Some(flag) = e.flag else { continue };
+            if !(flag.given)(self) {
+                continue;
+            }
+            if let Some(msg) = e.part.not_running(s) {
+                return Err(Error::flag(flag.name, msg));
+            }
+            (flag.apply)(self, s);
+        }
+        if let Err(e) = s.validate() {
+            let field = e.field.flag().unwrap_or_else(|| format!("the scene file's render.{}", e.field.key()));
+            return Err(Error::flag(field, e.msg));
+        }
+        Ok(())
+    }
+
+    /// `--integrator` and `--ic`: the path tracer has no cache (a scene file's
+    /// `ic.enabled` does not apply to it), and `--ic on` alone picks the photon
+    /// integrator, where the cache lives.
+    fn apply_integrator(&self, s: &mut RenderSettings) -> Result<()> {
         if let Some(i) = self.integrator {
             s.integrator = i;
             if i == IntegratorKind::Path && self.ic.is_none() {
-                // The path tracer has no cache: a scene file's `ic.enabled` does not
-                // apply to it (as `--ic on` alone picks the photon integrator).
                 s.ic.enabled = false;
             }
-        }
-        if let Some(n) = self.spp {
-            s.spp = n;
-        }
-        if let Some(seed) = self.seed {
-            s.seed = seed;
         }
         if let Some(ic) = self.ic {
             s.ic.enabled = ic == OnOff::On;
             if s.ic.enabled && self.integrator.is_none() {
-                // The cache lives in the photon integrator.
                 s.integrator = IntegratorKind::Photon;
             }
         }
-        if let Some(n) = self.samples_per_record {
-            s.ic.samples_per_record = n;
+        if s.ic.enabled && s.integrator != IntegratorKind::Photon {
+            return Err(Error::flag("--ic on", "the irradiance cache needs --integrator photon"));
         }
-        if let Some(w) = self.weighting {
-            s.ic.weighting = s.ic.weighting.with_kind(w);
+        Ok(())
+    }
+
+    /// `--weighting`, `--k` and `--accuracy`: K belongs to tl and hessian, a to ward;
+    /// the other is an error, not ignored.
+    fn apply_weighting(&self, s: &mut RenderSettings) -> Result<()> {
+        let mut w = s.ic.weighting;
+        if let Some(kind) = self.weighting {
+            w = w.with_kind(kind);
         }
-        s.ic.weighting = match (s.ic.weighting, self.k, self.accuracy) {
+        s.ic.weighting = match (w, self.k, self.accuracy) {
             (Weighting::Ward { .. }, Some(_), _) => {
                 return Err(Error::flag("--k", "a parameter of the tl and hessian weightings; ward takes --accuracy"));
             }
@@ -134,98 +163,6 @@ impl Overrides {
             (Weighting::Ward { .. }, None, Some(a)) => Weighting::Ward { a },
             (w, k, _) => w.with_k(k),
         };
-        if let Some(r) = self.radius {
-            s.ic.radius = r;
-        }
-        if let Some(v) = self.min_px {
-            s.ic.min_px = v;
-        }
-        if let Some(v) = self.max_px {
-            s.ic.max_px = v;
-        }
-        if let Some(v) = self.neighbor_clamp {
-            s.ic.neighbor_clamp = v == OnOff::On;
-        }
-        if let Some(v) = self.refine {
-            s.ic.refine = v == OnOff::On;
-        }
-        if let Some(v) = self.bounce {
-            s.ic.bounce = v == OnOff::On;
-        }
-        if let Some(v) = self.base_surface {
-            s.ic.base_surface = v == OnOff::On;
-        }
-        if let Some(g) = self.gradients {
-            s.ic.gradients = g;
-        }
-        if s.ic.enabled && s.integrator != IntegratorKind::Photon {
-            return Err(Error::flag("--ic on", "the irradiance cache needs --integrator photon"));
-        }
-        // A flag for a part that does not run is an error, as `--ic on` with the path
-        // tracer is: silently ignoring it would surprise.
-        let cache_flags = [
-            ("--k", self.k.is_some()),
-            ("--accuracy", self.accuracy.is_some()),
-            ("--samples-per-record", self.samples_per_record.is_some()),
-            ("--weighting", self.weighting.is_some()),
-            ("--radius", self.radius.is_some()),
-            ("--min-px", self.min_px.is_some()),
-            ("--max-px", self.max_px.is_some()),
-            ("--neighbor-clamp", self.neighbor_clamp.is_some()),
-            ("--refine", self.refine.is_some()),
-            ("--bounce", self.bounce.is_some()),
-            ("--base-surface", self.base_surface.is_some()),
-            ("--gradients", self.gradients.is_some()),
-        ];
-        if let Some((flag, _)) = cache_flags.iter().find(|f| f.1)
-            && !s.ic.enabled
-        {
-            let msg = "a setting of the irradiance cache, which is off here (it needs --integrator photon --ic on)";
-            return Err(Error::flag(*flag, msg));
-        }
-        let photon_flags = [
-            ("--photons", self.photons.is_some()),
-            ("--caustic-photons", self.caustic_photons.is_some()),
-            ("--progressive-photons", self.progressive_photons.is_some()),
-            ("--photons-from-scene", self.photons_from_scene.is_some()),
-            ("--gather-rays", self.gather_rays.is_some()),
-            ("--guided", self.guided.is_some()),
-            ("--gather-radiance", self.gather_radiance.is_some()),
-        ];
-        if let Some((flag, _)) = photon_flags.iter().find(|f| f.1)
-            && s.integrator != IntegratorKind::Photon
-        {
-            let msg = "a setting of the photon integrator; the path tracer has no photons (--integrator photon)";
-            return Err(Error::flag(*flag, msg));
-        }
-        if let Some(n) = self.photons {
-            s.photons.photons = n;
-        }
-        if let Some(n) = self.caustic_photons {
-            s.photons.caustic_photons = n;
-        }
-        if let Some(v) = self.progressive_photons {
-            s.photons.progressive = v.into();
-        }
-        if let Some(v) = self.photons_from_scene {
-            s.photons.from_scene = v.into();
-        }
-        if let Some(n) = self.gather_rays {
-            s.gather_rays = n;
-        }
-        if let Some(g) = self.guided {
-            s.guided = g;
-        }
-        if let Some(g) = self.gather_radiance {
-            s.gather_radiance = g;
-        }
-        if let Some(n) = self.direct_samples {
-            s.direct_samples = n;
-        }
-        if let Err(e) = s.validate() {
-            let field = e.field.flag().unwrap_or_else(|| format!("the scene file's render.{}", e.field.key()));
-            return Err(Error::flag(field, e.msg));
-        }
         Ok(())
     }
 }

@@ -1,0 +1,652 @@
+//! The settings table: every render setting declared once, in [`ALL`].
+//!
+//! Owns: each setting's scene-file key, type and accepted range, default, command-line
+//! flag, panel widget and slider range, what a change to it invalidates, whether the
+//! cache file's key holds it, and which part of the renderer reads it. From the table
+//! follow validation ([`super::RenderSettings::validate`]), the invalidation of a
+//! live edit (`render::invalidation`), the cache file's gather key
+//! ([`gather_key`]), the refusal of a flag for a part that does not run and the
+//! generic part of applying flags ([`super::Overrides::apply`]), and the panel's
+//! widgets and ranges. The two serde shapes (the `RenderSettings` structs and the
+//! `[render.ic]` file proxy) and the clap flags of [`super::Overrides`] are checked
+//! against it by the tests at the end of this file. Adding a setting is one entry
+//! here, a field in its struct, and (with a flag) a field in `Overrides`.
+//!
+//! Rules between settings that no single entry can state (max_px ≥ min_px, the
+//! photon integrator needs global photons, K or a by the weighting) are in
+//! [`super::RenderSettings::validate`] and [`super::Overrides::apply`].
+
+use super::{Overrides, RenderSettings};
+use crate::irradiance::{ACCURACY_RANGE, K_RANGE, Weighting};
+use crate::photon::MAX_PHOTONS;
+use serde::Serialize;
+
+/// A setting's value, as the table compares, hashes, prints and validates it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Value {
+    Bool(bool),
+    Int(u64),
+    Real(f64),
+    /// One of a [`Ty::Choice`]'s names.
+    Name(&'static str),
+    /// Not taken by the current settings (K under Ward's weighting, a otherwise).
+    Absent,
+}
+
+impl std::fmt::Display for Value {
+    /// As a scene file writes it (a TOML literal).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Value::Bool(b) => write!(f, "{b}"),
+            Value::Int(n) => write!(f, "{n}"),
+            Value::Real(x) => write!(f, "{x:?}"),
+            Value::Name(s) => write!(f, "\"{s}\""),
+            Value::Absent => write!(f, "(not taken)"),
+        }
+    }
+}
+
+/// A setting's type with the values it accepts (bounds inclusive unless `lo_open`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Ty {
+    Bool,
+    Int { lo: u64, hi: u64 },
+    Real { lo: f64, hi: f64, lo_open: bool },
+    Choice(&'static [&'static str]),
+}
+
+impl Ty {
+    /// Why `v` is refused, or None where it is accepted.
+    pub fn reject(self, v: Value) -> Option<String> {
+        match (self, v) {
+            (_, Value::Absent) | (Ty::Bool, Value::Bool(_)) => None,
+            (Ty::Int { lo, hi }, Value::Int(n)) if n < lo || n > hi => {
+                Some(if lo == 0 { format!("must be at most {hi}") } else { format!("must be between {lo} and {hi}") })
+            }
+            (Ty::Real { lo, hi, lo_open }, Value::Real(x)) => {
+                let low = if lo_open { x > lo } else { x >= lo };
+                let open = if lo_open { "(" } else { "[" };
+                (!(x.is_finite() && low && x <= hi)).then(|| format!("must be in {open}{lo}, {hi}], got {x}"))
+            }
+            (Ty::Choice(names), Value::Name(s)) if !names.contains(&s) => {
+                Some(format!("must be one of {}", names.join(", ")))
+            }
+            (Ty::Int { .. }, Value::Int(_)) | (Ty::Choice(_), Value::Name(_)) => None,
+            (ty, v) => Some(format!("a {ty:?} setting holds {v:?}")),
+        }
+    }
+}
+
+/// What a settings change makes the job rebuild, least to most.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Rebuild {
+    /// Nothing to redo (e.g. more samples per pixel: the job just goes on).
+    Nothing,
+    /// The image restarts; photon maps and records are kept.
+    Restart,
+    /// K, a or the weighting changed: every record is kept, the octree is re-bucketed,
+    /// the prepass adds only the records now missing, the image re-interpolates.
+    Reinterpolate,
+    /// The records depend on what changed (samples per record, radius, gradients,
+    /// clamps, path length): the cache is cleared.
+    Records,
+    /// The photon maps depend on what changed: maps, cache and image are rebuilt.
+    Photons,
+}
+
+impl Rebuild {
+    pub fn name(self) -> &'static str {
+        match self {
+            Rebuild::Nothing => "nothing",
+            Rebuild::Restart => "image restarted",
+            Rebuild::Reinterpolate => "re-interpolated (records kept)",
+            Rebuild::Records => "cache rebuilt",
+            Rebuild::Photons => "photon maps rebuilt",
+        }
+    }
+}
+
+/// What a change of one setting invalidates.
+#[derive(Clone, Copy)]
+pub enum Invalidates {
+    Always(Rebuild),
+    /// Decided by the old and the new settings.
+    Rule(fn(&RenderSettings, &RenderSettings) -> Rebuild),
+}
+
+/// How a setting enters the cache file's key (what records made with it depend on).
+#[derive(Clone, Copy)]
+pub enum InKey {
+    /// Not in the key: records made with another value serve as they are.
+    No,
+    /// Its value is hashed into the gather key.
+    Value,
+    /// A value derived from it is (the weighting: only whether records carry
+    /// Hessian radii).
+    Derived(fn(&RenderSettings) -> Value),
+    /// In the photon key, through the photon pass the settings need
+    /// ([`RenderSettings::photon_pass`]: the global photons only where read).
+    PhotonPass,
+}
+
+/// The part of the renderer that reads a setting; a flag for a part that does not
+/// run is refused.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Part {
+    Any,
+    /// The photon integrator (`--integrator photon`).
+    Photon,
+    /// The irradiance cache (`--ic on`).
+    Cache,
+}
+
+impl Part {
+    /// Why a flag of this part is refused under `s`, or None where the part runs.
+    pub fn not_running(self, s: &RenderSettings) -> Option<&'static str> {
+        match self {
+            Part::Photon if s.integrator != super::IntegratorKind::Photon => {
+                Some("a setting of the photon integrator; the path tracer has no photons (--integrator photon)")
+            }
+            Part::Cache if !s.ic.enabled => {
+                Some("a setting of the irradiance cache, which is off here (it needs --integrator photon --ic on)")
+            }
+            _ => None,
+        }
+    }
+}
+
+/// A setting's command-line flag.
+#[derive(Clone, Copy)]
+pub struct Flag {
+    pub name: &'static str,
+    /// Whether the command line gave it.
+    pub given: fn(&Overrides) -> bool,
+    /// Sets the setting from the flag where given; a no-op for the flags that
+    /// [`Overrides::apply`] handles together (`--integrator`, `--ic`, `--weighting`,
+    /// `--k`, `--accuracy`).
+    pub apply: fn(&Overrides, &mut RenderSettings),
+}
+
+/// A setting's widget in the window's panel.
+#[derive(Clone, Copy, Debug)]
+pub struct Widget {
+    pub label: &'static str,
+    pub hover: &'static str,
+    /// A slider's range (logarithmic), within the accepted range; None for a
+    /// check box or a drop-down.
+    pub slider: Option<(f64, f64)>,
+}
+
+/// One render setting.
+#[derive(Clone, Copy)]
+pub struct Setting {
+    /// The key in a scene file's `[render]` table (`spp`, `ic.k`, `photons.photons`).
+    pub key: &'static str,
+    pub doc: &'static str,
+    pub ty: Ty,
+    /// The value in [`RenderSettings::default`].
+    pub default: Value,
+    pub flag: Option<Flag>,
+    pub widget: Option<Widget>,
+    pub invalidates: Invalidates,
+    pub in_key: InKey,
+    pub part: Part,
+    pub get: fn(&RenderSettings) -> Value,
+}
+
+impl Setting {
+    /// The flag's name, where the setting has one.
+    pub fn flag_name(&self) -> Option<&'static str> {
+        self.flag.map(|f| f.name)
+    }
+
+    /// What changing this setting from `old` to `new` invalidates (Nothing where its
+    /// value is the same).
+    pub fn rebuild(&self, old: &RenderSettings, new: &RenderSettings) -> Rebuild {
+        if (self.get)(old) == (self.get)(new) {
+            return Rebuild::Nothing;
+        }
+        match self.invalidates {
+            Invalidates::Always(r) => r,
+            Invalidates::Rule(f) => f(old, new),
+        }
+    }
+
+    /// The value that enters the cache file's gather key, where one does.
+    pub fn key_value(&self, s: &RenderSettings) -> Option<Value> {
+        match self.in_key {
+            InKey::Value => Some((self.get)(s)),
+            InKey::Derived(f) => Some(f(s)),
+            InKey::No | InKey::PhotonPass => None,
+        }
+    }
+}
+
+/// The setting with scene-file key `key`.
+///
+/// # Panics
+/// Where no setting has that key (a programming error: keys are literals).
+pub fn setting(key: &str) -> &'static Setting {
+    ALL.iter().find(|s| s.key == key).unwrap_or_else(|| panic!("no setting `{key}`"))
+}
+
+/// The text the cache file's gather key hashes: every setting records depend on,
+/// `key=value` in table order.
+pub fn gather_key(s: &RenderSettings) -> String {
+    ALL.iter().filter_map(|e| e.key_value(s).map(|v| format!("{}={v}|", e.key))).collect()
+}
+
+fn b(x: bool) -> Value {
+    Value::Bool(x)
+}
+fn int(n: impl Into<u64>) -> Value {
+    Value::Int(n.into())
+}
+fn real(x: f32) -> Value {
+    Value::Real(x.into())
+}
+
+/// A flag that sets its setting directly: `flag!("--spp", spp, |s, v| s.spp = v)`.
+macro_rules! flag {
+    ($name:literal, $field:ident, |$s:ident, $v:ident| $set:expr) => {
+        Some(Flag {
+            name: $name,
+            given: |o| o.$field.is_some(),
+            apply: |o, $s| {
+                if let Some($v) = o.$field {
+                    $set;
+                }
+            },
+        })
+    };
+    // Applied by `Overrides::apply` itself.
+    ($name:literal, $field:ident) => {
+        Some(Flag { name: $name, given: |o| o.$field.is_some(), apply: |_, _| {} })
+    };
+}
+
+const fn widget(label: &'static str, hover: &'static str) -> Option<Widget> {
+    Some(Widget { label, hover, slider: None })
+}
+const fn slider(label: &'static str, lo: f64, hi: f64) -> Option<Widget> {
+    Some(Widget { label, hover: "", slider: Some((lo, hi)) })
+}
+
+const INTEGRATORS: &[&str] = &["path", "photon"];
+const WEIGHTINGS: &[&str] = &["ward", "tl", "hessian"];
+const RADII: &[&str] = &["harmonic", "min"];
+const GRADIENTS: &[&str] = &["none", "classic", "occlusion"];
+const GATHER_RADIANCE: &[&str] = &["map", "secondary", "short", "path"];
+
+/// The largest samples-per-pixel count accepted.
+pub const MAX_SPP: u32 = 1 << 20;
+
+/// A seed change gives the photon integrator new photon maps; the path tracer only
+/// restarts. Records made with another seed are equally valid, so the seed is in no
+/// cache key.
+fn seed_rule(_: &RenderSettings, new: &RenderSettings) -> Rebuild {
+    if new.integrator == super::IntegratorKind::Photon { Rebuild::Photons } else { Rebuild::Restart }
+}
+
+/// The weighting decides how records are made only through their Hessian radii.
+fn weighting_rule(old: &RenderSettings, new: &RenderSettings) -> Rebuild {
+    let hessian = |s: &RenderSettings| s.ic.weighting.hessian_radii();
+    if hessian(old) != hessian(new) { Rebuild::Records } else { Rebuild::Reinterpolate }
+}
+
+use Invalidates::Always;
+use Rebuild::{Nothing, Photons, Records, Reinterpolate, Restart};
+
+/// Every render setting, in the order of the scene file's documentation.
+pub const ALL: &[Setting] = &[
+    Setting {
+        key: "integrator",
+        doc: "Which integrator renders the image: the reference path tracer, or photon mapping.",
+        ty: Ty::Choice(INTEGRATORS),
+        default: Value::Name("path"),
+        flag: flag!("--integrator", integrator),
+        widget: None,
+        invalidates: Always(Restart),
+        in_key: InKey::No,
+        part: Part::Any,
+        get: |s| Value::Name(s.integrator.name()),
+    },
+    Setting {
+        key: "spp",
+        doc: "Samples per pixel.",
+        ty: Ty::Int { lo: 1, hi: MAX_SPP as u64 },
+        default: Value::Int(16),
+        flag: flag!("--spp", spp, |s, v| s.spp = v),
+        widget: None,
+        invalidates: Always(Nothing),
+        in_key: InKey::No,
+        part: Part::Any,
+        get: |s| int(s.spp),
+    },
+    Setting {
+        key: "seed",
+        doc: "The seed of every random stream.",
+        ty: Ty::Int { lo: 0, hi: u64::MAX },
+        default: Value::Int(0),
+        flag: flag!("--seed", seed, |s, v| s.seed = v),
+        widget: None,
+        invalidates: Invalidates::Rule(seed_rule),
+        in_key: InKey::No,
+        part: Part::Any,
+        get: |s| int(s.seed),
+    },
+    Setting {
+        key: "max_depth",
+        doc: "Hard cap on path length (camera paths and the gather's paths alike).",
+        ty: Ty::Int { lo: 1, hi: 100_000 },
+        default: Value::Int(256),
+        flag: None,
+        widget: None,
+        invalidates: Always(Records),
+        in_key: InKey::Value,
+        part: Part::Any,
+        get: |s| int(s.max_depth),
+    },
+    Setting {
+        key: "gather_rays",
+        doc: "Final-gather rays per gather made at a pixel sample (the cache off).",
+        ty: Ty::Int { lo: 1, hi: 65_536 },
+        default: Value::Int(64),
+        flag: flag!("--gather-rays", gather_rays, |s, v| s.gather_rays = v),
+        widget: None,
+        invalidates: Always(Restart),
+        in_key: InKey::No,
+        part: Part::Photon,
+        get: |s| int(s.gather_rays),
+    },
+    Setting {
+        key: "guided",
+        doc: "Photon-guided importance sampling of the final gather (Jensen 1995).",
+        ty: Ty::Bool,
+        default: Value::Bool(false),
+        flag: flag!("--guided", guided, |s, v| s.guided = v),
+        widget: None,
+        invalidates: Always(Records),
+        in_key: InKey::Value,
+        part: Part::Photon,
+        get: |s| b(s.guided),
+    },
+    Setting {
+        key: "gather_radiance",
+        doc: "Where a gather ray's radiance comes from: map, secondary, short or path.",
+        ty: Ty::Choice(GATHER_RADIANCE),
+        default: Value::Name("path"),
+        flag: flag!("--gather-radiance", gather_radiance, |s, v| s.gather_radiance = v),
+        widget: widget("gather radiance", ""),
+        invalidates: Always(Records),
+        in_key: InKey::Value,
+        part: Part::Photon,
+        get: |s| Value::Name(s.gather_radiance.name()),
+    },
+    Setting {
+        key: "direct_samples",
+        doc: "Light samples per diffuse hit for direct light.",
+        ty: Ty::Int { lo: 1, hi: 4096 },
+        default: Value::Int(1),
+        flag: flag!("--direct-samples", direct_samples, |s, v| s.direct_samples = v),
+        widget: None,
+        invalidates: Always(Restart),
+        in_key: InKey::No,
+        part: Part::Any,
+        get: |s| int(s.direct_samples),
+    },
+    Setting {
+        key: "ic.enabled",
+        doc: "The irradiance cache (photon integrator); off: a fresh final gather per pixel sample.",
+        ty: Ty::Bool,
+        default: Value::Bool(false),
+        flag: flag!("--ic", ic),
+        widget: widget("irradiance cache", ""),
+        invalidates: Always(Restart),
+        in_key: InKey::No,
+        part: Part::Any,
+        get: |s| b(s.ic.enabled),
+    },
+    Setting {
+        key: "ic.weighting",
+        doc: "Record weighting: tl (Tabellion–Lamorlette, K), ward (a), hessian (anisotropic radii, K).",
+        ty: Ty::Choice(WEIGHTINGS),
+        default: Value::Name("tl"),
+        flag: flag!("--weighting", weighting),
+        widget: widget("weighting", ""),
+        invalidates: Invalidates::Rule(weighting_rule),
+        in_key: InKey::Derived(|s| b(s.ic.weighting.hessian_radii())),
+        part: Part::Cache,
+        get: |s| Value::Name(s.ic.weighting.name()),
+    },
+    Setting {
+        key: "ic.k",
+        doc: "Accuracy K of the tl and hessian weightings: a record reaches R/K.",
+        ty: Ty::Real { lo: K_RANGE.0 as f64, hi: K_RANGE.1 as f64, lo_open: false },
+        default: Value::Real(Weighting::DEFAULT_K as f64),
+        flag: flag!("--k", k),
+        widget: slider("K", K_RANGE.0 as f64, K_RANGE.1 as f64),
+        invalidates: Always(Reinterpolate),
+        in_key: InKey::No,
+        part: Part::Cache,
+        get: |s| s.ic.weighting.k().map_or(Value::Absent, real),
+    },
+    Setting {
+        key: "ic.accuracy",
+        doc: "Accuracy a of Ward's weighting: records are used where 1/w < a.",
+        ty: Ty::Real { lo: ACCURACY_RANGE.0 as f64, hi: ACCURACY_RANGE.1 as f64, lo_open: false },
+        default: Value::Absent,
+        flag: flag!("--accuracy", accuracy),
+        widget: slider("a", ACCURACY_RANGE.0 as f64, ACCURACY_RANGE.1 as f64),
+        invalidates: Always(Reinterpolate),
+        in_key: InKey::No,
+        part: Part::Cache,
+        get: |s| s.ic.weighting.accuracy().map_or(Value::Absent, real),
+    },
+    Setting {
+        key: "ic.samples_per_record",
+        doc: "Gather rays per irradiance record (M × N cells, N ≈ πM).",
+        ty: Ty::Int { lo: 4, hi: 1 << 16 },
+        default: Value::Int(256),
+        flag: flag!("--samples-per-record", samples_per_record, |s, v| s.ic.samples_per_record = v),
+        widget: slider("samples/record", 16.0, 4096.0),
+        invalidates: Always(Records),
+        in_key: InKey::Value,
+        part: Part::Cache,
+        get: |s| int(s.ic.samples_per_record),
+    },
+    Setting {
+        key: "ic.radius",
+        doc: "R_i from the gather distances: harmonic (Ward 1988) or min (Tabellion–Lamorlette).",
+        ty: Ty::Choice(RADII),
+        default: Value::Name("harmonic"),
+        flag: flag!("--radius", radius, |s, v| s.ic.radius = v),
+        widget: widget("radius", ""),
+        invalidates: Always(Records),
+        in_key: InKey::Value,
+        part: Part::Cache,
+        get: |s| Value::Name(s.ic.radius.name()),
+    },
+    Setting {
+        key: "ic.min_px",
+        doc: "Smallest validity radius, in pixels at the record.",
+        ty: Ty::Real { lo: 0.0, hi: 1e5, lo_open: true },
+        default: Value::Real(3.0),
+        flag: flag!("--min-px", min_px, |s, v| s.ic.min_px = v),
+        widget: slider("min radius (px)", 0.25, 64.0),
+        invalidates: Always(Records),
+        in_key: InKey::Value,
+        part: Part::Cache,
+        get: |s| real(s.ic.min_px),
+    },
+    Setting {
+        key: "ic.max_px",
+        doc: "Largest validity radius, in pixels at the record (at least min_px).",
+        ty: Ty::Real { lo: 0.0, hi: 1e5, lo_open: true },
+        default: Value::Real(20.0),
+        flag: flag!("--max-px", max_px, |s, v| s.ic.max_px = v),
+        widget: slider("max radius (px)", 0.25, 256.0),
+        invalidates: Always(Records),
+        in_key: InKey::Value,
+        part: Part::Cache,
+        get: |s| real(s.ic.max_px),
+    },
+    Setting {
+        key: "ic.neighbor_clamp",
+        doc: "Neighbour clamping of record radii (Křivánek et al. 2006).",
+        ty: Ty::Bool,
+        default: Value::Bool(true),
+        flag: flag!("--neighbor-clamp", neighbor_clamp, |s, v| s.ic.neighbor_clamp = v.into()),
+        widget: widget("neighbour clamping", ""),
+        invalidates: Always(Records),
+        in_key: InKey::Value,
+        part: Part::Cache,
+        get: |s| b(s.ic.neighbor_clamp),
+    },
+    Setting {
+        key: "ic.gradients",
+        doc: "Record gradients: none, classic (Ward–Heckbert) or occlusion (occlusion-aware).",
+        ty: Ty::Choice(GRADIENTS),
+        default: Value::Name("occlusion"),
+        flag: flag!("--gradients", gradients, |s, v| s.ic.gradients = v),
+        widget: widget("gradients", ""),
+        invalidates: Always(Records),
+        in_key: InKey::Value,
+        part: Part::Cache,
+        get: |s| Value::Name(s.ic.gradients.name()),
+    },
+    Setting {
+        key: "ic.refine",
+        doc: "Record refinement: later final passes add gathers to every record.",
+        ty: Ty::Bool,
+        default: Value::Bool(true),
+        flag: flag!("--refine", refine, |s, v| s.ic.refine = v.into()),
+        widget: widget("refine records", ""),
+        invalidates: Always(Nothing),
+        in_key: InKey::No,
+        part: Part::Cache,
+        get: |s| b(s.ic.refine),
+    },
+    Setting {
+        key: "ic.bounce",
+        doc: "Gather paths end on the cache's own records where one is valid.",
+        ty: Ty::Bool,
+        default: Value::Bool(true),
+        flag: flag!("--bounce", bounce, |s, v| s.ic.bounce = v.into()),
+        widget: widget(
+            "gathers end on records",
+            "a gather path ends where a record is valid, reading its irradiance (Radiance's ambient bounces)",
+        ),
+        invalidates: Always(Records),
+        in_key: InKey::Value,
+        part: Part::Cache,
+        get: |s| b(s.ic.bounce),
+    },
+    Setting {
+        key: "ic.base_surface",
+        doc: "Records on mapped or displaced surfaces keyed on the base surface.",
+        ty: Ty::Bool,
+        default: Value::Bool(true),
+        flag: flag!("--base-surface", base_surface, |s, v| s.ic.base_surface = v.into()),
+        widget: widget(
+            "records on the base surface",
+            "on normal-, bump-mapped and displaced surfaces, records are keyed on the geometric normal and the \
+             undisplaced surface, and carried to the mapped normal by their rotation gradient",
+        ),
+        invalidates: Always(Records),
+        in_key: InKey::Value,
+        part: Part::Cache,
+        get: |s| b(s.ic.base_surface),
+    },
+    Setting {
+        key: "photons.photons",
+        doc: "Photon paths emitted for the global map.",
+        ty: Ty::Int { lo: 0, hi: MAX_PHOTONS as u64 },
+        default: Value::Int(200_000),
+        flag: flag!("--photons", photons, |s, v| s.photons.photons = v),
+        widget: slider("photons", 1.0, 5e6),
+        invalidates: Always(Photons),
+        in_key: InKey::PhotonPass,
+        part: Part::Photon,
+        get: |s| int(s.photons.photons),
+    },
+    Setting {
+        key: "photons.caustic_photons",
+        doc: "Photon paths emitted for the caustic map (0: no caustic map).",
+        ty: Ty::Int { lo: 0, hi: MAX_PHOTONS as u64 },
+        default: Value::Int(200_000),
+        flag: flag!("--caustic-photons", caustic_photons, |s, v| s.photons.caustic_photons = v),
+        widget: slider("caustic photons", 0.0, 5e6),
+        invalidates: Always(Photons),
+        in_key: InKey::PhotonPass,
+        part: Part::Photon,
+        get: |s| int(s.photons.caustic_photons),
+    },
+    Setting {
+        key: "photons.k_nearest",
+        doc: "Photons per density estimate.",
+        ty: Ty::Int { lo: 1, hi: 10_000 },
+        default: Value::Int(64),
+        flag: None,
+        widget: None,
+        invalidates: Always(Photons),
+        in_key: InKey::PhotonPass,
+        part: Part::Photon,
+        get: |s| int(s.photons.k_nearest),
+    },
+    Setting {
+        key: "photons.precompute_every",
+        doc: "Irradiance is precomputed at every n-th global photon.",
+        ty: Ty::Int { lo: 1, hi: 1000 },
+        default: Value::Int(4),
+        flag: None,
+        widget: None,
+        invalidates: Always(Photons),
+        in_key: InKey::PhotonPass,
+        part: Part::Photon,
+        get: |s| int(s.photons.precompute_every),
+    },
+    Setting {
+        key: "photons.max_depth",
+        doc: "Maximum bounces of a photon path.",
+        ty: Ty::Int { lo: 1, hi: 10_000 },
+        default: Value::Int(64),
+        flag: None,
+        widget: None,
+        invalidates: Always(Photons),
+        in_key: InKey::PhotonPass,
+        part: Part::Photon,
+        get: |s| int(s.photons.max_depth),
+    },
+    Setting {
+        key: "photons.progressive",
+        doc: "Progressive photon mapping: later passes rebuild the maps with more photons.",
+        ty: Ty::Bool,
+        default: Value::Bool(false),
+        flag: flag!("--progressive-photons", progressive_photons, |s, v| s.photons.progressive = v.into()),
+        widget: widget(
+            "progressive photon map",
+            "where the gather reads the map: new maps with more photons and smaller radii as passes go on",
+        ),
+        invalidates: Always(Photons),
+        in_key: InKey::PhotonPass,
+        part: Part::Photon,
+        get: |s| b(s.photons.progressive),
+    },
+    Setting {
+        key: "photons.from_scene",
+        doc: "Derive the global photon count from the scene instead of photons.photons.",
+        ty: Ty::Bool,
+        default: Value::Bool(false),
+        flag: flag!("--photons-from-scene", photons_from_scene, |s, v| s.photons.from_scene = v.into()),
+        widget: widget("photon count from the scene", "the global photon count sized for a 4-pixel estimate radius"),
+        invalidates: Always(Photons),
+        in_key: InKey::PhotonPass,
+        part: Part::Photon,
+        get: |s| b(s.photons.from_scene),
+    },
+];
+
+#[cfg(test)]
+mod tests;
