@@ -11,87 +11,56 @@ use crate::irradiance::{Gradients, RadiusMode, Weighting, WeightingKind};
 use crate::photon::gather::GatherRadiance;
 
 /// Overrides of [`RenderSettings`], each flag optional (absent: the scene file's
-/// value, or the default).
+/// value, or the default). Each flag's help is its setting's doc in the table.
 #[derive(clap::Args, Clone, Debug, Default)]
 pub struct Overrides {
-    #[arg(long, value_enum)]
+    #[arg(long, value_enum, help = table::doc("integrator"))]
     pub integrator: Option<IntegratorKind>,
-    /// Samples per pixel.
-    #[arg(long)]
+    #[arg(long, help = table::doc("spp"))]
     pub spp: Option<u32>,
-    #[arg(long)]
+    #[arg(long, help = table::doc("seed"))]
     pub seed: Option<u64>,
-    /// Irradiance cache: `off` = a fresh final gather at every pixel sample.
-    #[arg(long, value_enum)]
+    #[arg(long, value_enum, help = table::doc("ic.enabled"))]
     pub ic: Option<OnOff>,
-    /// Photon paths emitted for the global map (photon integrator).
-    #[arg(long)]
+    #[arg(long, help = table::doc("photons.photons"))]
     pub photons: Option<u32>,
-    /// Photon paths emitted for the caustic map (0 disables caustics from photons).
-    #[arg(long)]
+    #[arg(long, help = table::doc("photons.caustic_photons"))]
     pub caustic_photons: Option<u32>,
-    /// Progressive photon mapping: the final passes rebuild the maps with more
-    /// photons and smaller estimate radii (only where the gather reads the map).
-    #[arg(long, value_enum)]
+    #[arg(long, value_enum, help = table::doc("photons.progressive"))]
     pub progressive_photons: Option<OnOff>,
-    /// Derive the global photon count from the scene (its area and the pixel
-    /// footprint) instead of --photons.
-    #[arg(long, value_enum)]
+    #[arg(long, value_enum, help = table::doc("photons.from_scene"))]
     pub photons_from_scene: Option<OnOff>,
-    /// Final-gather rays per gather (photon integrator).
-    #[arg(long)]
+    #[arg(long, help = table::doc("gather_rays"))]
     pub gather_rays: Option<u32>,
-    /// Photon-guided importance sampling of the final gather.
-    #[arg(long)]
+    #[arg(long, help = table::doc("guided"))]
     pub guided: Option<bool>,
-    /// Where a gather ray's radiance comes from: map (the global map at its hit),
-    /// secondary (direct light there plus one bounce that reads the map), short
-    /// (secondary for rays shorter than two photon radii, map otherwise) or path
-    /// (path tracing on from the hit, no map).
-    #[arg(long, value_enum)]
+    #[arg(long, value_enum, help = table::doc("gather_radiance"))]
     pub gather_radiance: Option<GatherRadiance>,
-    /// Light samples per diffuse hit (photon integrator).
-    #[arg(long)]
+    #[arg(long, help = table::doc("direct_samples"))]
     pub direct_samples: Option<u32>,
-    /// Tabellion–Lamorlette accuracy K (records reach R/K; smaller = fewer records).
-    #[arg(long)]
+    #[arg(long, help = table::doc("ic.k"))]
     pub k: Option<f32>,
-    /// Ward 1988 accuracy a (records are used where 1/w < a).
-    #[arg(long)]
+    #[arg(long, help = table::doc("ic.accuracy"))]
     pub accuracy: Option<f32>,
-    /// Gather rays per irradiance record (M × N cells, N ≈ πM).
-    #[arg(long)]
+    #[arg(long, help = table::doc("ic.samples_per_record"))]
     pub samples_per_record: Option<u32>,
-    /// Record weighting: tl (Tabellion–Lamorlette, K), ward (a), or hessian
-    /// (anisotropic radii from the irradiance Hessian, K, with the leak test).
-    #[arg(long)]
+    #[arg(long, help = table::doc("ic.weighting"))]
     pub weighting: Option<WeightingKind>,
-    /// R_i from the gather distances: harmonic or min.
-    #[arg(long)]
+    #[arg(long, help = table::doc("ic.radius"))]
     pub radius: Option<RadiusMode>,
-    /// Smallest validity radius in pixels.
-    #[arg(long)]
+    #[arg(long, help = table::doc("ic.min_px"))]
     pub min_px: Option<f32>,
-    /// Largest validity radius in pixels.
-    #[arg(long)]
+    #[arg(long, help = table::doc("ic.max_px"))]
     pub max_px: Option<f32>,
-    /// Neighbour clamping of record radii (Křivánek et al. 2006).
-    #[arg(long, value_enum)]
+    #[arg(long, value_enum, help = table::doc("ic.neighbor_clamp"))]
     pub neighbor_clamp: Option<OnOff>,
-    /// Record refinement: from final pass 16 on, each pass adds one more gather to
-    /// every record, so long renders converge.
-    #[arg(long, value_enum)]
+    #[arg(long, value_enum, help = table::doc("ic.refine"))]
     pub refine: Option<OnOff>,
-    /// Gather paths end on the cache's own records where one is valid (Radiance's
-    /// ambient bounces), instead of being traced on.
-    #[arg(long, value_enum)]
+    #[arg(long, value_enum, help = table::doc("ic.bounce"))]
     pub bounce: Option<OnOff>,
-    /// Records on normal-, bump-mapped and displaced surfaces keyed on the base
-    /// surface (on, the default) or on the mapped normal and displaced point (off).
-    #[arg(long, value_enum)]
+    #[arg(long, value_enum, help = table::doc("ic.base_surface"))]
     pub base_surface: Option<OnOff>,
-    /// Record gradients: none, classic (Ward–Heckbert) or occlusion (occlusion-aware).
-    #[arg(long)]
+    #[arg(long, help = table::doc("ic.gradients"))]
     pub gradients: Option<Gradients>,
 }
 

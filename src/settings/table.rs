@@ -231,6 +231,36 @@ pub fn setting(key: &str) -> &'static Setting {
     ALL.iter().find(|s| s.key == key).unwrap_or_else(|| panic!("no setting `{key}`"))
 }
 
+/// The doc of the setting with scene-file key `key`: a flag's help text.
+///
+/// # Panics
+/// Where no setting has that key.
+pub const fn doc(key: &str) -> &'static str {
+    let mut i = 0;
+    while i < ALL.len() {
+        if const_eq(ALL[i].key, key) {
+            return ALL[i].doc;
+        }
+        i += 1;
+    }
+    panic!("no such setting")
+}
+
+const fn const_eq(a: &str, b: &str) -> bool {
+    let (a, b) = (a.as_bytes(), b.as_bytes());
+    if a.len() != b.len() {
+        return false;
+    }
+    let mut i = 0;
+    while i < a.len() {
+        if a[i] != b[i] {
+            return false;
+        }
+        i += 1;
+    }
+    true
+}
+
 /// The text the cache file's gather key hashes: every setting records depend on,
 /// `key=value` in table order.
 pub fn gather_key(s: &RenderSettings) -> String {
@@ -374,7 +404,7 @@ pub const ALL: &[Setting] = &[
     },
     Setting {
         key: "gather_radiance",
-        doc: "Where a gather ray's radiance comes from: map, secondary, short or path.",
+        doc: "Where a gather ray's radiance comes from: map (the global map at its hit), secondary (direct light there plus one bounce that reads the map), short (secondary for rays shorter than two photon radii, map otherwise) or path (path tracing on from the hit, no map).",
         ty: Ty::Choice(GATHER_RADIANCE),
         default: Value::Name("path"),
         flag: flag!("--gather-radiance", gather_radiance, |s, v| s.gather_radiance = v),
@@ -518,7 +548,7 @@ pub const ALL: &[Setting] = &[
     },
     Setting {
         key: "ic.refine",
-        doc: "Record refinement: later final passes add gathers to every record.",
+        doc: "Record refinement: from final pass 16 on, each pass adds one more gather to every record, so long renders converge.",
         ty: Ty::Bool,
         default: Value::Bool(true),
         flag: flag!("--refine", refine, |s, v| s.ic.refine = v.into()),
@@ -530,7 +560,7 @@ pub const ALL: &[Setting] = &[
     },
     Setting {
         key: "ic.bounce",
-        doc: "Gather paths end on the cache's own records where one is valid.",
+        doc: "Gather paths end on the cache's own records where one is valid (Radiance's ambient bounces), instead of being traced on.",
         ty: Ty::Bool,
         default: Value::Bool(true),
         flag: flag!("--bounce", bounce, |s, v| s.ic.bounce = v.into()),
@@ -545,7 +575,7 @@ pub const ALL: &[Setting] = &[
     },
     Setting {
         key: "ic.base_surface",
-        doc: "Records on mapped or displaced surfaces keyed on the base surface.",
+        doc: "Records on normal-, bump-mapped and displaced surfaces keyed on the base surface (on) or on the mapped normal and displaced point (off).",
         ty: Ty::Bool,
         default: Value::Bool(true),
         flag: flag!("--base-surface", base_surface, |s, v| s.ic.base_surface = v.into()),
@@ -621,7 +651,7 @@ pub const ALL: &[Setting] = &[
     },
     Setting {
         key: "photons.progressive",
-        doc: "Progressive photon mapping: later passes rebuild the maps with more photons.",
+        doc: "Progressive photon mapping: the final passes rebuild the maps with more photons and smaller estimate radii (only where the gather reads the map).",
         ty: Ty::Bool,
         default: Value::Bool(false),
         flag: flag!("--progressive-photons", progressive_photons, |s, v| s.photons.progressive = v.into()),
@@ -636,7 +666,7 @@ pub const ALL: &[Setting] = &[
     },
     Setting {
         key: "photons.from_scene",
-        doc: "Derive the global photon count from the scene instead of photons.photons.",
+        doc: "Derive the global photon count from the scene (its area and the pixel footprint) instead of --photons.",
         ty: Ty::Bool,
         default: Value::Bool(false),
         flag: flag!("--photons-from-scene", photons_from_scene, |s, v| s.photons.from_scene = v.into()),
