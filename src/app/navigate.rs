@@ -1,12 +1,16 @@
 //! Camera navigation in the window: orbit about the camera's target (drag), pan
 //! (middle or shift drag), dolly (ctrl + wheel), fly (WASD, Q down, E up) and reset
 //! (Home). Owns the moves (pure functions of a [`Camera`], unit-tested) and the
-//! mapping from input to moves; the window sends the moved camera to the render
-//! thread, which keeps every record (`Control::SetCamera`).
+//! mapping from input to moves, and the camera the window last asked for
+//! ([`Navigation`]); the moved camera goes to the render thread, which keeps every
+//! record (`Control::SetCamera`).
 
-use super::*;
+use super::channel::{Channel, When};
+use eframe::egui;
 use glam::{Quat, Vec3A};
+use icpreview::render::session::{Control, Frame};
 use icpreview::scene::Camera;
+use std::time::Instant;
 
 /// Radians of orbit per point dragged.
 const ORBIT_PER_POINT: f32 = 0.006;
@@ -71,11 +75,21 @@ pub fn fly(c: &Camera, step: Vec3A) -> Camera {
     rebuilt(c, c.eye + shift, c.target + shift)
 }
 
-impl Viewer {
-    /// Applies this frame's navigation input over the image area to the camera the
-    /// window last asked for, and sends the moved camera to the render thread.
-    pub(super) fn navigate(&mut self, ui: &egui::Ui, response: &egui::Response, frame: &Frame) {
-        let base = self.nav_camera.clone().unwrap_or_else(|| frame.camera.clone());
+/// The camera the window last asked for: moves build on it until the published
+/// frames catch up with it.
+#[derive(Default)]
+pub struct Navigation {
+    camera: Option<Camera>,
+    /// When the last move was asked for.
+    last_move: Option<Instant>,
+}
+
+impl Navigation {
+    /// Applies this frame's navigation input over the image area (shown at `zoom`
+    /// points per image pixel) to the camera the window last asked for, and sends
+    /// the moved camera to the render thread.
+    pub fn input(&mut self, ui: &egui::Ui, response: &egui::Response, frame: &Frame, zoom: f32, channel: &Channel) {
+        let base = self.camera.clone().unwrap_or_else(|| frame.camera.clone());
         let mut cam = base.clone();
         let (shift, dt) = ui.input(|i| (i.modifiers.shift, i.stable_dt.min(0.1)));
         let delta = response.drag_delta();
@@ -83,7 +97,7 @@ impl Viewer {
             let panning = response.dragged_by(egui::PointerButton::Middle)
                 || (shift && response.dragged_by(egui::PointerButton::Primary));
             if panning {
-                cam = pan(&cam, delta.x / self.zoom, delta.y / self.zoom);
+                cam = pan(&cam, delta.x / zoom, delta.y / zoom);
             } else if response.dragged_by(egui::PointerButton::Primary) {
                 cam = orbit(&cam, -delta.x * ORBIT_PER_POINT, delta.y * ORBIT_PER_POINT);
             }
@@ -112,7 +126,7 @@ impl Viewer {
             }
         }
         if cam != base {
-            self.move_camera(cam);
+            self.move_camera(cam, channel);
         }
     }
 
@@ -120,14 +134,26 @@ impl Viewer {
     /// interrupted only at the start of a move; later moves of the same gesture wait
     /// for the step in progress (the thread applies the newest), so the view keeps
     /// updating while the camera moves.
-    pub(super) fn move_camera(&mut self, cam: Camera) {
+    pub fn move_camera(&mut self, cam: Camera, channel: &Channel) {
         let quiet = self.last_move.is_none_or(|t| t.elapsed().as_secs_f32() > 0.25);
-        self.nav_camera = Some(cam.clone());
+        self.camera = Some(cam.clone());
         self.last_move = Some(Instant::now());
-        let _ = self.tx.send(Control::SetCamera(cam));
-        if quiet {
-            self.shared.interrupt();
+        channel.send(Control::SetCamera(cam), if quiet { When::Now } else { When::AfterStep });
+    }
+
+    /// Forgets the camera asked for once the frames have caught up with the moves
+    /// (or a move was not applied).
+    pub fn catch_up(&mut self, frame: &Frame) {
+        if self.camera.as_ref().is_some_and(|c| *c == frame.camera)
+            || self.last_move.is_some_and(|t| t.elapsed().as_secs_f32() > 1.0)
+        {
+            self.camera = None;
         }
+    }
+
+    /// Forgets the camera asked for (a new scene has its own).
+    pub fn clear(&mut self) {
+        self.camera = None;
     }
 }
 

@@ -2,18 +2,103 @@
 //! reference, plotted against the job's elapsed time, one curve per run or settings
 //! change (labelled by K) so earlier runs stay for comparison.
 //!
-//! Owns: the curves and their log–log plot. Must not touch: the job; it reads
+//! Owns: the loaded reference, the curves, their log–log plot and the panel under
+//! the image that shows them ([`ErrorPlot`]). Must not touch: the job; it reads
 //! published frames.
 
 use eframe::egui;
 use icpreview::metrics;
 use icpreview::render::Image;
-use std::path::PathBuf;
+use icpreview::render::session::Frame;
+use std::path::{Path, PathBuf};
 
 /// A loaded reference image.
 pub struct Reference {
     pub path: PathBuf,
     pub image: Image,
+}
+
+/// The reference and the error curves measured against it.
+#[derive(Default)]
+pub struct ErrorPlot {
+    reference: Option<Reference>,
+    curves: Curves,
+    /// Increments with every reference loaded.
+    seq: u64,
+}
+
+impl ErrorPlot {
+    pub fn new(reference: Option<Reference>) -> Self {
+        Self { reference, ..Self::default() }
+    }
+
+    /// The reference image, if one is loaded.
+    pub fn reference(&self) -> Option<&Image> {
+        self.reference.as_ref().map(|r| &r.image)
+    }
+
+    /// Increments with every reference loaded.
+    pub fn seq(&self) -> u64 {
+        self.seq
+    }
+
+    /// Loads a reference image in place of the current one; the curves start again.
+    pub fn load(&mut self, path: &Path) -> Result<(), String> {
+        let image = Image::load(path).map_err(|e| format!("{e:#}"))?;
+        self.reference = Some(Reference { path: path.to_path_buf(), image });
+        self.curves = Curves::default();
+        self.seq += 1;
+        Ok(())
+    }
+
+    /// Drops the curves (a new scene opens).
+    pub fn clear_curves(&mut self) {
+        self.curves = Curves::default();
+    }
+
+    /// Adds a frame's error to the curve of its run and settings, labelled by K.
+    pub fn add_frame(&mut self, frame: &Frame) {
+        if let Some(r) = &self.reference {
+            let ic = &frame.settings.ic;
+            let label = if ic.enabled {
+                format!("{}={:.3}", super::controls::param_name(ic.weighting), ic.weighting.value())
+            } else {
+                "IC off".to_string()
+            };
+            self.curves.add((frame.run, frame.settings_seq), frame.seq, label, frame.seconds, &frame.image, &r.image);
+        }
+    }
+
+    /// The speed-vs-error panel under the image; true when "Load reference…" was
+    /// clicked.
+    pub fn panel_ui(&mut self, ui: &mut egui::Ui) -> bool {
+        let mut load = false;
+        ui.horizontal(|ui| {
+            ui.strong("Speed against error");
+            load = ui.button("Load reference…").clicked();
+            match &self.reference {
+                None => {
+                    ui.label("no reference loaded (--reference, the button, or drop an .exr)");
+                }
+                Some(r) => {
+                    ui.label(format!("reference {}", r.path.display()));
+                    if let Some(e) = self.curves.latest() {
+                        ui.label(format!("relMSE now {e:.4e}"));
+                    }
+                    if ui.button("Clear curves").clicked() {
+                        self.curves = Curves::default();
+                    }
+                }
+            }
+        });
+        if let Some(n) = &self.curves.note {
+            ui.colored_label(ui.visuals().warn_fg_color, n);
+        }
+        if self.reference.is_some() {
+            self.curves.show(ui);
+        }
+        load
+    }
 }
 
 /// One curve: (seconds, relative MSE) points.

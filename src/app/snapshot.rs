@@ -14,6 +14,7 @@ use anyhow::{Context, Result};
 use icpreview::irradiance::Record;
 use icpreview::output::write_atomic;
 use icpreview::render::Image;
+use icpreview::render::session::Frame;
 use std::path::{Path, PathBuf};
 
 /// Everything a snapshot holds.
@@ -29,6 +30,25 @@ pub struct Snapshot<'a> {
     pub srgb: bool,
     pub parameters: serde_json::Value,
     pub stats: serde_json::Value,
+}
+
+/// The parameters written into a snapshot of `frame` (`parameters.json`), with
+/// the display transform it was shown with.
+pub fn parameters(frame: &Frame, exposure: f32, srgb: bool) -> serde_json::Value {
+    serde_json::json!({
+        "scene": frame.source.label(),
+        "settings": frame.settings,
+        "camera": {
+            "eye": frame.camera.eye.to_array(),
+            "target": frame.camera.target.to_array(),
+            "up": frame.camera.up.to_array(),
+            "vfov_deg": frame.camera.vfov_deg,
+            "width": frame.camera.width,
+            "height": frame.camera.height,
+        },
+        "display": { "exposure": exposure, "srgb": srgb },
+        "passes_done": frame.passes_done,
+    })
 }
 
 /// `YYYYMMDD-HHMMSS` (UTC) of a Unix time.
@@ -117,6 +137,12 @@ pub fn write_png(path: &Path, w: u32, h: u32, rgb: Vec<u8>) -> Result<()> {
     let mut bytes = std::io::Cursor::new(Vec::new());
     png.write_to(&mut bytes, image::ImageFormat::Png).context("PNG encoding")?;
     Ok(write_atomic(path, bytes.get_ref())?)
+}
+
+/// A rectangle in points as whole pixels: [x, y, width, height].
+pub fn image_rect_px(rect: eframe::egui::Rect, ppp: f32) -> [u32; 4] {
+    let px = |v: f32| (v * ppp).round().max(0.0) as u32;
+    [px(rect.min.x), px(rect.min.y), px(rect.width()), px(rect.height())]
 }
 
 /// Writes the part `rect_px` (x, y, width, height in pixels) of a window capture

@@ -1,14 +1,84 @@
 //! The image view: fit, 1:1, zoom and pan (right drag), camera navigation
-//! ([`super::navigate`]), the record overlay's paint callback, the layer's legend,
-//! the cursor read-out.
+//! ([`super::navigate`]), the record overlay's paint callback and the cursor
+//! read-out (the inspector of the side panel).
+//!
+//! Owns: how the image lies in the view (fitted, or a zoom and an offset), where it
+//! was last drawn, what the cursor is over, and the camera the window last asked
+//! for ([`Navigation`]). Must not touch: the texture and the overlay's records
+//! ([`super::textures`] makes them); it places and draws them.
 
-use super::*;
+use super::Prefs;
+use super::channel::Channel;
+use super::navigate::Navigation;
+use super::overlay;
+use super::textures::Textures;
+use eframe::egui;
+use icpreview::render::session::{self, Frame};
+use icpreview::scene::Camera;
+use std::sync::Arc;
 
-impl Viewer {
-    pub(super) fn image_view(&mut self, ui: &mut egui::Ui) {
+/// What the cursor is over in the image.
+struct Hover {
+    pixel: (u32, u32),
+    radiance: glam::Vec3A,
+    depth: f32,
+    /// What the cache's lookup uses at the pixel (`None` off any diffuse surface).
+    covering: Option<session::Covering>,
+    picked: Option<usize>,
+}
+
+pub struct View {
+    /// Whether the image is fitted to the view (the zoom and offset follow it).
+    pub fit: bool,
+    /// Points per image pixel when not fitting.
+    zoom: f32,
+    /// Image centre relative to the view's centre, in points.
+    offset: egui::Vec2,
+    /// Where the image was last drawn, in points.
+    image_rect: Option<egui::Rect>,
+    hover: Option<Hover>,
+    nav: Navigation,
+}
+
+impl View {
+    pub fn new(fit: bool) -> Self {
+        Self { fit, zoom: 1.0, offset: egui::Vec2::ZERO, image_rect: None, hover: None, nav: Navigation::default() }
+    }
+
+    /// One image pixel per screen pixel, centred.
+    pub fn one_to_one(&mut self, ctx: &egui::Context) {
+        self.fit = false;
+        self.zoom = 1.0 / ctx.pixels_per_point();
+        self.offset = egui::Vec2::ZERO;
+    }
+
+    /// Where the image was last drawn, in points.
+    pub fn image_rect(&self) -> Option<egui::Rect> {
+        self.image_rect
+    }
+
+    /// Forgets what belonged to the scene shown (a new one opens).
+    pub fn clear(&mut self) {
+        self.hover = None;
+        self.nav.clear();
+    }
+
+    /// See [`Navigation::catch_up`].
+    pub fn catch_up(&mut self, frame: &Frame) {
+        self.nav.catch_up(frame);
+    }
+
+    /// See [`Navigation::move_camera`].
+    pub fn move_camera(&mut self, cam: Camera, channel: &Channel) {
+        self.nav.move_camera(cam, channel);
+    }
+
+    /// Draws the shown frame's texture, the overlay and the legend over the
+    /// view's area; moves the camera with the input there when `navigate`.
+    pub fn show(&mut self, ui: &mut egui::Ui, channel: &Channel, textures: &Textures, prefs: &Prefs, navigate: bool) {
         let rect = ui.available_rect_before_wrap();
         let response = ui.allocate_rect(rect, egui::Sense::click_and_drag());
-        if let Some(e) = lock(&self.shared.error).clone() {
+        if let Some(e) = channel.error() {
             ui.painter().text(
                 rect.center(),
                 egui::Align2::CENTER_CENTER,
@@ -17,9 +87,9 @@ impl Viewer {
                 ui.visuals().error_fg_color,
             );
         }
-        let (Some(frame), Some(tex)) = (self.frame.clone(), self.texture.clone()) else {
+        let (Some(frame), Some(tex)) = (channel.frame().cloned(), textures.texture().cloned()) else {
             self.image_rect = None;
-            if lock(&self.shared.error).is_none() {
+            if channel.error().is_none() {
                 ui.painter().text(
                     rect.center(),
                     egui::Align2::CENTER_CENTER,
@@ -38,8 +108,8 @@ impl Viewer {
         if response.dragged_by(egui::PointerButton::Secondary) {
             self.offset += response.drag_delta();
             self.fit = false;
-        } else if self.automation.is_none() {
-            self.navigate(ui, &response, &frame);
+        } else if navigate {
+            self.nav.input(ui, &response, &frame, self.zoom, channel);
         }
         if response.hovered() {
             let (scroll, pinch, ctrl) = ui.input(|i| (i.smooth_scroll_delta.y, i.zoom_delta(), i.modifiers.command));
@@ -77,7 +147,7 @@ impl Viewer {
             let (x, y) = ((raster.x as u32).min(frame.image.width - 1), (raster.y as u32).min(frame.image.height - 1));
             let depth = frame.depth.get((y * frame.image.width + x) as usize).copied().unwrap_or(f32::INFINITY);
             let covering = frame.covering(x, y);
-            let picked = if self.prefs.overlay {
+            let picked = if prefs.overlay {
                 overlay::pick(
                     &frame.records,
                     &frame.camera,
@@ -90,9 +160,9 @@ impl Viewer {
             };
             Hover { pixel: (x, y), radiance: frame.image.get(x, y), depth, covering, picked }
         });
-        if self.prefs.overlay
-            && self.overlay_ready
-            && let Some(inst) = &self.instances
+        if prefs.overlay
+            && textures.overlay_ready()
+            && let Some(inst) = textures.instances()
             && !inst.instances.is_empty()
         {
             let draw = overlay::Draw {
@@ -104,15 +174,15 @@ impl Viewer {
                 depth_key: Arc::as_ptr(&frame.depth) as u64,
                 image_rect: img_rect,
                 viewport: rect,
-                opacity: self.prefs.opacity,
-                dot_px: self.prefs.dot_px,
-                disc: self.prefs.disc_style,
+                opacity: prefs.opacity,
+                dot_px: prefs.dot_px,
+                disc: prefs.disc_style,
                 picked: self.hover.as_ref().and_then(|h| h.picked),
                 cursor: response.hover_pos(),
             };
             painter.add(eframe::egui_wgpu::Callback::new_paint_callback(rect, draw));
         }
-        self.draw_legend(&painter, rect);
+        textures.draw_legend(&painter, rect);
         if ui.ctx().input(|i| !i.raw.hovered_files.is_empty()) {
             painter.rect_filled(rect, 0.0, egui::Color32::from_black_alpha(120));
             painter.text(
@@ -125,61 +195,69 @@ impl Viewer {
         }
     }
 
-    /// The layer's legend in the lower left corner of the view: a colour
-    /// bar with its labels, or the named colours.
-    fn draw_legend(&self, painter: &egui::Painter, area: egui::Rect) {
-        let font = egui::FontId::proportional(12.0);
-        let pad = 6.0;
-        let bg = egui::Color32::from_black_alpha(170);
-        let text = egui::Color32::WHITE;
-        match &self.legend {
-            layers::Legend::None => {}
-            layers::Legend::Ramp { title, labels } => {
-                let size = egui::vec2(200.0, 44.0);
-                let r = egui::Rect::from_min_size(area.left_bottom() + egui::vec2(pad, -pad - size.y), size);
-                painter.rect_filled(r, 3.0, bg);
-                painter.text(r.left_top() + egui::vec2(6.0, 3.0), egui::Align2::LEFT_TOP, *title, font.clone(), text);
-                let bar =
-                    egui::Rect::from_min_size(r.left_top() + egui::vec2(6.0, 18.0), egui::vec2(size.x - 12.0, 8.0));
-                let steps = 48;
-                for i in 0..steps {
-                    let c = overlay::ramp((i as f32 + 0.5) / steps as f32).map(|v| (v * 255.0) as u8);
-                    let x0 = bar.left() + bar.width() * i as f32 / steps as f32;
-                    let cell = egui::Rect::from_min_max(
-                        egui::pos2(x0, bar.top()),
-                        egui::pos2(x0 + bar.width() / steps as f32 + 0.5, bar.bottom()),
-                    );
-                    painter.rect_filled(cell, 0.0, egui::Color32::from_rgb(c[0], c[1], c[2]));
-                }
-                let n = labels.len().max(2) - 1;
-                for (i, l) in labels.iter().enumerate() {
-                    let x = bar.left() + bar.width() * i as f32 / n as f32;
-                    let align = match i {
-                        0 => egui::Align2::LEFT_TOP,
-                        i if i == n => egui::Align2::RIGHT_TOP,
-                        _ => egui::Align2::CENTER_TOP,
-                    };
-                    painter.text(egui::pos2(x, bar.bottom() + 1.0), align, l, font.clone(), text);
+    /// The cursor read-out: the pixel under it, the records its lookup uses, the
+    /// record picked.
+    pub fn inspector_ui(&self, ui: &mut egui::Ui, frame: Option<&Frame>) {
+        let (Some(h), Some(f)) = (&self.hover, frame) else {
+            ui.label("move the cursor over the image");
+            return;
+        };
+        let (x, y) = h.pixel;
+        ui.label(format!("pixel ({x}, {y})"));
+        ui.label(format!("radiance {:.4} {:.4} {:.4}", h.radiance.x, h.radiance.y, h.radiance.z));
+        if h.depth.is_finite() {
+            ui.label(format!("depth {:.4}", h.depth));
+        } else {
+            ui.label("depth: no hit");
+        }
+        match &h.covering {
+            None => _ = ui.label("no diffuse surface here"),
+            Some(c) => {
+                let reach = f.settings.ic.reach();
+                // The records the cache's lookup uses here (weight, in-front and
+                // leak tests), heaviest first.
+                ui.label(format!("covered by {} record(s)", c.records.len()));
+                for &(i, w) in c.records.iter().take(5) {
+                    let r = &f.records[i];
+                    ui.small(format!(
+                        "#{i}: weight {w:.3}, distance {:.4} ({:.2} of the ellipse), radii {:.4} × {:.4}, pass {}",
+                        (r.p - c.point).length(),
+                        r.ellipse_distance(reach, c.point),
+                        r.radius,
+                        r.radius2,
+                        r.pass
+                    ));
                 }
             }
-            layers::Legend::Swatches(items) => {
-                let line = 16.0;
-                let size = egui::vec2(250.0, 6.0 + line * items.len() as f32);
-                let r = egui::Rect::from_min_size(area.left_bottom() + egui::vec2(pad, -pad - size.y), size);
-                painter.rect_filled(r, 3.0, bg);
-                for (i, (name, c)) in items.iter().enumerate() {
-                    let y = r.top() + 3.0 + line * i as f32;
-                    let sw = egui::Rect::from_min_size(egui::pos2(r.left() + 6.0, y + 3.0), egui::vec2(10.0, 10.0));
-                    painter.rect_filled(sw, 1.0, egui::Color32::from_rgb(c[0], c[1], c[2]));
-                    painter.text(
-                        egui::pos2(sw.right() + 6.0, y + 1.0),
-                        egui::Align2::LEFT_TOP,
-                        name,
-                        font.clone(),
-                        text,
-                    );
-                }
-            }
+        }
+        if let Some(i) = h.picked {
+            let r = &f.records[i];
+            ui.separator();
+            ui.label(format!("record #{i}"));
+            ui.small(format!("p = ({:.4}, {:.4}, {:.4})", r.p.x, r.p.y, r.p.z));
+            ui.small(format!("n = ({:.3}, {:.3}, {:.3})", r.n.x, r.n.y, r.n.z));
+            ui.small(format!("E = ({:.4}, {:.4}, {:.4})", r.e.x, r.e.y, r.e.z));
+            let px = r.pixel_size.max(1e-30);
+            ui.small(format!(
+                "R_i {:.4}, radius {:.4} ({:.2} px), pass {}, |∇| {:.4}",
+                r.r_i,
+                r.radius,
+                r.radius / px,
+                r.pass,
+                r.gradient_magnitude()
+            ));
+            let (_, a, _) = overlay::frame(r);
+            ui.small(format!(
+                "radius2 {:.4} ({:.2} px, {:.2} of radius), axis ({:.3}, {:.3}, {:.3})",
+                r.radius2,
+                r.radius2 / px,
+                r.radius2 / r.radius.max(1e-30),
+                a.x,
+                a.y,
+                a.z
+            ));
+            let (s1, s2) = overlay::semi_axes(f.settings.ic.reach(), r);
+            ui.small(format!("semi-axes at this K: {:.2} × {:.2} px", s1 / px, s2 / px));
         }
     }
 }
