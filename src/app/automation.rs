@@ -66,13 +66,14 @@ impl AutomationArgs {
         self.screenshot.is_some()
     }
 
-    /// `--then-k` is a K the slider could set.
+    /// `--then-k` is a K the slider could set: in the range of the settings table's
+    /// `ic.k`.
     pub fn check_then_k(&self) -> Result<()> {
-        let (lo, hi) = icpreview::irradiance::K_RANGE;
+        use icpreview::settings::table::{Value, setting};
         if let Some(k) = self.then_k
-            && !(k.is_finite() && (lo..=hi).contains(&k))
+            && let Some(msg) = setting("ic.k").ty.reject(Value::Real(k.into()))
         {
-            anyhow::bail!("--then-k: must be in [{lo}, {hi}], got {k}");
+            anyhow::bail!("--then-k: {msg}");
         }
         Ok(())
     }

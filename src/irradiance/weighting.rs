@@ -116,15 +116,6 @@ impl Weighting {
         }
     }
 
-    /// The accuracy parameter (K or a), its scene-file key and its accepted range:
-    /// what a slider edits.
-    pub fn param(&mut self) -> (&mut f32, &'static str, (f32, f32)) {
-        match self {
-            Weighting::Tl { k } | Weighting::Hessian { k } => (k, "ic.k", super::K_RANGE),
-            Weighting::Ward { a } => (a, "ic.accuracy", super::ACCURACY_RANGE),
-        }
-    }
-
     /// How far a record reaches at lookup, in units of its radius (1/K for
     /// Tabellion–Lamorlette and the Hessian weights, a for Ward): the reach of the
     /// discriminator this weighting makes, so the octree's bucketing and the lookup

@@ -184,6 +184,13 @@ impl RenderSettings {
         p
     }
 
+    /// Keeps the one rule between settings that an editor can satisfy by itself:
+    /// max_px is at least min_px (raised to it). The window's panel calls it after
+    /// every edit, so a slider never produces settings that validation refuses.
+    pub fn keep_rules(&mut self) {
+        self.ic.max_px = self.ic.max_px.max(self.ic.min_px);
+    }
+
     /// Checks the values; on error names the field and the reason. Each setting's
     /// range is its table entry's ([`table::ALL`]); the rules between settings follow.
     pub fn validate(&self) -> Result<(), Invalid> {

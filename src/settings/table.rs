@@ -193,6 +193,9 @@ pub struct Setting {
     pub in_key: InKey,
     pub part: Part,
     pub get: fn(&RenderSettings) -> Value,
+    /// Sets the value (of the entry's type; the panel's widgets and the "Defaults"
+    /// button write through it).
+    pub set: fn(&mut RenderSettings, Value),
 }
 
 impl Setting {
@@ -267,6 +270,50 @@ pub fn gather_key(s: &RenderSettings) -> String {
     ALL.iter().filter_map(|e| e.key_value(s).map(|v| format!("{}={v}|", e.key))).collect()
 }
 
+impl Value {
+    // The accessors below read a value of the entry's own type (a programming error
+    // otherwise: the table's `set` closures receive what their `ty` says).
+    pub fn bool(self) -> bool {
+        matches!(self, Value::Bool(true))
+    }
+    pub fn int(self) -> u64 {
+        match self {
+            Value::Int(n) => n,
+            Value::Real(x) => x.round().max(0.0) as u64,
+            _ => panic!("not a number: {self:?}"),
+        }
+    }
+    pub fn u32(self) -> u32 {
+        self.int().min(u32::MAX as u64) as u32
+    }
+    pub fn real(self) -> f64 {
+        match self {
+            Value::Real(x) => x,
+            Value::Int(n) => n as f64,
+            _ => panic!("not a number: {self:?}"),
+        }
+    }
+    pub fn f32(self) -> f32 {
+        self.real() as f32
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            Value::Name(n) => n,
+            _ => panic!("not a name: {self:?}"),
+        }
+    }
+}
+
+/// A choice setting's value by name (the names are the table's own).
+fn named<T: std::str::FromStr>(v: Value) -> T {
+    v.name().parse().unwrap_or_else(|_| panic!("unknown name {v:?}"))
+}
+
+/// A clap value enum by name.
+fn choice<T: clap::ValueEnum>(v: Value) -> T {
+    T::from_str(v.name(), true).unwrap_or_else(|_| panic!("unknown name {v:?}"))
+}
+
 fn b(x: bool) -> Value {
     Value::Bool(x)
 }
@@ -328,7 +375,8 @@ fn weighting_rule(old: &RenderSettings, new: &RenderSettings) -> Rebuild {
 use Invalidates::Always;
 use Rebuild::{Nothing, Photons, Records, Reinterpolate, Restart};
 
-/// Every render setting, in the order of the scene file's documentation.
+/// Every render setting: the image's, the cache's, the gather's, the photon
+/// pass's (the panel shows its widgets in this order).
 pub const ALL: &[Setting] = &[
     Setting {
         key: "integrator",
@@ -341,6 +389,7 @@ pub const ALL: &[Setting] = &[
         in_key: InKey::No,
         part: Part::Any,
         get: |s| Value::Name(s.integrator.name()),
+        set: |s, v| s.integrator = choice(v),
     },
     Setting {
         key: "spp",
@@ -353,6 +402,7 @@ pub const ALL: &[Setting] = &[
         in_key: InKey::No,
         part: Part::Any,
         get: |s| int(s.spp),
+        set: |s, v| s.spp = v.u32(),
     },
     Setting {
         key: "seed",
@@ -365,6 +415,7 @@ pub const ALL: &[Setting] = &[
         in_key: InKey::No,
         part: Part::Any,
         get: |s| int(s.seed),
+        set: |s, v| s.seed = v.int(),
     },
     Setting {
         key: "max_depth",
@@ -377,42 +428,7 @@ pub const ALL: &[Setting] = &[
         in_key: InKey::Value,
         part: Part::Any,
         get: |s| int(s.max_depth),
-    },
-    Setting {
-        key: "gather_rays",
-        doc: "Final-gather rays per gather made at a pixel sample (the cache off).",
-        ty: Ty::Int { lo: 1, hi: 65_536 },
-        default: Value::Int(64),
-        flag: flag!("--gather-rays", gather_rays, |s, v| s.gather_rays = v),
-        widget: None,
-        invalidates: Always(Restart),
-        in_key: InKey::No,
-        part: Part::Photon,
-        get: |s| int(s.gather_rays),
-    },
-    Setting {
-        key: "guided",
-        doc: "Photon-guided importance sampling of the final gather (Jensen 1995).",
-        ty: Ty::Bool,
-        default: Value::Bool(false),
-        flag: flag!("--guided", guided, |s, v| s.guided = v),
-        widget: None,
-        invalidates: Always(Records),
-        in_key: InKey::Value,
-        part: Part::Photon,
-        get: |s| b(s.guided),
-    },
-    Setting {
-        key: "gather_radiance",
-        doc: "Where a gather ray's radiance comes from: map (the global map at its hit), secondary (direct light there plus one bounce that reads the map), short (secondary for rays shorter than two photon radii, map otherwise) or path (path tracing on from the hit, no map).",
-        ty: Ty::Choice(GATHER_RADIANCE),
-        default: Value::Name("path"),
-        flag: flag!("--gather-radiance", gather_radiance, |s, v| s.gather_radiance = v),
-        widget: widget("gather radiance", ""),
-        invalidates: Always(Records),
-        in_key: InKey::Value,
-        part: Part::Photon,
-        get: |s| Value::Name(s.gather_radiance.name()),
+        set: |s, v| s.max_depth = v.u32(),
     },
     Setting {
         key: "direct_samples",
@@ -425,6 +441,7 @@ pub const ALL: &[Setting] = &[
         in_key: InKey::No,
         part: Part::Any,
         get: |s| int(s.direct_samples),
+        set: |s, v| s.direct_samples = v.u32(),
     },
     Setting {
         key: "ic.enabled",
@@ -437,6 +454,7 @@ pub const ALL: &[Setting] = &[
         in_key: InKey::No,
         part: Part::Any,
         get: |s| b(s.ic.enabled),
+        set: |s, v| s.ic.enabled = v.bool(),
     },
     Setting {
         key: "ic.weighting",
@@ -449,6 +467,7 @@ pub const ALL: &[Setting] = &[
         in_key: InKey::Derived(|s| b(s.ic.weighting.hessian_radii())),
         part: Part::Cache,
         get: |s| Value::Name(s.ic.weighting.name()),
+        set: |s, v| s.ic.weighting = s.ic.weighting.with_kind(named(v)),
     },
     Setting {
         key: "ic.k",
@@ -461,6 +480,7 @@ pub const ALL: &[Setting] = &[
         in_key: InKey::No,
         part: Part::Cache,
         get: |s| s.ic.weighting.k().map_or(Value::Absent, real),
+        set: |s, v| s.ic.weighting = s.ic.weighting.with_k(Some(v.f32())),
     },
     Setting {
         key: "ic.accuracy",
@@ -473,6 +493,11 @@ pub const ALL: &[Setting] = &[
         in_key: InKey::No,
         part: Part::Cache,
         get: |s| s.ic.weighting.accuracy().map_or(Value::Absent, real),
+        set: |s, v| {
+            if s.ic.weighting.accuracy().is_some() {
+                s.ic.weighting = Weighting::Ward { a: v.f32() }
+            }
+        },
     },
     Setting {
         key: "ic.samples_per_record",
@@ -485,6 +510,7 @@ pub const ALL: &[Setting] = &[
         in_key: InKey::Value,
         part: Part::Cache,
         get: |s| int(s.ic.samples_per_record),
+        set: |s, v| s.ic.samples_per_record = v.u32(),
     },
     Setting {
         key: "ic.radius",
@@ -497,6 +523,7 @@ pub const ALL: &[Setting] = &[
         in_key: InKey::Value,
         part: Part::Cache,
         get: |s| Value::Name(s.ic.radius.name()),
+        set: |s, v| s.ic.radius = named(v),
     },
     Setting {
         key: "ic.min_px",
@@ -509,6 +536,7 @@ pub const ALL: &[Setting] = &[
         in_key: InKey::Value,
         part: Part::Cache,
         get: |s| real(s.ic.min_px),
+        set: |s, v| s.ic.min_px = v.f32(),
     },
     Setting {
         key: "ic.max_px",
@@ -521,6 +549,7 @@ pub const ALL: &[Setting] = &[
         in_key: InKey::Value,
         part: Part::Cache,
         get: |s| real(s.ic.max_px),
+        set: |s, v| s.ic.max_px = v.f32(),
     },
     Setting {
         key: "ic.neighbor_clamp",
@@ -533,6 +562,7 @@ pub const ALL: &[Setting] = &[
         in_key: InKey::Value,
         part: Part::Cache,
         get: |s| b(s.ic.neighbor_clamp),
+        set: |s, v| s.ic.neighbor_clamp = v.bool(),
     },
     Setting {
         key: "ic.gradients",
@@ -545,6 +575,7 @@ pub const ALL: &[Setting] = &[
         in_key: InKey::Value,
         part: Part::Cache,
         get: |s| Value::Name(s.ic.gradients.name()),
+        set: |s, v| s.ic.gradients = named(v),
     },
     Setting {
         key: "ic.refine",
@@ -557,6 +588,7 @@ pub const ALL: &[Setting] = &[
         in_key: InKey::No,
         part: Part::Cache,
         get: |s| b(s.ic.refine),
+        set: |s, v| s.ic.refine = v.bool(),
     },
     Setting {
         key: "ic.bounce",
@@ -572,6 +604,7 @@ pub const ALL: &[Setting] = &[
         in_key: InKey::Value,
         part: Part::Cache,
         get: |s| b(s.ic.bounce),
+        set: |s, v| s.ic.bounce = v.bool(),
     },
     Setting {
         key: "ic.base_surface",
@@ -588,6 +621,46 @@ pub const ALL: &[Setting] = &[
         in_key: InKey::Value,
         part: Part::Cache,
         get: |s| b(s.ic.base_surface),
+        set: |s, v| s.ic.base_surface = v.bool(),
+    },
+    Setting {
+        key: "gather_rays",
+        doc: "Final-gather rays per gather made at a pixel sample (the cache off).",
+        ty: Ty::Int { lo: 1, hi: 65_536 },
+        default: Value::Int(64),
+        flag: flag!("--gather-rays", gather_rays, |s, v| s.gather_rays = v),
+        widget: None,
+        invalidates: Always(Restart),
+        in_key: InKey::No,
+        part: Part::Photon,
+        get: |s| int(s.gather_rays),
+        set: |s, v| s.gather_rays = v.u32(),
+    },
+    Setting {
+        key: "guided",
+        doc: "Photon-guided importance sampling of the final gather (Jensen 1995).",
+        ty: Ty::Bool,
+        default: Value::Bool(false),
+        flag: flag!("--guided", guided, |s, v| s.guided = v),
+        widget: None,
+        invalidates: Always(Records),
+        in_key: InKey::Value,
+        part: Part::Photon,
+        get: |s| b(s.guided),
+        set: |s, v| s.guided = v.bool(),
+    },
+    Setting {
+        key: "gather_radiance",
+        doc: "Where a gather ray's radiance comes from: map (the global map at its hit), secondary (direct light there plus one bounce that reads the map), short (secondary for rays shorter than two photon radii, map otherwise) or path (path tracing on from the hit, no map).",
+        ty: Ty::Choice(GATHER_RADIANCE),
+        default: Value::Name("path"),
+        flag: flag!("--gather-radiance", gather_radiance, |s, v| s.gather_radiance = v),
+        widget: widget("gather radiance", ""),
+        invalidates: Always(Records),
+        in_key: InKey::Value,
+        part: Part::Photon,
+        get: |s| Value::Name(s.gather_radiance.name()),
+        set: |s, v| s.gather_radiance = choice(v),
     },
     Setting {
         key: "photons.photons",
@@ -600,6 +673,7 @@ pub const ALL: &[Setting] = &[
         in_key: InKey::PhotonPass,
         part: Part::Photon,
         get: |s| int(s.photons.photons),
+        set: |s, v| s.photons.photons = v.u32(),
     },
     Setting {
         key: "photons.caustic_photons",
@@ -612,6 +686,7 @@ pub const ALL: &[Setting] = &[
         in_key: InKey::PhotonPass,
         part: Part::Photon,
         get: |s| int(s.photons.caustic_photons),
+        set: |s, v| s.photons.caustic_photons = v.u32(),
     },
     Setting {
         key: "photons.k_nearest",
@@ -624,6 +699,7 @@ pub const ALL: &[Setting] = &[
         in_key: InKey::PhotonPass,
         part: Part::Photon,
         get: |s| int(s.photons.k_nearest),
+        set: |s, v| s.photons.k_nearest = v.u32(),
     },
     Setting {
         key: "photons.precompute_every",
@@ -636,6 +712,7 @@ pub const ALL: &[Setting] = &[
         in_key: InKey::PhotonPass,
         part: Part::Photon,
         get: |s| int(s.photons.precompute_every),
+        set: |s, v| s.photons.precompute_every = v.u32(),
     },
     Setting {
         key: "photons.max_depth",
@@ -648,6 +725,7 @@ pub const ALL: &[Setting] = &[
         in_key: InKey::PhotonPass,
         part: Part::Photon,
         get: |s| int(s.photons.max_depth),
+        set: |s, v| s.photons.max_depth = v.u32(),
     },
     Setting {
         key: "photons.progressive",
@@ -663,6 +741,7 @@ pub const ALL: &[Setting] = &[
         in_key: InKey::PhotonPass,
         part: Part::Photon,
         get: |s| b(s.photons.progressive),
+        set: |s, v| s.photons.progressive = v.bool(),
     },
     Setting {
         key: "photons.from_scene",
@@ -675,6 +754,7 @@ pub const ALL: &[Setting] = &[
         in_key: InKey::PhotonPass,
         part: Part::Photon,
         get: |s| b(s.photons.from_scene),
+        set: |s, v| s.photons.from_scene = v.bool(),
     },
 ];
 

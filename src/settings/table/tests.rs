@@ -198,3 +198,13 @@ fn the_cache_key_holds_exactly_what_the_records_depend_on() {
     assert_eq!(setting("ic.weighting").rebuild(&tl, &ward), Rebuild::Reinterpolate);
     assert_eq!(gather_key(&tl), gather_key(&ward));
 }
+
+#[test]
+fn each_setting_sets_what_it_gets() {
+    for e in ALL {
+        let mut s = running(e);
+        let want = other(e.ty, (e.get)(&s));
+        (e.set)(&mut s, want);
+        assert_eq!((e.get)(&s), want, "{}", e.key);
+    }
+}
