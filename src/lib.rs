@@ -14,7 +14,8 @@
 //! - [`settings`]: the render settings, their validation, the command-line
 //!   overrides, and loading a scene with its settings;
 //! - [`render`]: integrators, the film, the progressive job, the interactive session;
-//! - [`metrics`]: error against a reference image, the speed-vs-error bench.
+//! - [`metrics`]: error against a reference image; with the `bench` feature (a
+//!   default), the speed-vs-error bench.
 
 pub mod error;
 pub mod irradiance;

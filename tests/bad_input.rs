@@ -256,10 +256,12 @@ fn outputs_are_checked_before_the_render_and_never_replace_what_is_not_a_file() 
     assert_eq!(code, 0, "{err}");
     assert!(std::fs::symlink_metadata(d.join("link.exr")).unwrap().file_type().is_symlink());
     assert!(std::fs::read(d.join("real.exr")).unwrap().len() > 3, "the link's target holds the image");
-    // bench checks its folder before the sweep.
-    let (code, err) = run(&["bench", ".", "--reference", "real.exr", "--out", "real.exr/x"], &d);
-    assert_eq!(code, 1, "{err}");
-    assert!(err.contains("--out") && err.contains("real.exr"), "{err}");
+    // bench (a default feature) checks its folder before the sweep.
+    if cfg!(feature = "bench") {
+        let (code, err) = run(&["bench", ".", "--reference", "real.exr", "--out", "real.exr/x"], &d);
+        assert_eq!(code, 1, "{err}");
+        assert!(err.contains("--out") && err.contains("real.exr"), "{err}");
+    }
 }
 
 #[test]

@@ -3,10 +3,12 @@
 //! (outputs, sizes, threads), progress bars and the summaries printed.
 //!
 //! - [`render`]: render a scene headless to an image file;
-//! - [`bench`]: speed against error over the cache's settings;
+//! - `bench` (with the `bench` feature, a default): speed against error over the
+//!   cache's settings;
 //! - [`images`]: `compare` an image against a reference, merge halves into a
 //!   `reference`.
 
+#[cfg(feature = "bench")]
 mod bench;
 mod images;
 mod render;
@@ -34,6 +36,7 @@ enum Command {
     /// Speed against error: sweep the cache's K and samples per record (both
     /// weightings) beside the per-pixel gather and the path tracer; writes
     /// DIR/results.csv, error-vs-time.{png,svg}, records-vs-k.{png,svg}.
+    #[cfg(feature = "bench")]
     Bench(bench::BenchArgs),
     /// Merge two independent halves of a converged render (different seeds) into a
     /// reference: writes their mean to OUT and OUT's .json beside it (noise estimates
@@ -88,6 +91,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Reference { half_a, half_b, output, spp_per_half, made_with }) => {
             images::reference(&half_a, &half_b, &output, spp_per_half, &made_with)
         }
+        #[cfg(feature = "bench")]
         Some(Command::Bench(args)) => bench::run(&args),
         #[cfg(feature = "gui")]
         Some(Command::View(args)) => run_viewer(args),

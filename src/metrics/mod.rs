@@ -2,16 +2,21 @@
 //!
 //! Owns: RMSE, relative MSE and per-channel mean ratios between two linear HDR
 //! images. Must not touch: rendering, files other than through [`Image`].
-//! Its submodules: the speed-vs-error benchmark ([`bench`], [`plot`]), references
-//! from two halves ([`reference`]), and the benchmark's optional external peer,
-//! Mitsuba 3 ([`mitsuba`]), and the mask of the pixels away from edges ([`mask`]).
+//! Its submodules: references from two halves ([`reference`]), the mask of the
+//! pixels away from edges ([`mask`]) and, with the `bench` feature (a default), the
+//! speed-vs-error benchmark (`bench`, its plots `plot`) with its optional external
+//! peer, Mitsuba 3 (`mitsuba`): tooling beside the engine, so the library without it
+//! needs no plotting crate.
 //!
 //! Relative MSE follows Mitsuba's convention, used by the references:
 //! relMSE = mean over pixels and channels of (t − r)² / (r² + 0.01).
 
+#[cfg(feature = "bench")]
 pub mod bench;
 pub mod mask;
+#[cfg(feature = "bench")]
 pub mod mitsuba;
+#[cfg(feature = "bench")]
 pub mod plot;
 pub mod reference;
 
