@@ -5,6 +5,7 @@
 //! Row 0 is the top row. Every file is written atomically ([`crate::output`]).
 
 use crate::error::{Error, Result};
+use crate::scene::texture::srgb_to_linear;
 use glam::Vec3A;
 use image::{ImageBuffer, Rgb};
 use std::path::Path;
@@ -107,13 +108,6 @@ impl Image {
         buf.write_to(&mut out, image::ImageFormat::Png).map_err(|e| e.to_string())?;
         Ok(out.into_inner())
     }
-}
-
-/// The sRGB decoding curve (IEC 61966-2-1), the inverse of [`linear_to_srgb`]:
-/// c/12.92 up to 0.04045, ((c + 0.055)/1.055)^2.4 above.
-#[inline]
-pub fn srgb_to_linear(c: f32) -> f32 {
-    if c <= 0.040_45 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
 }
 
 /// The 8-bit sRGB code of a linear value: ⌊255 · [`linear_to_srgb`](c) + ½⌋, found

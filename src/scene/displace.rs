@@ -28,8 +28,8 @@
 //!   without `vn` the two sides move along different normals and may open.
 
 use super::camera::Camera;
-use super::material::{Material, Texture};
 use super::surface_map::{bumped_normal, tangents};
+use super::texture::Texture;
 use super::{BaseSurface, TriangleInput};
 use glam::{Vec2, Vec3A};
 use std::sync::Arc;
@@ -60,14 +60,15 @@ pub const TRIANGLE_BUDGET: usize = 2_000_000;
 const MAX_SEGMENTS: u32 = 2048;
 
 /// Replaces every triangle of a displaced material by its displaced subdivision, at
-/// most `budget` new triangles. Returns the triangles and the warnings.
+/// most `budget` new triangles. `displacements` holds each material's displacement
+/// (indexed as the triangles' `material`). Returns the triangles and the warnings.
 pub fn displace(
     input: Vec<TriangleInput>,
-    materials: &[Material],
+    displacements: &[Option<&Displacement>],
     camera: &Camera,
     budget: usize,
 ) -> (Vec<TriangleInput>, Vec<String>) {
-    let disp = |t: &TriangleInput| materials.get(t.material as usize).and_then(|m| m.displacement.as_ref());
+    let disp = |t: &TriangleInput| displacements.get(t.material as usize).copied().flatten();
     let mut rates: Vec<u32> = input.iter().map(|t| if disp(t).is_some() { segments(t, camera) } else { 0 }).collect();
     let mut warnings = Vec::new();
     let wanted: usize = rates.iter().map(|&n| (n as usize).pow(2)).sum();
@@ -181,10 +182,10 @@ fn subdivide(
 mod tests {
     use super::*;
 
-    fn floor_material(gain: f32) -> Material {
+    fn floor_displacement(gain: f32) -> Displacement {
         // h = 1 everywhere: the floor rises by `gain`.
         let map = Arc::new(Texture::from_linear(2, 2, vec![Vec3A::ONE; 4]));
-        Material { displacement: Some(Displacement { map, base: 0.0, gain }), ..Material::default_diffuse() }
+        Displacement { map, base: 0.0, gain }
     }
 
     fn floor() -> TriangleInput {
@@ -203,7 +204,7 @@ mod tests {
 
     #[test]
     fn a_constant_height_lifts_the_floor_and_keeps_its_base() {
-        let (out, warnings) = displace(vec![floor()], &[floor_material(0.1)], &camera(64), TRIANGLE_BUDGET);
+        let (out, warnings) = displace(vec![floor()], &[Some(&floor_displacement(0.1))], &camera(64), TRIANGLE_BUDGET);
         assert!(warnings.is_empty(), "{warnings:?}");
         assert!(out.len() > 100, "{} triangles", out.len());
         for t in &out {
@@ -223,7 +224,8 @@ mod tests {
 
     #[test]
     fn the_rate_follows_the_pixels_and_the_budget_warns() {
-        let m = [floor_material(0.1)];
+        let d = floor_displacement(0.1);
+        let m = [Some(&d)];
         let small = displace(vec![floor()], &m, &camera(32), TRIANGLE_BUDGET).0.len();
         let large = displace(vec![floor()], &m, &camera(128), TRIANGLE_BUDGET).0.len();
         assert!(large > 12 * small && large < 20 * small, "{small} → {large}");

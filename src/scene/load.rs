@@ -10,9 +10,10 @@
 
 use super::camera::Camera;
 use super::displace::Displacement;
-use super::material::{Bsdf, Material, Texture};
+use super::material::{Bsdf, Material};
 use super::prepass::{self, MapKind, MapLine};
 use super::surface_map::SurfaceMap;
+use super::texture::Texture;
 use super::{RenderSection, Scene, SceneError, TriangleInput};
 use glam::{Vec2, Vec3A};
 use serde::Deserialize;

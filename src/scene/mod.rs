@@ -2,9 +2,9 @@
 //!
 //! Owns: loading (see [`load`]), validation of the input (degenerate triangles are
 //! dropped and counted, non-finite data is an error naming the file and line), the
-//! BVH wrapper ([`geometry`]), materials ([`material`]), normal and bump maps
-//! ([`surface_map`]), displacement at load ([`displace`]), area lights ([`light`]) and
-//! the camera ([`camera`]). A scene file's `[render]` table is read into a type the
+//! BVH wrapper ([`geometry`]), materials ([`material`]), textures and the sRGB
+//! decode ([`texture`]), normal and bump maps ([`surface_map`]), displacement at load
+//! ([`displace`]), area lights ([`light`]) and the camera ([`camera`]). A scene file's `[render]` table is read into a type the
 //! caller names ([`RenderSection`], the settings module's), so this module knows
 //! nothing of the settings. Must not touch: integrators, films, the window.
 
@@ -17,6 +17,7 @@ mod load;
 pub mod material;
 mod prepass;
 pub mod surface_map;
+pub mod texture;
 mod wide_bvh;
 
 pub use camera::Camera;
@@ -191,7 +192,8 @@ impl Scene {
         materials: Vec<Material>,
         camera: Camera,
     ) -> Result<Self, SceneError> {
-        let (input, mut warnings) = displace::displace(input, &materials, &camera, displace::TRIANGLE_BUDGET);
+        let displacements: Vec<_> = materials.iter().map(|m| m.displacement.as_ref()).collect();
+        let (input, mut warnings) = displace::displace(input, &displacements, &camera, displace::TRIANGLE_BUDGET);
         let mut uv_faults = [0usize; 2];
         let mut tris = Vec::with_capacity(input.len());
         let mut prims = Vec::with_capacity(input.len());

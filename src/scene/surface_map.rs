@@ -29,7 +29,7 @@
 //! A mapped normal that would face away from the geometric side (steep maps at
 //! grazing angles) is not usable; the unmapped shading normal is kept there.
 
-use super::material::Texture;
+use super::texture::Texture;
 use glam::{Vec2, Vec3A};
 use std::sync::Arc;
 
