@@ -1,8 +1,9 @@
 //! Rendering: integrators, the film, and the job that drives them over the image.
 //!
 //! Owns: the [`Integrator`] trait (one radiance estimate per camera ray), the
-//! reference path tracer ([`path`]), the photon-mapping integrators ([`photon`],
-//! [`ic`]), the film and image files ([`film`]), [`for_pixels`], the one
+//! reference path tracer ([`path`]), the two photon-mapping integrators (a fresh
+//! final gather at every sample, [`fresh_gather`]; the irradiance cache's gathers,
+//! [`cached_gather`]), the film and image files ([`film`]), [`for_pixels`], the one
 //! cancellable pixel loop that [`render`] and the job's passes run on a rayon pool,
 //! the progressive job ([`progressive`]) with its progress and invalidation, and
 //! the interactive session a window drives ([`session`]).
@@ -13,19 +14,19 @@
 //! order in which tiles run.
 
 pub mod cache_file;
+pub mod cached_gather;
 pub mod film;
-pub mod ic;
+pub mod fresh_gather;
 pub mod invalidation;
 pub mod path;
-pub mod photon;
 pub mod progress;
 pub mod progressive;
 pub mod session;
 
+pub use cached_gather::IcIntegrator;
 pub use film::Image;
-pub use ic::IcIntegrator;
+pub use fresh_gather::PhotonIntegrator;
 pub use path::PathTracer;
-pub use photon::PhotonIntegrator;
 
 use crate::sampling::{Rng, Sobol};
 use crate::scene::Scene;

@@ -92,7 +92,7 @@ pub struct Job {
     lookups: Vec<Lookup>,
     /// Each pixel's sample of the latest cached pass around its irradiance (row-major;
     /// empty before one): what a change of K re-reads.
-    shading: Vec<crate::render::ic::Shading>,
+    shading: Vec<crate::render::cached_gather::Shading>,
     progress: Arc<Progress>,
     cancel: Arc<AtomicBool>,
 }

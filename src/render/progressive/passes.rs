@@ -5,7 +5,7 @@
 
 use super::*;
 use crate::irradiance::{Lookup, Tally, with_discriminator};
-use crate::render::ic::{IcIntegrator, Shading};
+use crate::render::cached_gather::{IcIntegrator, Shading};
 
 impl Job {
     pub(super) fn ensure_depth(&mut self) {

@@ -1,7 +1,8 @@
-//! The photon-mapping integrator with the irradiance cache for indirect diffuse light
-//! (`--integrator photon --ic on`).
+//! The photon-mapping integrator whose final gathers are cached ([`IcIntegrator`]):
+//! the indirect diffuse light comes from the irradiance cache of
+//! [`crate::irradiance`] (`--integrator photon --ic on`).
 //!
-//! Per camera ray, as [`super::PhotonIntegrator`], except that at the first diffuse
+//! Per camera ray, as [`super::fresh_gather`]'s [`super::PhotonIntegrator`], except that at the first diffuse
 //! hit the indirect irradiance comes from the cache:
 //! L(x) = L_direct + L_caustic + ρ/π · E_cache(x),
 //! and where no record is valid a new one is made by a final gather (`create`) or, in

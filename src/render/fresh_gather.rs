@@ -1,5 +1,7 @@
-//! The photon-mapping integrator with a fresh final gather at every pixel sample
-//! (`--integrator photon`, the cache-off baseline, `--ic off`).
+//! The photon-mapping integrator without the cache ([`PhotonIntegrator`]): a fresh
+//! final gather at every pixel sample (`--integrator photon --ic off`, the cache's
+//! baseline). It reads the photon maps of [`crate::photon`]; the cached counterpart
+//! is [`super::cached_gather`].
 //!
 //! Per camera ray (Jensen 2001, ch. 9): emission seen directly or through mirrors and
 //! glass; at the first diffuse hit x,
