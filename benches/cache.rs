@@ -73,7 +73,7 @@ fn cache(c: &mut Criterion) {
     };
     let hessian = GatherCreator { hessian: true, ..creator };
     // As the default pipeline makes most of its records: gather paths end where the
-    // cache (here the render's ~950 records) is valid (`IcSettings::bounce`).
+    // cache (here the render's records) is valid (`IcSettings::bounce`).
     let ending = GatherCreator {
         maps: creator.maps,
         gather: creator.gather,
@@ -143,7 +143,7 @@ fn bench_creation(
 }
 
 /// The re-read of a 512² image of the Cornell box after K moves 3 → 1.5 and back
-/// (about 14 k records at K 3, six passes), as the window's slider does it: a
+/// (the records of six passes at K 3), as the window's slider does it: a
 /// [`Job::set_settings`] whose kept samples are looked up again, no ray traced.
 fn reread(c: &mut Criterion) {
     let mut scene = Scene::builtin_cornell_box();

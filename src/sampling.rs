@@ -87,9 +87,9 @@ impl Sobol {
     /// reach the path tracer's third bounce and its first Russian roulette (the
     /// pixel 2, then per bounce the emitter 1, its point 2, the direction 2 and from
     /// the third on the roulette 1, each pair starting on an even dimension).
-    /// Measured against 8 (one bounce), path tracer at 64 spp, three seeds: Šibenik's
-    /// relMSE 0.91×, the Cornell box's 0.96×, for 1.04× the time on Šibenik (median
-    /// of ten paired runs); 16 gained nothing and 32 or 64 no more than 24.
+    /// Stratifying those decisions lowers the path tracer's error for little more
+    /// time; other counts did no better
+    /// (`docs/defaults.md#sobol-dimensions`).
     pub const DIMENSIONS: u32 = 24;
     /// The crate's longest sequence: samples from this index on use the stream.
     pub const SAMPLES: u32 = 1 << 16;

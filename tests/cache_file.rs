@@ -82,8 +82,9 @@ fn a_cache_from_one_view_serves_another() {
         scratch.records.len()
     );
     assert!(2 * new <= scratch.records.len(), "{new} new records, {} from scratch", scratch.records.len());
-    // Both images share the truth's noise; the cached renders' own error moves by
-    // about 15 % between seeds at 8 spp (measured), hence the 1.25 factor.
+    // Both images share the truth's noise; the cached renders' own error moves
+    // between seeds at 8 spp, so the resumed one may be 1.25× the other's
+    // (the spread: `docs/defaults.md#tests-cache-file`).
     assert!(e_resumed <= 1.25 * e_scratch + noise, "relMSE {e_resumed:.3e} resumed, {e_scratch:.3e} from scratch");
     // Less time, measured as work rather than seconds (timings do not belong in a
     // pass/fail test): the gather rays of the records made, which dominate a

@@ -31,7 +31,8 @@ fn check_against_reference(scene: &Scene, spp_half: u32, label: &str) {
     let c = compare(&avg, &reference).unwrap();
     for (ch, r) in c.mean_ratio.map(|r| r.expect("the reference is not black")).iter().enumerate() {
         // The bound: per-channel mean within 1% (the mean over 65k pixels
-        // has a noise of ~0.05% here, so 1% catches any real bias).
+        // is far steadier than that, so 1% catches any real bias:
+        // `docs/defaults.md#tests-cornell-reference`).
         assert!((r - 1.0).abs() < 0.01, "{label}: channel {ch} mean ratio {r:.4}");
     }
     let expected = noise + REFERENCE_RELMSE;

@@ -104,7 +104,7 @@ fn gather_paths_that_end_on_known_irradiance_keep_the_furnace_answer() {
     let (values, rays) = furnace_gathers(&Known(e_ind as f32), 5);
     let (mean, se) = mean_and_se(&values);
     // 1000 independent gathers: 4.5 SE (false failure < 1e-5), the SE under 0.5 %
-    // (measured 0.36 %) so a bias of a few percent is many SE away.
+    // (`docs/defaults.md#tests-furnace`) so a bias of a few percent is many SE away.
     assert!(se < 0.005 * e_ind, "se {se}");
     assert!((mean - e_ind).abs() < 4.5 * se, "mean {mean:.4} vs E_ind {e_ind:.4} (se {se:.4})");
     // Every path ended at its first hit: the gather ray and one light sample each

@@ -128,8 +128,9 @@ fn under_a_floating_occluder_both_gradients_hold() {
         let err = (got - want).length() / want.length();
         eprintln!("occluder {mode:?}: {got} vs {want} ({err:.3})");
         // 4096 rays (M = 36, N = 113: cells of ~3° across an occluder 11° wide); 32
-        // seeds average the jitter. Measured 5 % for both (the x component is a small
-        // difference of two edges); 10 % leaves room for the cell discretisation.
+        // seeds average the jitter. The x component is a small difference of two
+        // edges, so its relative error is the largest; 10 % leaves room for the cell
+        // discretisation (the errors found: `docs/defaults.md#tests-gradients`).
         assert!(err < 0.10, "{mode:?}: error {err:.3}");
     }
 }

@@ -60,9 +60,9 @@ fn scenes() -> Vec<std::path::PathBuf> {
 
 /// The seeds of the cached renders each case is judged by. One 4 spp render at 40²
 /// holds 100–150 records, so its image mean is only as steady as that many gathers:
-/// single renders over seeds 11–16 reached a mean ratio of 1.036 (the 1e-3 box, seed
-/// 14) and 0.903 (the caustic case, seeds 13 and 15), beyond the bounds below, so one
-/// seed passed or failed by chance. The mean of three has √3 less of that spread.
+/// single renders' means spread beyond the bounds below
+/// (`docs/defaults.md#tests-hard-cases`), so one seed passed or failed by chance. The
+/// mean of three has √3 less of that spread.
 const SEEDS: [u64; 3] = [11, 12, 13];
 
 /// The relMSE (the metric's (t − r)² / (r² + 0.01) per channel, averaged) with each
@@ -70,7 +70,7 @@ const SEEDS: [u64; 3] = [11, 12, 13];
 /// value (a splotch that doubles a region, light in a region the truth has dark), and
 /// no more, so the figure is the share of grossly wrong pixels. A single firefly (one
 /// path through the glass finding the light) cannot exceed 1/1600 of it, where
-/// uncapped it alone made relMSE 0.57 at 40².
+/// uncapped it alone can outweigh all the other pixels together.
 fn capped_relmse(test: &Image, truth: &Image) -> f64 {
     let term = |t: Vec3A, r: Vec3A| {
         let d = t - r;
@@ -114,12 +114,11 @@ fn check_against_truth(name: &str, what: &str, on: &[Rendered], truth: &Image, s
     );
     // The mean: the cache interpolates an unbiased gather, so what is left is its
     // interpolation error and the records' noise, plus the truth's own noise. Bound
-    // 3 % plus 4 truth SEs (the three renders' mean, seeds 11–13 and 14–16, stayed
-    // within 0.994–1.022 on every case but these two). K = 0.05 (the loosest
-    // setting) interpolates across the whole box (measured 1.05–1.13). Without
-    // caustic photons the glass sphere's caustics reach the records only along gather
-    // paths that find the light by chance (measured 0.92–0.94 for three renders; the
-    // case checks robustness).
+    // 3 % plus 4 truth SEs, wider for two cases: K = 0.05 (the loosest setting)
+    // interpolates across the whole box, and without caustic photons the glass
+    // sphere's caustics reach the records only along gather paths that find the
+    // light by chance (the case checks robustness). The means the bounds were set
+    // from: `docs/defaults.md#tests-hard-cases`.
     let tol = if name.contains("k-min") {
         0.25
     } else if name.contains("no-caustic") {
@@ -131,9 +130,9 @@ fn check_against_truth(name: &str, what: &str, on: &[Rendered], truth: &Image, s
     // Per pixel, on the worst of the renders: at most a quarter of the pixels grossly
     // wrong ([`capped_relmse`]; the truth's own noise, below 3e-2 uncapped, is
     // inside it). At 4 spp most of it is the cache's own noise (one light sample per
-    // sample): measured up to 0.162 through the blinds' slats and 0.154 at K = 0.05,
-    // at most 0.07 elsewhere, so the bound only catches splotches and leaks over a
-    // region.
+    // sample), highest through the blinds' slats and at K = 0.05 and still well under
+    // the bound there (`docs/defaults.md#tests-hard-cases`), so the bound only catches
+    // splotches and leaks over a region.
     assert!(capped < 0.25, "{name} ({what}): {capped:.3e} of the pixels grossly wrong");
 }
 
@@ -162,13 +161,13 @@ fn every_hard_case_is_finite_bounded_and_close_to_the_path_tracer() {
 #[test]
 fn the_cornell_box_at_1e_minus_3_and_1e4_renders_alike() {
     // Radiance does not depend on the unit of length: the two scaled boxes must give
-    // the same image up to noise (independent noise on either side: relMSE of two
-    // 4 spp renders of the same scene at 40², measured ~1e-2; allowed 3e-2) and the
+    // the same image up to noise (independent noise on either side; allowed 3e-2,
+    // about three times the relMSE of two 4 spp renders of one scene at 40²) and the
     // same number of records up to noise. The count varies between seeds (and runs:
-    // records are made in parallel) with a standard deviation of 4.0 % of its mean
-    // (36 renders of the two boxes, measured), so the mean over 4 seeds on either
-    // side differs by 4.0 % · √(2/4) = 2.8 % (1σ); allowed 12 % (> 4σ). A unit bug
-    // in the offsets or radii changes the count by a factor, far beyond that.
+    // records are made in parallel) with a standard deviation σ of a few per cent of
+    // its mean, so the means over 4 seeds on either side differ by σ · √(2/4) (1σ);
+    // allowed 12 %, more than 4 of those (σ: `docs/defaults.md#tests-hard-cases`). A
+    // unit bug in the offsets or radii changes the count by a factor, far beyond that.
     let (pa, pb) = (root().join("scenes/hard/cornell-1e-3.toml"), root().join("scenes/hard/cornell-1e4.toml"));
     let a = render(&pa, true);
     let b = render(&pb, true);

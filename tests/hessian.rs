@@ -76,9 +76,10 @@ fn hessian_under_an_emitting_quad_matches_finite_differences() {
     let ((wl1, _), (wc, ws)) = eigen(want);
     let ((gl1, _), (gc, gs)) = eigen(got);
     eprintln!("      λ1 {wl1:.3} vs {gl1:.3}, axis ({wc:.3},{ws:.3}) vs ({gc:.3},{gs:.3})");
-    // 4096 rays, 8 seeds: measured 1.3 %. What is left is the emitter's outline,
-    // covered by the triangles across it only in the mean (their vertices' radiance
-    // averaged), which is noise of a few per cent per seed; 5 % allowed.
+    // 4096 rays, 8 seeds (the error found: `docs/defaults.md#tests-hessian`). What
+    // is left is the emitter's outline, covered by the triangles across it only in
+    // the mean (their vertices' radiance averaged), which is noise of a few per cent
+    // per seed; 5 % allowed.
     assert!(err < 0.05, "relative error {err:.3}");
 }
 
@@ -87,10 +88,10 @@ fn hessian_in_a_corner_converges_to_finite_differences() {
     // x on the floor 0.3 in front of an emitting wall (the plane y = 0.3 facing −y,
     // from the floor up to z = 1.5): the corner of floor and wall, the wall's bottom
     // edge on x's horizon. The triangulation's boundary along the wall's vertical
-    // sides is a staircase of cells, so the error falls as the cells shrink:
-    // measured 20 / 9.4 / 4.9 / 2.4 % at 4k / 16k / 64k / 256k rays (halving with
-    // each 4× rays). The bounds check that it converges (16k at most 0.7 × the
-    // error at 4k) and stays below 15 % at 16k.
+    // sides is a staircase of cells, so the error falls as the cells shrink, by
+    // about half with each 4× rays (`docs/defaults.md#tests-hessian`). The bounds
+    // check that it converges (16k at most 0.7 × the error at 4k) and stays below
+    // 15 % at 16k.
     let v = |x: f32, z: f32| Vec3A::new(x, 0.3, z);
     let verts = vec![v(-1.0, 0.0), v(1.0, 0.0), v(1.0, 1.5), v(-1.0, 1.5)];
     let sc = scene(

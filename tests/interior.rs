@@ -39,15 +39,14 @@ fn the_default_pipeline_matches_the_path_tracer_where_reading_the_map_at_the_gat
     let r = reference.mean();
     let r = [r.x as f64, r.y as f64, r.z as f64];
     // The reference's own noise must be small beside the bounds below, or they
-    // would test nothing: measured SE ≈ 0.1 % of the mean per channel (2 × 512 spp).
+    // would test nothing (2 × 512 spp; its SE: `docs/defaults.md#tests-interior`).
     for c in 0..3 {
         assert!(se[c] < 0.005 * r[c], "channel {c}: reference SE {} of mean {}", se[c], r[c]);
     }
-    // One render's mean moves with its records: at 16 spp its spread over seeds was
-    // measured at 0.7–0.9 % (8 seeds, with and without gather paths ending on the
-    // cache), and once at 1.2 % over 6 seeds (a run whose SE came to 0.50 %, at the
-    // guard below: 6 seeds estimate the spread too loosely for it), so the default
-    // is judged by the mean of 8 seeds (SE ≈ 0.3 %).
+    // One render's mean moves with its records, at 16 spp by most of the bound
+    // below, and 6 seeds estimate that spread too loosely for the guard on the
+    // seeds' SE below; so the default is judged by the mean of 8 seeds (the spreads:
+    // `docs/defaults.md#tests-interior`).
     const SEEDS: u64 = 8;
     let runs: Vec<[f64; 3]> = (1..=SEEDS).map(|seed| cached_mean(GatherRadiance::default(), 16, seed)).collect();
     let old = cached_mean(GatherRadiance::Map, 16, 1);
@@ -61,17 +60,17 @@ fn the_default_pipeline_matches_the_path_tracer_where_reading_the_map_at_the_gat
             se[c] / r[c]
         );
         // The old default (the global map read where each gather ray lands, 200 k
-        // photons) is dark here: measured 0.956 / 0.945 / 0.939 at 192 × 144 (and
-        // 0.95 at 128 × 96), many reference SEs from 1.
+        // photons) is dark here, many reference SEs from 1
+        // (`docs/defaults.md#tests-interior`).
         assert!(
             o < 0.975,
             "channel {c}: the map-at-hit pipeline is not dark here ({o:.4}): the scene no longer tests it"
         );
         // The default is unbiased in the gather (path-traced continuation); what
         // remains is the cache's interpolation bias, which grows with the records'
-        // world size (the pixel clamps): measured +0.2 to +0.6 % over 8 seeds at
-        // 192 × 144 (single renders at 128 × 96 and 64 × 48 were brighter, hence
-        // the size). Bound 1.5 % (the issue's): the bias plus 3 SE of the 8-seed mean.
+        // world size (the pixel clamps), so the image is not made smaller than
+        // 192 × 144 (`docs/defaults.md#tests-interior`). Bound 1.5 % (the issue's):
+        // the bias plus 3 SE of the 8-seed mean.
         assert!(d_se < 0.005, "channel {c}: the seeds' spread ({d_se:.4}) is too wide for the bound to mean much");
         assert!((d - 1.0).abs() < 0.015, "channel {c}: default pipeline mean ratio {d:.4} ± {d_se:.4}");
     }
@@ -107,11 +106,10 @@ fn progressive_maps_reduce_the_maps_dark_bias() {
         let avg = |v: &[[f64; 3]]| v.iter().map(|m| m[c]).sum::<f64>() / v.len() as f64;
         let (e_off, e_on) = (1.0 - avg(&off), 1.0 - avg(&on));
         eprintln!("channel {c}: dark by {e_off:.4} with one map, {e_on:.4} with progressive maps");
-        // Measured (release, the CLI): 9.0–12.5 % dark with one map, 1.2–2.2 points
-        // less with progressive maps. One render's mean moves by about 0.8 % with
-        // its map's seed, and on and off share the first map, so their difference
-        // moves by about 0.5 points; the mean of two seeds by about 0.35. Bound:
-        // the bias shows (over 5 %), and progressive maps remove at least 0.6 points.
+        // One render's mean moves with its map's seed; on and off share the first
+        // map, so their difference moves less, and the mean of two seeds less again.
+        // Bound: the bias shows (over 5 %), and progressive maps remove at least 0.6
+        // points, beyond that spread (the figures: `docs/defaults.md#tests-interior`).
         assert!(e_off > 0.05, "channel {c}: one 50 k map is not dark here ({e_off:.4}): nothing to test");
         assert!(e_off - e_on > 0.006, "channel {c}: progressive maps {e_on:.4} against one map {e_off:.4}");
     }

@@ -161,8 +161,9 @@ fn cache_agrees_with_the_per_pixel_gather_on_the_same_photon_map() {
     let off = run(&scene, off);
     let c = compare(&on.image, &off.image).unwrap();
     eprintln!("IC vs per-pixel gather: relMSE {:.3e}, records {}", c.relmse, on.records.len());
-    // Both images carry 16 spp of direct-light noise (relMSE ≈ 1e-3 each at 64² with
-    // these settings); 5e-3 bounds noise plus a visible interpolation error.
+    // Both images carry 16 spp of direct-light noise; 5e-3, several times that
+    // noise (`docs/defaults.md#tests-irradiance`), bounds noise plus a visible
+    // interpolation error.
     assert!(c.relmse < 5e-3, "relMSE {:.3e}", c.relmse);
     for r in &c.mean_ratio.map(|r| r.expect("the reference is not black")) {
         assert!((r - 1.0).abs() < 0.02, "mean ratios {:?}", c.mean_ratio);
@@ -481,9 +482,9 @@ fn the_windows_job_begins_with_a_path_traced_first_look() {
     let glance = job.image();
     assert!(glance.is_finite());
     // Its mean against an independent path tracer at 64 spp (another seed): the
-    // first look's mean over 4096 one-sample pixels varies by 3.1 % between seeds
-    // (standard deviation over 8 seeds, measured), the 64-spp one's by 0.07 %;
-    // allowed 15 % (about 5σ).
+    // first look's mean over 4096 one-sample pixels varies between seeds with a
+    // standard deviation σ, the 64-spp one's far less; allowed 15 %, about 5σ
+    // (σ: `docs/defaults.md#tests-irradiance`).
     let mut pt = RenderSettings { integrator: IntegratorKind::Path, spp: 64, seed: 99, ..RenderSettings::default() };
     pt.photons.caustic_photons = 0;
     let truth = render_scene(scene.clone(), pt, &|_, _, _| {}).image;

@@ -90,8 +90,8 @@ fn furnace_holds_with_the_photon_integrator() {
     // density-estimation disc reaches over a wall's edge (the photons of the
     // neighbouring wall are rejected by the normal test, the disc area is not),
     // which darkens a band of about one k-nearest radius along the edges. With 400k
-    // photons that radius is ~3% of a wall; the measured mean lies within 1.5% of
-    // the exact value, and we allow 3%.
+    // photons that radius is ~3% of a wall, so the band darkens the mean by less
+    // than that; we allow 3% (the mean found: `docs/defaults.md#tests-photon`).
     let rho = 0.5;
     let scene = scene(inward_cube(0), vec![material("wall", Bsdf::Diffuse, rho, 1.0)], 24);
     let m = maps(&scene, 400_000, 0);
@@ -128,8 +128,9 @@ fn photon_integrator_converges_to_the_cornell_reference() {
     );
     // Bias bound: the gather reads precomputed irradiance from 400k photons; its
     // blur and splotches (shared by A and B, so counted here as bias) are a few
-    // percent of the dim indirect term near edges. Measured: −1.2e-4, i.e. within
-    // the noise; the bound 1e-3 is half the project's error target (2e-3).
+    // percent of the dim indirect term near edges, within the noise
+    // (`docs/defaults.md#tests-photon`); the bound 1e-3 is half the project's error
+    // target (2e-3).
     assert!(bias < 1e-3, "photon integrator bias {bias:.3e} (relMSE {:.3e}, noise {noise:.3e})", c.relmse);
     for (ch, r) in c.mean_ratio.map(|r| r.expect("the reference is not black")).iter().enumerate() {
         assert!((r - 1.0).abs() < 0.02, "channel {ch} mean ratio {r}");

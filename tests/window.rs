@@ -341,7 +341,8 @@ fn k_from_the_command_line_and_the_window_gives_the_headless_record_count() {
         eprintln!("{name}: {w} records in the window, {h} headless at K = {k}");
         if name.contains("then") {
             // Records made at K = 0.3 stay, so the set differs from a fresh render at
-            // K = 1 by the records the sparser set spared or forced (measured: 355 against 342).
+            // K = 1 by the records the sparser set spared or forced
+            // (`docs/defaults.md#tests-window`).
             assert!((w as f64 - h as f64).abs() <= 0.05 * h as f64 + 3.0, "{name}: window {w} vs headless {h}");
         } else {
             // On one thread both runs create records in the same order: the same count.

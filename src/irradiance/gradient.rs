@@ -57,8 +57,9 @@ pub enum WallDistance {
     /// two surfaces meet in front of x (a continuous or concave junction, such as a
     /// wall meeting the ceiling): the edge lies towards the farther sample, and the
     /// farther distance decides, as in Schwarzhaupt et al. 2012's occlusion-aware
-    /// Hessian (the farther vertex of each patch). Measured in
-    /// `tests/gradients.rs`: 1.8 % error beside a wall where the classic rule is 144 % off.
+    /// Hessian (the farther vertex of each patch). `tests/gradients.rs` checks it
+    /// beside a wall, where the classic rule is many times further off
+    /// (`docs/defaults.md#wall-distance`).
     OcclusionAware,
 }
 

@@ -11,15 +11,15 @@
 //! the tangent plane is H = Σ_t L_t ∂²Ω⊥_t/∂y², evaluated edge by edge, exactly to
 //! rounding, by second-order forward-mode differentiation of the closed form in f64
 //! ([`edge_hessian`]), each edge once with its two triangles' radiance difference as
-//! its weight, and not at all where that is zero ([`hessian`]). Against finite
-//! differences of brute-force irradiance (tests/hessian.rs) it is within 15 % under
-//! an emitter and converges in a corner as the cells shrink.
+//! its weight, and not at all where that is zero ([`hessian`]). `tests/hessian.rs`
+//! holds it against finite differences of brute-force irradiance under an emitter
+//! and in a corner, where it converges as the cells shrink.
 //!
-//! Cost: a Hessian record takes 1.23–1.28× a Tabellion–Lamorlette record's time
-//! (`cargo bench --bench cache`, 256 rays; the gather is the rest). It took 2×
-//! when each edge's Hessian came from central differences on a 7-point stencil,
-//! which the exact one replaced: the radii of real records moved by 1e-5 at most,
-//! the stencil's own truncation error.
+//! The closed form rather than central differences on a 7-point stencil per edge:
+//! it is exact to rounding, where the stencil carries a truncation error of
+//! O((h/ℓ)²) (h the step, ℓ the edge's distance from y), and it costs less, so a
+//! Hessian record costs little more than a Tabellion–Lamorlette one, whose gather
+//! it shares (`docs/defaults.md#hessian`).
 
 use crate::photon::gather::Gather;
 use crate::sampling::basis;
@@ -450,8 +450,8 @@ fn geometric_hessian(mesh: &Mesh, edge_hessian: impl Fn(&Frame, (DVec3, DVec3)) 
 
 /// The Hessian strategy's error budget per record, in units of the scene radius s:
 /// R_k⁴ · |λ_k| / E = C · s² (see [`radii`]). Set so that at the same K the strategy
-/// makes about as many records on the Cornell box as Tabellion–Lamorlette (measured
-/// with `icpreview bench`, see the README).
+/// makes about as many records on the Cornell box as Tabellion–Lamorlette, so the
+/// two compare at equal K (`docs/defaults.md#hessian-budget`).
 pub const HESSIAN_BUDGET: f64 = 0.25;
 
 /// Anisotropic validity radii from the irradiance Hessian H (frame (t, b)) of a record
@@ -568,10 +568,10 @@ mod tests {
     /// from y (d the nearer endpoint's distance). f's derivatives grow as f⁽ᵏ⁾ ~ k! f/ℓᵏ,
     /// so the stencil's truncation error, h² f⁗/12 against f″, is about (h/ℓ)² ≤
     /// (1e-3/0.3)² ≈ 1.1e-5 with h = 1e-3 d, twice that in f_xy (its diagonal step is
-    /// √2 h); rounding, ε f/h² against f/ℓ², is ε (ℓ/h)² ≈ 1e-10. Hence 5e-5 (measured
-    /// worst 3.6e-5). That the difference is the stencil's own error shows against
-    /// its Richardson extrapolation (truncation O(h⁴)): within 1e-6 (measured 2e-8,
-    /// rounding where ‖H‖ ≪ f/ℓ²).
+    /// √2 h); rounding, ε f/h² against f/ℓ², is ε (ℓ/h)² ≈ 1e-10. Hence 5e-5. That
+    /// the difference is the stencil's own error shows against its Richardson
+    /// extrapolation (truncation O(h⁴)): within 1e-6, what is left being rounding
+    /// where ‖H‖ ≪ f/ℓ² (the worst of both: `docs/defaults.md#tests-hessian`).
     #[test]
     fn exact_edge_hessian_matches_central_differences() {
         let mut rng = crate::sampling::Rng::from_seed(11);
@@ -605,9 +605,9 @@ mod tests {
     /// 1/ℓ²); where ℓ = 1e-3 it is checked against the extrapolated stencil with
     /// steps of 3e-2 ℓ, which balance its truncation, O((h/ℓ)⁴), against the edge
     /// term's rounding over h² (smaller steps lose to rounding where Θ ≈ ℓ, larger
-    /// ones to truncation where Θ ≈ π): 1e-4, measured 1.9e-5. Endpoints in line
-    /// with y, and lines 1e-13 from y (below the threshold of 1e-12 in sin Θ), give
-    /// exactly zero.
+    /// ones to truncation where Θ ≈ π): 1e-4 (`docs/defaults.md#tests-hessian`).
+    /// Endpoints in line with y, and lines 1e-13 from y (below the threshold of 1e-12
+    /// in sin Θ), give exactly zero.
     #[test]
     fn exact_edge_hessian_is_finite_near_degenerate_edges() {
         let mut rng = crate::sampling::Rng::from_seed(12);
@@ -642,10 +642,9 @@ mod tests {
 
     /// Real records: 256-ray photon-guided gathers at primary hits of the Cornell box.
     /// The radii from the exact edge Hessians agree with those from the central
-    /// differences the records were made with before to 1e-5 relative (measured
-    /// 3.2e-6: the stencil's error of up to 3e-5 in each edge's Hessian, a quarter of
-    /// it in the radii, R ∝ |λ|^-¼), and with the extrapolated stencil (h = 1e-2 d) to
-    /// 1e-6 (measured 2.1e-7, in the corners).
+    /// differences to 1e-5 relative (the stencil's error in each edge's Hessian enters
+    /// the radii a quarter as large, R ∝ |λ|^-¼), and with the extrapolated
+    /// stencil (h = 1e-2 d) to 1e-6 (`docs/defaults.md#tests-hessian`).
     #[test]
     fn records_radii_agree_with_the_numerical_edge_hessians() {
         use crate::photon::gather::FinalGather;

@@ -222,9 +222,10 @@ fn sweep(base: &RenderSettings, quick: bool, go: &mut dyn FnMut(&str, RenderSett
             go(&method, s)?;
         }
     }
-    // The remedies for the map's density-estimation bias (issue: 5–12 % dark on
-    // real interiors): where the gather rays' radiance comes from, each with the
-    // default cache at two sample counts. `mean_*` shows the bias apart from noise.
+    // The remedies for the map's density-estimation bias (dark on real interiors,
+    // `docs/defaults.md#gather-radiance`): where the gather rays' radiance comes
+    // from, each with the default cache at two sample counts. `mean_*` shows the
+    // bias apart from noise.
     for &g in crate::photon::gather::GatherRadiance::ALL {
         for spp in [spp_sweep, 4 * spp_sweep] {
             go(&format!("fg-{}", g.name()), RenderSettings { spp, gather_radiance: g, ..base.clone() })?;

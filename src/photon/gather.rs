@@ -71,11 +71,11 @@ pub struct FinalGather {
 /// global photon map is read (scene file `gather_radiance`, CLI `--gather-radiance`).
 ///
 /// The map's density estimate is biased (k-nearest discs that grow wide in a large
-/// scene lose energy at boundaries, corners and thin geometry: measured 12 % dark on
-/// Šibenik at 200 k photons when read at the gather ray's hit). Each diffuse bounce
-/// before the lookup multiplies that bias by an albedo and blurs it over a
-/// hemisphere, so reading the map later leaves less of it (Jensen 2001, §9.3: the
-/// map serves the secondary bounces).
+/// scene lose energy at boundaries, corners and thin geometry: read at the gather
+/// ray's hit it darkens real interiors, `docs/defaults.md#gather-radiance`). Each
+/// diffuse bounce before the lookup multiplies that bias by an albedo and blurs it
+/// over a hemisphere, so reading the map later leaves less of it (Jensen 2001, §9.3:
+/// the map serves the secondary bounces).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum GatherRadiance {

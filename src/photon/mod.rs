@@ -49,10 +49,9 @@ type Tree = ImmutableKdTree<f32, u32, 3, 32>;
 /// modelled along the axes lies on a splitting plane. Photons on such a wall share
 /// one coordinate exactly; every split on that axis then has the query on its
 /// plane, and a search must descend both sides. The nearest-one search of the
-/// precomputed irradiance gains most (`cargo bench --bench cache --
-/// photon_irradiance_lookup` on the Cornell box: 4.7 ms per 4096 lookups before,
-/// 1.8–2.6 ms in this frame); the 64-nearest search, which visits several leaves
-/// anyway, runs as fast as before. Distances do not change under a rotation, so
+/// precomputed irradiance gains most; the 64-nearest search, which visits several
+/// leaves anyway, gains nothing (`docs/defaults.md#photon-tree-frame`, from
+/// `cargo bench --bench cache -- photon_`). Distances do not change under a rotation, so
 /// the neighbours found are the same (up to rounding in the last bit).
 fn tree_point(p: Vec3A) -> [f32; 3] {
     const R: glam::Mat3A = glam::Mat3A::from_cols_array(&TREE_ROTATION);

@@ -111,15 +111,15 @@ impl Image {
 }
 
 /// The 8-bit sRGB code of a linear value: ⌊255 · [`linear_to_srgb`](c) + ½⌋, found
-/// by table instead of a power per channel (the window re-encodes every new image,
-/// 786 k channels at 512²: 8.5 ms with the power, 2.3–2.8 ms with the table). Code k
+/// by table instead of a power per channel, since the window re-encodes every new
+/// image (three channels a pixel; the times: `docs/defaults.md#srgb-table`). Code k
 /// begins at the linear value t_k = srgb_to_linear((k − ½)/255). The table maps the
 /// top bits of c (its exponent and 7 mantissa bits, c ≥ 2⁻¹³) to the code at the
 /// start of that bucket; a bucket spans a relative width of 2⁻⁷ = 0.78 %, less than
 /// the relative gap between consecutive t_k (0.89 % at c = 1, more below), so it
 /// holds at most one t_k and one comparison with the next threshold finishes.
 /// Below 2⁻¹³ the code is 0 (t_1 = 1.52e-4). Agrees with the formula except within
-/// rounding of a threshold (36 of the test's 13 million values, each by one code).
+/// rounding of a threshold, and there by one code (the test below checks both).
 #[inline]
 pub fn srgb8(c: f32) -> u8 {
     let t = srgb8_table();

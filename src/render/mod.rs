@@ -94,7 +94,7 @@ impl RenderOptions {
 const TILE: u32 = 16;
 
 /// Worker threads a run may ask for per core. Beyond a few per core threads only
-/// add start-up time and contention (a pool of 10 000 took 42 s to start).
+/// add start-up time and contention (`docs/defaults.md#threads`).
 pub const THREADS_PER_CORE: usize = 4;
 
 /// Checks a `--threads` value: at least 1, at most [`THREADS_PER_CORE`] per core.

@@ -12,8 +12,8 @@
 //!
 //! The window's jobs (with previews) begin with a first look: one path-traced sample
 //! per pixel, so that a whole image is on screen before the photon pass and the
-//! first prepass level have run (on Šibenik those take about a second); the first
-//! preview replaces it.
+//! first prepass level have run (on a large scene those take longer than the first
+//! look: `docs/defaults.md#first-look`); the first preview replaces it.
 
 mod passes;
 

@@ -111,9 +111,9 @@ pub fn interpolation_error(v: &[Vec3A; 3], b: [f32; 3]) -> Vec3A {
 }
 
 /// The BVH build: obvhs's `medium_build` (PLOC, reinsertion, then leaves collapsed
-/// where the surface-area cost says so), with leaves of at most four triangles,
-/// collapsed to 8-wide nodes ([`WideBvh`]). Four measured faster than eight (its
-/// default) and than two on Šibenik's path tracer; see the README.
+/// where the surface-area cost says so), with leaves of at most four triangles, one
+/// four-lane packet ([`Tri4`]) each, collapsed to 8-wide nodes ([`WideBvh`]). Why four
+/// rather than obvhs's default of eight, or two: `docs/defaults.md#bvh-leaves`.
 const BUILD: BvhBuildParams = BvhBuildParams { max_prims_per_leaf: 4, ..BvhBuildParams::medium_build() };
 
 /// Up to four triangles of one leaf, tested at once: each triangle's vertex p₀,
@@ -400,9 +400,10 @@ impl Geometry {
 }
 
 /// Asks the CPU to bring `x`'s cache lines in, without waiting for them. A hit's
-/// attributes ([`Prim`], 176 bytes, 12.9 MB over Šibenik's triangles) are
-/// read once the traversal ends, and that first read was most of [`Geometry::hit_at`]'s
-/// profile: the line was not in cache.
+/// attributes ([`Prim`], 176 bytes a triangle: a large scene's do not stay in cache)
+/// are read once the traversal ends, so that first read would wait on memory in
+/// [`Geometry::hit_at`]; fetched when a leaf yields a new nearest hit, the miss
+/// overlaps the rest of the traversal (`docs/defaults.md#prefetch`).
 #[inline(always)]
 #[allow(unsafe_code)]
 fn prefetch<T>(x: &T) {

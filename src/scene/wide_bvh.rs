@@ -14,12 +14,10 @@
 //! four children (glam's `Vec4`, SSE on x86-64), as in Embree's wide BVHs (Wald et
 //! al. 2014, "Embree: A Kernel Framework for Efficient CPU Ray Tracing", §4), and
 //! the closest-hit traversal visits children nearest first by their entry distance.
-//! In paired runs of the path tracer this took 0.83–0.90× the time of obvhs's
-//! traversal on Šibenik and 1.05–1.18× on the Cornell box, whose few nodes are mostly
-//! leaves; the shared vertex record of the triangles then gave a further 0.95–0.96×
-//! on both, and the leaves' packets of four triangles (tested in four lanes) about
-//! 0.82–0.93× on the Cornell box and no change on Šibenik (README, "Where the time
-//! goes", items 12–14).
+//! This pays where the tree is deep (many inner nodes per ray); a scene of few
+//! nodes, mostly leaves, gains rather from the leaves' packets of four triangles
+//! (the geometry's `Tri4`). The times against obvhs's traversal:
+//! `docs/defaults.md#bvh-traversal`.
 //!
 //! A node is built by opening, from a binary node's two children, the inner child
 //! of largest surface area until eight remain (Wald, Benthin & Boulos 2008, "Getting
@@ -67,9 +65,10 @@ pub struct WideBvh {
     stack_len: usize,
 }
 
-/// Stack entries kept on the thread's stack: 13 levels of 8-wide nodes (Šibenik's
-/// and Sponza's trees have 10 and 9); a deeper tree (unbalanced input) traverses
-/// with a heap one.
+/// Stack entries kept on the thread's stack: 13 levels of 8-wide nodes (WIDTH − 1
+/// entries per level plus the root, 92), deeper than the shipped scenes' trees
+/// (`docs/defaults.md#bvh-stack`); a deeper tree (unbalanced input) traverses with a
+/// heap one.
 const INLINE_STACK: usize = 96;
 
 /// A ray prepared for the slab tests: origin, safe inverse direction, and which of
@@ -161,8 +160,8 @@ impl WideBvh {
             let (t0, mask) = slab.test(node, r.tmin, r.tmax);
             let mut next = None;
             if mask & mask.wrapping_sub(1) == 0 {
-                // None or one child entered (most visits: 1.3 children per node on
-                // Šibenik): nothing to order or push.
+                // None or one child entered (most visits,
+                // `docs/defaults.md#bvh-traversal`): nothing to order or push.
                 if mask != 0 {
                     let c = mask.trailing_zeros() as usize;
                     let child = node.child[c];
