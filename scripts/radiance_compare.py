@@ -2,7 +2,7 @@
 
 Usage (from the repository root, after `cargo build --release` and
 `pip install pyradiance`, or with RADIANCE_ROOT set to a Radiance build from source
-holding bin/ and lib/: see the README, "Radiance beside it"):
+holding bin/ and lib/: see docs/results/radiance.md):
 
   python3 scripts/radiance_compare.py [--out docs/bench/radiance] [--aa .4,.2,.1]
       [--spp 4,8,16,32,64,128,256] [--scene scenes/cornell-box.toml]

@@ -37,8 +37,8 @@ pub enum DiscStyle {
     Off,
     /// The rims of the records whose ellipse reaches within [`LENS_PT`] of the
     /// cursor, fading out towards the lens's edge; dots elsewhere. The default: on a
-    /// dense cache (Šibenik's 9 k records at 400 × 300) the rims of all records
-    /// cover the whole image, while dots leave it readable and show where records
+    /// dense cache the rims of all records cover the whole image
+    /// ([figures](../../docs/defaults.md#overlay-style)), while dots leave it readable and show where records
     /// are, and the lens shows how far they reach where one looks.
     Near,
     /// The rim only: cheap with tens of thousands of overlapping records.

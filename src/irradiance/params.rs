@@ -63,7 +63,7 @@ pub struct IcSettings {
     /// map's vertex comes first; where the scene has mirrors or glass but no caustic
     /// photons, paths are traced on (the caustic at the end point would be lost).
     /// A path ends after fewer rays, and the cache's own averaging lowers the noise
-    /// its end adds ([figures](../../docs/defaults.md#gathers-end-on-records)).
+    /// its end adds ([figures](../../docs/defaults.md#gather-paths-ending-on-the-cache)).
     pub bounce: bool,
     /// Records on normal-, bump-mapped and displaced surfaces are keyed on the base
     /// surface (the geometric normal; the undisplaced point and its smooth normal)

@@ -62,7 +62,7 @@ pub(crate) use with_discriminator;
 
 impl Weighting {
     /// Where more records stop paying for themselves in error per second on the
-    /// Cornell box ([figures](../../docs/defaults.md#k)).
+    /// Cornell box ([figures](../../docs/defaults.md#default-k)).
     pub const DEFAULT_K: f32 = 1.5;
     /// Ward's a with about the same record count as K = 1.5.
     pub const DEFAULT_A: f32 = 0.6;

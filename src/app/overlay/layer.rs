@@ -3,9 +3,10 @@
 //! lens), and each frame composites that texture over the image in one quad.
 //!
 //! Under a software rasteriser (lavapipe or llvmpipe, the window's lot on a machine
-//! without a display GPU) every frame used to pay the records' triangles and their
-//! fragments: about 15 ms of a 35–45 ms frame with 15 k records. A K change with
-//! dots only leaves the layer as it was (dots do not depend on K).
+//! without a display GPU) drawing every record's triangles each frame is a large
+//! share of the frame ([figures](../../../docs/defaults.md#overlay-layer)); an idle
+//! frame now costs one quad. A K change with dots only leaves the layer as it was
+//! (dots do not depend on K).
 //!
 //! Owns: the layer texture, the composite pipeline and its uniforms, the key of what
 //! the layer holds. Must not touch: the records' pipeline (the overlay draws into the

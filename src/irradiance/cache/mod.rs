@@ -63,8 +63,9 @@ pub struct Cache {
     /// Mapped and displaced hits are keyed on the base surface (see the module doc).
     base_surface: bool,
     /// The lookup statistics, one copy per pool thread (modulo [`COUNTER_SHARDS`]),
-    /// each on its own cache lines, summed by [`Cache::stats`]: a counter shared by
-    /// every thread was most of a lookup's own cost.
+    /// each on its own cache lines, summed by [`Cache::stats`]: a counter that every
+    /// thread writes moves its cache line between cores at each lookup
+    /// ([figures](../../../docs/defaults.md#lookup-counters)).
     counters: Box<[CachePadded<Counters>]>,
 }
 
