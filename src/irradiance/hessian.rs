@@ -20,6 +20,9 @@
 //! O((h/ℓ)²) (h the step, ℓ the edge's distance from y), and it costs less, so a
 //! Hessian record costs little more than a Tabellion–Lamorlette one, whose gather
 //! it shares (`docs/defaults.md#hessian`).
+//!
+//! One concept over about 750 lines (half of them its tests against finite
+//! differences): the Hessian of one gather and the radii it gives.
 
 use crate::photon::gather::Gather;
 use crate::sampling::basis;

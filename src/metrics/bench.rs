@@ -8,6 +8,8 @@
 //! every photon-based run (each such run needs a photon map). Where Mitsuba 3 is
 //! installed, its path tracer renders the scene at the path tracer's sample counts
 //! ([`super::mitsuba`]) and its runs are compared like the others (`mitsuba` rows).
+//!
+//! One concept over about 750 lines: the sweep, its runs and the report they make.
 
 use super::mitsuba;
 use super::plot::{Plot, Series};

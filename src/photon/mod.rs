@@ -1,8 +1,8 @@
 //! Photon maps (Jensen 2001): the photon pass, the global and caustic maps, their
 //! radiance estimates, and irradiance precomputed at photons (Christensen 1999).
 //!
-//! Owns: photon emission and tracing, the k-nearest search (kiddo's immutable
-//! k-d tree), density estimates. Must not touch: cameras, films, the irradiance
+//! Owns: photon emission and tracing (this file), the maps with their k-nearest
+//! search and density estimates ([`map`]), the pass's parameters ([`params`]). Must not touch: cameras, films, the irradiance
 //! cache. The final gather that reads these maps lives in [`gather`].
 //!
 //! Photon pass. An emitter triangle k is chosen with probability P_k (by power), a
@@ -15,323 +15,25 @@
 //! their first diffuse hit.
 
 pub mod gather;
+mod map;
+mod params;
+
+pub use map::{IrradianceMap, Photon, PhotonMap, Precomputed};
+pub use params::{
+    MAX_PHOTONS, PROGRESSIVE_CAP, PROGRESSIVE_FROM, PhotonSettings, SCENE_RADIUS_PX, progressive_generation,
+    scene_photons,
+};
 
 use crate::sampling::{Rng, cosine_hemisphere, to_world};
 use crate::scene::Scene;
 use crate::scene::bsdf::{facing_normals, scatter_specular};
 use glam::Vec3A;
-use kiddo::SquaredEuclidean;
-use kiddo::immutable::float::kdtree::ImmutableKdTree;
 use obvhs::ray::Ray;
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use std::f32::consts::PI;
-use std::num::NonZero;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
-
-/// One stored photon.
-#[derive(Clone, Copy, Debug)]
-pub struct Photon {
-    pub p: Vec3A,
-    /// Unit direction towards where the photon came from.
-    pub wi: Vec3A,
-    /// RGB power (flux).
-    pub power: Vec3A,
-    /// Unit surface normal on the side the photon arrived from.
-    pub n: Vec3A,
-}
-
-type Tree = ImmutableKdTree<f32, u32, 3, 32>;
-
-/// The frame the k-d trees hold their points in: the world turned by a fixed
-/// rotation (about the axis (1, 2, 3)/√14 by 1 radian), so that no wall of a scene
-/// modelled along the axes lies on a splitting plane. Photons on such a wall share
-/// one coordinate exactly; every split on that axis then has the query on its
-/// plane, and a search must descend both sides. The nearest-one search of the
-/// precomputed irradiance gains most; the 64-nearest search, which visits several
-/// leaves anyway, gains nothing (`docs/defaults.md#photon-tree-frame`, from
-/// `cargo bench --bench cache -- photon_`). Distances do not change under a rotation, so
-/// the neighbours found are the same (up to rounding in the last bit).
-fn tree_point(p: Vec3A) -> [f32; 3] {
-    const R: glam::Mat3A = glam::Mat3A::from_cols_array(&TREE_ROTATION);
-    (R * p).to_array()
-}
-
-/// [`tree_point`]'s rotation, column-major: Rodrigues' formula
-/// R = cos θ I + sin θ [a]× + (1 − cos θ) a aᵀ for the unit axis a = (1, 2, 3)/√14
-/// and θ = 1 (checked by a test).
-const TREE_ROTATION: [f32; 9] = [
-    0.573_137_9,
-    0.740_348_8,
-    -0.351_278_5,
-    -0.609_006_64,
-    0.671_644_5,
-    0.421_905_88,
-    0.548_291_8,
-    -0.027_879_283,
-    0.835_822_2,
-];
-
-/// A photon map: photons and a k-d tree over their positions.
-pub struct PhotonMap {
-    photons: Vec<Photon>,
-    tree: Option<Tree>,
-}
-
-/// Photons whose normal deviates more than this from the query normal are
-/// rejected (cos 25°): they lie on another surface (a corner, the other side of a
-/// thin wall) and would leak their light.
-const NORMAL_AGREEMENT: f32 = 0.9;
-
-/// Photons farther than this fraction of their distance off the query's tangent
-/// plane are rejected: the search disc is flattened (Jensen 2001, §7.2's disc
-/// filter), so a photon on a step, a ledge or a parallel surface just below does not
-/// count as if it had landed on the queried surface.
-const PLANE_TOLERANCE: f32 = 0.25;
-
-/// Whether photon (or point) `q` with normal `qn` may stand for the surface at x, n.
-#[inline]
-fn on_surface(x: Vec3A, n: Vec3A, q: Vec3A, qn: Vec3A) -> bool {
-    let d = q - x;
-    qn.dot(n) > NORMAL_AGREEMENT && d.dot(n).abs() <= PLANE_TOLERANCE * d.length()
-}
-
-impl PhotonMap {
-    /// Builds the k-d tree over the photons.
-    pub fn new(photons: Vec<Photon>) -> Self {
-        let tree = (!photons.is_empty()).then(|| {
-            let points: Vec<[f32; 3]> = photons.iter().map(|p| tree_point(p.p)).collect();
-            Tree::new_from_slice(&points)
-        });
-        Self { photons, tree }
-    }
-
-    pub fn len(&self) -> usize {
-        self.photons.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.photons.is_empty()
-    }
-
-    pub fn photons(&self) -> &[Photon] {
-        &self.photons
-    }
-
-    /// The (up to) `k` nearest photons to `x` within `max_r` that lie on the queried
-    /// surface ([`on_surface`]: normal agreement and the flattened disc), with the
-    /// squared distance to the farthest one found (k-nearest density estimation
-    /// radius; `max_r²` when fewer were found).
-    pub fn nearest(&self, x: Vec3A, n: Vec3A, k: usize, max_r: f32) -> (Vec<&Photon>, f32) {
-        let Some(tree) = &self.tree else { return (Vec::new(), max_r * max_r) };
-        let found = tree.nearest_n_within::<SquaredEuclidean>(
-            &tree_point(x),
-            max_r * max_r,
-            NonZero::new(k.max(1)).expect("k ≥ 1"),
-            true,
-        );
-        let r2 = if found.len() >= k { found.last().map_or(max_r * max_r, |f| f.distance) } else { max_r * max_r };
-        let photons =
-            found.iter().map(|f| &self.photons[f.item as usize]).filter(|p| on_surface(x, n, p.p, p.n)).collect();
-        (photons, r2)
-    }
-
-    /// Irradiance density estimate E(x) ≈ Σ Φ_p / (π r²) over the k nearest photons
-    /// on the surface at x arriving at the front of n (Jensen 2001, eq. 7.6 with a disc kernel).
-    pub fn irradiance(&self, x: Vec3A, n: Vec3A, k: usize, max_r: f32) -> Vec3A {
-        let (photons, r2) = self.nearest(x, n, k, max_r);
-        if photons.is_empty() || !(r2 > 0.0) {
-            return Vec3A::ZERO;
-        }
-        let sum: Vec3A = photons.iter().filter(|p| p.wi.dot(n) > 0.0).map(|p| p.power).sum();
-        sum / (PI * r2)
-    }
-}
-
-/// Irradiance precomputed at one global photon.
-#[derive(Clone, Copy, Debug)]
-pub struct Precomputed {
-    pub p: Vec3A,
-    pub n: Vec3A,
-    pub e: Vec3A,
-    /// The density estimate's radius there (the local photon search radius).
-    pub r: f32,
-}
-
-/// Irradiance precomputed at a subset of the global photons (Christensen 1999), so
-/// that a gather ray's lookup is a single nearest-neighbour query.
-pub struct IrradianceMap {
-    points: Vec<Precomputed>,
-    tree: Option<Tree>,
-}
-
-impl IrradianceMap {
-    fn new(global: &PhotonMap, every: usize, k: usize, max_r: f32) -> Self {
-        let points: Vec<Precomputed> = global
-            .photons
-            .par_iter()
-            .step_by(every.max(1))
-            .map(|p| {
-                let (found, r2) = global.nearest(p.p, p.n, k, max_r);
-                let e = if r2 > 0.0 {
-                    found.iter().filter(|q| q.wi.dot(p.n) > 0.0).map(|q| q.power).sum::<Vec3A>() / (PI * r2)
-                } else {
-                    Vec3A::ZERO
-                };
-                Precomputed { p: p.p, n: p.n, e, r: r2.sqrt() }
-            })
-            .collect();
-        let tree = (!points.is_empty()).then(|| {
-            let pts: Vec<[f32; 3]> = points.iter().map(|p| tree_point(p.p)).collect();
-            Tree::new_from_slice(&pts)
-        });
-        Self { points, tree }
-    }
-
-    pub fn len(&self) -> usize {
-        self.points.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.points.is_empty()
-    }
-
-    /// The nearest precomputed point within `max_r` on the surface at x, n
-    /// ([`on_surface`]); None if there is none.
-    pub fn nearest(&self, x: Vec3A, n: Vec3A, max_r: f32) -> Option<&Precomputed> {
-        let tree = self.tree.as_ref()?;
-        // The nearest point almost always agrees (a point on the same surface); only
-        // near corners and thin walls is a wider search needed.
-        let q = tree_point(x);
-        let one = tree.nearest_one::<SquaredEuclidean>(&q);
-        let nearest = &self.points[one.item as usize];
-        if one.distance <= max_r * max_r && on_surface(x, n, nearest.p, nearest.n) {
-            return Some(nearest);
-        }
-        let found = tree.nearest_n_within::<SquaredEuclidean>(&q, max_r * max_r, NonZero::new(8).unwrap(), true);
-        found.iter().map(|f| &self.points[f.item as usize]).find(|q| on_surface(x, n, q.p, q.n))
-    }
-}
-
-/// Photon-pass parameters (scene file `[render]`, CLI `--photons`, `--caustic-photons`).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct PhotonSettings {
-    /// Photon paths emitted for the global map.
-    pub photons: u32,
-    /// Photon paths emitted for the caustic map (only L S⁺ D paths are stored).
-    pub caustic_photons: u32,
-    /// Photons per density estimate.
-    pub k_nearest: u32,
-    /// Irradiance is precomputed at every `precompute_every`-th global photon.
-    pub precompute_every: u32,
-    /// Maximum bounces of a photon path.
-    pub max_depth: u32,
-    /// Progressive photon mapping in the final passes (see
-    /// [`progressive_generation`]): the maps are rebuilt, independent of the last,
-    /// with more photons and a smaller estimate radius, so the map's
-    /// density-estimation bias keeps falling with the passes. Only where the gather
-    /// reads the map.
-    pub progressive: bool,
-    /// Derive the global photon count from the scene ([`scene_photons`]) instead of
-    /// taking `photons`.
-    pub from_scene: bool,
-}
-
-impl Default for PhotonSettings {
-    fn default() -> Self {
-        Self {
-            photons: 200_000,
-            caustic_photons: 200_000,
-            k_nearest: 64,
-            precompute_every: 4,
-            max_depth: 64,
-            progressive: false,
-            from_scene: false,
-        }
-    }
-}
-
-/// The largest photon count accepted per map (memory: ~50 bytes per stored photon,
-/// several stored per path).
-pub const MAX_PHOTONS: u32 = 50_000_000;
-
-/// The k-nearest radius, in pixels at the median primary-hit depth, that
-/// [`scene_photons`] sizes the global map for.
-pub const SCENE_RADIUS_PX: f32 = 4.0;
-
-/// The global photon paths to emit so that a k-nearest estimate on a visible surface
-/// reaches about [`SCENE_RADIUS_PX`] pixels: with B photons stored per emitted path
-/// (from a pilot pass of 4096 paths) spread over the scene's area A, the density is
-/// ρ = N B / A, and π r² ρ = k gives N = k A / (B π r²), r the radius wanted, from the
-/// pixel footprint at the median depth of a 32 × 24 grid of primary rays. Clamped to
-/// [20 000, [`MAX_PHOTONS`] / 10]. Uniform density is a coarse model: lit areas get
-/// more, shadowed ones fewer.
-pub fn scene_photons(scene: &Scene, k: u32, seed: u64) -> u32 {
-    let cam = &scene.camera;
-    let mut depths: Vec<f32> = (0..32 * 24)
-        .filter_map(|i| {
-            let raster = glam::Vec2::new((i % 32) as f32 + 0.5, (i / 32) as f32 + 0.5)
-                * glam::Vec2::new(cam.width as f32 / 32.0, cam.height as f32 / 24.0);
-            let ray = Ray::new(cam.eye, cam.direction(raster), 0.0, f32::INFINITY);
-            scene.geometry.intersect(&ray).map(|h| h.t)
-        })
-        .collect();
-    if depths.is_empty() {
-        return 20_000;
-    }
-    depths.sort_by(f32::total_cmp);
-    let r = SCENE_RADIUS_PX * cam.pixel_size_at(depths[depths.len() / 2]);
-    let pilot = 4096;
-    let (stored, _, _) = photon_pass(scene, Pass::Global, pilot, seed ^ 0x5eed, 64, &|_, _| {});
-    let b = (stored.len() as f64 / pilot as f64).max(0.05);
-    let area: f64 = scene.geometry.prims().iter().map(|p| p.area as f64).sum();
-    let n = k as f64 * area / (b * std::f64::consts::PI * (r as f64).powi(2));
-    n.clamp(20_000.0, (MAX_PHOTONS / 10) as f64) as u32
-}
-
-/// The final pass before which progressive photon mapping builds its first new map;
-/// the next ones come before passes 2×, 4×, 8×… this one, so the time spent on maps
-/// stays a fixed share of the passes.
-pub const PROGRESSIVE_FROM: u32 = 8;
-/// The largest multiple of the first map's photon count a progressive map has.
-pub const PROGRESSIVE_CAP: u32 = 16;
-
-/// The map generation due before final pass `pass` (1 for the first rebuild), or
-/// `None` where no new map is due.
-pub fn progressive_generation(pass: u32) -> Option<u32> {
-    (pass >= PROGRESSIVE_FROM && pass.is_power_of_two()).then(|| (pass / PROGRESSIVE_FROM).ilog2() + 1)
-}
-
-impl PhotonSettings {
-    /// The photon pass of progressive map generation `g` (0: these settings).
-    ///
-    /// Progressive photon mapping (Hachisuka, Ogaki & Jensen 2008; in the
-    /// probabilistic form of Knaus & Zwicker 2011, with independent maps whose
-    /// estimates are averaged over the passes) with k-nearest estimates: a k-nearest
-    /// estimate's radius satisfies π r² ρ = k for photon density ρ ∝ N, so its bias,
-    /// which grows with r², falls as k / N. Each generation doubles the photons and
-    /// grows k by 2^{1/3}: r² shrinks by 2^{-2/3} while the estimate's own noise
-    /// (∝ 1/k) falls too. Past [`PROGRESSIVE_CAP`] × the first count (memory), N
-    /// stays and k shrinks by 2^{-1/3} per generation, down to 16, as Knaus and
-    /// Zwicker shrink the radius.
-    pub fn generation(&self, g: u32) -> PhotonSettings {
-        let cap = PROGRESSIVE_CAP.ilog2();
-        let grow = g.min(cap);
-        let scale = |n: u32| (n as u64 * (1u64 << grow)).min(MAX_PHOTONS as u64) as u32;
-        let k_exp = grow as f32 / 3.0 - g.saturating_sub(cap) as f32 / 3.0;
-        let k = (self.k_nearest as f32 * k_exp.exp2()).round() as u32;
-        PhotonSettings {
-            photons: scale(self.photons),
-            caustic_photons: scale(self.caustic_photons),
-            k_nearest: k.clamp(16.min(self.k_nearest), 1024),
-            ..*self
-        }
-    }
-}
-
-/// What the photon pass did.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct PhotonStats {
     /// The progressive map generation these maps are (0: the first maps).

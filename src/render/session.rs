@@ -8,6 +8,9 @@
 //! job is dropped, the error published, the thread lives on). It only calls the
 //! `repaint` callback it was given. A reader never waits on this thread: it reads
 //! the latest [`Frame`] from a mutex held only for an `Arc` swap.
+//!
+//! One concept over about 700 lines: the session thread and the controls it
+//! answers (each control's handling is a few lines beside the others).
 
 use super::Image;
 use super::progressive::{Job, MAX_SPECULAR, ProgressSnapshot, Rebuild, Stage};

@@ -15,6 +15,8 @@
 //! Rules between settings that no single entry can state (max_px ≥ min_px, the
 //! photon integrator needs global photons, K or a by the weighting) are in
 //! [`super::RenderSettings::validate`] and [`super::Overrides::apply`].
+//!
+//! One concept over about 800 lines: the table, most of it its entries.
 
 use super::{Overrides, RenderSettings};
 use crate::irradiance::{ACCURACY_RANGE, K_RANGE, Weighting};
