@@ -40,7 +40,7 @@ fn tree_point(p: Vec3A) -> [f32; 3] {
 /// [`tree_point`]'s rotation, column-major: Rodrigues' formula
 /// R = cos θ I + sin θ [a]× + (1 − cos θ) a aᵀ for the unit axis a = (1, 2, 3)/√14
 /// and θ = 1 (checked by a test).
-const TREE_ROTATION: [f32; 9] = [
+pub(super) const TREE_ROTATION: [f32; 9] = [
     0.573_137_9,
     0.740_348_8,
     -0.351_278_5,
@@ -71,7 +71,7 @@ const PLANE_TOLERANCE: f32 = 0.25;
 
 /// Whether photon (or point) `q` with normal `qn` may stand for the surface at x, n.
 #[inline]
-fn on_surface(x: Vec3A, n: Vec3A, q: Vec3A, qn: Vec3A) -> bool {
+pub(super) fn on_surface(x: Vec3A, n: Vec3A, q: Vec3A, qn: Vec3A) -> bool {
     let d = q - x;
     qn.dot(n) > NORMAL_AGREEMENT && d.dot(n).abs() <= PLANE_TOLERANCE * d.length()
 }

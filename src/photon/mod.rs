@@ -303,6 +303,7 @@ impl PhotonMaps {
 
 #[cfg(test)]
 mod tests {
+    use super::map::{TREE_ROTATION, on_surface};
     use super::*;
 
     #[test]
