@@ -36,8 +36,8 @@ fn furnace_albedo_half() {
 
 #[test]
 fn furnace_albedo_high_needs_many_bounces() {
-    // L = 5 Le: about 80% of the radiance comes from paths longer than 7 bounces,
-    // which only Russian roulette (unbiased) lets through.
+    // L = Le / (1 − ρ) = 5 Le, of which ρ⁸ ≈ 17 % comes from paths longer than 7
+    // bounces, which only Russian roulette (unbiased) lets through.
     furnace(0.8, 0.7);
 }
 
