@@ -94,14 +94,29 @@ fn a_cache_from_one_view_serves_another() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A 32² cached render's records saved as `good.icc` in a fresh folder.
+struct Saved {
+    scene: Arc<Scene>,
+    s: RenderSettings,
+    records: Vec<icpreview::irradiance::Record>,
+    dir: std::path::PathBuf,
+    good: std::path::PathBuf,
+    bytes: Vec<u8>,
+}
+
+fn saved(dir_name: &str) -> Saved {
+    let (scene, s) = setup(32);
+    let records = render_scene(scene.clone(), s.clone(), &|_, _, _| {}).records;
+    let dir = temp_dir(dir_name);
+    let good = dir.join("good.icc");
+    cache_file::save(&good, &scene, &s, &records).unwrap();
+    let bytes = std::fs::read(&good).unwrap();
+    Saved { scene, s, records, dir, good, bytes }
+}
+
 #[test]
 fn bad_cache_files_are_refused_with_what_is_wrong() {
-    let (scene, s) = setup(32);
-    let a = render_scene(scene.clone(), s.clone(), &|_, _, _| {});
-    let dir = temp_dir("cache-file-bad");
-    let good = dir.join("good.icc");
-    cache_file::save(&good, &scene, &s, &a.records).unwrap();
-    let bytes = std::fs::read(&good).unwrap();
+    let Saved { scene, s, records, dir, bytes, .. } = saved("cache-file-bad");
     let refused = |name: &str, content: &[u8], scene: &Scene, s: &RenderSettings, want: &str| {
         let p = dir.join(name);
         std::fs::write(&p, content).unwrap();
@@ -135,7 +150,7 @@ fn bad_cache_files_are_refused_with_what_is_wrong() {
     let (step, _) = icpreview::settings::load(&root().join("scenes/hard/step")).unwrap();
     refused("other-scene.icc", &bytes, &step, &s, "the geometry");
     // A record that decodes but could not have come from the cache.
-    let mut bad = a.records.clone();
+    let mut bad = records.clone();
     bad[0].e.x = f32::NAN;
     let nan = dir.join("nan.icc");
     cache_file::save(&nan, &scene, &s, &bad).unwrap();
@@ -151,12 +166,7 @@ fn bad_cache_files_are_refused_with_what_is_wrong() {
 /// the image silently.
 #[test]
 fn a_flipped_byte_in_any_part_of_a_cache_file_is_refused() {
-    let (scene, s) = setup(32);
-    let a = render_scene(scene.clone(), s.clone(), &|_, _, _| {});
-    let dir = temp_dir("cache-file-flips");
-    let good = dir.join("good.icc");
-    cache_file::save(&good, &scene, &s, &a.records).unwrap();
-    let bytes = std::fs::read(&good).unwrap();
+    let Saved { scene, s, records, dir, good, bytes } = saved("cache-file-flips");
     let header = cache_file::HEADER_LEN;
     // The contents' parts: the keys come first, the settings' JSON text next, the
     // records after it to the end.
@@ -183,6 +193,6 @@ fn a_flipped_byte_in_any_part_of_a_cache_file_is_refused() {
             assert!(e.contains(&format!("{part}-{i}.icc")) && e.contains(want), "{part} byte {i}: {e}");
         }
     }
-    assert_eq!(cache_file::load(&good, &scene, &s).unwrap(), a.records);
+    assert_eq!(cache_file::load(&good, &scene, &s).unwrap(), records);
     let _ = std::fs::remove_dir_all(&dir);
 }

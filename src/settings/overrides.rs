@@ -68,22 +68,20 @@ impl Overrides {
     /// Applies the flags given to `s` and validates the result; errors name the flag.
     ///
     /// The integrator, the cache switch and the weighting with its K or a are applied
-    /// here, together (each decides how the others read); every other flag by its
-    /// entry in the settings table ([`table::ALL`]), which also says which part of
-    /// the renderer reads it: a flag for a part that does not run is an error, as
-    /// `--ic on` with the path tracer is (silently ignoring it would surprise).
+    /// first, together (each decides how the others read); then every flag given is
+    /// written by its entry in the settings table ([`table::ALL`]; for those first
+    /// ones a second, idempotent write), which also says which part of the renderer
+    /// reads it: a flag for a part that does not run is an error, as `--ic on` with
+    /// the path tracer is (silently ignoring it would surprise).
     pub fn apply(&self, s: &mut RenderSettings) -> Result<()> {
         self.apply_integrator(s)?;
         self.apply_weighting(s)?;
         for e in table::ALL {
-            let Some(flag) = e.flag else { continue };
-            if !(flag.given)(self) {
-                continue;
-            }
+            let Some((flag, v)) = e.flag.and_then(|f| Some((f.name, (f.value)(self)?))) else { continue };
             if let Some(msg) = e.part.not_running(s) {
-                return Err(Error::flag(flag.name, msg));
+                return Err(Error::flag(flag, msg));
             }
-            (flag.apply)(self, s);
+            (e.set)(s, v);
         }
         if let Err(e) = s.validate() {
             let field = e.field.flag().unwrap_or_else(|| format!("the scene file's render.{}", e.field.key()));

@@ -162,13 +162,59 @@ impl Part {
 #[derive(Clone, Copy)]
 pub struct Flag {
     pub name: &'static str,
-    /// Whether the command line gave it.
-    pub given: fn(&Overrides) -> bool,
-    /// Sets the setting from the flag where given; a no-op for the flags that
-    /// [`Overrides::apply`] handles together (`--integrator`, `--ic`, `--weighting`,
-    /// `--k`, `--accuracy`).
-    pub apply: fn(&Overrides, &mut RenderSettings),
+    /// The value the command line gave, where it gave one; the setting's `set`
+    /// writes it.
+    pub value: fn(&Overrides) -> Option<Value>,
 }
+
+/// A flag's value (a field of [`Overrides`]) as the table's [`Value`].
+pub trait ToValue: Copy {
+    fn to_value(self) -> Value;
+}
+
+impl ToValue for u32 {
+    fn to_value(self) -> Value {
+        Value::Int(self.into())
+    }
+}
+impl ToValue for u64 {
+    fn to_value(self) -> Value {
+        Value::Int(self)
+    }
+}
+impl ToValue for f32 {
+    fn to_value(self) -> Value {
+        Value::Real(self.into())
+    }
+}
+impl ToValue for bool {
+    fn to_value(self) -> Value {
+        Value::Bool(self)
+    }
+}
+impl ToValue for super::OnOff {
+    fn to_value(self) -> Value {
+        Value::Bool(self.into())
+    }
+}
+
+/// `ToValue` for the choice flags: their name.
+macro_rules! named_value {
+    ($($t:ty),+) => {
+        $(impl ToValue for $t {
+            fn to_value(self) -> Value {
+                Value::Name(self.name())
+            }
+        })+
+    };
+}
+named_value!(
+    super::IntegratorKind,
+    crate::photon::gather::GatherRadiance,
+    crate::irradiance::WeightingKind,
+    crate::irradiance::RadiusMode,
+    crate::irradiance::Gradients
+);
 
 /// A setting's widget in the window's panel.
 #[derive(Clone, Copy, Debug)]
@@ -326,22 +372,10 @@ fn real(x: f32) -> Value {
     Value::Real(x.into())
 }
 
-/// A flag that sets its setting directly: `flag!("--spp", spp, |s, v| s.spp = v)`.
+/// The flag `$name`, read from the [`Overrides`] field `$field`.
 macro_rules! flag {
-    ($name:literal, $field:ident, |$s:ident, $v:ident| $set:expr) => {
-        Some(Flag {
-            name: $name,
-            given: |o| o.$field.is_some(),
-            apply: |o, $s| {
-                if let Some($v) = o.$field {
-                    $set;
-                }
-            },
-        })
-    };
-    // Applied by `Overrides::apply` itself.
     ($name:literal, $field:ident) => {
-        Some(Flag { name: $name, given: |o| o.$field.is_some(), apply: |_, _| {} })
+        Some(Flag { name: $name, value: |o| o.$field.map(ToValue::to_value) })
     };
 }
 
@@ -398,7 +432,7 @@ pub const ALL: &[Setting] = &[
         doc: "Samples per pixel.",
         ty: Ty::Int { lo: 1, hi: MAX_SPP as u64 },
         default: Value::Int(16),
-        flag: flag!("--spp", spp, |s, v| s.spp = v),
+        flag: flag!("--spp", spp),
         widget: None,
         invalidates: Always(Nothing),
         in_key: InKey::No,
@@ -411,7 +445,7 @@ pub const ALL: &[Setting] = &[
         doc: "The seed of every random stream.",
         ty: Ty::Int { lo: 0, hi: u64::MAX },
         default: Value::Int(0),
-        flag: flag!("--seed", seed, |s, v| s.seed = v),
+        flag: flag!("--seed", seed),
         widget: None,
         invalidates: Invalidates::Rule(seed_rule),
         in_key: InKey::No,
@@ -437,7 +471,7 @@ pub const ALL: &[Setting] = &[
         doc: "Light samples per diffuse hit for direct light.",
         ty: Ty::Int { lo: 1, hi: 4096 },
         default: Value::Int(1),
-        flag: flag!("--direct-samples", direct_samples, |s, v| s.direct_samples = v),
+        flag: flag!("--direct-samples", direct_samples),
         widget: None,
         invalidates: Always(Restart),
         in_key: InKey::No,
@@ -506,7 +540,7 @@ pub const ALL: &[Setting] = &[
         doc: "Gather rays per irradiance record (M × N cells, N ≈ πM).",
         ty: Ty::Int { lo: 4, hi: 1 << 16 },
         default: Value::Int(256),
-        flag: flag!("--samples-per-record", samples_per_record, |s, v| s.ic.samples_per_record = v),
+        flag: flag!("--samples-per-record", samples_per_record),
         widget: slider("samples/record", 16.0, 4096.0),
         invalidates: Always(Records),
         in_key: InKey::Value,
@@ -519,7 +553,7 @@ pub const ALL: &[Setting] = &[
         doc: "R_i from the gather distances: harmonic (Ward 1988) or min (Tabellion–Lamorlette).",
         ty: Ty::Choice(RADII),
         default: Value::Name("harmonic"),
-        flag: flag!("--radius", radius, |s, v| s.ic.radius = v),
+        flag: flag!("--radius", radius),
         widget: widget("radius", ""),
         invalidates: Always(Records),
         in_key: InKey::Value,
@@ -532,7 +566,7 @@ pub const ALL: &[Setting] = &[
         doc: "Smallest validity radius, in pixels at the record.",
         ty: Ty::Real { lo: 0.0, hi: 1e5, lo_open: true },
         default: Value::Real(3.0),
-        flag: flag!("--min-px", min_px, |s, v| s.ic.min_px = v),
+        flag: flag!("--min-px", min_px),
         widget: slider("min radius (px)", 0.25, 64.0),
         invalidates: Always(Records),
         in_key: InKey::Value,
@@ -545,7 +579,7 @@ pub const ALL: &[Setting] = &[
         doc: "Largest validity radius, in pixels at the record (at least min_px).",
         ty: Ty::Real { lo: 0.0, hi: 1e5, lo_open: true },
         default: Value::Real(20.0),
-        flag: flag!("--max-px", max_px, |s, v| s.ic.max_px = v),
+        flag: flag!("--max-px", max_px),
         widget: slider("max radius (px)", 0.25, 256.0),
         invalidates: Always(Records),
         in_key: InKey::Value,
@@ -558,7 +592,7 @@ pub const ALL: &[Setting] = &[
         doc: "Neighbour clamping of record radii (Křivánek et al. 2006).",
         ty: Ty::Bool,
         default: Value::Bool(true),
-        flag: flag!("--neighbor-clamp", neighbor_clamp, |s, v| s.ic.neighbor_clamp = v.into()),
+        flag: flag!("--neighbor-clamp", neighbor_clamp),
         widget: widget("neighbour clamping", ""),
         invalidates: Always(Records),
         in_key: InKey::Value,
@@ -571,7 +605,7 @@ pub const ALL: &[Setting] = &[
         doc: "Record gradients: none, classic (Ward–Heckbert) or occlusion (occlusion-aware).",
         ty: Ty::Choice(GRADIENTS),
         default: Value::Name("occlusion"),
-        flag: flag!("--gradients", gradients, |s, v| s.ic.gradients = v),
+        flag: flag!("--gradients", gradients),
         widget: widget("gradients", ""),
         invalidates: Always(Records),
         in_key: InKey::Value,
@@ -584,7 +618,7 @@ pub const ALL: &[Setting] = &[
         doc: "Record refinement: from final pass 16 on, each pass adds one more gather to every record, so long renders converge.",
         ty: Ty::Bool,
         default: Value::Bool(true),
-        flag: flag!("--refine", refine, |s, v| s.ic.refine = v.into()),
+        flag: flag!("--refine", refine),
         widget: widget("refine records", ""),
         invalidates: Always(Nothing),
         in_key: InKey::No,
@@ -597,7 +631,7 @@ pub const ALL: &[Setting] = &[
         doc: "Gather paths end on the cache's own records where one is valid (Radiance's ambient bounces), instead of being traced on.",
         ty: Ty::Bool,
         default: Value::Bool(true),
-        flag: flag!("--bounce", bounce, |s, v| s.ic.bounce = v.into()),
+        flag: flag!("--bounce", bounce),
         widget: widget(
             "gathers end on records",
             "a gather path ends where a record is valid, reading its irradiance (Radiance's ambient bounces)",
@@ -613,7 +647,7 @@ pub const ALL: &[Setting] = &[
         doc: "Records on normal-, bump-mapped and displaced surfaces keyed on the base surface (on) or on the mapped normal and displaced point (off).",
         ty: Ty::Bool,
         default: Value::Bool(true),
-        flag: flag!("--base-surface", base_surface, |s, v| s.ic.base_surface = v.into()),
+        flag: flag!("--base-surface", base_surface),
         widget: widget(
             "records on the base surface",
             "on normal-, bump-mapped and displaced surfaces, records are keyed on the geometric normal and the \
@@ -630,7 +664,7 @@ pub const ALL: &[Setting] = &[
         doc: "Final-gather rays per gather made at a pixel sample (the cache off).",
         ty: Ty::Int { lo: 1, hi: 65_536 },
         default: Value::Int(64),
-        flag: flag!("--gather-rays", gather_rays, |s, v| s.gather_rays = v),
+        flag: flag!("--gather-rays", gather_rays),
         widget: None,
         invalidates: Always(Restart),
         in_key: InKey::No,
@@ -643,7 +677,7 @@ pub const ALL: &[Setting] = &[
         doc: "Photon-guided importance sampling of the final gather (Jensen 1995).",
         ty: Ty::Bool,
         default: Value::Bool(false),
-        flag: flag!("--guided", guided, |s, v| s.guided = v),
+        flag: flag!("--guided", guided),
         widget: None,
         invalidates: Always(Records),
         in_key: InKey::Value,
@@ -656,7 +690,7 @@ pub const ALL: &[Setting] = &[
         doc: "Where a gather ray's radiance comes from: map (the global map at its hit), secondary (direct light there plus one bounce that reads the map), short (secondary for rays shorter than two photon radii, map otherwise) or path (path tracing on from the hit, no map).",
         ty: Ty::Choice(GATHER_RADIANCE),
         default: Value::Name("path"),
-        flag: flag!("--gather-radiance", gather_radiance, |s, v| s.gather_radiance = v),
+        flag: flag!("--gather-radiance", gather_radiance),
         widget: widget("gather radiance", ""),
         invalidates: Always(Records),
         in_key: InKey::Value,
@@ -669,7 +703,7 @@ pub const ALL: &[Setting] = &[
         doc: "Photon paths emitted for the global map.",
         ty: Ty::Int { lo: 0, hi: MAX_PHOTONS as u64 },
         default: Value::Int(200_000),
-        flag: flag!("--photons", photons, |s, v| s.photons.photons = v),
+        flag: flag!("--photons", photons),
         widget: slider("photons", 1.0, 5e6),
         invalidates: Always(Photons),
         in_key: InKey::PhotonPass,
@@ -682,7 +716,7 @@ pub const ALL: &[Setting] = &[
         doc: "Photon paths emitted for the caustic map (0: no caustic map).",
         ty: Ty::Int { lo: 0, hi: MAX_PHOTONS as u64 },
         default: Value::Int(200_000),
-        flag: flag!("--caustic-photons", caustic_photons, |s, v| s.photons.caustic_photons = v),
+        flag: flag!("--caustic-photons", caustic_photons),
         widget: slider("caustic photons", 0.0, 5e6),
         invalidates: Always(Photons),
         in_key: InKey::PhotonPass,
@@ -734,7 +768,7 @@ pub const ALL: &[Setting] = &[
         doc: "Progressive photon mapping: the final passes rebuild the maps with more photons and smaller estimate radii (only where the gather reads the map).",
         ty: Ty::Bool,
         default: Value::Bool(false),
-        flag: flag!("--progressive-photons", progressive_photons, |s, v| s.photons.progressive = v.into()),
+        flag: flag!("--progressive-photons", progressive_photons),
         widget: widget(
             "progressive photon map",
             "where the gather reads the map: new maps with more photons and smaller radii as passes go on",
@@ -750,7 +784,7 @@ pub const ALL: &[Setting] = &[
         doc: "Derive the global photon count from the scene (its area and the pixel footprint) instead of --photons.",
         ty: Ty::Bool,
         default: Value::Bool(false),
-        flag: flag!("--photons-from-scene", photons_from_scene, |s, v| s.photons.from_scene = v.into()),
+        flag: flag!("--photons-from-scene", photons_from_scene),
         widget: widget("photon count from the scene", "the global photon count sized for a 4-pixel estimate radius"),
         invalidates: Always(Photons),
         in_key: InKey::PhotonPass,

@@ -111,7 +111,7 @@ fn each_flag_sets_its_setting_and_only_says_it_was_given() {
         // Switches take on/off; plain booleans true/false.
         let o = parse(&[flag.name, &text]).or_else(|_| parse(&[flag.name, &want.to_string()])).unwrap();
         for f in ALL.iter().filter_map(|f| f.flag) {
-            assert_eq!((f.given)(&o), f.name == flag.name, "{} given for {}", f.name, flag.name);
+            assert_eq!((f.value)(&o).is_some(), f.name == flag.name, "{} given for {}", f.name, flag.name);
         }
         o.apply(&mut s).unwrap_or_else(|err| panic!("{} {text}: {err}", flag.name));
         assert_eq!((e.get)(&s), want, "{} {text}", flag.name);
