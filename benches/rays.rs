@@ -30,7 +30,11 @@ fn workload(scene: &Scene, n: usize) -> Workload {
         if let Some(hit) = scene.geometry.intersect(&primary) {
             let n_g = if primary.direction.dot(hit.ng) < 0.0 { hit.ng } else { -hit.ng };
             closest.push(hit.spawn(to_world(cosine_hemisphere(rng.uniform2()), n_g)));
-            let ls = scene.lights.sample(&scene.geometry, &scene.materials, rng.uniform(), rng.uniform2());
+            let icpreview::scene::LightSample::Area(ls) =
+                scene.lights.sample(&scene.geometry, &scene.materials, rng.uniform(), rng.uniform2())
+            else {
+                continue;
+            };
             let o = hit.spawn_origin(ls.p - hit.p);
             let d = ls.p - o;
             let len = d.length();

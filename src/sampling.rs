@@ -248,6 +248,18 @@ impl Distribution1D {
         self.pdf[i]
     }
 
+    /// Treats the weights as a piecewise-constant density on [0, 1) (entry i covers
+    /// [i/n, (i+1)/n)) and inverts its cdf: the point x, its density n·Pᵢ, and i.
+    /// The offset within the entry, (u − cdf(i−1))/Pᵢ, keeps u's stratification.
+    #[inline]
+    pub fn sample_continuous(&self, u: f32) -> (f32, f32, usize) {
+        let (i, p) = self.sample(u);
+        let below = if i == 0 { 0.0 } else { self.cdf[i - 1] };
+        let du = ((u - below) / p).clamp(0.0, ONE_BELOW);
+        let n = self.pdf.len() as f32;
+        (((i as f32 + du) / n).min(ONE_BELOW), p * n, i)
+    }
+
     /// Number of entries.
     pub fn len(&self) -> usize {
         self.pdf.len()
@@ -256,6 +268,59 @@ impl Distribution1D {
     /// Whether the distribution has no entries.
     pub fn is_empty(&self) -> bool {
         self.pdf.is_empty()
+    }
+}
+
+/// The largest f32 below 1.
+const ONE_BELOW: f32 = 1.0 - f32::EPSILON / 2.0;
+
+/// A piecewise-constant density on the unit square from a grid of weights (row v of
+/// width `w`, `h` rows): a marginal over the rows, then a conditional within the row
+/// (pbrt-v4 §A.5.6, "PiecewiseConstant2D").
+#[derive(Clone, Debug)]
+pub struct Distribution2D {
+    rows: Vec<Distribution1D>,
+    marginal: Distribution1D,
+    w: usize,
+    h: usize,
+}
+
+impl Distribution2D {
+    /// From `w × h` non-negative weights, row-major (row 0 first); `None` if they
+    /// sum to zero or any is negative or not finite. A row of zeros is never drawn.
+    pub fn new(weights: &[f32], w: usize, h: usize) -> Option<Self> {
+        if w == 0 || h == 0 || weights.len() != w * h {
+            return None;
+        }
+        let mut row_sums = Vec::with_capacity(h);
+        let mut rows = Vec::with_capacity(h);
+        for r in weights.chunks_exact(w) {
+            let sum: f64 = r.iter().map(|&x| x as f64).sum();
+            row_sums.push(sum as f32);
+            // A zero row still needs a distribution to index: a uniform one.
+            rows.push(Distribution1D::new(r).unwrap_or_else(|| Distribution1D::new(&vec![1.0; w]).expect("uniform")));
+        }
+        let marginal = Distribution1D::new(&row_sums)?;
+        if weights.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
+            return None;
+        }
+        Some(Self { rows, marginal, w, h })
+    }
+
+    /// A point (u, v) of the unit square and its density.
+    #[inline]
+    pub fn sample(&self, u: Vec2) -> (Vec2, f32) {
+        let (v, pv, row) = self.marginal.sample_continuous(u.y);
+        let (x, pu, _) = self.rows[row].sample_continuous(u.x);
+        (Vec2::new(x, v), pv * pu)
+    }
+
+    /// The density at (u, v) of the unit square.
+    #[inline]
+    pub fn pdf(&self, uv: Vec2) -> f32 {
+        let col = ((uv.x * self.w as f32) as usize).min(self.w - 1);
+        let row = ((uv.y * self.h as f32) as usize).min(self.h - 1);
+        self.marginal.pdf(row) * self.h as f32 * self.rows[row].pdf(col) * self.w as f32
     }
 }
 
@@ -342,5 +407,44 @@ mod tests {
         assert!((share - 0.75).abs() < 5e-3, "share {share}");
         assert!(Distribution1D::new(&[0.0, 0.0]).is_none());
         assert!(Distribution1D::new(&[f32::NAN]).is_none());
+    }
+    #[test]
+    fn distribution_2d_pdf_integrates_to_one_and_matches_its_samples() {
+        // A 6 × 4 grid with a zero cell and a zero row: the density over the unit
+        // square (midpoint rule on a 60 × 40 grid, exact for a piecewise-constant
+        // function aligned with it) integrates to 1, and the samples' histogram
+        // matches it cell by cell (chi-square, 23 degrees of freedom).
+        let (w, h) = (6, 4);
+        let mut weights: Vec<f32> = (0..w * h).map(|i| 1.0 + (i * 7 % 5) as f32).collect();
+        weights[3] = 0.0;
+        weights[2 * w..3 * w].fill(0.0);
+        let d = Distribution2D::new(&weights, w, h).unwrap();
+        let mut integral = 0.0f64;
+        for j in 0..40 {
+            for i in 0..60 {
+                integral += d.pdf(Vec2::new((i as f32 + 0.5) / 60.0, (j as f32 + 0.5) / 40.0)) as f64 / 2400.0;
+            }
+        }
+        assert!((integral - 1.0).abs() < 1e-5, "integral {integral}");
+        let n = 240_000;
+        let mut counts = vec![0f64; w * h];
+        let mut rng = Rng::from_seed(3);
+        for _ in 0..n {
+            let (p, pdf) = d.sample(rng.uniform2());
+            assert!((pdf - d.pdf(p)).abs() <= 1e-4 * pdf, "the returned density is the density at the point");
+            counts[(p.y * h as f32) as usize * w + (p.x * w as f32) as usize] += 1.0;
+        }
+        let total: f64 = weights.iter().map(|&x| x as f64).sum();
+        let mut chi2 = 0.0;
+        for (c, &wt) in counts.iter().zip(&weights) {
+            let expected = n as f64 * wt as f64 / total;
+            if expected == 0.0 {
+                assert_eq!(*c, 0.0, "a zero cell is never drawn");
+            } else {
+                chi2 += (c - expected).powi(2) / expected;
+            }
+        }
+        // 17 non-zero cells: 16 degrees of freedom; P(χ² > 39.3) = 0.001.
+        assert!(chi2 < 39.3, "chi-square {chi2}");
     }
 }

@@ -408,7 +408,18 @@ fn continue_path<B: BounceCache>(
         }
         let ray = hit.spawn(wi);
         ctx.rays += 1;
-        let Some(next) = scene.geometry.intersect(&ray) else { break };
+        let Some(next) = scene.geometry.intersect(&ray) else {
+            // Leaving the scene: the distant lights, shared with the last diffuse
+            // vertex's light sample as emitters are.
+            if scene.lights.has_distant() {
+                let le = match pdf_bsdf {
+                    Some(p) => scene.lights.distant_mis(wi, p),
+                    None => scene.lights.distant_le(wi),
+                };
+                l += beta * le;
+            }
+            break;
+        };
         let m = scene.material(&next);
         if next.front && m.is_emitter() {
             // Emission after a diffuse bounce is shared with that vertex's light

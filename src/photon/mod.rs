@@ -155,13 +155,11 @@ fn photon_pass(
             let hi = (lo + CHUNK).min(n);
             for i in lo..hi {
                 let mut rng = Rng::new(seed, i as u64, stream);
-                let ls = scene.lights.sample(&scene.geometry, &scene.materials, rng.uniform(), rng.uniform2());
-                // Φ = Le π A / (P_k N): ls.pdf_area = P_k / A, and cosine emission
-                // has density cos θ / π, so Le cos θ / (p_A p_ω) = π Le / p_A.
-                let power = ls.le * (PI / (ls.pdf_area * n as f32));
+                let u0 = rng.uniform();
+                let (a, b) = (rng.uniform2(), rng.uniform2());
+                let u = [u0, a.x, a.y, b.x, b.y];
+                let (o, dir, power) = scene.lights.emit(&scene.geometry, &scene.materials, u, n);
                 emitted += power;
-                let dir = to_world(cosine_hemisphere(rng.uniform2()), ls.n);
-                let o = crate::scene::geometry::offset_point(ls.p, ls.p_err, ls.n, dir);
                 let ray = Ray::new(o, dir, 0.0, f32::INFINITY);
                 rays += trace_photon(scene, pass, power, ray, &mut rng, max_depth, &mut out);
             }

@@ -87,6 +87,9 @@ impl Keys {
                 hash_f32s(&mut lights, points.chain(ke.to_array()));
             }
         }
+        for d in scene.lights.distant() {
+            hash_f32s(&mut lights, d.digest_words());
+        }
         let mut materials = Xxh3::new();
         for m in &scene.materials {
             let (kind, ior) = match m.bsdf {

@@ -41,7 +41,16 @@ impl Integrator for PathTracer {
         let mut pdf_bsdf = 0.0f32;
         for depth in 0..self.max_depth {
             ctx.rays += 1;
-            let Some(hit) = scene.geometry.intersect(&ray) else { break };
+            let Some(hit) = scene.geometry.intersect(&ray) else {
+                // The ray leaves the scene: the distant lights it sees, shared with
+                // the last vertex's light sample (MIS) after a diffuse bounce.
+                if scene.lights.has_distant() {
+                    let d = ray.direction;
+                    let le = if specular { scene.lights.distant_le(d) } else { scene.lights.distant_mis(d, pdf_bsdf) };
+                    l += beta * le;
+                }
+                break;
+            };
             let d = ray.direction;
             let mat = scene.material(&hit);
             if hit.front && mat.is_emitter() {

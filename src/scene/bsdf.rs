@@ -77,7 +77,8 @@ pub struct DiffuseHit {
     pub n_s: Vec3A,
     /// Path length from the eye (for the pixel footprint).
     pub path_length: f32,
-    /// Emission picked up on the way (including at the hit).
+    /// Emission picked up on the way (including at the hit), and the distant
+    /// lights seen where the chain leaves the scene.
     pub emitted: Vec3A,
     /// Throughput of the specular chain.
     pub beta: Vec3A,
@@ -96,7 +97,10 @@ pub fn first_diffuse(
     let mut length = 0.0;
     for _ in 0..=max_specular {
         ctx.rays += 1;
-        let Some(hit) = scene.geometry.intersect(&ray) else { break };
+        let Some(hit) = scene.geometry.intersect(&ray) else {
+            emitted += beta * scene.lights.distant_le(ray.direction);
+            break;
+        };
         length += hit.t;
         let d = ray.direction;
         let mat = scene.material(&hit);

@@ -1,9 +1,11 @@
-//! Area lights: the emitting triangles of the scene.
+//! The lights of a scene: its emitting triangles and its distant lights
+//! ([`super::distant`]).
 //!
-//! Owns: the list of emitters, the choice of an emitter by power and of a point on it
-//! by area, and the densities of those choices (for multiple importance sampling and
-//! for photon emission); next-event estimation at a Lambertian surface (a light
-//! sample, its shadow ray, MIS against cosine sampling), which every estimator uses.
+//! Owns: the list of emitters, the choice of a light by power and of a point on a
+//! triangle by area or a direction toward a distant light, and the densities of
+//! those choices (for multiple importance sampling and for photon emission);
+//! next-event estimation at a Lambertian surface (a light sample, its shadow ray,
+//! MIS against cosine sampling), which every estimator uses.
 //! Must not touch: materials other than reading Ke and the albedo it is given.
 //!
 //! Each emitter triangle i has power Φᵢ = π Aᵢ Ke,ᵢ (a one-sided Lambertian emitter of
@@ -11,13 +13,14 @@
 //! Pᵢ = lum(Φᵢ)/Σ lum(Φ) and a point on it uniformly, so the area density of a light
 //! sample at a point of triangle i is Pᵢ / Aᵢ.
 
-use super::geometry::{Geometry, SubsetBvh, interpolation_error};
+use super::distant::Distant;
+use super::geometry::{Geometry, SubsetBvh, interpolation_error, offset_point};
 use super::material::Material;
 use super::{Hit, Scene};
 use crate::sampling::{Distribution1D, SampleContext, cosine_hemisphere, power_heuristic, to_world, uniform_triangle};
 use glam::{Vec2, Vec3A};
 use obvhs::ray::Ray;
-use std::f32::consts::FRAC_1_PI;
+use std::f32::consts::{FRAC_1_PI, PI};
 
 /// Rec. 709 luminance of a linear RGB value.
 #[inline]
@@ -25,40 +28,54 @@ pub fn luminance(c: Vec3A) -> f32 {
     0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
 }
 
-/// A point sampled on an emitter.
+/// A point sampled on an emitting triangle.
 #[derive(Clone, Copy, Debug)]
-pub struct LightSample {
+pub struct AreaSample {
     pub p: Vec3A,
     pub p_err: Vec3A,
     /// The emitter's unit front normal.
     pub n: Vec3A,
     /// Emitted radiance towards the front.
     pub le: Vec3A,
-    /// Density with respect to area (probability of the triangle / its area).
+    /// Density with respect to area (the choice of the triangle, this group's
+    /// included, over its area).
     pub pdf_area: f32,
     /// The triangle, its index in the geometry.
     pub prim: u32,
 }
 
-/// All emitters of a scene.
+/// A light sample: a point on an emitter, or a direction toward a distant light.
+#[derive(Clone, Copy, Debug)]
+pub enum LightSample {
+    Area(AreaSample),
+    /// `wi` toward the light, its radiance, and the solid-angle density of the
+    /// choice of this light and of `wi` (0 for a direction that gives nothing).
+    Distant {
+        wi: Vec3A,
+        le: Vec3A,
+        pdf: f32,
+    },
+}
+
+/// The emitting triangles.
 #[derive(Clone, Debug)]
-pub struct Lights {
+struct AreaLights {
     /// Emitting triangles (geometry indices).
     prims: Vec<u32>,
     distribution: Distribution1D,
-    /// For each triangle of the scene: its area density as a light sample (0 for
-    /// non-emitters).
+    /// For each triangle of the scene: its area density as a light sample, the
+    /// group's probability included (0 for non-emitters).
     pdf_area: Vec<f32>,
-    /// Total emitted power Σ π Aᵢ Ke,ᵢ (RGB).
-    power: Vec3A,
     /// The emitters' own BVH: where a direction meets an emitter, at the cost of a
     /// few boxes instead of a closest hit through the scene.
     bvh: Option<SubsetBvh>,
+    /// Total emitted power Σ π Aᵢ Ke,ᵢ (RGB).
+    power: Vec3A,
 }
 
-impl Lights {
-    /// Collects the emitters; `None` when nothing emits.
-    pub fn new(geometry: &Geometry, materials: &[Material]) -> Option<Self> {
+impl AreaLights {
+    /// Collects the emitters; `None` when no triangle emits.
+    fn new(geometry: &Geometry, materials: &[Material]) -> Option<Self> {
         let mut prims = Vec::new();
         let mut weights = Vec::new();
         let mut power = Vec3A::ZERO;
@@ -73,25 +90,87 @@ impl Lights {
             }
         }
         let distribution = Distribution1D::new(&weights)?;
-        let mut pdf_area = vec![0.0; geometry.len()];
-        for (k, &p) in prims.iter().enumerate() {
-            pdf_area[p as usize] = distribution.pdf(k) / geometry.prim(p).area;
-        }
         let bvh = geometry.subset_bvh(&prims);
-        Some(Self { prims, distribution, pdf_area, power, bvh })
+        Some(Self { prims, distribution, pdf_area: Vec::new(), bvh, power })
+    }
+}
+
+/// All lights of a scene: its emitting triangles and its distant lights, one of
+/// them chosen per light sample with probability proportional to its power's
+/// luminance.
+#[derive(Clone, Debug)]
+pub struct Lights {
+    area: Option<AreaLights>,
+    distant: Vec<Distant>,
+    /// The choice among the groups: the triangles (if any), then each distant light.
+    choice: Distribution1D,
+    /// The probability of each distant light's choice.
+    p_distant: Vec<f32>,
+    /// The sphere bounding the scene (centre, radius): distant lights' photons
+    /// start on a disc of its radius.
+    sphere: (Vec3A, f32),
+    /// Total emitted power: the triangles' Σ π A Ke and each distant light's power
+    /// through the disc, π R² ∫ L dω.
+    power: Vec3A,
+}
+
+impl Lights {
+    /// Collects the emitting triangles and takes the distant lights of a scene
+    /// bounded by `sphere`; `None` when nothing emits.
+    pub fn new(
+        geometry: &Geometry,
+        materials: &[Material],
+        distant: Vec<Distant>,
+        sphere: (Vec3A, f32),
+    ) -> Option<Self> {
+        let mut area = AreaLights::new(geometry, materials);
+        let disc = std::f32::consts::PI * sphere.1 * sphere.1;
+        let mut weights = Vec::new();
+        let mut power = Vec3A::ZERO;
+        if let Some(a) = &area {
+            weights.push(luminance(a.power).max(1e-6 * a.power.max_element()));
+            power += a.power;
+        }
+        for d in &distant {
+            let phi = d.radiant_intensity() * disc;
+            weights.push(luminance(phi).max(1e-6 * phi.max_element()));
+            power += phi;
+        }
+        let choice = Distribution1D::new(&weights)?;
+        let first = usize::from(area.is_some());
+        let p_distant = (0..distant.len()).map(|j| choice.pdf(first + j)).collect();
+        if let Some(a) = &mut area {
+            let p_group = choice.pdf(0);
+            a.pdf_area = vec![0.0; geometry.len()];
+            for (k, &p) in a.prims.iter().enumerate() {
+                a.pdf_area[p as usize] = p_group * a.distribution.pdf(k) / geometry.prim(p).area;
+            }
+        }
+        Some(Self { area, distant, choice, p_distant, sphere, power })
     }
 
     /// Number of emitting triangles.
     pub fn len(&self) -> usize {
-        self.prims.len()
+        self.area.as_ref().map_or(0, |a| a.prims.len())
     }
 
-    /// Whether there are no emitters (never, by construction).
+    /// Whether there are no emitting triangles (there may be distant lights).
     pub fn is_empty(&self) -> bool {
-        self.prims.is_empty()
+        self.len() == 0
     }
 
-    /// Total emitted power Φ = Σ π Aᵢ Ke,ᵢ.
+    /// The distant lights.
+    pub fn distant(&self) -> &[Distant] {
+        &self.distant
+    }
+
+    /// Whether any light is at infinity (a ray that leaves the scene may see one).
+    #[inline]
+    pub fn has_distant(&self) -> bool {
+        !self.distant.is_empty()
+    }
+
+    /// Total emitted power (RGB), distant lights' through the scene's disc.
     pub fn power(&self) -> Vec3A {
         self.power
     }
@@ -99,7 +178,30 @@ impl Lights {
     /// Area density of sampling the point on triangle `prim` (0 for non-emitters).
     #[inline]
     pub fn pdf_area(&self, prim: u32) -> f32 {
-        self.pdf_area[prim as usize]
+        self.area.as_ref().map_or(0.0, |a| a.pdf_area[prim as usize])
+    }
+
+    /// Radiance from the distant lights in direction `d`, seen with nothing in the
+    /// way (a camera ray, or one after a specular bounce).
+    #[inline]
+    pub fn distant_le(&self, d: Vec3A) -> Vec3A {
+        self.distant.iter().map(|l| l.le(d)).sum()
+    }
+
+    /// Radiance from the distant lights along a ray leaving the scene in direction
+    /// `d` after a diffuse bounce of solid-angle density `pdf_bsdf`: each light's
+    /// radiance weighted by the power heuristic against its own light sampling
+    /// (Veach 1997), Σⱼ Lⱼ(d) · w(p_bsdf, Pⱼ pⱼ(d)).
+    #[inline]
+    pub fn distant_mis(&self, d: Vec3A, pdf_bsdf: f32) -> Vec3A {
+        let mut l = Vec3A::ZERO;
+        for (light, &p) in self.distant.iter().zip(&self.p_distant) {
+            let le = light.le(d);
+            if le != Vec3A::ZERO {
+                l += le * power_heuristic(pdf_bsdf, p * light.pdf(d));
+            }
+        }
+        l
     }
 
     /// The nearest emitter along `ray` whose front faces it, if nothing else is in
@@ -110,7 +212,7 @@ impl Lights {
     /// occlusion ray it traces.
     #[inline]
     pub fn visible_emitter(&self, geometry: &Geometry, ray: &Ray, ctx: &mut SampleContext) -> Option<(u32, f32)> {
-        let (prim, t) = geometry.closest_in(self.bvh.as_ref()?, ray)?;
+        let (prim, t) = geometry.closest_in(self.area.as_ref()?.bvh.as_ref()?, ray)?;
         if ray.direction.dot(geometry.prim(prim).ng) >= 0.0 {
             return None;
         }
@@ -119,23 +221,70 @@ impl Lights {
         (!geometry.occluded(&segment)).then_some((prim, t))
     }
 
-    /// Chooses an emitter by power (u) and a point on it by area (uv).
+    /// Chooses a light by power (u), then a point on a triangle by area or a
+    /// direction toward a distant light (uv).
     #[inline]
     pub fn sample(&self, geometry: &Geometry, materials: &[Material], u: f32, uv: Vec2) -> LightSample {
-        let (k, pk) = self.distribution.sample(u);
-        let prim = self.prims[k];
-        let v = geometry.vertices(prim);
-        let info = geometry.prim(prim);
-        let (b0, b1, b2) = uniform_triangle(uv);
-        let p = v[0] * b0 + v[1] * b1 + v[2] * b2;
-        LightSample {
-            p,
-            p_err: interpolation_error(&v, [b0, b1, b2]),
-            n: info.ng,
-            le: materials[info.material as usize].ke,
-            pdf_area: pk / info.area,
-            prim,
+        let (k, pk) = self.choice.sample(u);
+        match &self.area {
+            Some(a) if k == 0 => {
+                // Reuse u within the group: its offset in the group's share.
+                let u = (u / pk).min(1.0 - f32::EPSILON / 2.0);
+                LightSample::Area(area_sample(a, geometry, materials, u, uv))
+            }
+            _ => {
+                let j = k - usize::from(self.area.is_some());
+                let (wi, le, pdf) = self.distant[j].sample(uv);
+                LightSample::Distant { wi, le, pdf: pdf * pk }
+            }
         }
+    }
+
+    /// A photon's start: a light chosen by power, a point and a direction on it,
+    /// and the photon's power for one of `n` photons. Triangles emit cosine-weighted
+    /// from a point by area; a distant light's photons cross a disc of the bounding
+    /// sphere's radius R, centred on the sphere and facing the sampled direction ω,
+    /// from outside it (Jensen 2001 §5.1; pbrt-v3 §16.2.2): Φ = L(ω) π R² / (P p(ω) n).
+    /// `u` holds five uniform numbers. Returns origin, direction, power.
+    pub fn emit(&self, geometry: &Geometry, materials: &[Material], u: [f32; 5], n: u32) -> (Vec3A, Vec3A, Vec3A) {
+        match self.sample(geometry, materials, u[0], Vec2::new(u[1], u[2])) {
+            LightSample::Area(ls) => {
+                // Φ = Le π A / (P_k N): ls.pdf_area = P_k / A, and cosine emission
+                // has density cos θ / π, so Le cos θ / (p_A p_ω) = π Le / p_A.
+                let power = ls.le * (PI / (ls.pdf_area * n as f32));
+                let dir = to_world(cosine_hemisphere(Vec2::new(u[3], u[4])), ls.n);
+                (offset_point(ls.p, ls.p_err, ls.n, dir), dir, power)
+            }
+            LightSample::Distant { wi, le, pdf } => {
+                let (c, r) = self.sphere;
+                if !(pdf > 0.0) {
+                    return (c, -wi, Vec3A::ZERO);
+                }
+                let (a, b) = crate::sampling::basis(wi);
+                let (rho, phi) = (r * u[3].sqrt(), 2.0 * PI * u[4]);
+                let o = c + wi * (1.01 * r) + (a * phi.cos() + b * phi.sin()) * rho;
+                (o, -wi, le * (PI * r * r / (pdf * n as f32)))
+            }
+        }
+    }
+}
+
+/// A point on an emitting triangle: the triangle by power (u), the point by area (uv).
+#[inline]
+fn area_sample(a: &AreaLights, geometry: &Geometry, materials: &[Material], u: f32, uv: Vec2) -> AreaSample {
+    let (k, _) = a.distribution.sample(u);
+    let prim = a.prims[k];
+    let v = geometry.vertices(prim);
+    let info = geometry.prim(prim);
+    let (b0, b1, b2) = uniform_triangle(uv);
+    let p = v[0] * b0 + v[1] * b1 + v[2] * b2;
+    AreaSample {
+        p,
+        p_err: interpolation_error(&v, [b0, b1, b2]),
+        n: info.ng,
+        le: materials[info.material as usize].ke,
+        pdf_area: a.pdf_area[prim as usize],
+        prim,
     }
 }
 
@@ -156,7 +305,12 @@ pub fn direct_diffuse(
     // The emitter's choice, then the point on it: a pair that
     // [`SampleContext::sample_2d`] keeps within one Sobol set.
     let u = ctx.sample_1d();
-    let ls = scene.lights.sample(&scene.geometry, &scene.materials, u, ctx.sample_2d());
+    let ls = match scene.lights.sample(&scene.geometry, &scene.materials, u, ctx.sample_2d()) {
+        LightSample::Area(ls) => ls,
+        LightSample::Distant { wi, le, pdf } => {
+            return direct_distant(scene, hit, n_g, n_s, albedo, ctx, mis, (wi, le, pdf));
+        }
+    };
     let to = ls.p - hit.p;
     let dist2 = to.length_squared();
     if !(dist2 > 0.0) {
@@ -176,6 +330,33 @@ pub fn direct_diffuse(
     let pdf_light = ls.pdf_area * dist2 / cos_l;
     let w = if mis { power_heuristic(pdf_light, cos_s * FRAC_1_PI) } else { 1.0 };
     albedo * FRAC_1_PI * ls.le * (cos_s * w / pdf_light)
+}
+
+/// [`direct_diffuse`] for a direction `wi` toward a distant light (radiance `le`,
+/// solid-angle density `pdf`, the light's choice included): unshadowed when the
+/// ray from the hit leaves the scene. Counts the shadow ray.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn direct_distant(
+    scene: &Scene,
+    hit: &Hit,
+    n_g: Vec3A,
+    n_s: Vec3A,
+    albedo: Vec3A,
+    ctx: &mut SampleContext,
+    mis: bool,
+    (wi, le, pdf): (Vec3A, Vec3A, f32),
+) -> Vec3A {
+    let cos_s = n_s.dot(wi);
+    if !(pdf > 0.0) || cos_s <= 0.0 || n_g.dot(wi) <= 0.0 || le == Vec3A::ZERO {
+        return Vec3A::ZERO;
+    }
+    ctx.rays += 1;
+    if scene.geometry.occluded(&hit.spawn(wi)) {
+        return Vec3A::ZERO;
+    }
+    let w = if mis { power_heuristic(pdf, cos_s * FRAC_1_PI) } else { 1.0 };
+    albedo * FRAC_1_PI * le * (cos_s * w / pdf)
 }
 
 /// Direct light at a Lambertian surface by both strategies, combined with the power
@@ -199,12 +380,24 @@ pub fn direct_diffuse_mis(
     if wi.dot(n_g) <= 0.0 {
         return l;
     }
-    if let Some((prim, t)) = scene.lights.visible_emitter(&scene.geometry, &hit.spawn(wi), ctx) {
+    let pdf_bsdf = wi.dot(n_s) * FRAC_1_PI;
+    let ray = hit.spawn(wi);
+    if let Some((prim, t)) = scene.lights.visible_emitter(&scene.geometry, &ray, ctx) {
         let info = scene.geometry.prim(prim);
         let cos_l = -wi.dot(info.ng);
         let pdf_light = scene.lights.pdf_area(prim) * t * t / cos_l;
         let ke = scene.materials[info.material as usize].ke;
-        l += albedo * ke * power_heuristic(wi.dot(n_s) * FRAC_1_PI, pdf_light);
+        return l + albedo * ke * power_heuristic(pdf_bsdf, pdf_light);
+    }
+    if scene.lights.has_distant() {
+        // Only a direction with light costs a ray: whether it leaves the scene.
+        let le = scene.lights.distant_mis(wi, pdf_bsdf);
+        if le != Vec3A::ZERO {
+            ctx.rays += 1;
+            if !scene.geometry.occluded(&ray) {
+                l += albedo * le;
+            }
+        }
     }
     l
 }

@@ -10,6 +10,7 @@
 
 use super::camera::Camera;
 use super::displace::Displacement;
+use super::distant::{Distant, LightSpec, read_lights};
 use super::material::{Bsdf, Material};
 use super::prepass::{self, MapKind, MapLine};
 use super::surface_map::SurfaceMap;
@@ -94,6 +95,9 @@ struct SceneFile<R> {
     scale: f32,
     #[serde(default)]
     render: R,
+    /// Distant lights (`[[lights]]` tables).
+    #[serde(default)]
+    lights: Vec<LightSpec>,
 }
 
 /// The scale factors a scene file may give: beyond them f32 coordinates overflow,
@@ -169,7 +173,7 @@ pub(crate) fn load_path<R: RenderSection>(path: &Path) -> Result<(Scene, R), Sce
         Some("obj") => {
             let dir = path.parent().unwrap_or(Path::new("."));
             let camera = read_camera_json(&Source::Disk, &dir.join("camera.json"), 1.0)?;
-            Ok((load_obj_scene(&Source::Disk, path, camera, 1.0, scene_name(path))?, R::default()))
+            Ok((load_obj_scene(&Source::Disk, path, camera, 1.0, scene_name(path), Vec::new())?, R::default()))
         }
         _ => Err(SceneError::file(path, "a scene is a directory, a .toml scene file or an .obj file")),
     }
@@ -206,7 +210,7 @@ pub(crate) fn load_dir(source: &Source, dir: &Path) -> Result<Scene, SceneError>
             .ok_or_else(|| SceneError::file(dir, "no .obj file"))?,
     };
     let camera = read_camera_json(source, &dir.join("camera.json"), 1.0)?;
-    load_obj_scene(source, &obj, camera, 1.0, scene_name(dir))
+    load_obj_scene(source, &obj, camera, 1.0, scene_name(dir), Vec::new())
 }
 
 fn load_toml<R: RenderSection>(path: &Path) -> Result<(Scene, R), SceneError> {
@@ -239,7 +243,10 @@ fn load_toml<R: RenderSection>(path: &Path) -> Result<(Scene, R), SceneError> {
             return Err(SceneError::field(path, "camera", "give either [camera] or camera_file, not both"));
         }
     };
-    Ok((load_obj_scene(&Source::Disk, &obj, camera, file.scale, scene_name(path))?, file.render))
+    let (distant, warnings) = read_lights(path, base, &file.lights)?;
+    let mut scene = load_obj_scene(&Source::Disk, &obj, camera, file.scale, scene_name(path), distant)?;
+    scene.report.warnings.extend(warnings);
+    Ok((scene, file.render))
 }
 
 /// Decodes the map of an MTL map statement (relative to its MTL file `mtl`) once,
@@ -332,6 +339,7 @@ pub(crate) fn load_obj_scene(
     camera: Camera,
     scale: f32,
     name: String,
+    distant: Vec<Distant>,
 ) -> Result<Scene, SceneError> {
     let text = source.read_text(obj_path)?;
     let pass = prepass::obj(obj_path, &text, |p| source.exists(p))?;
@@ -405,7 +413,7 @@ pub(crate) fn load_obj_scene(
             tris.push(TriangleInput { v: f.map(pos), normals, uvs, material, base: None });
         }
     }
-    let mut scene = Scene::build(name, obj_path.to_path_buf(), tris, mats, camera)?;
+    let mut scene = Scene::build_lit(name, obj_path.to_path_buf(), tris, mats, camera, distant)?;
     let built = std::mem::take(&mut scene.report.warnings);
     scene.report.warnings =
         pass.warnings.into_iter().chain(built.into_iter().map(|w| format!("{}: {w}", obj_path.display()))).collect();

@@ -11,6 +11,7 @@
 pub mod bsdf;
 pub mod camera;
 pub mod displace;
+pub mod distant;
 pub mod geometry;
 pub mod light;
 mod load;
@@ -22,7 +23,7 @@ mod wide_bvh;
 
 pub use camera::Camera;
 pub use geometry::{BaseSurface, Geometry, Hit, Prim};
-pub use light::{LightSample, Lights, luminance};
+pub use light::{AreaSample, LightSample, Lights, luminance};
 pub use material::{Bsdf, Material};
 
 use glam::{Vec2, Vec3A};
@@ -88,7 +89,8 @@ fn no_emitters(input: &[TriangleInput], materials: &[Material]) -> String {
             emissive.join(", ")
         )
     } else {
-        "the scene has no emitters: no material has a positive Ke".to_string()
+        "the scene has no emitters: no material has a positive Ke, and no [[lights]] table gives a distant light"
+            .to_string()
     }
 }
 
@@ -192,6 +194,19 @@ impl Scene {
         materials: Vec<Material>,
         camera: Camera,
     ) -> Result<Self, SceneError> {
+        Self::build_lit(name, source, input, materials, camera, Vec::new())
+    }
+
+    /// [`Scene::build`] with distant lights beside the emitting triangles: a scene
+    /// lit by distant lights alone needs no emitter.
+    pub fn build_lit(
+        name: String,
+        source: PathBuf,
+        input: Vec<TriangleInput>,
+        materials: Vec<Material>,
+        camera: Camera,
+        distant: Vec<distant::Distant>,
+    ) -> Result<Self, SceneError> {
         let displacements: Vec<_> = materials.iter().map(|m| m.displacement.as_ref()).collect();
         let (input, mut warnings) = displace::displace(input, &displacements, &camera, displace::TRIANGLE_BUDGET);
         let mut uv_faults = [0usize; 2];
@@ -237,7 +252,8 @@ impl Scene {
         warnings.extend(uv_warnings(uv_faults));
         let maps = materials.iter().map(|m| m.surface_map.clone()).collect();
         let geometry = Geometry::new(tris, prims).with_surface_maps(maps);
-        let lights = Lights::new(&geometry, &materials)
+        let sphere = (0.5 * (lo + hi), 0.5 * (hi - lo).length());
+        let lights = Lights::new(&geometry, &materials, distant, sphere)
             .ok_or_else(|| SceneError::file(&source, no_emitters(&input, &materials)))?;
         let report =
             LoadReport { triangles: geometry.len(), dropped_degenerate: dropped, emitters: lights.len(), warnings };
