@@ -100,6 +100,16 @@ def scene_dict(mi, spec, folder):
         if shape.get("emission") is not None:
             s["emitter"] = {"type": "area", "radiance": {"type": "rgb", "value": shape["emission"]}}
         scene[f"shape_{i}"] = s
+    env = spec.get("envmap")
+    if env is not None:
+        # Mitsuba's envmap with the turn about +Y as its to_world (its lookup uses
+        # the inverse), as icpreview reads the same file.
+        scene["envmap"] = {
+            "type": "envmap",
+            "filename": os.path.join(folder, env["file"]),
+            "scale": env["scale"],
+            "to_world": mi.ScalarTransform4f().rotate([0, 1, 0], env["rotation_deg"]),
+        }
     return scene
 
 

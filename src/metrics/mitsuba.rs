@@ -192,6 +192,32 @@ fn bsdf_json(m: &Material) -> Value {
     }
 }
 
+/// The width of the map the distant lights are baked into for the peer (a texel
+/// is 0.18°, a third of the sun's diameter).
+const BAKE_WIDTH: usize = 2048;
+
+/// The scene's distant lights as one Mitsuba `envmap` (Mitsuba takes one
+/// environment per scene), written as `envmap.exr` in `dir`: a lone image
+/// environment as its own texels, scale and turn (the same file, read the same
+/// way); anything else baked ([`crate::scene::distant::bake`]). `None` without
+/// distant lights.
+fn environment(scene: &Scene, dir: &Path) -> Result<Option<Value>> {
+    use crate::scene::distant::{Distant, bake::bake};
+    let lights = scene.lights.distant();
+    let lone = match lights {
+        [Distant::Environment(e)] => e.as_image().filter(|i| i.3.x == i.3.y && i.3.y == i.3.z),
+        _ => None,
+    };
+    let (w, h, texels, scale, angle) = match lone {
+        Some((w, h, t, s, a)) => (w, h, t.to_vec(), s.x, a),
+        None if lights.is_empty() => return Ok(None),
+        None => (BAKE_WIDTH, BAKE_WIDTH / 2 + 1, bake(lights, BAKE_WIDTH, BAKE_WIDTH / 2 + 1), 1.0, 0.0),
+    };
+    let image = Image { width: w as u32, height: h as u32, pixels: texels };
+    image.save(&dir.join("envmap.exr"), 1.0)?;
+    Ok(Some(json!({"file": "envmap.exr", "scale": scale, "rotation_deg": angle})))
+}
+
 /// What to render: the sample counts, the seed and the thread count.
 #[derive(Clone, Debug)]
 pub struct Request {
@@ -217,6 +243,7 @@ pub fn export(scene: &Scene, dir: &Path, request: &Request) -> Result<PathBuf> {
         }));
     }
     let spec = json!({
+        "envmap": environment(scene, dir)?,
         "width": scene.camera.width,
         "height": scene.camera.height,
         "camera": sensor(&scene.camera, scene.bounds),

@@ -98,6 +98,19 @@ struct SceneFile<R> {
     /// Distant lights (`[[lights]]` tables).
     #[serde(default)]
     lights: Vec<LightSpec>,
+    /// Materials whose triangles are left out (an added light, to light a scene by
+    /// the sky alone).
+    #[serde(default)]
+    exclude_materials: Vec<String>,
+}
+
+/// What a scene file adds to its OBJ: distant lights, and the materials left out.
+#[derive(Default)]
+pub(crate) struct Extras {
+    distant: Vec<Distant>,
+    exclude: Vec<String>,
+    /// The scene file, to name in an error about `exclude_materials`.
+    file: PathBuf,
 }
 
 /// The scale factors a scene file may give: beyond them f32 coordinates overflow,
@@ -173,7 +186,7 @@ pub(crate) fn load_path<R: RenderSection>(path: &Path) -> Result<(Scene, R), Sce
         Some("obj") => {
             let dir = path.parent().unwrap_or(Path::new("."));
             let camera = read_camera_json(&Source::Disk, &dir.join("camera.json"), 1.0)?;
-            Ok((load_obj_scene(&Source::Disk, path, camera, 1.0, scene_name(path), Vec::new())?, R::default()))
+            Ok((load_obj_scene(&Source::Disk, path, camera, 1.0, scene_name(path), Extras::default())?, R::default()))
         }
         _ => Err(SceneError::file(path, "a scene is a directory, a .toml scene file or an .obj file")),
     }
@@ -210,7 +223,7 @@ pub(crate) fn load_dir(source: &Source, dir: &Path) -> Result<Scene, SceneError>
             .ok_or_else(|| SceneError::file(dir, "no .obj file"))?,
     };
     let camera = read_camera_json(source, &dir.join("camera.json"), 1.0)?;
-    load_obj_scene(source, &obj, camera, 1.0, scene_name(dir), Vec::new())
+    load_obj_scene(source, &obj, camera, 1.0, scene_name(dir), Extras::default())
 }
 
 fn load_toml<R: RenderSection>(path: &Path) -> Result<(Scene, R), SceneError> {
@@ -244,7 +257,8 @@ fn load_toml<R: RenderSection>(path: &Path) -> Result<(Scene, R), SceneError> {
         }
     };
     let (distant, warnings) = read_lights(path, base, &file.lights)?;
-    let mut scene = load_obj_scene(&Source::Disk, &obj, camera, file.scale, scene_name(path), distant)?;
+    let extras = Extras { distant, exclude: file.exclude_materials, file: path.to_path_buf() };
+    let mut scene = load_obj_scene(&Source::Disk, &obj, camera, file.scale, scene_name(path), extras)?;
     scene.report.warnings.extend(warnings);
     Ok((scene, file.render))
 }
@@ -339,7 +353,7 @@ pub(crate) fn load_obj_scene(
     camera: Camera,
     scale: f32,
     name: String,
-    distant: Vec<Distant>,
+    extras: Extras,
 ) -> Result<Scene, SceneError> {
     let text = source.read_text(obj_path)?;
     let pass = prepass::obj(obj_path, &text, |p| source.exists(p))?;
@@ -386,6 +400,14 @@ pub(crate) fn load_obj_scene(
     }
     let default_id = mats.len() as u32;
     mats.push(Material::default_diffuse());
+    let mut excluded = vec![false; mats.len()];
+    for name in &extras.exclude {
+        let Some(k) = mats.iter().position(|m| &m.name == name) else {
+            let msg = format!("'{name}' is not a material of '{}'", obj_path.display());
+            return Err(SceneError::field(&extras.file, "exclude_materials", &msg));
+        };
+        excluded[k] = true;
+    }
 
     let mut tris = Vec::new();
     for model in &models {
@@ -400,6 +422,9 @@ pub(crate) fn load_obj_scene(
         let has_n = !mesh.normals.is_empty() && mesh.normals.len() == mesh.positions.len();
         let has_uv = !mesh.texcoords.is_empty() && mesh.texcoords.len() / 2 == mesh.positions.len() / 3;
         let material = mesh.material_id.map(|m| m as u32).filter(|&m| m < default_id).unwrap_or(default_id);
+        if excluded[material as usize] {
+            continue;
+        }
         for f in mesh.indices.chunks_exact(3) {
             let f: [u32; 3] = [f[0], f[1], f[2]];
             let normals = has_n.then(|| {
@@ -413,7 +438,7 @@ pub(crate) fn load_obj_scene(
             tris.push(TriangleInput { v: f.map(pos), normals, uvs, material, base: None });
         }
     }
-    let mut scene = Scene::build_lit(name, obj_path.to_path_buf(), tris, mats, camera, distant)?;
+    let mut scene = Scene::build_lit(name, obj_path.to_path_buf(), tris, mats, camera, extras.distant)?;
     let built = std::mem::take(&mut scene.report.warnings);
     scene.report.warnings =
         pass.warnings.into_iter().chain(built.into_iter().map(|w| format!("{}: {w}", obj_path.display()))).collect();

@@ -201,6 +201,15 @@ impl Environment {
         (d, self.le(d), p / (2.0 * PI * PI * sin_theta))
     }
 
+    /// An image environment's size, texels, scale and turn (degrees); `None` for
+    /// the sky.
+    pub fn as_image(&self) -> Option<(usize, usize, &[Vec3A], Vec3A, f32)> {
+        match &self.source {
+            Source::Image { w, h, texels } => Some((*w, *h, texels.as_slice(), self.scale, self.angle_deg)),
+            Source::Sky(_) => None,
+        }
+    }
+
     /// ∫ L dω over the sphere (RGB).
     pub fn integral(&self) -> Vec3A {
         self.integral

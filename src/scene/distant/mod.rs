@@ -11,6 +11,7 @@
 //! default `to_world`: (u, v) = (atan2(d.x, −d.z)/2π, acos(d.y)/π), +Y up, u from
 //! the image's left edge and v from its top row ([`to_uv`], [`from_uv`]).
 
+pub mod bake;
 mod envmap;
 pub mod sky;
 pub mod spec;

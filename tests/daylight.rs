@@ -1,0 +1,193 @@
+//! Distant lights (`[[lights]]`: envmap, sun, sky) against closed-form answers and
+//! against the converged references of the daylit scenes (made by the path tracer
+//! and checked against Mitsuba 3: `docs/results/daylight.md`), and their bad input.
+
+mod common;
+use common::*;
+use glam::Vec3A;
+use icpreview::render::{Image, render_scene};
+use icpreview::scene::Scene;
+use icpreview::settings::{IntegratorKind, RenderSettings};
+use std::path::Path;
+use std::process::Command;
+use std::sync::Arc;
+
+/// A horizontal square of side 4 at y = 0 (Kd `kd`), seen from above by a camera
+/// that sees nothing else, with the scene file's `lights` text; in a fresh folder.
+fn plane_scene(name: &str, kd: f32, lights: &str) -> std::path::PathBuf {
+    let d = temp_dir(name);
+    write(&d, "p.obj", "mtllib p.mtl\nv -2 0 -2\nv -2 0 2\nv 2 0 2\nv 2 0 -2\nusemtl grey\nf 1 2 3 4\n");
+    write(&d, "p.mtl", &format!("newmtl grey\nKd {kd} {kd} {kd}\n"));
+    let camera =
+        "[camera]\neye = [0, 3, 0.01]\ntarget = [0, 0, 0]\nup = [0, 1, 0]\nvfov_deg = 30\nwidth = 24\nheight = 24\n";
+    write(&d, "scene.toml", &format!("obj = \"p.obj\"\n{camera}\n{lights}"));
+    d
+}
+
+fn load(dir: &Path) -> (Scene, RenderSettings) {
+    icpreview::settings::load(&dir.join("scene.toml")).expect("the scene loads")
+}
+
+/// The image of `scene` with the path tracer, or the default cached pipeline.
+fn render(scene: Scene, mut s: RenderSettings, cached: bool, spp: u32, seed: u64) -> Image {
+    s.spp = spp;
+    s.seed = seed;
+    if cached {
+        s.integrator = IntegratorKind::Photon;
+        s.ic.enabled = true;
+    } else {
+        s.integrator = IntegratorKind::Path;
+    }
+    render_scene(Arc::new(scene), s, &|_, _, _| {}).image
+}
+
+/// Writes a constant 8 × 5 EXR of radiance `l`.
+fn constant_map(dir: &Path, l: f32) {
+    let img = Image { width: 8, height: 5, pixels: vec![Vec3A::splat(l); 40] };
+    img.save(&dir.join("env.exr"), 0.0).unwrap();
+}
+
+#[test]
+fn a_plane_under_a_constant_environment_reflects_albedo_times_its_radiance() {
+    // Furnace: a plane sees only the environment above it, so it receives E = π L
+    // and leaves L_o = ρ E/π = ρ L at every point, whatever the integrator; the
+    // camera sees only the plane. Noise: for a constant map the sampling density
+    // is uniform over the sphere but for the sin θ of a band's middle against the
+    // point's, so L/p is nearly constant and the light samples' noise is that of
+    // cos θ over the half of them above the plane; over 576 pixels × 32 spp the
+    // mean's relative SE is below 0.3 %. Bound 1 %.
+    let (rho, l) = (0.6, 2.5);
+    let d = plane_scene("furnace-env", rho, "[[lights]]\ntype = \"envmap\"\nfile = \"env.exr\"\nscale = 2\n");
+    constant_map(&d, l / 2.0);
+    for cached in [false, true] {
+        let (scene, s) = load(&d);
+        let m = render(scene, s, cached, 32, 1).mean();
+        let want = rho * l;
+        assert!(((m - Vec3A::splat(want)) / want).abs().max_element() < 0.01, "cached {cached}: {m} vs {want}");
+    }
+}
+
+#[test]
+fn a_plane_lit_by_the_sun_alone_shows_irradiance_times_cosine() {
+    // The sun at 60° from the normal gives E cos 60° (exact for a uniform disc
+    // but for a term of order θₘ² ≈ 2e-5); L_o = ρ E cos θ/π. Nothing else lights
+    // the plane and nothing reflects back, so the estimators' only noise is the
+    // shadow rays' (none blocked) and MIS's cosine-sampled rays that hit the sun
+    // (a tiny cone: rare, weighted by w ≈ 0): the mean is exact to 0.5 %.
+    let (rho, e) = (0.5, 800.0);
+    let a = 60f32.to_radians();
+    let lights = format!(
+        "[[lights]]\ntype = \"sun\"\ndirection = [{}, {}, 0]\nirradiance = [{e}, {e}, {e}]\n",
+        a.sin(),
+        a.cos()
+    );
+    let d = plane_scene("sun-plane", rho, &lights);
+    for cached in [false, true] {
+        let (scene, s) = load(&d);
+        let m = render(scene, s, cached, 8, 2).mean();
+        let want = rho * e * a.cos() / std::f32::consts::PI;
+        assert!(((m - Vec3A::splat(want)) / want).abs().max_element() < 0.005, "cached {cached}: {m} vs {want}");
+    }
+}
+
+/// The daylit scenes, their references and the size they are checked at.
+const SCENES: [(&str, &str, u32, u32); 3] = [
+    ("scenes/daylight-room.toml", "references/daylight-room/full_160x120.exr", 160, 120),
+    ("scenes/envmap-yard.toml", "references/envmap-yard/full_160x120.exr", 160, 120),
+    ("scenes/sponza-sky.toml", "references/sponza-sky/full_200x150.exr", 100, 75),
+];
+
+#[test]
+fn the_daylit_scenes_match_their_references_with_the_path_tracer_and_the_cache() {
+    // Per-channel image means within 1 % (the bound) of the converged
+    // reference (2 × ≥ 2048 spp: its mean's relative SE is below 1e-4, from the
+    // halves in its JSON). The path tracer at 64 spp has a mean SE of 0.1–0.3 %
+    // here; the cached pipeline's mean moves with its records by a few tenths of a
+    // per cent between seeds (docs/results/daylight.md). Sponza is checked at half
+    // its reference's size: the image mean does not depend on the pixel count.
+    for (file, reference, w, h) in SCENES {
+        let r = Image::load(&root().join(reference)).expect("the reference loads").mean();
+        for cached in [false, true] {
+            let (scene, s) = icpreview::settings::load(&root().join(file)).expect("the scene loads");
+            let scene = Scene { camera: scene.camera.with_size(w, h), ..scene };
+            let m = render(scene, s, cached, if cached { 16 } else { 64 }, 7).mean();
+            let rel = ((m - r) / r).abs().max_element();
+            eprintln!("{file}: cached {cached}: mean {m} vs reference {r}: {rel:.4}");
+            assert!(rel < 0.01, "{file}: cached {cached}: mean {m} vs reference {r}");
+        }
+    }
+}
+
+/// Runs `icpreview render scene.toml` in `dir`: (exit code, stderr).
+fn render_cli(dir: &Path) -> (i32, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_icpreview"))
+        .args(["render", "scene.toml", "--spp", "1", "-o", "out.png"])
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+#[test]
+fn bad_lights_are_refused_naming_the_file_and_the_field() {
+    let sun = "[[lights]]\ntype = \"sun\"\nirradiance = [1, 1, 1]\n";
+    let cases: Vec<(&str, String, Vec<&str>)> = vec![
+        (
+            "missing map",
+            "[[lights]]\ntype = \"envmap\"\nfile = \"nowhere.exr\"\n".into(),
+            vec!["lights[0].file", "not found"],
+        ),
+        ("not a map", "[[lights]]\ntype = \"envmap\"\nfile = \"junk.exr\"\n".into(), vec!["lights[0].file", "decoded"]),
+        (
+            "nan texel",
+            "[[lights]]\ntype = \"envmap\"\nfile = \"nan.exr\"\n".into(),
+            vec!["lights[0].file", "not a finite"],
+        ),
+        (
+            "negative texel",
+            "[[lights]]\ntype = \"envmap\"\nfile = \"neg.exr\"\n".into(),
+            vec!["lights[0].file", "negative"],
+        ),
+        ("zero direction", format!("{sun}direction = [0, 0, 0]\n"), vec!["lights[0].direction", "non-zero"]),
+        ("nan direction", format!("{sun}direction = [nan, 1, 0]\n"), vec!["lights[0].direction", "finite"]),
+        ("wide sun", format!("{sun}direction = [0, 1, 0]\nangular_diameter_deg = 90\n"), vec!["angular_diameter_deg"]),
+        (
+            "sun below the horizon",
+            "[[lights]]\ntype = \"sky\"\nkind = \"clear\"\nsun = [0, -0.2, 1]\nzenith_radiance = 10\n".into(),
+            vec!["lights[0].sun", "above the horizon"],
+        ),
+        (
+            "clear sky without its sun",
+            "[[lights]]\ntype = \"sky\"\nkind = \"clear\"\nzenith_radiance = 10\n".into(),
+            vec!["lights[0].sun"],
+        ),
+        ("unknown type", "[[lights]]\ntype = \"laser\"\n".into(), vec!["scene.toml:", "laser"]),
+        ("unknown field", format!("{sun}direction = [0, 1, 0]\nbrightness = 3\n"), vec!["scene.toml:", "brightness"]),
+    ];
+    for (what, lights, needles) in cases {
+        let d = plane_scene(&format!("bad-light-{}", what.replace(' ', "-")), 0.5, &lights);
+        std::fs::write(d.join("junk.exr"), b"not an image at all").unwrap();
+        for (file, texel) in [("nan.exr", [1.0, f32::NAN, 1.0]), ("neg.exr", [1.0, -1.0, 1.0])] {
+            let img = image::Rgb32FImage::from_raw(4, 2, texel.repeat(8)).unwrap();
+            img.save(d.join(file)).unwrap();
+        }
+        let (code, err) = render_cli(&d);
+        assert_eq!(code, 1, "{what}: expected a clean failure, got {code}:\n{err}");
+        assert!(!err.contains("panicked"), "{what}: {err}");
+        for n in needles {
+            assert!(err.contains(n), "{what}: the message should contain {n:?}:\n{err}");
+        }
+        assert!(!d.join("out.png").exists(), "{what}: nothing is written");
+    }
+}
+
+#[test]
+fn a_scene_lit_only_by_distant_lights_is_accepted_and_one_without_any_light_is_not() {
+    let d = plane_scene("sun-only", 0.5, "[[lights]]\ntype = \"sun\"\ndirection = [0, 1, 0]\nirradiance = [5, 5, 5]\n");
+    let (code, err) = render_cli(&d);
+    assert_eq!(code, 0, "{err}");
+    let d = plane_scene("unlit", 0.5, "");
+    let (code, err) = render_cli(&d);
+    assert_eq!(code, 1);
+    assert!(err.contains("no emitters") && err.contains("[[lights]]"), "{err}");
+}
