@@ -5,8 +5,10 @@
 mod common;
 use common::*;
 use glam::Vec3A;
+use icpreview::render::progressive::Job;
 use icpreview::render::{Image, render_scene};
 use icpreview::scene::Scene;
+use icpreview::settings::Rebuild;
 use icpreview::settings::{IntegratorKind, RenderSettings};
 use std::path::Path;
 use std::process::Command;
@@ -190,4 +192,48 @@ fn a_scene_lit_only_by_distant_lights_is_accepted_and_one_without_any_light_is_n
     let (code, err) = render_cli(&d);
     assert_eq!(code, 1);
     assert!(err.contains("no emitters") && err.contains("[[lights]]"), "{err}");
+}
+
+#[test]
+fn moving_the_sun_keeps_the_records_and_gathers_them_again() {
+    // The room at 80 × 60, 8 passes of the default cached pipeline; then the sun
+    // (and the sky's sun) turned by 25° and raised by 10°. The records made before
+    // keep their position, normal and distance R_i (so their radius, but for
+    // neighbour clamping against records added later) and get new irradiance; the relit
+    // image's mean matches the path tracer's under the moved sun. Bound 3 %: the
+    // cached mean moves with its records by about 1.5 % between seeds here (the
+    // bench's runs, docs/results/daylight.md), the path tracer's 64 spp mean SE
+    // is below 0.5 %.
+    let (scene, mut s) = icpreview::settings::load(&root().join("scenes/daylight-room.toml")).unwrap();
+    let scene = Arc::new(Scene { camera: scene.camera.with_size(80, 60), ..scene });
+    s.integrator = IntegratorKind::Photon;
+    s.ic.enabled = true;
+    s.spp = 8;
+    let mut job = Job::new(scene.clone(), s.clone());
+    job.set_preview(false);
+    while job.step() {}
+    let before = job.records();
+    assert!(before.len() > 20, "{} records", before.len());
+    let mut moved = s.clone();
+    moved.lights.turn_deg = 25.0;
+    moved.lights.sun_raise_deg = 10.0;
+    assert_eq!(job.set_settings(moved.clone()), Rebuild::Relight);
+    while job.step() {}
+    let after = job.records();
+    assert!(after.len() >= before.len());
+    let mut changed = 0;
+    for (a, b) in before.iter().zip(&after) {
+        assert_eq!((a.p, a.n, a.r_i), (b.p, b.n, b.r_i), "a record's place and distance stay");
+        // Its radius only shrinks, where neighbour clamping meets a record the
+        // passes after the move added nearby.
+        assert!(b.radius <= a.radius, "radius {} → {}", a.radius, b.radius);
+        changed += usize::from(a.e != b.e);
+    }
+    assert!(changed * 10 > before.len() * 9, "only {changed} of {} records were gathered again", before.len());
+    let relit = job.image().mean();
+    let want = render((*scene).clone(), moved, false, 64, 3);
+    let want = want.mean();
+    let rel = ((relit - want) / want).abs().max_element();
+    eprintln!("relit {relit} vs path tracer {want}: {rel:.4}");
+    assert!(rel < 0.03, "relit mean {relit} vs the path tracer's {want}");
 }

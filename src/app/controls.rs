@@ -75,7 +75,7 @@ struct Edit {
 
 impl Edit {
     /// One setting's widget, by its type: a check box, a drop-down over its names,
-    /// or a logarithmic slider over the table's range; an edit is written back
+    /// or a slider over the table's range; an edit is written back
     /// through the table. A parameter the settings do not take (K under Ward's
     /// weighting, a otherwise) shows no widget.
     fn widget(&mut self, ui: &mut egui::Ui, e: &Setting, w: Widget, s: &mut RenderSettings) {
@@ -99,10 +99,11 @@ impl Edit {
         }
     }
 
-    /// A logarithmic slider over the widget's range; the value after this frame.
+    /// A slider over the widget's range, logarithmic where the range is positive
+    /// (linear for angles about 0); the value after this frame.
     fn slider(&mut self, ui: &mut egui::Ui, mut x: f64, w: Widget, integer: bool) -> f64 {
         let Some((lo, hi)) = w.slider else { return x };
-        let mut slider = egui::Slider::new(&mut x, lo..=hi).logarithmic(true).text(w.label);
+        let mut slider = egui::Slider::new(&mut x, lo..=hi).logarithmic(lo > 0.0).text(w.label);
         if integer {
             slider = slider.integer();
         }

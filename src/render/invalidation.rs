@@ -61,6 +61,8 @@ mod tests {
         case(Rebuild::Reinterpolate, all, |s| s.ic.weighting = Weighting::Ward { a: 0.3 });
         case(Rebuild::Records, all, |s| s.ic.weighting = Weighting::Hessian { k: 1.5 });
         case(Rebuild::Records, all, |s| s.ic.samples_per_record = 64);
+        case(Rebuild::Relight, all, |s| s.lights.turn_deg = 30.0);
+        case(Rebuild::Relight, all, |s| s.lights.sky_scale = 2.0);
         case(Rebuild::Records, all, |s| s.ic.max_px = 10.0);
         case(Rebuild::Records, all, |s| s.ic.bounce = !s.ic.bounce);
         case(Rebuild::Records, all, |s| s.ic.base_surface = !s.ic.base_surface);

@@ -29,6 +29,7 @@ use crate::photon::{PhotonMaps, PhotonStats};
 use crate::sampling::Rng;
 use crate::scene::Scene;
 use crate::scene::bsdf::first_diffuse;
+use crate::scene::distant::Distant;
 use crate::settings::{IntegratorKind, RenderSettings};
 use glam::{Vec2, Vec3A};
 use obvhs::ray::Ray;
@@ -95,6 +96,14 @@ pub struct Job {
     shading: Vec<crate::render::cached_gather::Shading>,
     progress: Arc<Progress>,
     cancel: Arc<AtomicBool>,
+    /// The scene's distant lights as its file gave them: `settings.lights` adjusts
+    /// these ([`crate::scene::distant::adjust`]).
+    base_lights: Vec<Distant>,
+    /// The records still hold the light before a change of the lights: gather them
+    /// again before the next prepass or final pass.
+    relight_pending: bool,
+    /// Relightings so far (a stream of random numbers each).
+    relit: u32,
 }
 
 impl Job {
@@ -102,8 +111,12 @@ impl Job {
     /// until the first [`Job::step`].
     pub fn new(scene: Arc<Scene>, settings: RenderSettings) -> Self {
         let n = (scene.camera.width * scene.camera.height) as usize;
+        let base_lights = scene.lights.distant().to_vec();
         let mut job = Self {
             scene,
+            base_lights,
+            relight_pending: false,
+            relit: 0,
             settings,
             maps: None,
             cache: None,
@@ -126,8 +139,17 @@ impl Job {
             progress: Arc::new(Progress::default()),
             cancel: Arc::new(AtomicBool::new(false)),
         };
+        job.relight_scene();
         job.stage = job.first_stage();
         job
+    }
+
+    /// The scene with its distant lights as the settings adjust them.
+    fn relight_scene(&mut self) {
+        let lights = crate::scene::distant::adjust(&self.base_lights, &self.settings.lights);
+        if let Some(scene) = self.scene.relit(lights) {
+            self.scene = Arc::new(scene);
+        }
     }
 
     fn uses_photons(&self) -> bool {
@@ -322,7 +344,13 @@ impl Job {
     /// Applies new settings between steps and says what had to be rebuilt.
     pub fn set_settings(&mut self, s: RenderSettings) -> Rebuild {
         let built = self.maps.as_ref().map(|m| Built { irradiance: m.has_irradiance, global: m.has_global });
-        let rebuild = invalidation(&self.settings, &s, built);
+        // Without distant lights the lights' settings change nothing here.
+        let seen = if self.base_lights.is_empty() {
+            RenderSettings { lights: self.settings.lights, ..s.clone() }
+        } else {
+            s.clone()
+        };
+        let rebuild = invalidation(&self.settings, &seen, built);
         self.settings = s;
         match rebuild {
             Rebuild::Photons => {
@@ -330,6 +358,16 @@ impl Job {
                 self.cache = None;
             }
             Rebuild::Records => self.cache = None,
+            Rebuild::Relight => {
+                self.relight_scene();
+                // Photons carry the old light; records with Hessian radii have
+                // radii that depend on the irradiance: both are made again.
+                self.maps = None;
+                if self.settings.ic.weighting.hessian_radii() {
+                    self.cache = None;
+                }
+                self.relight_pending = self.cache.as_ref().is_some_and(|c| !c.is_empty());
+            }
             Rebuild::Reinterpolate => {
                 if let Some(c) = &self.cache {
                     c.set_reach(self.settings.ic.reach());
@@ -362,6 +400,12 @@ impl Job {
         self.cancel.store(false, Ordering::Relaxed);
         let start = Instant::now();
         let stage = self.stage;
+        if self.relight_pending && matches!(stage, Stage::Prepass(_) | Stage::Final(_)) {
+            if !self.relight_step() {
+                return false;
+            }
+            self.relight_pending = false;
+        }
         let ok = match stage {
             Stage::Done => return false,
             Stage::Glance => self.glance_step(),

@@ -152,7 +152,8 @@ pub struct Scene {
     pub name: String,
     /// The file the geometry came from.
     pub source: PathBuf,
-    pub geometry: Geometry,
+    /// Shared: a scene relit ([`Scene::relit`]) keeps the same geometry.
+    pub geometry: std::sync::Arc<Geometry>,
     pub materials: Vec<Material>,
     pub lights: Lights,
     pub camera: Camera,
@@ -257,7 +258,24 @@ impl Scene {
             .ok_or_else(|| SceneError::file(&source, no_emitters(&input, &materials)))?;
         let report =
             LoadReport { triangles: geometry.len(), dropped_degenerate: dropped, emitters: lights.len(), warnings };
-        Ok(Self { name, source, geometry, materials, lights, camera, report, bounds: (lo, hi) })
+        Ok(Self {
+            name,
+            source,
+            geometry: std::sync::Arc::new(geometry),
+            materials,
+            lights,
+            camera,
+            report,
+            bounds: (lo, hi),
+        })
+    }
+
+    /// This scene with its distant lights replaced by `distant` (the emitting
+    /// triangles stay); the geometry is shared. `None` when nothing would emit.
+    pub fn relit(&self, distant: Vec<distant::Distant>) -> Option<Self> {
+        let sphere = (0.5 * (self.bounds.0 + self.bounds.1), self.radius());
+        let lights = Lights::new(&self.geometry, &self.materials, distant, sphere)?;
+        Some(Self { lights, ..self.clone() })
     }
 
     /// The material of a hit.

@@ -87,6 +87,9 @@ pub struct RenderSettings {
     pub direct_samples: u32,
     /// The photon pass (`[render.photons]`).
     pub photons: PhotonSettings,
+    /// A live change of the distant lights (`[render.lights]`), relative to the
+    /// scene file's `[[lights]]`.
+    pub lights: crate::scene::distant::LightAdjust,
 }
 
 impl Default for RenderSettings {
@@ -102,6 +105,7 @@ impl Default for RenderSettings {
             gather_radiance: GatherRadiance::default(),
             direct_samples: 1,
             photons: PhotonSettings::default(),
+            lights: Default::default(),
         }
     }
 }

@@ -62,6 +62,14 @@ pub struct Overrides {
     pub base_surface: Option<OnOff>,
     #[arg(long, help = table::doc("ic.gradients"))]
     pub gradients: Option<Gradients>,
+    #[arg(long, allow_hyphen_values = true, help = table::doc("lights.turn_deg"))]
+    pub turn_lights: Option<f32>,
+    #[arg(long, allow_hyphen_values = true, help = table::doc("lights.sun_raise_deg"))]
+    pub raise_sun: Option<f32>,
+    #[arg(long, help = table::doc("lights.sky_scale"))]
+    pub sky_scale: Option<f32>,
+    #[arg(long, help = table::doc("lights.envmap_scale"))]
+    pub envmap_scale: Option<f32>,
 }
 
 impl Overrides {

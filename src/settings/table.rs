@@ -90,6 +90,11 @@ pub enum Rebuild {
     /// K, a or the weighting changed: every record is kept, the octree is re-bucketed,
     /// the prepass adds only the records now missing, the image re-interpolates.
     Reinterpolate,
+    /// The distant lights changed: every record keeps its place, normal and radius
+    /// (they depend on the geometry only) and is gathered again; photon maps that
+    /// are read are rebuilt; records with Hessian radii (which depend on the
+    /// irradiance) are made again.
+    Relight,
     /// The records depend on what changed (samples per record, radius, gradients,
     /// clamps, path length): the cache is cleared.
     Records,
@@ -103,6 +108,7 @@ impl Rebuild {
             Rebuild::Nothing => "nothing",
             Rebuild::Restart => "image restarted",
             Rebuild::Reinterpolate => "re-interpolated (records kept)",
+            Rebuild::Relight => "relit (records gathered again)",
             Rebuild::Records => "cache rebuilt",
             Rebuild::Photons => "photon maps rebuilt",
         }
@@ -409,7 +415,7 @@ fn weighting_rule(old: &RenderSettings, new: &RenderSettings) -> Rebuild {
 }
 
 use Invalidates::Always;
-use Rebuild::{Nothing, Photons, Records, Reinterpolate, Restart};
+use Rebuild::{Nothing, Photons, Records, Reinterpolate, Relight, Restart};
 
 /// Every render setting: the image's, the cache's, the gather's, the photon
 /// pass's (the panel shows its widgets in this order).
@@ -791,6 +797,58 @@ pub const ALL: &[Setting] = &[
         part: Part::Photon,
         get: |s| b(s.photons.from_scene),
         set: |s, v| s.photons.from_scene = v.bool(),
+    },
+    Setting {
+        key: "lights.turn_deg",
+        doc: "Turns the distant lights (suns, the sky's sun, environment maps) about +Y, degrees: the sun's azimuth.",
+        ty: Ty::Real { lo: -360.0, hi: 360.0, lo_open: false },
+        default: Value::Real(0.0),
+        flag: flag!("--turn-lights", turn_lights),
+        widget: slider("turn lights (°)", -180.0, 180.0),
+        invalidates: Always(Relight),
+        in_key: InKey::Value,
+        part: Part::Any,
+        get: |s| real(s.lights.turn_deg),
+        set: |s, v| s.lights.turn_deg = v.f32(),
+    },
+    Setting {
+        key: "lights.sun_raise_deg",
+        doc: "Raises the suns and the sky's sun by this many degrees of altitude (kept between 0.5° and 89.5°).",
+        ty: Ty::Real { lo: -90.0, hi: 90.0, lo_open: false },
+        default: Value::Real(0.0),
+        flag: flag!("--raise-sun", raise_sun),
+        widget: slider("raise sun (°)", -90.0, 90.0),
+        invalidates: Always(Relight),
+        in_key: InKey::Value,
+        part: Part::Any,
+        get: |s| real(s.lights.sun_raise_deg),
+        set: |s, v| s.lights.sun_raise_deg = v.f32(),
+    },
+    Setting {
+        key: "lights.sky_scale",
+        doc: "Multiplies the skies' radiance.",
+        ty: Ty::Real { lo: 0.0, hi: 100.0, lo_open: true },
+        default: Value::Real(1.0),
+        flag: flag!("--sky-scale", sky_scale),
+        widget: slider("sky ×", 0.05, 4.0),
+        invalidates: Always(Relight),
+        in_key: InKey::Value,
+        part: Part::Any,
+        get: |s| real(s.lights.sky_scale),
+        set: |s, v| s.lights.sky_scale = v.f32(),
+    },
+    Setting {
+        key: "lights.envmap_scale",
+        doc: "Multiplies the environment maps' radiance.",
+        ty: Ty::Real { lo: 0.0, hi: 100.0, lo_open: true },
+        default: Value::Real(1.0),
+        flag: flag!("--envmap-scale", envmap_scale),
+        widget: slider("envmap ×", 0.05, 4.0),
+        invalidates: Always(Relight),
+        in_key: InKey::Value,
+        part: Part::Any,
+        get: |s| real(s.lights.envmap_scale),
+        set: |s, v| s.lights.envmap_scale = v.f32(),
     },
 ];
 

@@ -365,6 +365,51 @@ impl Job {
         true
     }
 
+    /// [`Job::relight_records`] under the settings' weighting.
+    pub(super) fn relight_step(&mut self) -> bool {
+        let ic = self.settings.ic;
+        with_discriminator!(ic.weighting, self.scene, |d| self.relight_records(d))
+    }
+
+    /// After a change of the distant lights: every record gathered again at its own
+    /// site under the new lights, its irradiance and gradients replaced, its
+    /// position, normal and radius kept (they depend on the geometry only). The
+    /// gathers trace their paths to the end instead of ending on other records,
+    /// which still hold the old light. False when cancelled (nothing is replaced
+    /// then).
+    pub(super) fn relight_records<D: Discriminator>(&mut self, d: D) -> bool {
+        let cache = self.cache.as_ref().expect("the cache exists when records are relit");
+        let (records, sites) = cache.records_and_sites();
+        let creator = GatherCreator { bounce: None, ..self.creator(d) };
+        let (scene, seed, cancel) = (&*self.scene, self.settings.seed, &*self.cancel);
+        let stream = 2_000_000 + self.relit as u64;
+        let out: Vec<Option<(crate::irradiance::cache::RecordValues, u64)>> = (0..records.len())
+            .into_par_iter()
+            .map(|i| {
+                if cancel.load(Ordering::Relaxed) {
+                    return None;
+                }
+                let (r, g) = (&records[i], &sites[i]);
+                let mut rng = Rng::new(seed, i as u64, stream);
+                let site = Site { x: g.x, p_err: g.p_err, n: g.n, pixel_size: r.pixel_size, pass: r.pass };
+                let (new, rays) = creator.create(scene, site, &mut rng);
+                let new = new.keyed(r.p, r.n);
+                Some(((i, new.e, new.grad_r, new.grad_t), rays))
+            })
+            .collect();
+        if cancel.load(Ordering::Relaxed) || out.iter().any(Option::is_none) {
+            return false;
+        }
+        let (updates, rays): (Vec<_>, Vec<u64>) = out.into_iter().flatten().unzip();
+        let rays: u64 = rays.iter().sum();
+        self.rays += rays;
+        self.gather_rays += rays;
+        cache.update_values(&updates);
+        self.gathers = vec![1; records.len()];
+        self.relit += 1;
+        true
+    }
+
     pub(super) fn final_step(&mut self, pass: u32) -> bool {
         if let Some(g) = crate::photon::progressive_generation(pass).filter(|_| self.progressive_maps()) {
             self.build_maps(g);

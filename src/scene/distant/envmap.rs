@@ -152,6 +152,35 @@ impl Environment {
         Some(Self { source, scale, turn: (a.cos(), a.sin()), angle_deg, sampler, integral })
     }
 
+    /// This environment turned by a further `turn_deg` about +Y, its radiance
+    /// times `scale`, and (a sky) its sun toward `sun` with the suns' horizontal
+    /// irradiance `sun_horizontal`: what a live change of the lights makes. An
+    /// image keeps its sampler (a turn and a uniform scale leave the density in the
+    /// map's frame as it was); a sky is tabulated again for its new sun.
+    pub fn adjusted(&self, turn_deg: f32, scale: f32, sun: Vec3A, sun_horizontal: f32) -> Option<Self> {
+        match &self.source {
+            Source::Image { .. } => {
+                let a = (self.angle_deg + turn_deg).to_radians();
+                Some(Self {
+                    scale: self.scale * scale,
+                    turn: (a.cos(), a.sin()),
+                    angle_deg: self.angle_deg + turn_deg,
+                    integral: self.integral * scale,
+                    ..self.clone()
+                })
+            }
+            Source::Sky(sky) => Self::sky(sky.with_sun(sun, sun_horizontal), self.scale * scale),
+        }
+    }
+
+    /// The sky's sun direction (None for an image).
+    pub fn sky_sun(&self) -> Option<Vec3A> {
+        match &self.source {
+            Source::Sky(s) => Some(s.sun()),
+            Source::Image { .. } => None,
+        }
+    }
+
     /// World direction → the map's own frame (R_y(−angle)).
     #[inline]
     fn to_local(&self, d: Vec3A) -> Vec3A {

@@ -80,6 +80,76 @@ impl Distant {
     }
 }
 
+/// A live change of the distant lights, relative to the scene file's: the render
+/// settings hold one (`lights.*`), the scene applies it ([`adjust`]).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LightAdjust {
+    /// Turns every distant light (suns, the sky's sun, environment maps) about +Y,
+    /// degrees: the sun's azimuth.
+    pub turn_deg: f32,
+    /// Raises the suns and the sky's sun, degrees of altitude (kept within
+    /// [`MIN_ALTITUDE_DEG`], 90° − that).
+    pub sun_raise_deg: f32,
+    /// Multiplies the skies' radiance.
+    pub sky_scale: f32,
+    /// Multiplies the environment maps' radiance.
+    pub envmap_scale: f32,
+}
+
+impl Default for LightAdjust {
+    fn default() -> Self {
+        Self { turn_deg: 0.0, sun_raise_deg: 0.0, sky_scale: 1.0, envmap_scale: 1.0 }
+    }
+}
+
+/// The lowest altitude a raised or lowered sun keeps (a clear sky needs its sun
+/// above the horizon).
+pub const MIN_ALTITUDE_DEG: f32 = 0.5;
+
+/// Direction `d` turned by `turn_deg` about +Y, then raised by `raise_deg` of
+/// altitude (the raise clamped to keep the altitude within
+/// [[`MIN_ALTITUDE_DEG`], 90° − it]; a direction at or below the horizon keeps its
+/// altitude). R_y(a) as Mitsuba's `rotate([0, 1, 0], a)`.
+pub fn turned(d: Vec3A, turn_deg: f32, raise_deg: f32) -> Vec3A {
+    let (s, c) = turn_deg.to_radians().sin_cos();
+    let d = Vec3A::new(c * d.x + s * d.z, d.y, -s * d.x + c * d.z);
+    if raise_deg == 0.0 || d.y <= 0.0 {
+        return d;
+    }
+    let alt = d.y.clamp(-1.0, 1.0).asin().to_degrees();
+    let new = (alt + raise_deg).clamp(MIN_ALTITUDE_DEG, 90.0 - MIN_ALTITUDE_DEG).to_radians();
+    let h = Vec3A::new(d.x, 0.0, d.z).normalize_or(Vec3A::X);
+    h * new.cos() + Vec3A::Y * new.sin()
+}
+
+/// The lights `base` (as the scene file gave them) under `adj`: suns and the sky's
+/// sun turned and raised alike, the ground glow following the suns, environment
+/// maps turned, skies and maps scaled. A light that would give nothing is left out.
+pub fn adjust(base: &[Distant], adj: &LightAdjust) -> Vec<Distant> {
+    if *adj == LightAdjust::default() {
+        return base.to_vec();
+    }
+    let mut out = Vec::with_capacity(base.len());
+    let mut sun_horizontal = 0.0;
+    for l in base {
+        if let Distant::Sun(s) = l {
+            let moved = s.toward(turned(s.direction(), adj.turn_deg, adj.sun_raise_deg));
+            sun_horizontal += crate::scene::light::luminance(moved.irradiance()) * moved.direction().y.max(0.0);
+            out.push(Distant::Sun(moved));
+        }
+    }
+    for l in base {
+        let Distant::Environment(e) = l else { continue };
+        let (scale, sun) = match e.sky_sun() {
+            Some(sun) => (adj.sky_scale, turned(sun, adj.turn_deg, adj.sun_raise_deg)),
+            None => (adj.envmap_scale, Vec3A::Y),
+        };
+        out.extend(e.adjusted(adj.turn_deg, scale, sun, sun_horizontal).map(Distant::Environment));
+    }
+    out
+}
+
 /// The (u, v) of direction `d` in an equirectangular map, each in [0, 1).
 #[inline]
 pub fn to_uv(d: Vec3A) -> Vec2 {

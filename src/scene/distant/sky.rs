@@ -43,6 +43,8 @@ pub struct CieSky {
     ground: f32,
     /// RGB tint multiplying the (grey) sky.
     color: Vec3A,
+    /// The ground reflectance ρ_g the ground glow came from.
+    ground_reflectance: f32,
     /// The inputs, for the key.
     words: Vec<f32>,
 }
@@ -90,12 +92,19 @@ impl CieSky {
             color.y,
             color.z,
         ];
-        Self { kind, sun, zenith, norm: norm as f32, ground: ground as f32, color, words }
+        let ground = ground as f32;
+        Self { kind, sun, zenith, norm: norm as f32, ground, color, ground_reflectance, words }
     }
 
     /// The sun direction the sky uses (after gensky's cap).
     pub fn sun(&self) -> Vec3A {
         self.sun
+    }
+
+    /// The same sky with its sun toward `sun` and the suns' horizontal irradiance
+    /// `sun_horizontal` (a sun moved live).
+    pub fn with_sun(&self, sun: Vec3A, sun_horizontal: f32) -> Self {
+        Self::new(self.kind, sun, self.zenith, self.ground_reflectance, sun_horizontal, self.color)
     }
 
     /// The ground glow radiance G.

@@ -50,6 +50,11 @@ impl Sun {
         }
     }
 
+    /// The same sun toward `dir`.
+    pub fn toward(&self, dir: Vec3A) -> Self {
+        Self::new(dir, self.angular_diameter_deg, self.irradiance)
+    }
+
     /// Unit direction toward the sun.
     pub fn direction(&self) -> Vec3A {
         self.dir

@@ -158,7 +158,13 @@ fn values_out_of_range_are_refused_naming_their_setting() {
                 above.into_iter().chain((lo > 0).then(|| Value::Int(lo - 1))).collect()
             }
             Ty::Real { lo, hi, lo_open } => {
-                let below = if lo_open { lo } else { lo * 0.5 };
+                let below = if lo_open {
+                    lo
+                } else if lo > 0.0 {
+                    lo * 0.5
+                } else {
+                    lo - lo.abs() - 1.0
+                };
                 vec![Value::Real(hi * 2.0), Value::Real(below)]
             }
             Ty::Bool | Ty::Choice(_) => continue,
@@ -188,7 +194,7 @@ fn the_cache_key_holds_exactly_what_the_records_depend_on() {
         let photons_changed = old.photon_pass() != new.photon_pass();
         match rebuild {
             Rebuild::Photons => assert!(photons_changed && !gather_changed, "{}", e.key),
-            Rebuild::Records => assert!(gather_changed && !photons_changed, "{}", e.key),
+            Rebuild::Relight | Rebuild::Records => assert!(gather_changed && !photons_changed, "{}", e.key),
             _ => assert!(!gather_changed && !photons_changed, "{} ({rebuild:?})", e.key),
         }
     }
