@@ -92,27 +92,36 @@ fn a_plane_lit_by_the_sun_alone_shows_irradiance_times_cosine() {
     }
 }
 
-/// The daylit scenes, their references and the size they are checked at.
-const SCENES: [(&str, &str, u32, u32); 3] = [
-    ("scenes/daylight-room.toml", "references/daylight-room/full_160x120.exr", 160, 120),
-    ("scenes/envmap-yard.toml", "references/envmap-yard/full_160x120.exr", 160, 120),
-    ("scenes/sponza-sky.toml", "references/sponza-sky/full_200x150.exr", 100, 75),
+/// The daylit scenes, their references, the size they are checked at, and the
+/// cached pipeline's samples per pixel and seeds there.
+const SCENES: [(&str, &str, u32, u32, u32, u64); 3] = [
+    ("scenes/daylight-room.toml", "references/daylight-room/full_160x120.exr", 160, 120, 64, 3),
+    ("scenes/envmap-yard.toml", "references/envmap-yard/full_160x120.exr", 160, 120, 16, 1),
+    ("scenes/sponza-sky.toml", "references/sponza-sky/full_200x150.exr", 100, 75, 16, 1),
 ];
 
 #[test]
 fn the_daylit_scenes_match_their_references_with_the_path_tracer_and_the_cache() {
     // Per-channel image means within 1 % (the bound) of the converged
-    // reference (2 × ≥ 2048 spp: its mean's relative SE is below 1e-4, from the
-    // halves in its JSON). The path tracer at 64 spp has a mean SE of 0.1–0.3 %
-    // here; the cached pipeline's mean moves with its records by a few tenths of a
-    // per cent between seeds (docs/results/daylight.md). Sponza is checked at half
-    // its reference's size: the image mean does not depend on the pixel count.
-    for (file, reference, w, h) in SCENES {
+    // reference (2 × ≥ 2048 spp: its halves' means agree to 2e-4, its JSON). The
+    // path tracer at 64 spp has a mean SE of 0.1–0.3 % here. The cached
+    // pipeline's mean moves with its records: in the room, whose records see the
+    // sun's patch through few of their gather rays, by up to 3.6 % between seeds at
+    // 16 spp and 1.2 % at 64 (refinement merges more gathers from pass 17 on), so
+    // it is judged there by the mean of 3 seeds at 64 spp (SE about 0.4 %); the
+    // yard and Sponza move by a few tenths of a per cent at 16 spp
+    // (docs/results/daylight.md). Sponza is checked at half its reference's size:
+    // the image mean does not depend on the pixel count.
+    for (file, reference, w, h, spp, seeds) in SCENES {
         let r = Image::load(&root().join(reference)).expect("the reference loads").mean();
         for cached in [false, true] {
-            let (scene, s) = icpreview::settings::load(&root().join(file)).expect("the scene loads");
-            let scene = Scene { camera: scene.camera.with_size(w, h), ..scene };
-            let m = render(scene, s, cached, if cached { 16 } else { 64 }, 7).mean();
+            let runs = if cached { seeds } else { 1 };
+            let mut m = Vec3A::ZERO;
+            for seed in 0..runs {
+                let (scene, s) = icpreview::settings::load(&root().join(file)).expect("the scene loads");
+                let scene = Scene { camera: scene.camera.with_size(w, h), ..scene };
+                m += render(scene, s, cached, if cached { spp } else { 64 }, 7 + seed).mean() / runs as f32;
+            }
             let rel = ((m - r) / r).abs().max_element();
             eprintln!("{file}: cached {cached}: mean {m} vs reference {r}: {rel:.4}");
             assert!(rel < 0.01, "{file}: cached {cached}: mean {m} vs reference {r}");
