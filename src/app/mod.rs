@@ -87,6 +87,10 @@ pub struct ViewArgs {
     /// How the overlay draws the records' ellipses (overrides the stored preference).
     #[arg(long, value_enum)]
     pub ellipses: Option<DiscStyle>,
+    /// The display's exposure in stops (overrides the stored preference; a daylit
+    /// scene wants about −5; the panel's Auto button picks one from the image).
+    #[arg(long, allow_hyphen_values = true)]
+    pub exposure: Option<f32>,
     /// Start the cache from this file's records (see `render --load-cache`).
     #[arg(long)]
     pub load_cache: Option<PathBuf>,
@@ -299,6 +303,9 @@ impl Viewer {
         }
         if let Some(s) = args.ellipses {
             prefs.disc_style = s;
+        }
+        if let Some(e) = args.exposure.filter(|e| e.is_finite()) {
+            prefs.exposure = e.clamp(-10.0, 10.0);
         }
         let overlay_ready = match cc.wgpu_render_state.as_ref() {
             Some(rs) => {

@@ -80,7 +80,7 @@ impl Viewer {
             progress_ui(ui, &self.channel, &self.timing, frame.as_deref());
             ui.separator();
             egui::CollapsingHeader::new("Display").default_open(true).show(ui, |ui| {
-                display_ui(ui, &mut self.prefs, &mut self.view, &mut self.textures);
+                display_ui(ui, &mut self.prefs, &mut self.view, &mut self.textures, frame.as_deref());
             });
             egui::CollapsingHeader::new("Irradiance cache")
                 .default_open(true)
@@ -94,8 +94,17 @@ impl Viewer {
 
 /// The Display section: exposure, transfer curve, fit and 1:1, the layer, the
 /// record overlay's style.
-fn display_ui(ui: &mut egui::Ui, prefs: &mut Prefs, view: &mut View, textures: &mut Textures) {
-    ui.add(egui::Slider::new(&mut prefs.exposure, -10.0..=10.0).text("exposure (stops)"));
+fn display_ui(ui: &mut egui::Ui, prefs: &mut Prefs, view: &mut View, textures: &mut Textures, frame: Option<&Frame>) {
+    ui.horizontal(|ui| {
+        ui.add(egui::Slider::new(&mut prefs.exposure, -10.0..=10.0).text("exposure (stops)"));
+        let hover = "the exposure that puts the image's median luminance at mid-grey (a daylit scene's radiance \
+                     is in the hundreds)";
+        if ui.button("Auto").on_hover_text(hover).clicked()
+            && let Some(e) = frame.filter(|f| f.has_image).and_then(|f| auto_exposure(&f.image))
+        {
+            prefs.exposure = e;
+        }
+    });
     ui.horizontal(|ui| {
         ui.radio_value(&mut prefs.srgb, true, "sRGB");
         ui.radio_value(&mut prefs.srgb, false, "linear");
@@ -239,4 +248,17 @@ fn rss_bytes() -> Option<u64> {
     let s = std::fs::read_to_string("/proc/self/statm").ok()?;
     let pages: u64 = s.split_whitespace().nth(1)?.parse().ok()?;
     Some(pages * 4096)
+}
+
+/// The exposure (stops, within the slider's ±10) that maps the median luminance of
+/// `image`'s lit pixels to 0.18; `None` for a black image.
+fn auto_exposure(image: &icpreview::render::Image) -> Option<f32> {
+    let mut lum: Vec<f32> =
+        image.pixels.iter().map(|p| icpreview::scene::luminance(*p)).filter(|l| *l > 0.0 && l.is_finite()).collect();
+    if lum.is_empty() {
+        return None;
+    }
+    let mid = lum.len() / 2;
+    let median = *lum.select_nth_unstable_by(mid, f32::total_cmp).1;
+    Some((0.18 / median).log2().clamp(-10.0, 10.0))
 }
