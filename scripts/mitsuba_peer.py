@@ -3,8 +3,9 @@ benchmark's optional peer.
 
 Usage: python3 mitsuba_peer.py SCENE.json
 
-SCENE.json names one PLY mesh per material (with its BSDF and emission), the camera,
-the image size, the sample counts, the seed and the thread count. The script picks a
+SCENE.json names one PLY mesh per material (with its BSDF and emission), the distant
+lights as one equirectangular envmap (file, scale, turn about +Y; null without
+them), the camera, the image size, the sample counts, the seed and the thread count. The script picks a
 variant (llvm_ad_rgb where an LLVM 19 library is found or DRJIT_LIBLLVM_PATH is set,
 scalar_rgb otherwise; ICPREVIEW_MITSUBA_VARIANT names one), builds the scene, renders
 once at 1 spp to compile the kernels, then renders each sample count once, timing

@@ -13,7 +13,8 @@
 //! What the export expresses exactly: triangles (world positions, bit for bit),
 //! per-vertex shading normals from `vn`, Lambertian `Kd` (two-sided, as the engine
 //! shades diffuse surfaces), one-sided emission `Ke` on the winding's side, the
-//! ideal mirror and the smooth dielectric with outside index 1.0. Scenes whose
+//! ideal mirror and the smooth dielectric with outside index 1.0, and the distant
+//! lights as one `envmap` (a lone map as its own file, others baked). Scenes whose
 //! materials carry a `map_Kd` texture or a normal or bump map are refused
 //! ([`unsupported`]) rather than rendered as something else.
 
