@@ -97,7 +97,7 @@ fn a_plane_lit_by_the_sun_alone_shows_irradiance_times_cosine() {
 const SCENES: [(&str, &str, u32, u32, u32, u64); 3] = [
     ("scenes/daylight-room.toml", "references/daylight-room/full_160x120.exr", 160, 120, 64, 3),
     ("scenes/envmap-yard.toml", "references/envmap-yard/full_160x120.exr", 160, 120, 16, 1),
-    ("scenes/sponza-sky.toml", "references/sponza-sky/full_200x150.exr", 100, 75, 16, 1),
+    ("scenes/sponza-sky.toml", "references/sponza-sky/full_200x150.exr", 200, 150, 16, 1),
 ];
 
 #[test]
@@ -108,10 +108,11 @@ fn the_daylit_scenes_match_their_references_with_the_path_tracer_and_the_cache()
     // pipeline's mean moves with its records: in the room, whose records see the
     // sun's patch through few of their gather rays, by up to 3.6 % between seeds at
     // 16 spp and 1.2 % at 64 (refinement merges more gathers from pass 17 on), so
-    // it is judged there by the mean of 3 seeds at 64 spp (SE about 0.4 %); the
-    // yard and Sponza move by a few tenths of a per cent at 16 spp
-    // (docs/results/daylight.md). Sponza is checked at half its reference's size:
-    // the image mean does not depend on the pixel count.
+    // it is judged there by the mean of 3 seeds at 64 spp (SE about 0.4 %). Sponza
+    // is checked at its reference's size: at half of it the records' footprints
+    // double in the world and the cached mean is 0.7 % low (3 seeds); at full size
+    // it is within 0.4 % over 3 seeds. The yard moves by 0.1 %
+    // (docs/results/daylight.md).
     for (file, reference, w, h, spp, seeds) in SCENES {
         let r = Image::load(&root().join(reference)).expect("the reference loads").mean();
         for cached in [false, true] {

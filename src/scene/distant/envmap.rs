@@ -326,6 +326,56 @@ mod tests {
     }
 
     #[test]
+    fn sampled_directions_match_the_pdf_in_a_chi_square_test() {
+        // Directions binned on a world-space grid of 12 × 6 cells in (φ, θ) that
+        // does not follow the map's cells (the map is turned by 30°): the expected
+        // count of a cell is N ∫ p dω over it (a 40 × 40 midpoint rule inside each
+        // cell, dω = sin θ dθ dφ; its error is far below the counts' noise), and
+        // the counts must pass a chi-square test with 71 degrees of freedom
+        // (P(χ² > 112) ≈ 0.001).
+        let e = map();
+        let (nphi, ntheta, sub) = (12usize, 6usize, 40usize);
+        let mut expected = vec![0.0f64; nphi * ntheta];
+        for (k, cell) in expected.iter_mut().enumerate() {
+            let (i, j) = (k % nphi, k / nphi);
+            for a in 0..sub {
+                for b in 0..sub {
+                    let phi = 2.0 * PI * (i as f32 + (a as f32 + 0.5) / sub as f32) / nphi as f32;
+                    let theta = PI * (j as f32 + (b as f32 + 0.5) / sub as f32) / ntheta as f32;
+                    let d = Vec3A::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
+                    let d_omega = theta.sin() * (2.0 * PI / (nphi * sub) as f32) * (PI / (ntheta * sub) as f32);
+                    *cell += (e.pdf(d) * d_omega) as f64;
+                }
+            }
+        }
+        let total: f64 = expected.iter().sum();
+        assert!((total - 1.0).abs() < 2e-3, "the cells' probabilities sum to {total}");
+        let n = 200_000;
+        let mut counts = vec![0.0f64; nphi * ntheta];
+        let mut rng = Rng::from_seed(11);
+        for _ in 0..n {
+            let (d, _, _) = e.sample(rng.uniform2());
+            let mut phi = d.z.atan2(d.x);
+            if phi < 0.0 {
+                phi += 2.0 * PI;
+            }
+            let theta = d.y.clamp(-1.0, 1.0).acos();
+            let i = ((phi / (2.0 * PI) * nphi as f32) as usize).min(nphi - 1);
+            let j = ((theta / PI * ntheta as f32) as usize).min(ntheta - 1);
+            counts[j * nphi + i] += 1.0;
+        }
+        let chi2: f64 = counts
+            .iter()
+            .zip(&expected)
+            .map(|(c, p)| {
+                let want = p * n as f64;
+                (c - want).powi(2) / want
+            })
+            .sum();
+        assert!(chi2 < 112.0, "chi-square {chi2}");
+    }
+
+    #[test]
     fn the_turn_moves_the_map_about_plus_y() {
         // A turn by 30° about +Y carries the map's own +Z direction to
         // R_y(30°)·Z = (sin 30°, 0, cos 30°).
