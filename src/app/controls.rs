@@ -42,8 +42,10 @@ impl EditCopy {
         };
         let mut s = self.0.take().unwrap_or_else(|| frame.settings.clone());
         let mut edit = Edit::default();
+        // The lights' sliders only where there is a distant light for them to move.
+        let distant = !frame.scene.lights.distant().is_empty();
         for e in table::ALL {
-            if let Some(w) = e.widget {
+            if let Some(w) = e.widget.filter(|_| distant || !e.key.starts_with("lights.")) {
                 edit.widget(ui, e, w, &mut s);
             }
         }
