@@ -4,12 +4,17 @@ process and one thread, and reports its CPU time and its ambient record count.
 Usage:
   python3 radiance_peer.py SCENE.toml OUT.exr --aa A --ad D [--ab N] [--ds S] ...
 
-What it owns: the translation of a scene file (the TOML's OBJ + MTL + camera JSON)
-into a Radiance scene, the rpict view and settings, running rpict and measuring it.
+What it owns: the translation of a scene file (the TOML's OBJ + MTL, its camera, as a
+camera JSON or an inline [camera] table, `hfov_deg` from square pixels where absent,
+and its `[[lights]]` skies and suns) into a Radiance scene, the rpict view and settings, running rpict and measuring it.
 
 The translation:
+- Radiance is +Z up (gensky's sky and skybright.cal's Dz), the scene files +Y up:
+  every position and direction (vertices, the camera's eye, target and up, the
+  lights' directions) goes through (x, y, z) → (x, −z, y), a rotation about x that
+  keeps handedness, windings and the image;
 - every face becomes a Radiance `polygon` with the OBJ's winding (Radiance's front is
-  the right-hand normal, as the OBJ's), world positions as written in the OBJ;
+  the right-hand normal, as the OBJ's);
 - `Kd` becomes `plastic` with that colour, zero specularity and zero roughness: a
   Lambertian reflector with albedo Kd, two-sided (Radiance shades both sides);
 - `Ke` becomes `light` with radiance Ke (Radiance's light radiance is W/sr/m² per
@@ -21,7 +26,29 @@ The translation:
   emitter's front (`rtrace -I` over a grid on the emitter, see `emitter_irradiance`),
   constant over the emitter;
 - materials with textures, bump or normal maps, mirrors (illum 3) or glass (illum 7)
-  are refused: this peer is for the diffuse scenes only.
+  are refused: this peer is for the diffuse scenes only;
+- a `[[lights]]` sky (CIE clear or overcast, icpreview's copy of gensky's
+  skybright.cal sky) is gensky's: `gensky -ang ALT AZ -s -r 0 -b ZENITH -g GROUND`
+  (`-c` for overcast) with the sun's altitude ALT = asin(s_z) and azimuth
+  AZ = atan2(−s_x, −s_y) (gensky's degrees west of south, whose sundir
+  (−sin AZ cos ALT, −cos AZ cos ALT, sin ALT) is then the scene's sun, s in Radiance's
+  frame), capped at 87° for a clear sky as gensky and icpreview do. Its skyfunc's
+  arguments (type, zenith, ground, F₂, sun direction) are recomputed here at full
+  precision and checked against gensky's printed ones, and the ground brightness is
+  written as icpreview's: G = ρ_g (L_z·N + E_h,sun/π), N gensky's normalisation
+  (normsc/F₂/π clear, 0.777778 overcast; `-r 0` makes gensky print ρ_g L_z N alone:
+  with -s and no -r it still adds its own default sun's part) and E_h,sun the
+  suns' horizontal irradiance, Σ luminance(irradiance) · max(d_z, 0), luminance with
+  icpreview's Rec. 709 weights. The sky is then the usual `glow` of colour
+  `color` × `scale` (maximum radius 0: not a direct source, reached by ambient
+  rays only) on two hemispherical sources, `sky` (0 0 1 180) and `ground`
+  (0 0 −1 180);
+- a `[[lights]]` sun is `void light solar 0 0 3 L L L` and `solar source sun 0 0 4
+  dx dy dz ANGLE`, ANGLE its `angular_diameter_deg` (default 0.53) and L = E / Ω per
+  channel, E its `irradiance`, Ω = 2π(1 − cos(ANGLE/2)) the solid angle Radiance
+  gives a distant source, so that it puts E on a plane facing it (icpreview's disc
+  has L = E / (π sin²(ANGLE/2)), 5e-6 apart);
+- an envmap light is refused.
 
 The view is the camera JSON's pinhole (`-vtv`, eye, direction, up, `-vh`/`-vv` the
 full angles), `-x W -y H -pa 0`, every pixel traced (`-ps 1`) through its centre
@@ -30,7 +57,9 @@ values are the radiance); an .exr output is that picture decoded by Radiance's o
 pvalue (mantissas read at the centre of their bins) and written as float32 RGB.
 
 Standard output: one JSON line {"cpu_s", "user_s", "sys_s", "wall_s", "records",
-"options", "light_radiance", "emitter_irradiance", "output"}; CPU time is
+"options", "light_radiance", "emitter_irradiance", "distant", "output"}, "distant"
+the skies' gensky arguments, sun direction and ground brightness and the suns'
+direction, radiance and solid angle; CPU time is
 getrusage(RUSAGE_CHILDREN) of the rpict process alone (user + system): the scene
 conversion, oconv and the emitter's rtrace are excluded. `records` counts the
 ambient file's records (`lookamb -d`, one line each).
@@ -77,8 +106,9 @@ def radiance_bin():
 
 
 def read_scene(toml_path):
-    """(triangles per material, materials, camera) of a TOML scene file, or of a
-    scene folder holding one .obj and camera.json."""
+    """(faces per material, materials, camera, distant lights) of a TOML scene file,
+    or of a scene folder holding one .obj and camera.json; positions and directions
+    in Radiance's frame (`to_z_up`)."""
     if os.path.isdir(toml_path):
         objs = sorted(f for f in os.listdir(toml_path) if f.endswith(".obj"))
         if len(objs) != 1 or not os.path.exists(os.path.join(toml_path, "camera.json")):
@@ -94,26 +124,96 @@ def read_scene(toml_path):
 
 
 def read_parts(toml_path, spec, base):
-    if "obj" not in spec or "camera_file" not in spec:
-        raise SceneError(f"{toml_path}: needs `obj` and `camera_file`")
+    if "obj" not in spec:
+        raise SceneError(f"{toml_path}: needs `obj`")
+    if spec.get("scale", 1.0) != 1.0:
+        raise SceneError(f"{toml_path}: `scale` other than 1 is not supported")
     obj = os.path.join(base, spec["obj"])
-    cam_path = os.path.join(base, spec["camera_file"])
-    try:
-        with open(cam_path) as f:
-            camera = json.load(f)
-    except (OSError, json.JSONDecodeError) as e:
-        raise SceneError(f"{cam_path}: {e}")
-    for key in ("eye", "target", "up", "vfov_deg", "hfov_deg", "width", "height"):
+    if "camera_file" in spec:
+        cam_path = os.path.join(base, spec["camera_file"])
+    elif "camera" in spec:
+        cam_path = None
+    else:
+        cam_path = os.path.join(os.path.dirname(obj), "camera.json")
+    if cam_path is None:
+        camera, cam_path = dict(spec["camera"]), f"{toml_path} [camera]"
+    else:
+        try:
+            with open(cam_path) as f:
+                camera = json.load(f)
+        except (OSError, json.JSONDecodeError) as e:
+            raise SceneError(f"{cam_path}: {e}")
+    for key in ("eye", "target", "up", "vfov_deg", "width", "height"):
         if key not in camera:
             raise SceneError(f"{cam_path}: no `{key}`")
+    if "hfov_deg" not in camera:  # square pixels
+        t = math.tan(math.radians(camera["vfov_deg"]) / 2) * camera["width"] / camera["height"]
+        camera["hfov_deg"] = math.degrees(2 * math.atan(t))
+    camera = dict(camera, eye=to_z_up(camera["eye"]), target=to_z_up(camera["target"]), up=to_z_up(camera["up"]))
     faces, mtllibs = read_obj(obj)
+    faces = {name: [[to_z_up(p) for p in poly] for poly in polys] for name, polys in faces.items()}
     materials = {}
     for lib in mtllibs:
         materials.update(read_mtl(os.path.join(os.path.dirname(obj), lib)))
     for name in faces:
         if name not in materials:
             raise SceneError(f"{obj}: usemtl {name!r} is not defined in {mtllibs}")
-    return faces, materials, camera
+    lights = read_lights(toml_path, spec.get("lights", []))
+    return faces, materials, camera, lights
+
+
+def to_z_up(v):
+    """A position or direction of the scene's frame (+Y up) in Radiance's (+Z up):
+    (x, y, z) → (x, −z, y), a rotation about x (handedness and windings kept)."""
+    return (float(v[0]), -float(v[2]), float(v[1]))
+
+
+def unit(v, what):
+    n = math.sqrt(sum(c * c for c in v))
+    if not (n > 0 and math.isfinite(n)):
+        raise SceneError(f"{what}: not a direction of finite, non-zero length: {v}")
+    return tuple(c / n for c in v)
+
+
+def luminance(c):
+    """icpreview's luminance of an RGB value (Rec. 709 weights)."""
+    return 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
+
+
+def read_lights(toml_path, specs):
+    """The scene file's `[[lights]]`, directions in Radiance's frame (unit), with
+    their defaults filled in: [{"type": "sky" | "sun", ...}]. An envmap is refused."""
+    out = []
+    for i, s in enumerate(specs):
+        where = f"{toml_path}: lights[{i}]"
+        kind = s.get("type")
+        if kind == "sun":
+            e = [float(c) for c in s["irradiance"]]
+            out.append({
+                "type": "sun",
+                "direction": unit(to_z_up(s["direction"]), f"{where}.direction"),
+                "angular_diameter_deg": float(s.get("angular_diameter_deg", 0.53)),
+                "irradiance": e,
+            })
+        elif kind == "sky":
+            if s.get("kind") not in ("clear", "overcast"):
+                raise SceneError(f"{where}.kind: {s.get('kind')!r} (clear or overcast)")
+            sun = s.get("sun")
+            if sun is None and s["kind"] == "clear":
+                raise SceneError(f"{where}.sun: a clear sky needs the direction of its sun")
+            out.append({
+                "type": "sky",
+                "kind": s["kind"],
+                "sun": unit(to_z_up(sun), f"{where}.sun") if sun is not None else (0.0, 0.0, 1.0),
+                "zenith_radiance": float(s["zenith_radiance"]),
+                "ground_reflectance": float(s.get("ground_reflectance", 0.2)),
+                "color": [float(c) * float(s.get("scale", 1.0)) for c in s.get("color", [1.0, 1.0, 1.0])],
+            })
+        elif kind == "envmap":
+            raise SceneError(f"{where}: an envmap light is not translated (only the sky and the sun are)")
+        else:
+            raise SceneError(f"{where}: unknown light type {kind!r}")
+    return out
 
 
 def statements(path):
@@ -203,7 +303,7 @@ def emitter_points(polys, count=8):
 FRONT_ONLY = "front_only = if(Rdot, 1, 0);\n"
 
 
-def write_rad(path, faces, materials, light_extra):
+def write_rad(path, faces, materials, light_extra, distant=""):
     """The Radiance scene: one material and its polygons per OBJ material, and the
     one-sidedness pattern of the emitters in front_only.cal beside it."""
     cal = os.path.join(os.path.dirname(os.path.abspath(path)), "front_only.cal")
@@ -222,8 +322,94 @@ def write_rad(path, faces, materials, light_extra):
         for i, poly in enumerate(polys):
             coords = " ".join(f"{c:.9g}" for p in poly for c in p)
             lines.append(f"{mod} polygon {mod}.{i}\n0\n0\n{3 * len(poly)} {coords}\n")
+    if distant:
+        lines.append(distant)
     with open(path, "w") as f:
         f.write("\n".join(lines))
+
+
+def clear_normalisation(alt):
+    """gensky's `normsc` for the clear sky (E₀ F₂ / L_z, a polynomial in
+    x = (alt − π/4)/(π/4))."""
+    x = (alt - math.pi / 4) / (math.pi / 4)
+    acc = 0.0
+    for c in reversed((2.766521, 0.547665, -0.369832, 0.009237, 0.059229)):
+        acc = acc * x + c
+    return acc
+
+
+def gensky_sky(bindir, env, sky, sun_horizontal):
+    """The skyfunc of one sky: gensky's (-ang altitude azimuth, -s or -c, -r 0,
+    -b zenith, -g ground), its numbers recomputed at full precision and checked
+    against gensky's, the ground brightness with the suns' part added as
+    icpreview's sky does. Returns (Radiance text, facts for the report)."""
+    sx, sy, sz = sky["sun"]
+    alt = math.asin(max(-1.0, min(1.0, sz)))
+    az = math.atan2(-sx, -sy)  # gensky: degrees west of south, sundir = (−sin az cos alt, −cos az cos alt, sin alt)
+    clear = sky["kind"] == "clear"
+    if clear and alt > math.radians(87.0):  # gensky's cap, as icpreview's sky
+        alt = math.radians(87.0)
+    sundir = (-math.sin(az) * math.cos(alt), -math.cos(az) * math.cos(alt), math.sin(alt))
+    lz, rho = sky["zenith_radiance"], sky["ground_reflectance"]
+    cmd = [os.path.join(bindir, "gensky"), "-ang", repr(math.degrees(alt)), repr(math.degrees(az)),
+           "-s" if clear else "-c", "-r", "0", "-b", repr(lz), "-g", repr(rho)]
+    p = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    if p.returncode != 0:
+        raise SceneError(f"gensky failed: {p.stderr}")
+    words = p.stdout.split("skybright.cal", 1)[1].split()
+    # words: 0, then the real-argument count, then the arguments
+    got = [float(w) for w in words[2 : 2 + int(words[1])]]
+    if clear:
+        f2 = 0.274 * (0.91 + 10.0 * math.exp(-3.0 * (math.pi / 2 - alt)) + 0.45 * sundir[2] ** 2)
+        normfactor = clear_normalisation(alt) / f2 / math.pi
+    else:
+        f2, normfactor = None, 0.777778
+    ground_sky = rho * lz * normfactor  # gensky's with no sun (-r 0)
+    ground = ground_sky + rho * sun_horizontal / math.pi
+    mine = [1 if clear else 2, lz, ground_sky] + ([f2, *sundir] if clear else [])
+    for k, (a, b) in enumerate(zip(got, mine)):
+        tol = 1e-6 if k >= 4 else 6e-4 * abs(b) + 1e-30  # %f directions, %.3e numbers
+        if abs(a - b) > tol:
+            raise SceneError(f"gensky's argument {k} is {a}, the translation's {b} ({' '.join(cmd)})")
+    args = [1 if clear else 2, lz, ground] + ([f2, *sundir] if clear else [])
+    text = (
+        f"# {' '.join(cmd[1:])}, ground brightness with the suns' part\n"
+        "void brightfunc skyfunc\n2 skybr skybright.cal\n0\n"
+        f"{len(args)} " + " ".join(f"{a:.9g}" for a in args) + "\n"
+    )
+    facts = {"gensky": " ".join(cmd[1:]), "sundir": sundir, "altitude_deg": math.degrees(alt),
+             "azimuth_deg": math.degrees(az), "ground_sky": ground_sky, "ground": ground, "F2": f2}
+    return text, facts
+
+
+def distant_rad(bindir, env, lights):
+    """Radiance text of the scene file's skies and suns (see the docstring)."""
+    sun_horizontal = sum(luminance(l["irradiance"]) * max(l["direction"][2], 0.0) for l in lights if l["type"] == "sun")
+    parts, facts = [], []
+    for i, l in enumerate(lights):
+        if l["type"] == "sky":
+            text, f = gensky_sky(bindir, env, l, sun_horizontal)
+            sky = f"skyfunc{i}"
+            text = text.replace("brightfunc skyfunc", f"brightfunc {sky}")
+            r, g, b = l["color"]
+            text += (
+                f"\n{sky} glow skyglow{i}\n0\n0\n4 {r:.9g} {g:.9g} {b:.9g} 0\n"
+                f"\nskyglow{i} source sky{i}\n0\n0\n4 0 0 1 180\n"
+                f"\nskyglow{i} source ground{i}\n0\n0\n4 0 0 -1 180\n"
+            )
+            parts.append(text)
+            facts.append(dict(f, type="sky"))
+        else:
+            angle = l["angular_diameter_deg"]
+            omega = 2.0 * math.pi * (1.0 - math.cos(math.radians(angle) / 2.0))
+            rad = [e / omega for e in l["irradiance"]]
+            d = l["direction"]
+            parts.append(
+                f"void light solar{i}\n0\n0\n3 {rad[0]:.9g} {rad[1]:.9g} {rad[2]:.9g}\n"
+                f"\nsolar{i} source sun{i}\n0\n0\n4 {d[0]:.9g} {d[1]:.9g} {d[2]:.9g} {angle:.9g}\n"
+            )
+            facts.append({"type": "sun", "direction": d, "radiance": rad, "solid_angle": omega})
+    return "\n".join(parts), facts
 
 
 def view_options(camera):
@@ -355,7 +541,7 @@ def main():
     ap.add_argument("--as", dest="as_", type=int, default=None, help="default: ad / 2")
     ap.add_argument("--ab", type=int, default=8)
     ap.add_argument("--ar", type=int, default=512)
-    ap.add_argument("--lr", type=int, default=12)
+    ap.add_argument("--lr", type=int, default=12, help="Radiance counts each ambient bounce and the shadow ray after it: at least --ab + 1")
     ap.add_argument("--lw", type=float, default=1e-5)
     ap.add_argument("--ds", type=float, default=0.05)
     ap.add_argument("--dj", type=float, default=1.0)
@@ -369,13 +555,14 @@ def main():
         env = dict(os.environ)
         if lib:
             env["RAYPATH"] = lib + (os.pathsep + env["RAYPATH"] if env.get("RAYPATH") else "")
-        faces, materials, camera = read_scene(args.scene)
+        faces, materials, camera, lights = read_scene(args.scene)
+        distant, distant_facts = distant_rad(bindir, env, lights)
         work = args.keep or tempfile.mkdtemp(prefix="icpreview-radiance-")
         os.makedirs(work, exist_ok=True)
         rad, octree = os.path.join(work, "scene.rad"), os.path.join(work, "scene.oct")
 
         def build(extra):
-            write_rad(rad, faces, materials, extra)
+            write_rad(rad, faces, materials, extra, distant)
             with open(octree, "wb") as out:
                 p = subprocess.run([os.path.join(bindir, "oconv"), "-f", rad], env=env, stdout=out, stderr=subprocess.PIPE)
             if p.returncode != 0:
@@ -417,7 +604,7 @@ def main():
         print(json.dumps({
             "cpu_s": user + sys_s, "user_s": user, "sys_s": sys_s, "wall_s": wall,
             "records": records, "options": " ".join(opts[opts.index("-ab"):]),
-            "light_radiance": light, "emitter_irradiance": extra, "output": args.output,
+            "light_radiance": light, "emitter_irradiance": extra, "distant": distant_facts, "output": args.output,
         }), flush=True)
         return 0
     except SceneError as e:
