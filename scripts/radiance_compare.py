@@ -5,10 +5,11 @@ Usage (from the repository root, after `cargo build --release` and
 holding bin/ and lib/: see docs/results/radiance.md):
 
   python3 scripts/radiance_compare.py [--out docs/bench/radiance] [--aa .4,.2,.1]
-      [--spp 4,8,16,32,64,128,256] [--scene scenes/cornell-box.toml]
-      [--reference references/cornell-box/full_256.exr]
+      [--ad 256] [--ab 8] [--lr 12] [--as half] [--spp 4,8,16,32,64,128,256]
+      [--scene scenes/cornell-box.toml] [--reference references/cornell-box/full_256.exr]
 
-Runs Radiance (scripts/radiance_peer.py: -ad 256 and each -aa) and icpreview
+Runs Radiance (scripts/radiance_peer.py: each -ab, -ad and -aa of the lists, in that
+nesting) and icpreview
 (`render --ic on --threads 1` at each spp) side by side, one process of each at a
 time, and compares every image with the reference over the pixels away from edges
 (`icpreview compare --away-from-edges`). CPU time is getrusage(RUSAGE_CHILDREN) of
@@ -56,15 +57,18 @@ def compare(image, reference, scene, margin):
     return json.loads(p.stdout)
 
 
-def run_radiance(args, aa, images):
-    path = os.path.join(images, f"radiance_aa{aa}_ad{args.ad}.exr")
-    cmd = [sys.executable, "scripts/radiance_peer.py", args.scene, path, "--aa", str(aa), "--ad", str(args.ad), "--ds", args.ds]
+def run_radiance(args, ab, ad, aa, images):
+    as_ = ad // 2 if args.as_ == "half" else int(args.as_)
+    path = os.path.join(images, f"radiance_ab{ab}_aa{aa}_ad{ad}.exr")
+    cmd = [sys.executable, "scripts/radiance_peer.py", args.scene, path, "--aa", str(aa), "--ad", str(ad),
+           "--as", str(as_), "--ab", str(ab), "--lr", str(args.lr), "--ds", args.ds]
     p = subprocess.run(cmd, capture_output=True, text=True)
     log(args.out, f"$ {' '.join(cmd)}\n{p.stdout}{p.stderr}")
     if p.returncode != 0:
         raise RuntimeError(f"radiance_peer failed: {p.stderr}")
     run = json.loads(p.stdout.strip().splitlines()[-1])
-    return {"renderer": "radiance", "setting": f"-aa {aa} -ad {args.ad} -ds {args.ds}", "cpu_s": run["cpu_s"], "wall_s": run["wall_s"], "records": run["records"], "image": path}
+    setting = f"-ab {ab} -aa {aa} -ad {ad} -as {as_} -ds {args.ds}"
+    return {"renderer": "radiance", "setting": setting, "cpu_s": run["cpu_s"], "wall_s": run["wall_s"], "records": run["records"], "image": path}
 
 
 def run_icpreview(args, spp, images):
@@ -123,7 +127,10 @@ def main():
     ap.add_argument("--scene", default="scenes/cornell-box.toml")
     ap.add_argument("--reference", default="references/cornell-box/full_256.exr")
     ap.add_argument("--aa", default=".4,.2,.1")
-    ap.add_argument("--ad", type=int, default=256)
+    ap.add_argument("--ad", default="256", help="Radiance's -ad values, comma-separated")
+    ap.add_argument("--ab", default="8", help="Radiance's -ab values, comma-separated")
+    ap.add_argument("--lr", type=int, default=12, help="Radiance's -lr (it counts ambient bounces and the shadow ray after them: at least -ab + 1)")
+    ap.add_argument("--as", dest="as_", default="half", help="Radiance's -as: `half` (-ad / 2) or a number")
     ap.add_argument("--spp", default="4,8,16,32,64,128,256")
     ap.add_argument("--ds", default="0.05", help="Radiance's -ds (direct sampling)")
     ap.add_argument("--recompare", action="store_true", help="compare the renders of OUT/runs.json again without rendering")
@@ -143,7 +150,12 @@ def main():
         log(args.out, f"{time.strftime('%Y-%m-%d %H:%M:%S UTC', time.gmtime())}, {os.cpu_count()} cores")
         version = subprocess.run([sys.executable, "-c", "import sys; sys.path.insert(0, 'scripts'); import radiance_peer as r, os, subprocess; b, l = r.radiance_bin(); print(subprocess.run([os.path.join(b, 'rpict'), '-version'], capture_output=True, text=True, env=dict(os.environ, RAYPATH=l)).stdout.strip())"], capture_output=True, text=True).stdout.strip()
         log(args.out, f"Radiance: {version}")
-        rad_jobs = [lambda aa=aa: run_radiance(args, aa, images) for aa in args.aa.split(",")]
+        rad_jobs = [
+            lambda ab=ab, ad=ad, aa=aa: run_radiance(args, int(ab), int(ad), aa, images)
+            for ab in args.ab.split(",")
+            for ad in args.ad.split(",")
+            for aa in args.aa.split(",")
+        ]
         ic_jobs = [lambda s=s: run_icpreview(args, int(s), images) for s in args.spp.split(",")]
         rad_rows, ic_rows, errors = [], [], []
         lanes = [threading.Thread(target=lane, args=(rad_jobs, rad_rows, errors)), threading.Thread(target=lane, args=(ic_jobs, ic_rows, errors))]
