@@ -5,7 +5,7 @@ Usage (from the repository root, after `cargo build --release` and
 holding bin/ and lib/: see docs/results/radiance.md):
 
   python3 scripts/radiance_compare.py [--out docs/bench/radiance] [--aa .4,.2,.1]
-      [--ad 256] [--ab 8] [--lr 12] [--as half] [--spp 4,8,16,32,64,128,256]
+      [--ad 256] [--ab 8] [--lr 12] [--as half] [--supersample 1] [--spp 4,8,16,32,64,128,256]
       [--scene scenes/cornell-box.toml] [--reference references/cornell-box/full_256.exr]
 
 Runs Radiance (scripts/radiance_peer.py: each -ab, -ad and -aa of the lists, in that
@@ -61,13 +61,13 @@ def run_radiance(args, ab, ad, aa, images):
     as_ = ad // 2 if args.as_ == "half" else int(args.as_)
     path = os.path.join(images, f"radiance_ab{ab}_aa{aa}_ad{ad}.exr")
     cmd = [sys.executable, "scripts/radiance_peer.py", args.scene, path, "--aa", str(aa), "--ad", str(ad),
-           "--as", str(as_), "--ab", str(ab), "--lr", str(args.lr), "--ds", args.ds]
+           "--as", str(as_), "--ab", str(ab), "--lr", str(args.lr), "--ds", args.ds, "--supersample", str(args.supersample)]
     p = subprocess.run(cmd, capture_output=True, text=True)
     log(args.out, f"$ {' '.join(cmd)}\n{p.stdout}{p.stderr}")
     if p.returncode != 0:
         raise RuntimeError(f"radiance_peer failed: {p.stderr}")
     run = json.loads(p.stdout.strip().splitlines()[-1])
-    setting = f"-ab {ab} -aa {aa} -ad {ad} -as {as_} -ds {args.ds}"
+    setting = f"-ab {ab} -aa {aa} -ad {ad} -as {as_} -ds {args.ds}" + (f" ×{args.supersample}²" if args.supersample > 1 else "")
     return {"renderer": "radiance", "setting": setting, "cpu_s": run["cpu_s"], "wall_s": run["wall_s"], "records": run["records"], "image": path}
 
 
@@ -133,6 +133,7 @@ def main():
     ap.add_argument("--as", dest="as_", default="half", help="Radiance's -as: `half` (-ad / 2) or a number")
     ap.add_argument("--spp", default="4,8,16,32,64,128,256")
     ap.add_argument("--ds", default="0.05", help="Radiance's -ds (direct sampling)")
+    ap.add_argument("--supersample", type=int, default=1, help="Radiance's image at N × N pixel centres per pixel, box-filtered (radiance_peer.py --supersample)")
     ap.add_argument("--recompare", action="store_true", help="compare the renders of OUT/runs.json again without rendering")
     args = ap.parse_args()
     if not os.path.exists(ICPREVIEW):

@@ -52,7 +52,9 @@ The translation:
 
 The view is the camera JSON's pinhole (`-vtv`, eye, direction, up, `-vh`/`-vv` the
 full angles), `-x W -y H -pa 0`, every pixel traced (`-ps 1`) through its centre
-(`-pj 0`). rpict writes Radiance's RGBE picture (row 0 on top, exposure 1: its
+(`-pj 0`); with `--supersample N` the picture is N·W × N·H (the same view) and the
+.exr holds the mean of each N × N block, the pixel's box filter sampled at N²
+centres. rpict writes Radiance's RGBE picture (row 0 on top, exposure 1: its
 values are the radiance); an .exr output is that picture decoded by Radiance's own
 pvalue (mantissas read at the centre of their bins) and written as float32 RGB.
 
@@ -515,11 +517,14 @@ def write_exr(path, width, height, rgb):
     os.replace(tmp, path)
 
 
-def picture_to_exr(bindir, env, picture, exr, width, height):
+def picture_to_exr(bindir, env, picture, exr, width, height, n=1):
     """Decodes a Radiance picture with Radiance's own pvalue (RGBE mantissas read
-    at the centre of their bins, as Radiance does) and writes it as a float EXR."""
+    at the centre of their bins, as Radiance does) and writes it as a float EXR;
+    a picture n times the image's width and height becomes the mean of each n × n
+    block of it (a box filter over the pixel, the reference's)."""
     import array
 
+    width, height = n * width, n * height
     p = subprocess.run([os.path.join(bindir, "pvalue"), "-h", "-H", "-o", "-df", picture], env=env, capture_output=True)
     if p.returncode != 0:
         raise SceneError(f"pvalue failed on {picture}: {p.stderr.decode(errors='replace')}")
@@ -529,7 +534,18 @@ def picture_to_exr(bindir, env, picture, exr, width, height):
         raise SceneError(f"{picture}: {len(values)} values, expected {3 * width * height}")
     if not all(math.isfinite(v) for v in values):
         raise SceneError(f"{picture}: NaN or infinite values")
-    write_exr(exr, width, height, values.tolist())
+    values = values.tolist()
+    if n > 1:
+        w, h = width // n, height // n
+        out = [0.0] * (3 * w * h)
+        for y in range(height):
+            row, base = 3 * width * y, 3 * w * (y // n)
+            for x in range(width):
+                o = base + 3 * (x // n)
+                for c in range(3):
+                    out[o + c] += values[row + 3 * x + c]
+        values, width, height = [v / (n * n) for v in out], w, h
+    write_exr(exr, width, height, values)
 
 
 def main():
@@ -546,10 +562,13 @@ def main():
     ap.add_argument("--ds", type=float, default=0.05)
     ap.add_argument("--dj", type=float, default=1.0)
     ap.add_argument("--no-light-reflection", action="store_true", help="the emitter without its own Kd reflection")
+    ap.add_argument("--supersample", type=int, default=1, help="N: render N × N pixel centres per pixel, averaged into the .exr (a box filter)")
     ap.add_argument("--keep", help="a folder to keep the scene, octree and ambient file in")
     args = ap.parse_args()
     if args.as_ is None:
         args.as_ = args.ad // 2
+    if args.supersample < 1 or (args.supersample > 1 and not args.output.lower().endswith(".exr")):
+        ap.error("--supersample N needs N ≥ 1, and an .exr output above 1")
     try:
         bindir, lib = radiance_bin()
         env = dict(os.environ)
@@ -583,7 +602,7 @@ def main():
             os.remove(ambfile)
         opts = [
             *view_options(camera),
-            "-x", str(camera["width"]), "-y", str(camera["height"]), "-pa", "0",
+            "-x", str(args.supersample * camera["width"]), "-y", str(args.supersample * camera["height"]), "-pa", "0",
             "-ps", "1", "-pj", "0", "-pm", "0", "-pd", "0",
             *ambient_options(args), "-af", ambfile,
         ]
@@ -594,7 +613,7 @@ def main():
             os.remove(tmp_out)
             raise SceneError(f"rpict failed ({rc}): {err}")
         if args.output.lower().endswith(".exr"):
-            picture_to_exr(bindir, env, tmp_out, args.output, camera["width"], camera["height"])
+            picture_to_exr(bindir, env, tmp_out, args.output, camera["width"], camera["height"], args.supersample)
             os.remove(tmp_out)
         else:
             os.replace(tmp_out, args.output)
