@@ -31,7 +31,7 @@ fn workload(scene: &Scene, n: usize) -> Workload {
             let n_g = if primary.direction.dot(hit.ng) < 0.0 { hit.ng } else { -hit.ng };
             closest.push(hit.spawn(to_world(cosine_hemisphere(rng.uniform2()), n_g)));
             let icpreview::scene::LightSample::Area(ls) =
-                scene.lights.sample(&scene.geometry, &scene.materials, rng.uniform(), rng.uniform2())
+                scene.lights.sample(&scene.geometry, &scene.materials, hit.p, rng.uniform(), rng.uniform2())
             else {
                 continue;
             };

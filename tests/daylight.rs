@@ -94,8 +94,10 @@ fn a_plane_lit_by_the_sun_alone_shows_irradiance_times_cosine() {
 
 /// The daylit scenes, their references, the size they are checked at, and the
 /// cached pipeline's samples per pixel and seeds there.
-const SCENES: [(&str, &str, u32, u32, u32, u64); 3] = [
-    ("scenes/daylight-room.toml", "references/daylight-room/full_160x120.exr", 160, 120, 64, 3),
+const SCENES: [(&str, &str, u32, u32, u32, u64); 4] = [
+    ("scenes/daylight-room.toml", "references/daylight-room/full_160x120.exr", 320, 240, 16, 8),
+    // The same room with its window as a portal: the same light, sampled otherwise.
+    ("scenes/daylight-room-portal.toml", "references/daylight-room/full_160x120.exr", 320, 240, 16, 8),
     ("scenes/envmap-yard.toml", "references/envmap-yard/full_160x120.exr", 160, 120, 16, 1),
     ("scenes/sponza-sky.toml", "references/sponza-sky/full_200x150.exr", 200, 150, 16, 1),
 ];
@@ -104,15 +106,18 @@ const SCENES: [(&str, &str, u32, u32, u32, u64); 3] = [
 fn the_daylit_scenes_match_their_references_with_the_path_tracer_and_the_cache() {
     // Per-channel image means within 1 % (the bound) of the converged
     // reference (2 × ≥ 2048 spp: its halves' means agree to 2e-4, its JSON). The
-    // path tracer at 64 spp has a mean SE of 0.1–0.3 % here. The cached
-    // pipeline's mean moves with its records: in the room, whose records see the
-    // sun's patch through few of their gather rays, by up to 3.6 % between seeds at
-    // 16 spp and 1.2 % at 64 (refinement merges more gathers from pass 17 on), so
-    // it is judged there by the mean of 3 seeds at 64 spp (SE about 0.4 %). Sponza
-    // is checked at its reference's size: at half of it the records' footprints
-    // double in the world and the cached mean is 0.7 % low (3 seeds); at full size
-    // it is within 0.4 % over 3 seeds. The yard moves by 0.1 %
-    // (docs/results/daylight.md).
+    // path tracer at 64 spp has a mean SE of 0.1–0.3 % here. The image mean does
+    // not depend on the pixel count, so a scene may be checked at another size than
+    // its reference's; the cached pipeline's is checked where its records'
+    // pixel-clamped footprints are small enough in the world. In the room at its
+    // reference's 160 × 120 the cached mean is 0.4–0.8 % high (interpolation near
+    // the sun's patch) and moves by up to 3.6 % between seeds at 16 spp, as its
+    // records see the patch through few of their gather rays; at 320 × 240 one
+    // seed's mean at 16 spp is within about ±1 % (SD 0.6 %, a bias of +0.3 % at
+    // most: 6 seeds with and without the portal), so the room is checked there by
+    // the mean of 8 seeds (SE about 0.2 %). Sponza likewise at its
+    // reference's 200 × 150 (within 0.4 % over 3 seeds; 0.7 % low at half of it).
+    // The yard moves by 0.1 % (docs/results/daylight.md).
     for (file, reference, w, h, spp, seeds) in SCENES {
         let r = Image::load(&root().join(reference)).expect("the reference loads").mean();
         for cached in [false, true] {
@@ -174,6 +179,11 @@ fn bad_lights_are_refused_naming_the_file_and_the_field() {
             vec!["lights[0].sun"],
         ),
         ("unknown type", "[[lights]]\ntype = \"laser\"\n".into(), vec!["scene.toml:", "laser"]),
+        (
+            "skewed portal",
+            "[[portals]]\ncorners = [[0, 1, 0], [1, 1, 0], [1, 1.5, 1], [0, 1, 1]]\n".into(),
+            vec!["portals[0].corners", "parallelogram"],
+        ),
         ("unknown field", format!("{sun}direction = [0, 1, 0]\nbrightness = 3\n"), vec!["scene.toml:", "brightness"]),
     ];
     for (what, lights, needles) in cases {

@@ -413,7 +413,7 @@ fn continue_path<B: BounceCache>(
             // vertex's light sample as emitters are.
             if scene.lights.has_distant() {
                 let le = match pdf_bsdf {
-                    Some(p) => scene.lights.distant_mis(wi, p),
+                    Some(p) => scene.lights.distant_mis(ray.origin, wi, p),
                     None => scene.lights.distant_le(wi),
                 };
                 l += beta * le;

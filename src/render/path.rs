@@ -46,7 +46,11 @@ impl Integrator for PathTracer {
                 // the last vertex's light sample (MIS) after a diffuse bounce.
                 if scene.lights.has_distant() {
                     let d = ray.direction;
-                    let le = if specular { scene.lights.distant_le(d) } else { scene.lights.distant_mis(d, pdf_bsdf) };
+                    let le = if specular {
+                        scene.lights.distant_le(d)
+                    } else {
+                        scene.lights.distant_mis(ray.origin, d, pdf_bsdf)
+                    };
                     l += beta * le;
                 }
                 break;

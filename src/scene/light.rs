@@ -14,6 +14,7 @@
 //! sample at a point of triangle i is Pᵢ / Aᵢ.
 
 use super::distant::Distant;
+use super::distant::portal::Portals;
 use super::geometry::{Geometry, SubsetBvh, interpolation_error, offset_point};
 use super::material::Material;
 use super::{Hit, Scene};
@@ -112,6 +113,8 @@ pub struct Lights {
     /// Total emitted power: the triangles' Σ π A Ke and each distant light's power
     /// through the disc, π R² ∫ L dω.
     power: Vec3A,
+    /// Where the environments are sampled through, when there are any.
+    portals: Portals,
 }
 
 impl Lights {
@@ -146,7 +149,27 @@ impl Lights {
                 a.pdf_area[p as usize] = p_group * a.distribution.pdf(k) / geometry.prim(p).area;
             }
         }
-        Some(Self { area, distant, choice, p_distant, sphere, power })
+        Some(Self { area, distant, choice, p_distant, sphere, power, portals: Portals::default() })
+    }
+
+    /// These lights with their environments sampled through `portals`.
+    pub fn with_portals(self, portals: Portals) -> Self {
+        Self { portals, ..self }
+    }
+
+    /// The portals.
+    pub fn portals(&self) -> &Portals {
+        &self.portals
+    }
+
+    /// The density with which distant light `light` samples `d` from `x`: an
+    /// environment through the portals where there are any.
+    #[inline]
+    fn distant_pdf(&self, light: &Distant, x: Vec3A, d: Vec3A) -> f32 {
+        match light {
+            Distant::Environment(_) if !self.portals.is_empty() => self.portals.pdf(x, d),
+            _ => light.pdf(d),
+        }
     }
 
     /// Number of emitting triangles.
@@ -188,17 +211,17 @@ impl Lights {
         self.distant.iter().map(|l| l.le(d)).sum()
     }
 
-    /// Radiance from the distant lights along a ray leaving the scene in direction
-    /// `d` after a diffuse bounce of solid-angle density `pdf_bsdf`: each light's
-    /// radiance weighted by the power heuristic against its own light sampling
-    /// (Veach 1997), Σⱼ Lⱼ(d) · w(p_bsdf, Pⱼ pⱼ(d)).
+    /// Radiance from the distant lights along a ray from `x` leaving the scene in
+    /// direction `d` after a diffuse bounce of solid-angle density `pdf_bsdf`: each
+    /// light's radiance weighted by the power heuristic against its own light
+    /// sampling from x (Veach 1997), Σⱼ Lⱼ(d) · w(p_bsdf, Pⱼ pⱼ(x, d)).
     #[inline]
-    pub fn distant_mis(&self, d: Vec3A, pdf_bsdf: f32) -> Vec3A {
+    pub fn distant_mis(&self, x: Vec3A, d: Vec3A, pdf_bsdf: f32) -> Vec3A {
         let mut l = Vec3A::ZERO;
         for (light, &p) in self.distant.iter().zip(&self.p_distant) {
             let le = light.le(d);
             if le != Vec3A::ZERO {
-                l += le * power_heuristic(pdf_bsdf, p * light.pdf(d));
+                l += le * power_heuristic(pdf_bsdf, p * self.distant_pdf(light, x, d));
             }
         }
         l
@@ -222,9 +245,23 @@ impl Lights {
     }
 
     /// Chooses a light by power (u), then a point on a triangle by area or a
-    /// direction toward a distant light (uv).
+    /// direction toward a distant light (uv), seen from `x` (an environment is
+    /// sampled through the portals from there, where there are any).
     #[inline]
-    pub fn sample(&self, geometry: &Geometry, materials: &[Material], u: f32, uv: Vec2) -> LightSample {
+    pub fn sample(&self, geometry: &Geometry, materials: &[Material], x: Vec3A, u: f32, uv: Vec2) -> LightSample {
+        self.sample_from(geometry, materials, Some(x), u, uv)
+    }
+
+    /// [`Lights::sample`]; without `x`, no portals (a photon's start).
+    #[inline]
+    fn sample_from(
+        &self,
+        geometry: &Geometry,
+        materials: &[Material],
+        x: Option<Vec3A>,
+        u: f32,
+        uv: Vec2,
+    ) -> LightSample {
         let (k, pk) = self.choice.sample(u);
         match &self.area {
             Some(a) if k == 0 => {
@@ -234,8 +271,22 @@ impl Lights {
             }
             _ => {
                 let j = k - usize::from(self.area.is_some());
-                let (wi, le, pdf) = self.distant[j].sample(uv);
-                LightSample::Distant { wi, le, pdf: pdf * pk }
+                let light = &self.distant[j];
+                match (light, x) {
+                    (Distant::Environment(e), Some(x)) if !self.portals.is_empty() => {
+                        // u's offset within this light's share picks the portal.
+                        let (at, _, _) = self.choice.sample_continuous(u);
+                        let du = (at * self.choice.len() as f32 - k as f32).clamp(0.0, 1.0 - f32::EPSILON / 2.0);
+                        match self.portals.sample(x, du, uv) {
+                            Some((wi, pdf)) => LightSample::Distant { wi, le: e.le(wi), pdf: pdf * pk },
+                            None => LightSample::Distant { wi: Vec3A::Y, le: Vec3A::ZERO, pdf: 0.0 },
+                        }
+                    }
+                    _ => {
+                        let (wi, le, pdf) = light.sample(uv);
+                        LightSample::Distant { wi, le, pdf: pdf * pk }
+                    }
+                }
             }
         }
     }
@@ -247,7 +298,7 @@ impl Lights {
     /// from outside it (Jensen 2001 §5.1; pbrt-v3 §16.2.2): Φ = L(ω) π R² / (P p(ω) n).
     /// `u` holds five uniform numbers. Returns origin, direction, power.
     pub fn emit(&self, geometry: &Geometry, materials: &[Material], u: [f32; 5], n: u32) -> (Vec3A, Vec3A, Vec3A) {
-        match self.sample(geometry, materials, u[0], Vec2::new(u[1], u[2])) {
+        match self.sample_from(geometry, materials, None, u[0], Vec2::new(u[1], u[2])) {
             LightSample::Area(ls) => {
                 // Φ = Le π A / (P_k N): ls.pdf_area = P_k / A, and cosine emission
                 // has density cos θ / π, so Le cos θ / (p_A p_ω) = π Le / p_A.
@@ -305,7 +356,7 @@ pub fn direct_diffuse(
     // The emitter's choice, then the point on it: a pair that
     // [`SampleContext::sample_2d`] keeps within one Sobol set.
     let u = ctx.sample_1d();
-    let ls = match scene.lights.sample(&scene.geometry, &scene.materials, u, ctx.sample_2d()) {
+    let ls = match scene.lights.sample(&scene.geometry, &scene.materials, hit.p, u, ctx.sample_2d()) {
         LightSample::Area(ls) => ls,
         LightSample::Distant { wi, le, pdf } => {
             return direct_distant(scene, hit, n_g, n_s, albedo, ctx, mis, (wi, le, pdf));
@@ -391,7 +442,7 @@ pub fn direct_diffuse_mis(
     }
     if scene.lights.has_distant() {
         // Only a direction with light costs a ray: whether it leaves the scene.
-        let le = scene.lights.distant_mis(wi, pdf_bsdf);
+        let le = scene.lights.distant_mis(ray.origin, wi, pdf_bsdf);
         if le != Vec3A::ZERO {
             ctx.rays += 1;
             if !scene.geometry.occluded(&ray) {

@@ -10,7 +10,7 @@
 
 use super::camera::Camera;
 use super::displace::Displacement;
-use super::distant::{Distant, LightSpec, read_lights};
+use super::distant::{Distant, LightSpec, PortalSpec, read_lights, read_portals};
 use super::material::{Bsdf, Material};
 use super::prepass::{self, MapKind, MapLine};
 use super::surface_map::SurfaceMap;
@@ -102,6 +102,9 @@ struct SceneFile<R> {
     /// the sky alone).
     #[serde(default)]
     exclude_materials: Vec<String>,
+    /// Openings through which the environments are sampled (`[[portals]]`).
+    #[serde(default)]
+    portals: Vec<PortalSpec>,
 }
 
 /// What a scene file adds to its OBJ: distant lights, and the materials left out.
@@ -256,10 +259,16 @@ fn load_toml<R: RenderSection>(path: &Path) -> Result<(Scene, R), SceneError> {
             return Err(SceneError::field(path, "camera", "give either [camera] or camera_file, not both"));
         }
     };
-    let (distant, warnings) = read_lights(path, base, &file.lights)?;
+    let (distant, mut warnings) = read_lights(path, base, &file.lights)?;
+    let portals = read_portals(path, &file.portals)?;
+    let environments = distant.iter().filter(|d| matches!(d, Distant::Environment(_))).count();
+    if !portals.is_empty() && environments == 0 {
+        warnings.push(format!("{}: the [[portals]] do nothing without an envmap or a sky", path.display()));
+    }
     let extras = Extras { distant, exclude: file.exclude_materials, file: path.to_path_buf() };
     let mut scene = load_obj_scene(&Source::Disk, &obj, camera, file.scale, scene_name(path), extras)?;
     scene.report.warnings.extend(warnings);
+    scene.lights = scene.lights.clone().with_portals(portals);
     Ok((scene, file.render))
 }
 

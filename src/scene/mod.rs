@@ -275,7 +275,7 @@ impl Scene {
     pub fn relit(&self, distant: Vec<distant::Distant>) -> Option<Self> {
         let sphere = (0.5 * (self.bounds.0 + self.bounds.1), self.radius());
         let lights = Lights::new(&self.geometry, &self.materials, distant, sphere)?;
-        Some(Self { lights, ..self.clone() })
+        Some(Self { lights: lights.with_portals(self.lights.portals().clone()), ..self.clone() })
     }
 
     /// The material of a hit.

@@ -13,13 +13,14 @@
 
 pub mod bake;
 mod envmap;
+pub mod portal;
 pub mod sky;
 pub mod spec;
 mod sun;
 
 pub use envmap::Environment;
 pub use sky::{CieSky, SkyKind};
-pub use spec::{LightSpec, read_lights};
+pub use spec::{LightSpec, PortalSpec, read_lights, read_portals};
 pub use sun::Sun;
 
 use glam::{Vec2, Vec3A};

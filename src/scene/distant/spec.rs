@@ -15,6 +15,8 @@
 //! kind = "clear"             # zenith_radiance W/sr/m², ground_reflectance = 0.2,
 //! sun = [0.3, 0.8, -0.5]     # color = [1, 1, 1], scale = 1
 //! zenith_radiance = 30
+//! [[portals]]                # where the environments are seen from inside
+//! corners = [[2.25, 0.9, 4], [3.75, 0.9, 4], [3.75, 2.1, 4], [2.25, 2.1, 4]]
 //! ```
 
 use super::sky::{CieSky, SkyKind};
@@ -234,4 +236,25 @@ fn read_envmap(path: &Path, i: usize, file: &Path) -> Result<(usize, usize, Vec<
         return Err(at(format!("texel ({}, {}) is negative: radiance is ≥ 0", k % w, k / w)));
     }
     Ok((w, h, texels))
+}
+
+/// One `[[portals]]` table: a parallelogram by its four corners in order.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PortalSpec {
+    pub corners: [[f32; 3]; 4],
+}
+
+/// Checks the portals of scene file `path`; each must be a parallelogram with area.
+pub fn read_portals(path: &Path, specs: &[PortalSpec]) -> Result<super::portal::Portals, SceneError> {
+    let mut portals = Vec::with_capacity(specs.len());
+    for (i, s) in specs.iter().enumerate() {
+        let c = s.corners.map(Vec3A::from);
+        let p = super::portal::Portal::new(c).ok_or_else(|| {
+            let msg = "must be four finite corners of a parallelogram with area, in order (c₂ = c₁ + c₃ − c₀)";
+            SceneError::field(path, &format!("portals[{i}].corners"), msg)
+        })?;
+        portals.push(p);
+    }
+    Ok(super::portal::Portals::new(portals))
 }
