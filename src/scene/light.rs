@@ -293,30 +293,46 @@ impl Lights {
 
     /// A photon's start: a light chosen by power, a point and a direction on it,
     /// and the photon's power for one of `n` photons. Triangles emit cosine-weighted
-    /// from a point by area; a distant light's photons cross a disc of the bounding
+    /// from a point by area. A distant light's photons cross a disc of the bounding
     /// sphere's radius R, centred on the sphere and facing the sampled direction ω,
-    /// from outside it (Jensen 2001 §5.1; pbrt-v3 §16.2.2): Φ = L(ω) π R² / (P p(ω) n).
+    /// from outside it (Jensen 2001 §5.1; pbrt-v3 §16.2.2): Φ = L(ω) π R² / (P p(ω) n);
+    /// where there are portals they start on them instead (a point uniform over
+    /// their area A, the winding's normal n pointing out):
+    /// Φ = L(ω) (ω·n) A / (P p(ω) n), so every photon that carries power enters.
     /// `u` holds five uniform numbers. Returns origin, direction, power.
     pub fn emit(&self, geometry: &Geometry, materials: &[Material], u: [f32; 5], n: u32) -> (Vec3A, Vec3A, Vec3A) {
-        match self.sample_from(geometry, materials, None, u[0], Vec2::new(u[1], u[2])) {
-            LightSample::Area(ls) => {
+        let (k, pk) = self.choice.sample(u[0]);
+        let (uv, st) = (Vec2::new(u[1], u[2]), Vec2::new(u[3], u[4]));
+        let light = match &self.area {
+            Some(a) if k == 0 => {
+                let ls = area_sample(a, geometry, materials, (u[0] / pk).min(1.0 - f32::EPSILON / 2.0), uv);
                 // Φ = Le π A / (P_k N): ls.pdf_area = P_k / A, and cosine emission
                 // has density cos θ / π, so Le cos θ / (p_A p_ω) = π Le / p_A.
                 let power = ls.le * (PI / (ls.pdf_area * n as f32));
-                let dir = to_world(cosine_hemisphere(Vec2::new(u[3], u[4])), ls.n);
-                (offset_point(ls.p, ls.p_err, ls.n, dir), dir, power)
+                let dir = to_world(cosine_hemisphere(st), ls.n);
+                return (offset_point(ls.p, ls.p_err, ls.n, dir), dir, power);
             }
-            LightSample::Distant { wi, le, pdf } => {
-                let (c, r) = self.sphere;
-                if !(pdf > 0.0) {
-                    return (c, -wi, Vec3A::ZERO);
-                }
-                let (a, b) = crate::sampling::basis(wi);
-                let (rho, phi) = (r * u[3].sqrt(), 2.0 * PI * u[4]);
-                let o = c + wi * (1.01 * r) + (a * phi.cos() + b * phi.sin()) * rho;
-                (o, -wi, le * (PI * r * r / (pdf * n as f32)))
-            }
+            _ => &self.distant[k - usize::from(self.area.is_some())],
+        };
+        let (wi, le, pdf) = light.sample(uv);
+        let (c, r) = self.sphere;
+        if !(pdf > 0.0) {
+            return (c, -wi, Vec3A::ZERO);
         }
+        if !self.portals.is_empty() {
+            let Some((q, normal, area)) = self.portals.point(st) else { return (c, -wi, Vec3A::ZERO) };
+            let cos = wi.dot(normal);
+            if cos <= 0.0 {
+                // A direction from the portal's inside: this photon carries nothing.
+                return (q, -wi, Vec3A::ZERO);
+            }
+            let o = offset_point(q, q.abs() * 1e-6, normal, -wi);
+            return (o, -wi, le * (cos * area / (pdf * pk * n as f32)));
+        }
+        let (a, b) = crate::sampling::basis(wi);
+        let (rho, phi) = (r * st.x.sqrt(), 2.0 * PI * st.y);
+        let o = c + wi * (1.01 * r) + (a * phi.cos() + b * phi.sin()) * rho;
+        (o, -wi, le * (PI * r * r / (pdf * pk * n as f32)))
     }
 }
 

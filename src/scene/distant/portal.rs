@@ -5,6 +5,9 @@
 //! samples its portal in the map's own measure; this uniform-area version is the
 //! simpler one, the environment's radiance left to the estimate).
 //!
+//! Photons from the distant lights (suns too) start on the portals, going in: a
+//! portal's winding (its normal u × v) points out, toward the environment.
+//!
 //! From a point x, a point q on portal k (area Aₖ, total A) in direction ω at
 //! distance t has solid-angle density p(ω) = t² / (A |cos θ_q|) summed over the
 //! portals the ray from x crosses. Suns are not sampled through portals (their own
@@ -91,6 +94,24 @@ impl Portals {
 
     pub fn is_empty(&self) -> bool {
         self.portals.is_empty()
+    }
+
+    /// A point uniform (by area) over the portals (`st.x` picks the portal, both
+    /// place the point), its portal's unit normal (the winding's, u × v) and the
+    /// portals' total area.
+    pub fn point(&self, st: Vec2) -> Option<(Vec3A, Vec3A, f32)> {
+        let mut pick = st.x * self.area;
+        let mut chosen = self.portals.last()?;
+        for p in &self.portals {
+            if pick < p.area {
+                chosen = p;
+                break;
+            }
+            pick -= p.area;
+        }
+        // The rest of st.x within the chosen portal's share, and st.y.
+        let s = (pick / chosen.area).clamp(0.0, 1.0 - f32::EPSILON / 2.0);
+        Some((chosen.point(Vec2::new(s, st.y)), chosen.n, self.area))
     }
 
     /// A direction from `x` toward a point uniform (by area) over the portals, and
