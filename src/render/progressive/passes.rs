@@ -4,6 +4,7 @@
 //! weighting's discriminator statically ([`with_discriminator`]).
 
 use super::*;
+use crate::irradiance::cache::{GatherSite, RecordValues};
 use crate::irradiance::{Lookup, Tally, with_discriminator};
 use crate::render::cached_gather::{IcIntegrator, Shading};
 
@@ -329,32 +330,23 @@ impl Job {
         let ids: Vec<usize> =
             (0..budget.clamp(1, records.len())).map(|j| (self.refine_next + j) % records.len()).collect();
         let creator = self.creator(d);
-        let scene = &*self.scene;
-        let seed = self.settings.seed;
-        let cancel = &*self.cancel;
         let gathers = &self.gathers;
-        let out: Vec<Option<(crate::irradiance::cache::RecordValues, u64)>> = ids
-            .par_iter()
-            .map(|&i| {
-                if cancel.load(Ordering::Relaxed) {
-                    return None;
-                }
-                let (r, g) = (&records[i], &sites[i]);
-                let mut rng = Rng::new(seed, i as u64, 1_000_000 + pass as u64);
-                let site = Site { x: g.x, p_err: g.p_err, n: g.n, pixel_size: r.pixel_size, pass: r.pass };
-                let (new, rays) = creator.create(scene, site, &mut rng);
-                let new = new.keyed(r.p, r.n);
+        let stream = 1_000_000 + pass as u64;
+        let merged = gather_again(
+            &self.scene,
+            &creator,
+            (&records, &sites),
+            &ids,
+            (self.settings.seed, stream),
+            &self.cancel,
+            |i, r, new| {
                 let c = gathers[i] as f32;
                 let mix = |old: Vec3A, new: Vec3A| (old * c + new) / (c + 1.0);
                 let grad = |old: [Vec3A; 3], new: [Vec3A; 3]| std::array::from_fn(|k| mix(old[k], new[k]));
-                Some(((i, mix(r.e, new.e), grad(r.grad_r, new.grad_r), grad(r.grad_t, new.grad_t)), rays))
-            })
-            .collect();
-        if cancel.load(Ordering::Relaxed) || out.iter().any(Option::is_none) {
-            return false;
-        }
-        let (updates, rays): (Vec<_>, Vec<u64>) = out.into_iter().flatten().unzip();
-        let rays: u64 = rays.iter().sum();
+                (i, mix(r.e, new.e), grad(r.grad_r, new.grad_r), grad(r.grad_t, new.grad_t))
+            },
+        );
+        let Some((updates, rays)) = merged else { return false };
         self.rays += rays;
         self.gather_rays += rays;
         cache.update_values(&updates);
@@ -381,27 +373,19 @@ impl Job {
         let cache = self.cache.as_ref().expect("the cache exists when records are relit");
         let (records, sites) = cache.records_and_sites();
         let creator = GatherCreator { bounce: None, ..self.creator(d) };
-        let (scene, seed, cancel) = (&*self.scene, self.settings.seed, &*self.cancel);
+        let ids: Vec<usize> = (0..records.len()).collect();
         let stream = 2_000_000 + self.relit as u64;
-        let out: Vec<Option<(crate::irradiance::cache::RecordValues, u64)>> = (0..records.len())
-            .into_par_iter()
-            .map(|i| {
-                if cancel.load(Ordering::Relaxed) {
-                    return None;
-                }
-                let (r, g) = (&records[i], &sites[i]);
-                let mut rng = Rng::new(seed, i as u64, stream);
-                let site = Site { x: g.x, p_err: g.p_err, n: g.n, pixel_size: r.pixel_size, pass: r.pass };
-                let (new, rays) = creator.create(scene, site, &mut rng);
-                let new = new.keyed(r.p, r.n);
-                Some(((i, new.e, new.grad_r, new.grad_t), rays))
-            })
-            .collect();
-        if cancel.load(Ordering::Relaxed) || out.iter().any(Option::is_none) {
-            return false;
-        }
-        let (updates, rays): (Vec<_>, Vec<u64>) = out.into_iter().flatten().unzip();
-        let rays: u64 = rays.iter().sum();
+        let replace = |i, _: &Record, new: &Record| (i, new.e, new.grad_r, new.grad_t);
+        let merged = gather_again(
+            &self.scene,
+            &creator,
+            (&records, &sites),
+            &ids,
+            (self.settings.seed, stream),
+            &self.cancel,
+            replace,
+        );
+        let Some((updates, rays)) = merged else { return false };
         self.rays += rays;
         self.gather_rays += rays;
         cache.update_values(&updates);
@@ -445,6 +429,39 @@ impl Job {
         self.passes += 1;
         true
     }
+}
+
+/// Gathers records `ids` again at the sites they were gathered at, on the random
+/// stream (seed, record, `stream`), in parallel; `merge(i, old, new)` makes record
+/// i's values from its old and new gathers. The updates and the rays traced, or
+/// `None` when cancelled (nothing is to be merged then).
+fn gather_again<C: Creator + Sync>(
+    scene: &Scene,
+    creator: &C,
+    (records, sites): (&[Record], &[GatherSite]),
+    ids: &[usize],
+    (seed, stream): (u64, u64),
+    cancel: &AtomicBool,
+    merge: impl Fn(usize, &Record, &Record) -> RecordValues + Sync,
+) -> Option<(Vec<RecordValues>, u64)> {
+    let out: Vec<Option<(RecordValues, u64)>> = ids
+        .par_iter()
+        .map(|&i| {
+            if cancel.load(Ordering::Relaxed) {
+                return None;
+            }
+            let (r, g) = (&records[i], &sites[i]);
+            let mut rng = Rng::new(seed, i as u64, stream);
+            let site = Site { x: g.x, p_err: g.p_err, n: g.n, pixel_size: r.pixel_size, pass: r.pass };
+            let (new, rays) = creator.create(scene, site, &mut rng);
+            Some((merge(i, r, &new.keyed(r.p, r.n)), rays))
+        })
+        .collect();
+    if cancel.load(Ordering::Relaxed) || out.iter().any(Option::is_none) {
+        return None;
+    }
+    let (updates, rays): (Vec<_>, Vec<u64>) = out.into_iter().flatten().unzip();
+    Some((updates, rays.iter().sum()))
 }
 
 /// The distance to the first hit through each pixel's centre (∞ where the ray

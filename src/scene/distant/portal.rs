@@ -96,41 +96,38 @@ impl Portals {
         self.portals.is_empty()
     }
 
+    /// A portal chosen by area with `u`, and what is left of `u` within its share
+    /// (uniform in [0, 1) again).
+    fn pick(&self, u: f32) -> Option<(&Portal, f32)> {
+        let mut left = u * self.area;
+        let mut chosen = self.portals.last()?;
+        for p in &self.portals {
+            if left < p.area {
+                chosen = p;
+                break;
+            }
+            left -= p.area;
+        }
+        Some((chosen, (left / chosen.area).clamp(0.0, 1.0 - f32::EPSILON / 2.0)))
+    }
+
     /// A point uniform (by area) over the portals (`st.x` picks the portal, both
     /// place the point), its portal's unit normal (the winding's, u × v) and the
     /// portals' total area.
     pub fn point(&self, st: Vec2) -> Option<(Vec3A, Vec3A, f32)> {
-        let mut pick = st.x * self.area;
-        let mut chosen = self.portals.last()?;
-        for p in &self.portals {
-            if pick < p.area {
-                chosen = p;
-                break;
-            }
-            pick -= p.area;
-        }
-        // The rest of st.x within the chosen portal's share, and st.y.
-        let s = (pick / chosen.area).clamp(0.0, 1.0 - f32::EPSILON / 2.0);
-        Some((chosen.point(Vec2::new(s, st.y)), chosen.n, self.area))
+        let (p, s) = self.pick(st.x)?;
+        Some((p.point(Vec2::new(s, st.y)), p.n, self.area))
     }
 
     /// A direction from `x` toward a point uniform (by area) over the portals, and
     /// its solid-angle density; `None` where the point is x's own plane.
     /// `u` picks the portal, `uv` the point.
     pub fn sample(&self, x: Vec3A, u: f32, uv: Vec2) -> Option<(Vec3A, f32)> {
-        let mut pick = u * self.area;
-        let mut chosen = self.portals.last()?;
-        for p in &self.portals {
-            if pick < p.area {
-                chosen = p;
-                break;
-            }
-            pick -= p.area;
-        }
-        let to = chosen.point(uv) - x;
+        let (p, _) = self.pick(u)?;
+        let to = p.point(uv) - x;
         let t2 = to.length_squared();
         let d = to / t2.sqrt();
-        let cos = d.dot(chosen.n).abs();
+        let cos = d.dot(p.n).abs();
         (t2 > 0.0 && cos > 1e-8).then(|| (d, self.pdf(x, d)))
     }
 
