@@ -289,7 +289,7 @@ impl Distribution2D {
     /// From `w × h` non-negative weights, row-major (row 0 first); `None` if they
     /// sum to zero or any is negative or not finite. A row of zeros is never drawn.
     pub fn new(weights: &[f32], w: usize, h: usize) -> Option<Self> {
-        if w == 0 || h == 0 || weights.len() != w * h {
+        if w == 0 || h == 0 || weights.len() != w * h || weights.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
             return None;
         }
         let mut row_sums = Vec::with_capacity(h);
@@ -301,9 +301,6 @@ impl Distribution2D {
             rows.push(Distribution1D::new(r).unwrap_or_else(|| Distribution1D::new(&vec![1.0; w]).expect("uniform")));
         }
         let marginal = Distribution1D::new(&row_sums)?;
-        if weights.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
-            return None;
-        }
         Some(Self { rows, marginal, w, h })
     }
 

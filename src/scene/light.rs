@@ -96,6 +96,14 @@ impl AreaLights {
     }
 }
 
+/// A light chosen by power ([`Lights::pick`]).
+enum Picked<'a> {
+    /// The emitting triangles, and the choosing number rescaled to pick among them.
+    Area(&'a AreaLights, f32),
+    /// A distant light, the probability of its choice and its index in the choice.
+    Distant(&'a Distant, f32, usize),
+}
+
 /// All lights of a scene: its emitting triangles and its distant lights, one of
 /// them chosen per light sample with probability proportional to its power's
 /// luminance.
@@ -152,9 +160,9 @@ impl Lights {
         Some(Self { area, distant, choice, p_distant, sphere, power, portals: Portals::default() })
     }
 
-    /// These lights with their environments sampled through `portals`.
-    pub fn with_portals(self, portals: Portals) -> Self {
-        Self { portals, ..self }
+    /// Samples the environments through `portals` from now on.
+    pub fn set_portals(&mut self, portals: Portals) {
+        self.portals = portals;
     }
 
     /// The portals.
@@ -249,45 +257,32 @@ impl Lights {
     /// sampled through the portals from there, where there are any).
     #[inline]
     pub fn sample(&self, geometry: &Geometry, materials: &[Material], x: Vec3A, u: f32, uv: Vec2) -> LightSample {
-        self.sample_from(geometry, materials, Some(x), u, uv)
-    }
-
-    /// [`Lights::sample`]; without `x`, no portals (a photon's start).
-    #[inline]
-    fn sample_from(
-        &self,
-        geometry: &Geometry,
-        materials: &[Material],
-        x: Option<Vec3A>,
-        u: f32,
-        uv: Vec2,
-    ) -> LightSample {
-        let (k, pk) = self.choice.sample(u);
-        match &self.area {
-            Some(a) if k == 0 => {
-                // Reuse u within the group: its offset in the group's share.
-                let u = (u / pk).min(1.0 - f32::EPSILON / 2.0);
-                LightSample::Area(area_sample(a, geometry, materials, u, uv))
-            }
-            _ => {
-                let j = k - usize::from(self.area.is_some());
-                let light = &self.distant[j];
-                match (light, x) {
-                    (Distant::Environment(e), Some(x)) if !self.portals.is_empty() => {
-                        // u's offset within this light's share picks the portal.
-                        let (at, _, _) = self.choice.sample_continuous(u);
-                        let du = (at * self.choice.len() as f32 - k as f32).clamp(0.0, 1.0 - f32::EPSILON / 2.0);
-                        match self.portals.sample(x, du, uv) {
-                            Some((wi, pdf)) => LightSample::Distant { wi, le: e.le(wi), pdf: pdf * pk },
-                            None => LightSample::Distant { wi: Vec3A::Y, le: Vec3A::ZERO, pdf: 0.0 },
-                        }
-                    }
-                    _ => {
-                        let (wi, le, pdf) = light.sample(uv);
-                        LightSample::Distant { wi, le, pdf: pdf * pk }
-                    }
+        match self.pick(u) {
+            Picked::Area(a, u) => LightSample::Area(area_sample(a, geometry, materials, u, uv)),
+            Picked::Distant(Distant::Environment(e), pk, k) if !self.portals.is_empty() => {
+                // u's offset within this light's share picks the portal.
+                let (at, _, _) = self.choice.sample_continuous(u);
+                let du = (at * self.choice.len() as f32 - k as f32).clamp(0.0, 1.0 - f32::EPSILON / 2.0);
+                match self.portals.sample(x, du, uv) {
+                    Some((wi, pdf)) => LightSample::Distant { wi, le: e.le(wi), pdf: pdf * pk },
+                    None => LightSample::Distant { wi: Vec3A::Y, le: Vec3A::ZERO, pdf: 0.0 },
                 }
             }
+            Picked::Distant(light, pk, _) => {
+                let (wi, le, pdf) = light.sample(uv);
+                LightSample::Distant { wi, le, pdf: pdf * pk }
+            }
+        }
+    }
+
+    /// The light `u` chooses by power.
+    #[inline]
+    fn pick(&self, u: f32) -> Picked<'_> {
+        let (k, pk) = self.choice.sample(u);
+        match &self.area {
+            // Reuse u within the group: its offset in the group's share.
+            Some(a) if k == 0 => Picked::Area(a, (u / pk).min(1.0 - f32::EPSILON / 2.0)),
+            _ => Picked::Distant(&self.distant[k - usize::from(self.area.is_some())], pk, k),
         }
     }
 
@@ -301,18 +296,17 @@ impl Lights {
     /// Φ = L(ω) (ω·n) A / (P p(ω) n), so every photon that carries power enters.
     /// `u` holds five uniform numbers. Returns origin, direction, power.
     pub fn emit(&self, geometry: &Geometry, materials: &[Material], u: [f32; 5], n: u32) -> (Vec3A, Vec3A, Vec3A) {
-        let (k, pk) = self.choice.sample(u[0]);
         let (uv, st) = (Vec2::new(u[1], u[2]), Vec2::new(u[3], u[4]));
-        let light = match &self.area {
-            Some(a) if k == 0 => {
-                let ls = area_sample(a, geometry, materials, (u[0] / pk).min(1.0 - f32::EPSILON / 2.0), uv);
+        let (light, pk) = match self.pick(u[0]) {
+            Picked::Area(a, u) => {
+                let ls = area_sample(a, geometry, materials, u, uv);
                 // Φ = Le π A / (P_k N): ls.pdf_area = P_k / A, and cosine emission
                 // has density cos θ / π, so Le cos θ / (p_A p_ω) = π Le / p_A.
                 let power = ls.le * (PI / (ls.pdf_area * n as f32));
                 let dir = to_world(cosine_hemisphere(st), ls.n);
                 return (offset_point(ls.p, ls.p_err, ls.n, dir), dir, power);
             }
-            _ => &self.distant[k - usize::from(self.area.is_some())],
+            Picked::Distant(light, pk, _) => (light, pk),
         };
         let (wi, le, pdf) = light.sample(uv);
         let (c, r) = self.sphere;
@@ -394,9 +388,16 @@ pub fn direct_diffuse(
     if scene.geometry.segment_occluded(hit.p, hit.p_err, n_g, ls.p, ls.p_err, ls.n) {
         return Vec3A::ZERO;
     }
-    let pdf_light = ls.pdf_area * dist2 / cos_l;
-    let w = if mis { power_heuristic(pdf_light, cos_s * FRAC_1_PI) } else { 1.0 };
-    albedo * FRAC_1_PI * ls.le * (cos_s * w / pdf_light)
+    lambert_light(albedo, ls.le, cos_s, ls.pdf_area * dist2 / cos_l, mis)
+}
+
+/// A light sample's contribution at a Lambertian surface: f Le cos θ_s / p · w,
+/// f = albedo/π, p the sample's solid-angle density, w the power heuristic against
+/// cosine sampling (or 1 without MIS).
+#[inline]
+fn lambert_light(albedo: Vec3A, le: Vec3A, cos_s: f32, pdf: f32, mis: bool) -> Vec3A {
+    let w = if mis { power_heuristic(pdf, cos_s * FRAC_1_PI) } else { 1.0 };
+    albedo * FRAC_1_PI * le * (cos_s * w / pdf)
 }
 
 /// [`direct_diffuse`] for a direction `wi` toward a distant light (radiance `le`,
@@ -422,8 +423,7 @@ fn direct_distant(
     if scene.geometry.occluded(&hit.spawn(wi)) {
         return Vec3A::ZERO;
     }
-    let w = if mis { power_heuristic(pdf, cos_s * FRAC_1_PI) } else { 1.0 };
-    albedo * FRAC_1_PI * le * (cos_s * w / pdf)
+    lambert_light(albedo, le, cos_s, pdf, mis)
 }
 
 /// Direct light at a Lambertian surface by both strategies, combined with the power

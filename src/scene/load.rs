@@ -268,7 +268,7 @@ fn load_toml<R: RenderSection>(path: &Path) -> Result<(Scene, R), SceneError> {
     let extras = Extras { distant, exclude: file.exclude_materials, file: path.to_path_buf() };
     let mut scene = load_obj_scene(&Source::Disk, &obj, camera, file.scale, scene_name(path), extras)?;
     scene.report.warnings.extend(warnings);
-    scene.lights = scene.lights.clone().with_portals(portals);
+    scene.lights.set_portals(portals);
     Ok((scene, file.render))
 }
 

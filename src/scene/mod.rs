@@ -274,8 +274,9 @@ impl Scene {
     /// triangles stay); the geometry is shared. `None` when nothing would emit.
     pub fn relit(&self, distant: Vec<distant::Distant>) -> Option<Self> {
         let sphere = (0.5 * (self.bounds.0 + self.bounds.1), self.radius());
-        let lights = Lights::new(&self.geometry, &self.materials, distant, sphere)?;
-        Some(Self { lights: lights.with_portals(self.lights.portals().clone()), ..self.clone() })
+        let mut lights = Lights::new(&self.geometry, &self.materials, distant, sphere)?;
+        lights.set_portals(self.lights.portals().clone());
+        Some(Self { lights, ..self.clone() })
     }
 
     /// The material of a hit.
