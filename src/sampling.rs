@@ -188,6 +188,27 @@ pub fn cosine_hemisphere(u: Vec2) -> Vec3A {
     Vec3A::new(r * phi.cos(), r * phi.sin(), z)
 }
 
+/// Uniform direction on the unit sphere: z = 1 − 2u₁, φ = 2π u₂, density 1/(4π).
+#[inline]
+pub fn uniform_sphere(u: Vec2) -> Vec3A {
+    let z = 1.0 - 2.0 * u.x;
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    let phi = 2.0 * PI * u.y;
+    Vec3A::new(r * phi.cos(), r * phi.sin(), z)
+}
+
+/// Uniform direction in the cone of half-angle θₘ about +z (cos θₘ = `cos_max`):
+/// cos θ = 1 − u₁ (1 − cos θₘ), φ = 2π u₂; the direction and its density
+/// 1/(2π (1 − cos θₘ)).
+#[inline]
+pub fn uniform_cone(u: Vec2, cos_max: f32) -> (Vec3A, f32) {
+    let one_minus = 1.0 - cos_max;
+    let z = 1.0 - u.x * one_minus;
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    let phi = 2.0 * PI * u.y;
+    (Vec3A::new(r * phi.cos(), r * phi.sin(), z), 1.0 / (2.0 * PI * one_minus))
+}
+
 /// Uniform point on a triangle (Turk 1990): barycentrics (1 − √u₁, √u₁ (1 − u₂),
 /// √u₁ u₂), density 1/area.
 #[inline]

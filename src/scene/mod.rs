@@ -16,6 +16,7 @@ pub mod geometry;
 pub mod light;
 mod load;
 pub mod material;
+pub mod punctual;
 mod prepass;
 pub mod surface_map;
 pub mod texture;
