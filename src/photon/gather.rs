@@ -428,7 +428,7 @@ fn continue_path<B: BounceCache>(
                 let cos_l = -wi.dot(next.ng);
                 power_heuristic(p, scene.lights.pdf_area(next.prim) * next.t * next.t / cos_l)
             });
-            l += beta * m.ke * w;
+            l += beta * m.emission(next.uv) * w;
         }
         hit = next;
         d = wi;

@@ -82,13 +82,17 @@ impl Keys {
             hash_f32s(&mut geometry, p.normals.iter().flatten().flat_map(|n| n.to_array()));
             hash_f32s(&mut geometry, p.uvs.iter().flatten().flat_map(|t| t.to_array()));
             geometry.update(&p.material.to_le_bytes());
-            let ke = scene.materials[p.material as usize].ke;
-            if ke.max_element() > 0.0 {
-                hash_f32s(&mut lights, points.chain(ke.to_array()));
+            let m = &scene.materials[p.material as usize];
+            if m.ke.max_element() > 0.0 {
+                let texels = m.ke_map.iter().flat_map(|t| t.texels.iter().flat_map(|c| c.to_array()));
+                hash_f32s(&mut lights, points.chain(m.ke.to_array()).chain(texels));
             }
         }
         for d in scene.lights.distant() {
             hash_f32s(&mut lights, d.digest_words());
+        }
+        for l in scene.lights.punctual() {
+            hash_f32s(&mut lights, l.digest_words());
         }
         let mut materials = Xxh3::new();
         for m in &scene.materials {

@@ -59,12 +59,12 @@ impl Integrator for PathTracer {
             let mat = scene.material(&hit);
             if hit.front && mat.is_emitter() {
                 if specular {
-                    l += beta * mat.ke;
+                    l += beta * mat.emission(hit.uv);
                 } else {
                     // The light-sampling density of this point, in solid angle.
                     let cos_l = -d.dot(hit.ng);
                     let pdf_light = scene.lights.pdf_area(hit.prim) * hit.t * hit.t / cos_l;
-                    l += beta * mat.ke * power_heuristic(pdf_bsdf, pdf_light);
+                    l += beta * mat.emission(hit.uv) * power_heuristic(pdf_bsdf, pdf_light);
                 }
             }
             if let Some((wo, scale)) = scatter_specular(mat.bsdf, &hit, d, &mut ctx.rng) {

@@ -105,7 +105,7 @@ pub fn first_diffuse(
         let d = ray.direction;
         let mat = scene.material(&hit);
         if hit.front && mat.is_emitter() {
-            emitted += beta * mat.ke;
+            emitted += beta * mat.emission(hit.uv);
         }
         let Some((wo, scale)) = scatter_specular(mat.bsdf, &hit, d, &mut ctx.rng) else {
             let (n_g, n_s) = facing_normals(&hit, d);

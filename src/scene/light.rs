@@ -1,5 +1,5 @@
-//! The lights of a scene: its emitting triangles and its distant lights
-//! ([`super::distant`]).
+//! The lights of a scene: its emitting triangles, its distant lights
+//! ([`super::distant`]) and its punctual lights ([`super::punctual`]).
 //!
 //! Owns: the list of emitters, the choice of a light by power and of a point on a
 //! triangle by area or a direction toward a distant light, and the densities of
@@ -12,12 +12,17 @@
 //! radiance Ke emits π·Ke per unit area); it is chosen with probability
 //! Pᵢ = lum(Φᵢ)/Σ lum(Φ) and a point on it uniformly, so the area density of a light
 //! sample at a point of triangle i is Pᵢ / Aᵢ.
+//!
+//! Delta lights (points, spots, a sun of diameter 0) are chosen the same way, by
+//! their power, and reached by light sampling alone: no BSDF-sampled ray meets
+//! them, so their samples carry MIS weight 1 and the BSDF side never counts them.
 
 use super::distant::Distant;
 use super::distant::portal::Portals;
+use super::punctual::Punctual;
 use super::geometry::{Geometry, SubsetBvh, interpolation_error, offset_point};
 use super::material::Material;
-use super::{Hit, Scene};
+use super::{Hit, Scene, SceneLights};
 use crate::sampling::{Distribution1D, SampleContext, cosine_hemisphere, power_heuristic, to_world, uniform_triangle};
 use glam::{Vec2, Vec3A};
 use obvhs::ray::Ray;
@@ -45,15 +50,26 @@ pub struct AreaSample {
     pub prim: u32,
 }
 
-/// A light sample: a point on an emitter, or a direction toward a distant light.
+/// A light sample: a point on an emitter, a direction toward a distant light, or
+/// a punctual light's position.
 #[derive(Clone, Copy, Debug)]
 pub enum LightSample {
     Area(AreaSample),
     /// `wi` toward the light, its radiance, and the solid-angle density of the
     /// choice of this light and of `wi` (0 for a direction that gives nothing).
+    /// For a delta sun, `le` is its irradiance and `pdf` the choice's probability
+    /// (`delta`: no MIS).
     Distant {
         wi: Vec3A,
         le: Vec3A,
+        pdf: f32,
+        delta: bool,
+    },
+    /// A punctual light at `p` whose intensity toward the shaded point is
+    /// `intensity` (W/sr), chosen with probability `pdf`.
+    Point {
+        p: Vec3A,
+        intensity: Vec3A,
         pdf: f32,
     },
 }
@@ -102,38 +118,38 @@ enum Picked<'a> {
     Area(&'a AreaLights, f32),
     /// A distant light, the probability of its choice and its index in the choice.
     Distant(&'a Distant, f32, usize),
+    /// A punctual light and the probability of its choice.
+    Punctual(&'a Punctual, f32),
 }
 
-/// All lights of a scene: its emitting triangles and its distant lights, one of
-/// them chosen per light sample with probability proportional to its power's
-/// luminance.
+/// All lights of a scene: its emitting triangles, its distant lights and its
+/// punctual lights, one of them chosen per light sample with probability
+/// proportional to its power's luminance.
 #[derive(Clone, Debug)]
 pub struct Lights {
     area: Option<AreaLights>,
     distant: Vec<Distant>,
-    /// The choice among the groups: the triangles (if any), then each distant light.
+    punctual: Vec<Punctual>,
+    /// The choice among the groups: the triangles (if any), then each distant
+    /// light, then each punctual light.
     choice: Distribution1D,
     /// The probability of each distant light's choice.
     p_distant: Vec<f32>,
     /// The sphere bounding the scene (centre, radius): distant lights' photons
     /// start on a disc of its radius.
     sphere: (Vec3A, f32),
-    /// Total emitted power: the triangles' Σ π A Ke and each distant light's power
-    /// through the disc, π R² ∫ L dω.
+    /// Total emitted power: the triangles' Σ π A Ke, each distant light's power
+    /// through the disc, π R² ∫ L dω, and each punctual light's.
     power: Vec3A,
     /// Where the environments are sampled through, when there are any.
     portals: Portals,
 }
 
 impl Lights {
-    /// Collects the emitting triangles and takes the distant lights of a scene
-    /// bounded by `sphere`; `None` when nothing emits.
-    pub fn new(
-        geometry: &Geometry,
-        materials: &[Material],
-        distant: Vec<Distant>,
-        sphere: (Vec3A, f32),
-    ) -> Option<Self> {
+    /// Collects the emitting triangles and takes the distant and punctual lights
+    /// of a scene bounded by `sphere`; `None` when nothing emits.
+    pub fn new(geometry: &Geometry, materials: &[Material], extra: SceneLights, sphere: (Vec3A, f32)) -> Option<Self> {
+        let SceneLights { distant, punctual } = extra;
         let mut area = AreaLights::new(geometry, materials);
         let disc = std::f32::consts::PI * sphere.1 * sphere.1;
         let mut weights = Vec::new();
@@ -147,6 +163,11 @@ impl Lights {
             weights.push(luminance(phi).max(1e-6 * phi.max_element()));
             power += phi;
         }
+        for l in &punctual {
+            let phi = l.power();
+            weights.push(luminance(phi).max(1e-6 * phi.max_element()));
+            power += phi;
+        }
         let choice = Distribution1D::new(&weights)?;
         let first = usize::from(area.is_some());
         let p_distant = (0..distant.len()).map(|j| choice.pdf(first + j)).collect();
@@ -157,7 +178,7 @@ impl Lights {
                 a.pdf_area[p as usize] = p_group * a.distribution.pdf(k) / geometry.prim(p).area;
             }
         }
-        Some(Self { area, distant, choice, p_distant, sphere, power, portals: Portals::default() })
+        Some(Self { area, distant, punctual, choice, p_distant, sphere, power, portals: Portals::default() })
     }
 
     /// Samples the environments through `portals` from now on.
@@ -193,6 +214,11 @@ impl Lights {
     /// The distant lights.
     pub fn distant(&self) -> &[Distant] {
         &self.distant
+    }
+
+    /// The punctual lights.
+    pub fn punctual(&self) -> &[Punctual] {
+        &self.punctual
     }
 
     /// Whether any light is at infinity (a ray that leaves the scene may see one).
@@ -264,13 +290,17 @@ impl Lights {
                 let (at, _, _) = self.choice.sample_continuous(u);
                 let du = (at * self.choice.len() as f32 - k as f32).clamp(0.0, 1.0 - f32::EPSILON / 2.0);
                 match self.portals.sample(x, du, uv) {
-                    Some((wi, pdf)) => LightSample::Distant { wi, le: e.le(wi), pdf: pdf * pk },
-                    None => LightSample::Distant { wi: Vec3A::Y, le: Vec3A::ZERO, pdf: 0.0 },
+                    Some((wi, pdf)) => LightSample::Distant { wi, le: e.le(wi), pdf: pdf * pk, delta: false },
+                    None => LightSample::Distant { wi: Vec3A::Y, le: Vec3A::ZERO, pdf: 0.0, delta: false },
                 }
             }
             Picked::Distant(light, pk, _) => {
                 let (wi, le, pdf) = light.sample(uv);
-                LightSample::Distant { wi, le, pdf: pdf * pk }
+                LightSample::Distant { wi, le, pdf: pdf * pk, delta: light.is_delta() }
+            }
+            Picked::Punctual(l, pk) => {
+                let w = (x - l.position).normalize_or_zero();
+                LightSample::Point { p: l.position, intensity: l.intensity_toward(w), pdf: pk }
             }
         }
     }
@@ -279,10 +309,12 @@ impl Lights {
     #[inline]
     fn pick(&self, u: f32) -> Picked<'_> {
         let (k, pk) = self.choice.sample(u);
+        let j = k - usize::from(self.area.is_some());
         match &self.area {
             // Reuse u within the group: its offset in the group's share.
             Some(a) if k == 0 => Picked::Area(a, (u / pk).min(1.0 - f32::EPSILON / 2.0)),
-            _ => Picked::Distant(&self.distant[k - usize::from(self.area.is_some())], pk, k),
+            _ if j < self.distant.len() => Picked::Distant(&self.distant[j], pk, k),
+            _ => Picked::Punctual(&self.punctual[j - self.distant.len()], pk),
         }
     }
 
@@ -294,6 +326,8 @@ impl Lights {
     /// where there are portals they start on them instead (a point uniform over
     /// their area A, the winding's normal n pointing out):
     /// Φ = L(ω) (ω·n) A / (P p(ω) n), so every photon that carries power enters.
+    /// A punctual light's photons leave its position in a direction ω of density
+    /// p(ω) over its sphere or cone: Φ = I a(ω) / (P p(ω) n).
     /// `u` holds five uniform numbers. Returns origin, direction, power.
     pub fn emit(&self, geometry: &Geometry, materials: &[Material], u: [f32; 5], n: u32) -> (Vec3A, Vec3A, Vec3A) {
         let (uv, st) = (Vec2::new(u[1], u[2]), Vec2::new(u[3], u[4]));
@@ -307,6 +341,10 @@ impl Lights {
                 return (offset_point(ls.p, ls.p_err, ls.n, dir), dir, power);
             }
             Picked::Distant(light, pk, _) => (light, pk),
+            Picked::Punctual(l, pk) => {
+                let (dir, pdf) = l.sample_emission(st);
+                return (l.position, dir, l.intensity_toward(dir) / (pdf * pk * n as f32));
+            }
         };
         let (wi, le, pdf) = light.sample(uv);
         let (c, r) = self.sphere;
@@ -339,11 +377,12 @@ fn area_sample(a: &AreaLights, geometry: &Geometry, materials: &[Material], u: f
     let info = geometry.prim(prim);
     let (b0, b1, b2) = uniform_triangle(uv);
     let p = v[0] * b0 + v[1] * b1 + v[2] * b2;
+    let uv = info.uvs.map(|t| t[0] * b0 + t[1] * b1 + t[2] * b2);
     AreaSample {
         p,
         p_err: interpolation_error(&v, [b0, b1, b2]),
         n: info.ng,
-        le: materials[info.material as usize].ke,
+        le: materials[info.material as usize].emission(uv),
         pdf_area: a.pdf_area[prim as usize],
         prim,
     }
@@ -368,9 +407,10 @@ pub fn direct_diffuse(
     let u = ctx.sample_1d();
     let ls = match scene.lights.sample(&scene.geometry, &scene.materials, hit.p, u, ctx.sample_2d()) {
         LightSample::Area(ls) => ls,
-        LightSample::Distant { wi, le, pdf } => {
-            return direct_distant(scene, hit, n_g, n_s, albedo, ctx, mis, (wi, le, pdf));
+        LightSample::Distant { wi, le, pdf, delta } => {
+            return direct_distant(scene, hit, n_g, n_s, albedo, ctx, mis && !delta, (wi, le, pdf));
         }
+        LightSample::Point { p, intensity, pdf } => return direct_point(scene, hit, n_g, n_s, albedo, ctx, (p, intensity, pdf)),
     };
     let to = ls.p - hit.p;
     let dist2 = to.length_squared();
@@ -424,6 +464,39 @@ fn direct_distant(
         return Vec3A::ZERO;
     }
     lambert_light(albedo, le, cos_s, pdf, mis)
+}
+
+/// [`direct_diffuse`] for a punctual light at `p` of intensity `intensity` toward
+/// the hit, chosen with probability `pk`: E = I cos θ / d², so
+/// L = f I cos θ_s / (d² P), no MIS (no other strategy reaches it). Counts the
+/// shadow ray.
+#[inline]
+fn direct_point(
+    scene: &Scene,
+    hit: &Hit,
+    n_g: Vec3A,
+    n_s: Vec3A,
+    albedo: Vec3A,
+    ctx: &mut SampleContext,
+    (p, intensity, pk): (Vec3A, Vec3A, f32),
+) -> Vec3A {
+    let to = p - hit.p;
+    let dist2 = to.length_squared();
+    if !(dist2 > 0.0 && pk > 0.0) || intensity == Vec3A::ZERO {
+        return Vec3A::ZERO;
+    }
+    let wi = to / dist2.sqrt();
+    let cos_s = n_s.dot(wi);
+    if cos_s <= 0.0 || n_g.dot(wi) <= 0.0 {
+        return Vec3A::ZERO;
+    }
+    ctx.rays += 1;
+    let ray = hit.spawn(wi);
+    let segment = Ray { tmax: (p - ray.origin).length() * (1.0 - 1e-5), ..ray };
+    if scene.geometry.occluded(&segment) {
+        return Vec3A::ZERO;
+    }
+    albedo * FRAC_1_PI * intensity * (cos_s / (dist2 * pk))
 }
 
 /// Direct light at a Lambertian surface by both strategies, combined with the power

@@ -15,7 +15,7 @@ use super::material::{Bsdf, Material};
 use super::prepass::{self, MapKind, MapLine};
 use super::surface_map::SurfaceMap;
 use super::texture::Texture;
-use super::{RenderSection, Scene, SceneError, TriangleInput};
+use super::{RenderSection, Scene, SceneError, SceneLights, TriangleInput};
 use glam::{Vec2, Vec3A};
 use serde::Deserialize;
 use std::collections::HashMap;
@@ -110,7 +110,7 @@ struct SceneFile<R> {
 /// What a scene file adds to its OBJ: distant lights, and the materials left out.
 #[derive(Default)]
 pub(crate) struct Extras {
-    distant: Vec<Distant>,
+    lights: SceneLights,
     exclude: Vec<String>,
     /// The scene file, to name in an error about `exclude_materials`.
     file: PathBuf,
@@ -259,13 +259,13 @@ fn load_toml<R: RenderSection>(path: &Path) -> Result<(Scene, R), SceneError> {
             return Err(SceneError::field(path, "camera", "give either [camera] or camera_file, not both"));
         }
     };
-    let (distant, mut warnings) = read_lights(path, base, &file.lights)?;
+    let (lights, mut warnings) = read_lights(path, base, &file.lights)?;
     let portals = read_portals(path, &file.portals)?;
-    let environments = distant.iter().filter(|d| matches!(d, Distant::Environment(_))).count();
+    let environments = lights.distant.iter().filter(|d| matches!(d, Distant::Environment(_))).count();
     if !portals.is_empty() && environments == 0 {
         warnings.push(format!("{}: the [[portals]] do nothing without an envmap or a sky", path.display()));
     }
-    let extras = Extras { distant, exclude: file.exclude_materials, file: path.to_path_buf() };
+    let extras = Extras { lights, exclude: file.exclude_materials, file: path.to_path_buf() };
     let mut scene = load_obj_scene(&Source::Disk, &obj, camera, file.scale, scene_name(path), extras)?;
     scene.report.warnings.extend(warnings);
     scene.lights.set_portals(portals);
@@ -351,6 +351,7 @@ fn convert_material(
         kd: rgb(m.diffuse).clamp(Vec3A::ZERO, Vec3A::ONE),
         kd_map,
         ke: rgb(m.emissive),
+        ke_map: None,
         surface_map,
         displacement,
     })
@@ -447,7 +448,7 @@ pub(crate) fn load_obj_scene(
             tris.push(TriangleInput { v: f.map(pos), normals, uvs, material, base: None });
         }
     }
-    let mut scene = Scene::build_lit(name, obj_path.to_path_buf(), tris, mats, camera, extras.distant)?;
+    let mut scene = Scene::build_lit(name, obj_path.to_path_buf(), tris, mats, camera, extras.lights)?;
     let built = std::mem::take(&mut scene.report.warnings);
     scene.report.warnings =
         pass.warnings.into_iter().chain(built.into_iter().map(|w| format!("{}: {w}", obj_path.display()))).collect();

@@ -5,7 +5,8 @@
 //! - ideal dielectric (`illum 7`, index `Ni`), exact unpolarised Fresnel, no
 //!   absorption;
 //! - any material with non-zero `Ke` is also a one-sided emitter of radiance Ke
-//!   (front = the side its winding faces), and still reflects with its Kd.
+//!   (front = the side its winding faces), optionally textured (glTF's
+//!   `emissiveTexture`, sRGB), and still reflects with its Kd.
 //!
 //! Every other `illum` model is shaded as Lambertian with its `Kd` (specular
 //! highlights `Ks` are ignored).
@@ -37,8 +38,11 @@ pub struct Material {
     /// Diffuse albedo (linear RGB), each channel in [0, 1].
     pub kd: Vec3A,
     pub kd_map: Option<Arc<Texture>>,
-    /// Emitted radiance (linear RGB), zero for non-emitters.
+    /// Emitted radiance (linear RGB), zero for non-emitters; the emission
+    /// texture's factor where there is one.
     pub ke: Vec3A,
+    /// An emission texture (sRGB), multiplying `ke`.
+    pub ke_map: Option<Arc<Texture>>,
     /// A tangent-space normal map or a height bump map (`norm`, `bump`).
     pub surface_map: Option<SurfaceMap>,
     /// A displacement map (`disp`), applied to the mesh at load.
@@ -54,6 +58,7 @@ impl Material {
             kd: Vec3A::splat(0.8),
             kd_map: None,
             ke: Vec3A::ZERO,
+            ke_map: None,
             surface_map: None,
             displacement: None,
         }
@@ -65,6 +70,16 @@ impl Material {
         match (&self.kd_map, uv) {
             (Some(map), Some(uv)) => self.kd * map.sample(uv),
             _ => self.kd,
+        }
+    }
+
+    /// Emitted radiance at texture coordinate `uv` (Ke × the emission texture where
+    /// one is given).
+    #[inline]
+    pub fn emission(&self, uv: Option<Vec2>) -> Vec3A {
+        match (&self.ke_map, uv) {
+            (Some(map), Some(uv)) => self.ke * map.sample(uv),
+            _ => self.ke,
         }
     }
 

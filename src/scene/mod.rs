@@ -26,6 +26,7 @@ pub use camera::Camera;
 pub use geometry::{BaseSurface, Geometry, Hit, Prim};
 pub use light::{AreaSample, LightSample, Lights, luminance};
 pub use material::{Bsdf, Material};
+pub use punctual::Punctual;
 
 use glam::{Vec2, Vec3A};
 use std::path::{Path, PathBuf};
@@ -60,6 +61,21 @@ pub trait RenderSection: serde::de::DeserializeOwned + Default {
     /// Checks the values; on error the field's key within `[render]` (`spp`, `ic.k`)
     /// and the reason.
     fn check(&self) -> Result<(), (String, String)>;
+}
+
+/// The lights a scene has beside its emitting triangles: lights at infinity and
+/// punctual lights. Each loader fills it; [`Scene::build_lit`] takes it.
+#[derive(Clone, Debug, Default)]
+pub struct SceneLights {
+    pub distant: Vec<distant::Distant>,
+    pub punctual: Vec<Punctual>,
+}
+
+impl SceneLights {
+    /// Whether there is no light beside the triangles.
+    pub fn is_empty(&self) -> bool {
+        self.distant.is_empty() && self.punctual.is_empty()
+    }
 }
 
 /// One input triangle before validation.
@@ -196,18 +212,18 @@ impl Scene {
         materials: Vec<Material>,
         camera: Camera,
     ) -> Result<Self, SceneError> {
-        Self::build_lit(name, source, input, materials, camera, Vec::new())
+        Self::build_lit(name, source, input, materials, camera, SceneLights::default())
     }
 
-    /// [`Scene::build`] with distant lights beside the emitting triangles: a scene
-    /// lit by distant lights alone needs no emitter.
+    /// [`Scene::build`] with distant and punctual lights beside the emitting
+    /// triangles: a scene lit by them alone needs no emitter.
     pub fn build_lit(
         name: String,
         source: PathBuf,
         input: Vec<TriangleInput>,
         materials: Vec<Material>,
         camera: Camera,
-        distant: Vec<distant::Distant>,
+        extra: SceneLights,
     ) -> Result<Self, SceneError> {
         let displacements: Vec<_> = materials.iter().map(|m| m.displacement.as_ref()).collect();
         let (input, mut warnings) = displace::displace(input, &displacements, &camera, displace::TRIANGLE_BUDGET);
@@ -255,7 +271,7 @@ impl Scene {
         let maps = materials.iter().map(|m| m.surface_map.clone()).collect();
         let geometry = Geometry::new(tris, prims).with_surface_maps(maps);
         let sphere = (0.5 * (lo + hi), 0.5 * (hi - lo).length());
-        let lights = Lights::new(&geometry, &materials, distant, sphere)
+        let lights = Lights::new(&geometry, &materials, extra, sphere)
             .ok_or_else(|| SceneError::file(&source, no_emitters(&input, &materials)))?;
         let report =
             LoadReport { triangles: geometry.len(), dropped_degenerate: dropped, emitters: lights.len(), warnings };
@@ -272,10 +288,12 @@ impl Scene {
     }
 
     /// This scene with its distant lights replaced by `distant` (the emitting
-    /// triangles stay); the geometry is shared. `None` when nothing would emit.
+    /// triangles and the punctual lights stay); the geometry is shared. `None` when
+    /// nothing would emit.
     pub fn relit(&self, distant: Vec<distant::Distant>) -> Option<Self> {
         let sphere = (0.5 * (self.bounds.0 + self.bounds.1), self.radius());
-        let mut lights = Lights::new(&self.geometry, &self.materials, distant, sphere)?;
+        let extra = SceneLights { distant, punctual: self.lights.punctual().to_vec() };
+        let mut lights = Lights::new(&self.geometry, &self.materials, extra, sphere)?;
         lights.set_portals(self.lights.portals().clone());
         Some(Self { lights, ..self.clone() })
     }

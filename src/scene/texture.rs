@@ -35,6 +35,11 @@ impl Texture {
         Self { width, height, texels }
     }
 
+    /// The mean texel.
+    pub fn mean(&self) -> Vec3A {
+        self.texels.iter().copied().sum::<Vec3A>() / self.texels.len().max(1) as f32
+    }
+
     /// Bilinear lookup at texture coordinate `uv` (OBJ convention: v = 0 at the bottom).
     pub fn sample(&self, uv: Vec2) -> Vec3A {
         let x = uv.x.rem_euclid(1.0) * self.width as f32 - 0.5;

@@ -63,6 +63,13 @@ impl Distant {
         }
     }
 
+    /// Whether the light is a delta light (a sun of diameter 0): reached by light
+    /// sampling alone, its samples weighted without MIS.
+    #[inline]
+    pub fn is_delta(&self) -> bool {
+        matches!(self, Distant::Sun(s) if s.is_delta())
+    }
+
     /// ∫ L(ω) dω over the sphere (RGB): a disc of area A facing the light receives
     /// the power A · ∫ L dω from it.
     pub fn radiant_intensity(&self) -> Vec3A {

@@ -1,6 +1,7 @@
 //! The scene file's `[[lights]]` tables: parsed with the file (an unknown `type` or
-//! field names its line), then checked and built into [`Distant`] lights, each
-//! error naming the file and the field (`lights[1].direction`, counted from 0).
+//! field names its line), then checked and built into [`Distant`] and
+//! [`Punctual`] lights, each error naming the file and the field
+//! (`lights[1].direction`, counted from 0).
 //!
 //! ```toml
 //! [[lights]]
@@ -9,20 +10,30 @@
 //! [[lights]]
 //! type = "sun"               # direction toward the sun, angular_diameter_deg = 0.53,
 //! direction = [0.3, 0.8, -0.5]
-//! irradiance = [800, 780, 740]   # W/m² on a plane facing the sun
+//! irradiance = [800, 780, 740]   # W/m² on a plane facing the sun; a diameter of 0
+//!                                # is a delta light (glTF's `directional`)
 //! [[lights]]
 //! type = "sky"               # kind = "clear" | "overcast", sun (clear sky),
 //! kind = "clear"             # zenith_radiance W/sr/m², ground_reflectance = 0.2,
 //! sun = [0.3, 0.8, -0.5]     # color = [1, 1, 1], scale = 1
 //! zenith_radiance = 30
+//! [[lights]]
+//! type = "point"             # position, intensity W/sr
+//! position = [0, 1.5, 0]
+//! intensity = [20, 20, 20]
+//! [[lights]]
+//! type = "spot"              # position, direction it points along, intensity W/sr
+//! position = [0, 2, 0]       # on its axis, inner_angle_deg = 0, outer_angle_deg = 45
+//! direction = [0, -1, 0]     # (half-angles, glTF's falloff between them)
+//! intensity = [50, 50, 50]
 //! [[portals]]                # where the environments are seen from inside
 //! corners = [[2.25, 0.9, 4], [3.75, 0.9, 4], [3.75, 2.1, 4], [2.25, 2.1, 4]]
 //! ```
 
 use super::sky::{CieSky, SkyKind};
 use super::{Distant, Environment, Sun};
-use crate::scene::SceneError;
 use crate::scene::light::luminance;
+use crate::scene::{Punctual, SceneError, SceneLights};
 use glam::Vec3A;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -55,6 +66,24 @@ pub enum LightSpec {
         #[serde(default = "one")]
         scale: f32,
     },
+    Point {
+        position: [f32; 3],
+        intensity: [f32; 3],
+    },
+    Spot {
+        position: [f32; 3],
+        direction: [f32; 3],
+        intensity: [f32; 3],
+        #[serde(default)]
+        inner_angle_deg: f32,
+        #[serde(default = "spot_outer")]
+        outer_angle_deg: f32,
+    },
+}
+
+/// glTF's default outer cone half-angle, π/4.
+fn spot_outer() -> f32 {
+    45.0
 }
 
 /// The sky's `kind`.
@@ -86,7 +115,7 @@ pub const MAX_SUN_DIAMETER_DEG: f32 = 45.0;
 
 /// Checks the tables of scene file `path` and builds their lights; envmap files are
 /// relative to `base`. Returns the lights and their warnings.
-pub fn read_lights(path: &Path, base: &Path, specs: &[LightSpec]) -> Result<(Vec<Distant>, Vec<String>), SceneError> {
+pub fn read_lights(path: &Path, base: &Path, specs: &[LightSpec]) -> Result<(SceneLights, Vec<String>), SceneError> {
     // gensky's ground glow counts the sun's light on the ground: the suns' horizontal
     // irradiance, luminance, ahead of the skies that use it.
     let mut sun_horizontal = 0.0f32;
@@ -96,7 +125,7 @@ pub fn read_lights(path: &Path, base: &Path, specs: &[LightSpec]) -> Result<(Vec
             sun_horizontal += luminance(Vec3A::from(*irradiance)).max(0.0) * d.y.max(0.0);
         }
     }
-    let mut lights = Vec::new();
+    let mut lights = SceneLights::default();
     let mut warnings = Vec::new();
     for (i, s) in specs.iter().enumerate() {
         let field = |f: &str, msg: &str| SceneError::field(path, &format!("lights[{i}].{f}"), msg);
@@ -113,8 +142,8 @@ pub fn read_lights(path: &Path, base: &Path, specs: &[LightSpec]) -> Result<(Vec
             }
             LightSpec::Sun { direction, angular_diameter_deg: dia, irradiance } => {
                 let d = direction_of(path, i, "direction", *direction)?;
-                if !(*dia > 0.0 && *dia <= MAX_SUN_DIAMETER_DEG) {
-                    let msg = format!("must be above 0 and at most {MAX_SUN_DIAMETER_DEG} degrees, got {dia}");
+                if !(*dia >= 0.0 && *dia <= MAX_SUN_DIAMETER_DEG) {
+                    let msg = format!("must be from 0 (a delta light) to {MAX_SUN_DIAMETER_DEG} degrees, got {dia}");
                     return Err(field("angular_diameter_deg", &msg));
                 }
                 let e = colour(path, i, "irradiance", *irradiance)?;
@@ -129,8 +158,29 @@ pub fn read_lights(path: &Path, base: &Path, specs: &[LightSpec]) -> Result<(Vec
                 let env = Environment::sky(sky, Vec3A::splat(*scale));
                 Distant::Environment(env.ok_or_else(|| field("zenith_radiance", "the sky gives no light"))?)
             }
+            LightSpec::Point { position, intensity } => {
+                let p = position_of(path, i, *position)?;
+                let name = format!("lights[{i}]");
+                lights.punctual.push(Punctual::point(name, p, colour(path, i, "intensity", *intensity)?));
+                continue;
+            }
+            LightSpec::Spot { position, direction, intensity, inner_angle_deg: inner, outer_angle_deg: outer } => {
+                let p = position_of(path, i, *position)?;
+                let axis = direction_of(path, i, "direction", *direction)?;
+                let intensity = colour(path, i, "intensity", *intensity)?;
+                if !(*outer > 0.0 && *outer <= 90.0) {
+                    return Err(field("outer_angle_deg", &format!("must be above 0 and at most 90 degrees, got {outer}")));
+                }
+                if !(*inner >= 0.0 && *inner <= *outer) {
+                    let msg = format!("must be from 0 to outer_angle_deg ({outer}), got {inner}");
+                    return Err(field("inner_angle_deg", &msg));
+                }
+                let (a, b) = (inner.to_radians(), outer.to_radians());
+                lights.punctual.push(Punctual::spot(format!("lights[{i}]"), p, axis, intensity, a, b));
+                continue;
+            }
         };
-        lights.push(light);
+        lights.distant.push(light);
     }
     Ok((lights, warnings))
 }
@@ -184,6 +234,16 @@ fn direction_of(path: &Path, i: usize, f: &str, v: [f32; 3]) -> Result<Vec3A, Sc
         return Err(SceneError::field(path, &format!("lights[{i}].{f}"), &msg));
     }
     Ok(v / len)
+}
+
+/// A position: three finite numbers.
+fn position_of(path: &Path, i: usize, v: [f32; 3]) -> Result<Vec3A, SceneError> {
+    let p = Vec3A::from(v);
+    if !p.is_finite() {
+        let msg = format!("must be three finite numbers, got {v:?}");
+        return Err(SceneError::field(path, &format!("lights[{i}].position"), &msg));
+    }
+    Ok(p)
 }
 
 /// An RGB value: finite, non-negative, not all zero.

@@ -32,9 +32,15 @@ pub struct Sun {
 
 impl Sun {
     /// A sun toward `dir` (any length > 0) of angular diameter `diameter_deg`
-    /// (0 < it < 180) giving `irradiance` on a plane facing it.
+    /// (0 ≤ it < 180) giving `irradiance` on a plane facing it. A diameter of 0 is a
+    /// delta light (a directional light): no ray meets it, and its sample carries
+    /// the irradiance itself with density 1 ([`Sun::is_delta`]).
     pub fn new(dir: Vec3A, diameter_deg: f32, irradiance: Vec3A) -> Self {
         let dir = dir.normalize();
+        if diameter_deg == 0.0 {
+            let (one_minus_cos, sin2, radiance) = (0.0, 0.0, irradiance);
+            return Self { dir, frame: basis(dir), one_minus_cos, sin2, radiance, angular_diameter_deg: 0.0, irradiance };
+        }
         let half = 0.5 * (diameter_deg as f64).to_radians();
         let one_minus_cos = 2.0 * (0.5 * half).sin().powi(2);
         let sin2 = half.sin().powi(2);
@@ -65,9 +71,15 @@ impl Sun {
         self.irradiance
     }
 
+    /// Whether the sun is a delta light (angular diameter 0).
+    #[inline]
+    pub fn is_delta(&self) -> bool {
+        self.sin2 == 0.0
+    }
+
     #[inline]
     fn inside(&self, d: Vec3A) -> bool {
-        d.dot(self.dir) > 0.0 && d.cross(self.dir).length_squared() <= self.sin2
+        !self.is_delta() && d.dot(self.dir) > 0.0 && d.cross(self.dir).length_squared() <= self.sin2
     }
 
     /// Radiance from direction `d`: L inside the disc, 0 outside.
@@ -83,9 +95,13 @@ impl Sun {
     }
 
     /// A direction uniform in the cone: 1 − cos θ = u·(1 − cos θₘ), and
-    /// sin θ = √(s (2 − s)) with s = 1 − cos θ, which keeps its precision.
+    /// sin θ = √(s (2 − s)) with s = 1 − cos θ, which keeps its precision. A delta
+    /// sun gives its direction, its irradiance and density 1.
     #[inline]
     pub fn sample(&self, u: Vec2) -> (Vec3A, Vec3A, f32) {
+        if self.is_delta() {
+            return (self.dir, self.irradiance, 1.0);
+        }
         let s = u.x * self.one_minus_cos;
         let sin_t = (s * (2.0 - s)).sqrt();
         let (sp, cp) = (2.0 * PI * u.y).sin_cos();
@@ -94,8 +110,11 @@ impl Sun {
         (d, self.radiance, 1.0 / (2.0 * PI * self.one_minus_cos))
     }
 
-    /// ∫ L dω = L Ω (RGB).
+    /// ∫ L dω = L Ω (RGB): the irradiance (exactly so for a delta sun).
     pub fn integral(&self) -> Vec3A {
+        if self.is_delta() {
+            return self.irradiance;
+        }
         self.radiance * (2.0 * PI * self.one_minus_cos)
     }
 
