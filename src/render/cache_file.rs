@@ -82,10 +82,9 @@ impl Keys {
             hash_f32s(&mut geometry, p.normals.iter().flatten().flat_map(|n| n.to_array()));
             hash_f32s(&mut geometry, p.uvs.iter().flatten().flat_map(|t| t.to_array()));
             geometry.update(&p.material.to_le_bytes());
-            let m = &scene.materials[p.material as usize];
-            if m.ke.max_element() > 0.0 {
-                let texels = m.ke_map.iter().flat_map(|t| t.texels.iter().flat_map(|c| c.to_array()));
-                hash_f32s(&mut lights, points.chain(m.ke.to_array()).chain(texels));
+            let ke = scene.materials[p.material as usize].ke;
+            if ke.max_element() > 0.0 {
+                hash_f32s(&mut lights, points.chain(ke.to_array()));
             }
         }
         for d in scene.lights.distant() {
@@ -93,6 +92,9 @@ impl Keys {
         }
         for l in scene.lights.punctual() {
             hash_f32s(&mut lights, l.digest_words());
+        }
+        for m in scene.materials.iter().filter(|m| m.is_emitter()) {
+            hash_f32s(&mut lights, m.ke_map.iter().flat_map(|t| t.texels.iter().flat_map(|c| c.to_array())));
         }
         let mut materials = Xxh3::new();
         for m in &scene.materials {
