@@ -51,7 +51,9 @@ impl Dialogs {
             let picked = match pick {
                 Pick::Reference => d.add_filter("image", &["exr", "hdr"]).pick_file().map(DialogResult::Reference),
                 Pick::SceneFolder => d.pick_folder().map(DialogResult::Scene),
-                Pick::Scene => d.add_filter("scene", &["toml", "obj"]).pick_file().map(DialogResult::Scene),
+                Pick::Scene => {
+                    d.add_filter("scene", &["toml", "obj", "gltf", "glb"]).pick_file().map(DialogResult::Scene)
+                }
                 Pick::LoadCache => cache(d).pick_file().map(DialogResult::LoadCache),
                 Pick::SaveCache => cache(d).set_file_name("cache.icc").save_file().map(DialogResult::SaveCache),
                 Pick::SaveCamera => d

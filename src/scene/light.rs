@@ -19,9 +19,9 @@
 
 use super::distant::Distant;
 use super::distant::portal::Portals;
-use super::punctual::Punctual;
 use super::geometry::{Geometry, SubsetBvh, interpolation_error, offset_point};
 use super::material::Material;
+use super::punctual::Punctual;
 use super::{Hit, Scene, SceneLights};
 use crate::sampling::{Distribution1D, SampleContext, cosine_hemisphere, power_heuristic, to_world, uniform_triangle};
 use glam::{Vec2, Vec3A};
@@ -410,7 +410,9 @@ pub fn direct_diffuse(
         LightSample::Distant { wi, le, pdf, delta } => {
             return direct_distant(scene, hit, n_g, n_s, albedo, ctx, mis && !delta, (wi, le, pdf));
         }
-        LightSample::Point { p, intensity, pdf } => return direct_point(scene, hit, n_g, n_s, albedo, ctx, (p, intensity, pdf)),
+        LightSample::Point { p, intensity, pdf } => {
+            return direct_point(scene, hit, n_g, n_s, albedo, ctx, (p, intensity, pdf));
+        }
     };
     let to = ls.p - hit.p;
     let dist2 = to.length_squared();

@@ -169,7 +169,10 @@ pub fn read_lights(path: &Path, base: &Path, specs: &[LightSpec]) -> Result<(Sce
                 let axis = direction_of(path, i, "direction", *direction)?;
                 let intensity = colour(path, i, "intensity", *intensity)?;
                 if !(*outer > 0.0 && *outer <= 90.0) {
-                    return Err(field("outer_angle_deg", &format!("must be above 0 and at most 90 degrees, got {outer}")));
+                    return Err(field(
+                        "outer_angle_deg",
+                        &format!("must be above 0 and at most 90 degrees, got {outer}"),
+                    ));
                 }
                 if !(*inner >= 0.0 && *inner <= *outer) {
                     let msg = format!("must be from 0 to outer_angle_deg ({outer}), got {inner}");

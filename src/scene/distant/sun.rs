@@ -39,7 +39,15 @@ impl Sun {
         let dir = dir.normalize();
         if diameter_deg == 0.0 {
             let (one_minus_cos, sin2, radiance) = (0.0, 0.0, irradiance);
-            return Self { dir, frame: basis(dir), one_minus_cos, sin2, radiance, angular_diameter_deg: 0.0, irradiance };
+            return Self {
+                dir,
+                frame: basis(dir),
+                one_minus_cos,
+                sin2,
+                radiance,
+                angular_diameter_deg: 0.0,
+                irradiance,
+            };
         }
         let half = 0.5 * (diameter_deg as f64).to_radians();
         let one_minus_cos = 2.0 * (0.5 * half).sin().powi(2);
