@@ -31,8 +31,10 @@ the latter as KHR_materials_specular with specularColorFactor [0, 0, 0]; IOR is 
 glTF's 1.5 so that no KHR_materials_ior is written). Ke -> emission colour Ke/max(Ke)
 with emission strength max(Ke); the exporter writes emissiveFactor Ke/max(Ke) and
 KHR_materials_emissive_strength max(Ke), so factor x strength = Ke. Blender keeps these
-as float32, so the script rewrites the two numbers in the exported JSON with their
-exact decimal values (see "Post-processing").
+as float32, so the script rewrites the numbers in the exported JSON: strength max(Ke)
+as its decimal, each factor as the shortest decimal of the float32 nearest Ke/max(Ke)
+for which float32(factor) x float32(strength) = float32(Ke) (the gltf crate reads
+float32), see "Post-processing".
 
 Light units. Blender 3.4's exporter (glTF add-on 3.4.50), in its default lighting
 mode 'SPEC' (io_scene_gltf2/blender/exp/gltf2_blender_gather_lights.py), writes
@@ -450,6 +452,24 @@ def snap(value, exact, what):
     return exact
 
 
+def float32_factor(k, strength):
+    """k / strength, as the shortest decimal of a float32 whose float32 product with
+    float32(strength) is float32(k): a reader that works in float32 (as the gltf crate
+    does) gets emissiveFactor x emissiveStrength = Ke exactly."""
+    s, target = np.float32(strength), np.float32(k)
+    f = np.float32(k / strength)
+    up = down = f
+    candidates = [f]
+    for _ in range(4):  # the float32 neighbours, a few ulps either way
+        up, down = np.nextafter(up, np.float32(2.0)), np.nextafter(down, np.float32(0.0))
+        candidates += [up, down]
+    candidates.sort(key=lambda c: abs(float(c) - k / strength))
+    for c in candidates:
+        if np.float32(c * s) == target:
+            return float(np.format_float_positional(c, unique=True))
+    raise ValueError("no float32 factor for %r / %r" % (k, strength))
+
+
 def postprocess(path, lights, emissive=None):
     """Replaces float32-rounded numbers in the exported JSON with their exact values.
     lights: {name: {"intensity": cd, "inner": rad, "outer": rad}};
@@ -474,7 +494,7 @@ def postprocess(path, lights, emissive=None):
         ext = material["extensions"]["KHR_materials_emissive_strength"]
         ext["emissiveStrength"] = snap(ext["emissiveStrength"], strength, material["name"] + " emissiveStrength")
         material["emissiveFactor"] = [
-            snap(f, k / strength, "%s emissiveFactor[%d]" % (material["name"], i))
+            snap(f, float32_factor(k, strength), "%s emissiveFactor[%d]" % (material["name"], i))
             for i, (f, k) in enumerate(zip(material["emissiveFactor"], ke))]
     write_glb(path, gltf, chunks)
 

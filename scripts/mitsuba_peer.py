@@ -5,7 +5,7 @@ Usage: python3 mitsuba_peer.py SCENE.json
 
 SCENE.json names one PLY mesh per material (with its BSDF and emission), the distant
 lights as one equirectangular envmap (file, scale, turn about +Y; null without
-them), the camera, the image size, the sample counts, the seed and the thread count. The script picks a
+them), the delta lights (point, spot, directional), the camera, the image size, the sample counts, the seed and the thread count. The script picks a
 variant (llvm_ad_rgb where an LLVM 19 library is found or DRJIT_LIBLLVM_PATH is set,
 scalar_rgb otherwise; ICPREVIEW_MITSUBA_VARIANT names one), builds the scene, renders
 once at 1 spp to compile the kernels, then renders each sample count once, timing
@@ -111,7 +111,31 @@ def scene_dict(mi, spec, folder):
             "scale": env["scale"],
             "to_world": mi.ScalarTransform4f().rotate([0, 1, 0], env["rotation_deg"]),
         }
+    for i, light in enumerate(spec.get("delta_lights", [])):
+        scene[f"delta_{i}"] = delta_emitter(mi, light)
     return scene
+
+
+def delta_emitter(mi, light):
+    """A point, spot or directional emitter (radiometric: W/sr, W/m²)."""
+    rgb = lambda v: {"type": "rgb", "value": v}
+    kind = light["type"]
+    if kind == "point":
+        return {"type": "point", "position": light["position"], "intensity": rgb(light["intensity"])}
+    if kind == "directional":
+        return {"type": "directional", "direction": light["direction"], "irradiance": rgb(light["irradiance"])}
+    if kind == "spot":
+        p, a = light["position"], light["direction"]
+        up = [0, 1, 0] if abs(a[1]) < 0.9 else [1, 0, 0]
+        target = [p[k] + a[k] for k in range(3)]
+        return {
+            "type": "spot",
+            "to_world": mi.ScalarTransform4f().look_at(origin=p, target=target, up=up),
+            "intensity": rgb(light["intensity"]),
+            "cutoff_angle": light["outer_deg"],
+            "beam_width": max(light["inner_deg"], 1e-3),
+        }
+    raise ValueError(f"unknown delta light type {kind!r}")
 
 
 def render_once(dr, mi, scene, spp, seed):

@@ -14,7 +14,8 @@
 //! per-vertex shading normals from `vn`, Lambertian `Kd` (two-sided, as the engine
 //! shades diffuse surfaces), one-sided emission `Ke` on the winding's side, the
 //! ideal mirror and the smooth dielectric with outside index 1.0, and the distant
-//! lights as one `envmap` (a lone map as its own file, others baked). Scenes whose
+//! lights as one `envmap` (a lone map as its own file, others baked), the delta
+//! lights as Mitsuba's `point`, `spot` and `directional`. Scenes whose
 //! materials carry a `map_Kd` texture or a normal or bump map are refused
 //! ([`unsupported`]) rather than rendered as something else.
 
@@ -204,7 +205,8 @@ const BAKE_WIDTH: usize = 2048;
 /// distant lights.
 fn environment(scene: &Scene, dir: &Path) -> Result<Option<Value>> {
     use crate::scene::distant::{Distant, bake::bake};
-    let lights = scene.lights.distant();
+    let lights: Vec<Distant> = scene.lights.distant().iter().filter(|d| !d.is_delta()).cloned().collect();
+    let lights = lights.as_slice();
     let lone = match lights {
         [Distant::Environment(e)] => e.as_image().filter(|i| i.3.x == i.3.y && i.3.y == i.3.z),
         _ => None,
@@ -217,6 +219,41 @@ fn environment(scene: &Scene, dir: &Path) -> Result<Option<Value>> {
     let image = Image { width: w as u32, height: h as u32, pixels: texels };
     image.save(&dir.join("envmap.exr"), 1.0)?;
     Ok(Some(json!({"file": "envmap.exr", "scale": scale, "rotation_deg": angle})))
+}
+
+/// The delta lights as Mitsuba's `point`, `spot` and `directional` emitters. A
+/// spot's falloff is not glTF's there: Mitsuba ramps linearly in angle from
+/// `beam_width` (the inner angle) to `cutoff_angle` (the outer), glTF squares a
+/// ramp in cos θ, so a spot is the same light only where its band is narrow.
+fn delta_lights(scene: &Scene) -> Vec<Value> {
+    use crate::scene::distant::Distant;
+    let mut out: Vec<Value> = scene
+        .lights
+        .distant()
+        .iter()
+        .filter_map(|d| match d {
+            Distant::Sun(s) if s.is_delta() => Some(json!({
+                "type": "directional",
+                "direction": (-s.direction()).to_array(),
+                "irradiance": s.irradiance().to_array(),
+            })),
+            _ => None,
+        })
+        .collect();
+    for l in scene.lights.punctual() {
+        out.push(match &l.cone {
+            None => json!({"type": "point", "position": l.position.to_array(), "intensity": l.intensity.to_array()}),
+            Some(c) => json!({
+                "type": "spot",
+                "position": l.position.to_array(),
+                "direction": c.axis.to_array(),
+                "intensity": l.intensity.to_array(),
+                "inner_deg": c.cos_inner.clamp(-1.0, 1.0).acos().to_degrees(),
+                "outer_deg": c.cos_outer.clamp(-1.0, 1.0).acos().to_degrees(),
+            }),
+        });
+    }
+    out
 }
 
 /// What to render: the sample counts, the seed and the thread count.
@@ -245,6 +282,7 @@ pub fn export(scene: &Scene, dir: &Path, request: &Request) -> Result<PathBuf> {
     }
     let spec = json!({
         "envmap": environment(scene, dir)?,
+        "delta_lights": delta_lights(scene),
         "width": scene.camera.width,
         "height": scene.camera.height,
         "camera": sensor(&scene.camera, scene.bounds),
