@@ -18,12 +18,26 @@ writes, deterministically (fixed seeds, same inputs -> same bytes):
                    spot light (SUN_*, SPOT_* below).
   sponza.toml      A scene file that loads sponza.glb.
 
+Needs numpy in Blender's Python (Blender's glTF exporter imports it; Debian's blender
+package does not pull it in: apt-get install python3-numpy). The exporter's "Draco mesh
+compression is not available" ERROR line is harmless (no Draco here). Check the output
+with plain Python: python3 scripts/gltf_inspect.py scenes/gltf/cornell-box.glb
+--obj scenes/cornell-box/cornell-box.obj (and likewise for sponza, with
+--exclude-material light).
+
 Frames. The OBJ files and glTF are both right-handed, +Y up; Blender is +Z up. The OBJ
 importer (forward -Z, up Y) maps OBJ (x, y, z) to Blender (x, -z, y) and the glTF
 exporter (export_yup) maps it back, so every exported vertex is where it is in the OBJ.
 The importer puts that rotation in the object matrices; the script applies it to the
 mesh data, so the mesh nodes have identity transforms and POSITION holds the OBJ
 coordinates. All positions and directions below are given in the OBJ / glTF frame.
+
+Meshes. The Cornell box keeps Blender's (flat) NORMAL attribute. Sponza is written
+without NORMAL: its faces are flat-shaded as in the OBJ (which has no vn), glTF then
+asks for flat normals, and per-face normals would make the exporter split nearly every
+vertex (7 MB instead of 1.9 MB). Blender's mesh cannot hold two faces on the same
+vertices, so the 8 duplicated triangles of sponza.obj come out once (66 446 of its
+66 454 triangles, the `light` quad left out).
 
 Materials. MTL Kd -> Principled BSDF base colour, as the linear number (Blender's
 colour sockets are linear); roughness 1, metallic 0, specular 0 (the exporter writes
@@ -54,7 +68,7 @@ A spot's glTF cone angles are outer = spot_size / 2, inner = outer * (1 - spot_b
 Post-processing. After each export the script checks the numbers the exporter wrote
 (light intensities and cone angles, emissive factor and strength) against the values
 designed here (relative error < 1e-6, i.e. float32 rounding) and replaces them with the
-exact values (e.g. 1366 cd instead of 1366.0000262...). Nothing else is changed.
+exact values (e.g. 1366 cd instead of 1366.000038...). Nothing else is changed.
 """
 
 import argparse
@@ -313,12 +327,12 @@ def stone_texture(mean_linear, size=TEXTURE_SIZE, seed=TEXTURE_SEED):
     stone = np.clip((d - half_joint) / 2.0, 0.0, 1.0)  # 0 in the joint, 1 inside a block
     stone = stone * stone * (3.0 - 2.0 * stone)
 
-    # Per-block brightness (0.8 .. 1.2) and a slight tint (+-4 % per channel).
+    # Per-block brightness (0.8 .. 1.2) and a slight tint (+-3 % per channel).
     tone = np.empty((rows, cols, 3))
     for r in range(rows):
         for c in range(cols):
             brightness = rng.uniform(0.80, 1.20)
-            tint = np.array([rng.uniform(0.96, 1.04) for _ in range(3)])
+            tint = np.array([rng.uniform(0.97, 1.03) for _ in range(3)])
             tone[r, c] = brightness * tint / tint.mean()
     block_tone = tone[course, block]  # (size, size, 3)
 
@@ -530,7 +544,8 @@ def build_cornell_box(out_dir):
         f.write("# The Cornell box with one point light, exported by Blender 3.4's glTF exporter\n"
                 "# (scripts/blender_gltf.py); its OBJ twin is ../cornell-box-point.toml.\n"
                 'gltf = "cornell-box.glb"\n'
-                "\n[render]\n")
+                "\n# Default render settings, as in the twin.\n"
+                "[render]\n")
 
 
 def build_sponza(out_dir):
@@ -569,9 +584,7 @@ def build_sponza(out_dir):
     spot.data.spot_blend = SPOT_BLEND
     spot.data.energy = 4.0 * math.pi * SPOT_INTENSITY
 
-    # No NORMAL attribute: the faces are flat-shaded (as in the OBJ, which has no vn),
-    # glTF then asks for flat normals, and per-face normals would make Blender split
-    # nearly every vertex (189 351 instead of ~70 000; 7 MB instead of ~2.5 MB).
+    # No NORMAL attribute (see "Meshes" above): 60 352 vertices instead of 189 351.
     path = os.path.join(out_dir, "sponza.glb")
     export_glb(path, normals=False)
     inner, outer = spot_cones()
@@ -580,9 +593,11 @@ def build_sponza(out_dir):
         "Spot": {"intensity": WATTS_TO_LUMENS * SPOT_INTENSITY, "inner": inner, "outer": outer},
     })
     with open(os.path.join(out_dir, "sponza.toml"), "w") as f:
-        f.write("# Sponza with a stone-block texture, a sun (950 W/m^2 from (0.35, 0.88, 0.32))\n"
-                "# and a spot light under the right-hand gallery, exported by Blender 3.4's\n"
-                "# glTF exporter (scripts/blender_gltf.py).\n"
+        f.write("# Sponza with a generated stone-block texture, lit by a sun (950 W/m^2 from\n"
+                "# (0.35, 0.88, 0.32), as in ../sponza-sky.toml but without the sky) and a spot\n"
+                "# light (5000 W/sr) under the right-hand gallery that throws a pool of light\n"
+                "# on the courtyard floor; exported by Blender 3.4's glTF exporter\n"
+                "# (scripts/blender_gltf.py).\n"
                 'gltf = "sponza.glb"\n')
 
 
