@@ -50,12 +50,22 @@ def pick_variant():
     return "llvm_ad_rgb" if os.environ.get("DRJIT_LIBLLVM_PATH") else "scalar_rgb"
 
 
-def bsdf_dict(bsdf):
+def bsdf_dict(bsdf, folder):
     """The Mitsuba BSDF of one exported material. Diffuse and mirror surfaces scatter
     on both sides in icpreview, so they are wrapped in `twosided`; a dielectric is
     two-sided by nature (outside index 1.0, as icpreview's glass)."""
     kind = bsdf["type"]
-    if kind == "diffuse":
+    if kind == "diffuse" and bsdf.get("texture"):
+        # The albedo Kd x map, linear, read bilinearly with wrap-around as icpreview does.
+        reflectance = {
+            "type": "bitmap",
+            "filename": os.path.join(folder, bsdf["texture"]),
+            "filter_type": "bilinear",
+            "wrap_mode": "repeat",
+            "raw": True,
+        }
+        inner = {"type": "diffuse", "reflectance": reflectance}
+    elif kind == "diffuse":
         inner = {"type": "diffuse", "reflectance": {"type": "rgb", "value": bsdf["reflectance"]}}
     elif kind == "mirror":
         inner = {"type": "conductor", "material": "none"}
@@ -96,7 +106,7 @@ def scene_dict(mi, spec, folder):
             "type": "ply",
             "filename": os.path.join(folder, shape["file"]),
             "face_normals": not shape["vertex_normals"],
-            "bsdf": bsdf_dict(shape["bsdf"]),
+            "bsdf": bsdf_dict(shape["bsdf"], folder),
         }
         if shape.get("emission") is not None:
             s["emitter"] = {"type": "area", "radiance": {"type": "rgb", "value": shape["emission"]}}

@@ -73,24 +73,25 @@ pub fn available() -> std::result::Result<(), String> {
     }
 }
 
-/// Why the export cannot express `scene`, if it cannot: a material with a texture,
-/// a normal map or a bump map (the peer would render a different scene).
+/// Why the export cannot express `scene`, if it cannot: a material with a normal
+/// or bump map, or an emission texture (the peer would render a different scene).
 pub fn unsupported(scene: &Scene) -> Option<String> {
     let used = used_materials(scene);
     let bad: Vec<String> = used
         .iter()
         .map(|&m| &scene.materials[m as usize])
         .filter_map(|m| {
-            let what = match (&m.kd_map, &m.surface_map) {
-                (Some(_), _) => "a map_Kd texture",
-                (None, Some(_)) => "a normal or bump map",
+            let what = match (&m.surface_map, &m.ke_map) {
+                (Some(_), _) => "a normal or bump map",
+                (None, Some(_)) => "an emission texture",
                 (None, None) => return None,
             };
             Some(format!("'{}' has {what}", m.name))
         })
         .collect();
-    (!bad.is_empty())
-        .then(|| format!("the export to Mitsuba does not carry textures or shading maps: {}", bad.join(", ")))
+    (!bad.is_empty()).then(|| {
+        format!("the export to Mitsuba does not carry shading maps or emission textures: {}", bad.join(", "))
+    })
 }
 
 /// The materials some triangle uses, ascending.
@@ -137,31 +138,40 @@ pub fn sensor(camera: &Camera, bounds: (Vec3A, Vec3A)) -> Sensor {
 pub struct Mesh {
     pub material: u32,
     pub vertex_normals: bool,
+    /// Texture coordinates, where the material has a colour texture.
+    pub uvs: bool,
     pub triangles: Vec<u32>,
 }
 
-/// The scene's triangles grouped into meshes by (material, has shading normals).
+/// The scene's triangles grouped into meshes by (material, has shading normals,
+/// has texture coordinates for a textured material).
 pub fn meshes(scene: &Scene) -> Vec<Mesh> {
     let mut out: Vec<Mesh> = Vec::new();
     for (i, p) in scene.geometry.prims().iter().enumerate() {
-        let key = (p.material, p.normals.is_some());
-        match out.iter_mut().find(|m| (m.material, m.vertex_normals) == key) {
+        let textured = scene.materials[p.material as usize].kd_map.is_some() && p.uvs.is_some();
+        let key = (p.material, p.normals.is_some(), textured);
+        match out.iter_mut().find(|m| (m.material, m.vertex_normals, m.uvs) == key) {
             Some(m) => m.triangles.push(i as u32),
-            None => out.push(Mesh { material: key.0, vertex_normals: key.1, triangles: vec![i as u32] }),
+            None => out.push(Mesh { material: key.0, vertex_normals: key.1, uvs: key.2, triangles: vec![i as u32] }),
         }
     }
-    out.sort_by_key(|m| (m.material, m.vertex_normals));
+    out.sort_by_key(|m| (m.material, m.vertex_normals, m.uvs));
     out
 }
 
 /// The mesh as a binary little-endian PLY: three vertices per triangle (positions,
-/// and normals where the mesh has them), faces in the triangles' winding.
+/// normals and texture coordinates where the mesh has them), faces in the
+/// triangles' winding. Mitsuba reads a PLY's (u, v) with v = 0 on the image's top
+/// row; the engine's v = 0 is its bottom row (OBJ's), so v is written as 1 − v.
 pub fn ply(scene: &Scene, mesh: &Mesh) -> Vec<u8> {
     let n = mesh.triangles.len();
     let mut head = format!("ply\nformat binary_little_endian 1.0\nelement vertex {}\n", 3 * n);
     head.push_str("property float x\nproperty float y\nproperty float z\n");
     if mesh.vertex_normals {
         head.push_str("property float nx\nproperty float ny\nproperty float nz\n");
+    }
+    if mesh.uvs {
+        head.push_str("property float u\nproperty float v\n");
     }
     head.push_str(&format!("element face {n}\nproperty list uchar int vertex_indices\nend_header\n"));
     let mut b = head.into_bytes();
@@ -174,6 +184,10 @@ pub fn ply(scene: &Scene, mesh: &Mesh) -> Vec<u8> {
             if let (true, Some(ns)) = (mesh.vertex_normals, normals) {
                 put(ns[k], &mut b);
             }
+            if let (true, Some(uv)) = (mesh.uvs, scene.geometry.prim(t).uvs) {
+                b.extend(uv[k].x.to_le_bytes());
+                b.extend((1.0 - uv[k].y).to_le_bytes());
+            }
         }
     }
     for i in 0..n as i32 {
@@ -185,10 +199,11 @@ pub fn ply(scene: &Scene, mesh: &Mesh) -> Vec<u8> {
     b
 }
 
-/// A material's BSDF as the script reads it.
-fn bsdf_json(m: &Material) -> Value {
+/// A material's BSDF as the script reads it; `texture`, the file holding a textured
+/// diffuse material's albedo Kd × map (linear).
+fn bsdf_json(m: &Material, texture: Option<&str>) -> Value {
     match m.bsdf {
-        Bsdf::Diffuse => json!({"type": "diffuse", "reflectance": m.kd.to_array()}),
+        Bsdf::Diffuse => json!({"type": "diffuse", "reflectance": m.kd.to_array(), "texture": texture}),
         Bsdf::Mirror => json!({"type": "mirror"}),
         Bsdf::Glass { ior } => json!({"type": "glass", "ior": ior}),
     }
@@ -272,10 +287,19 @@ pub fn export(scene: &Scene, dir: &Path, request: &Request) -> Result<PathBuf> {
         let m = &scene.materials[mesh.material as usize];
         let file = format!("mesh_{i}.ply");
         crate::output::write_atomic(&dir.join(&file), &ply(scene, mesh))?;
+        let texture = match (&m.kd_map, mesh.uvs) {
+            (Some(t), true) => {
+                let name = format!("albedo_{}.exr", mesh.material);
+                let pixels = t.texels.iter().map(|c| *c * m.kd).collect();
+                Image { width: t.width, height: t.height, pixels }.save(&dir.join(&name), 0.0)?;
+                Some(name)
+            }
+            _ => None,
+        };
         shapes.push(json!({
             "file": file,
             "material": m.name,
-            "bsdf": bsdf_json(m),
+            "bsdf": bsdf_json(m, texture.as_deref()),
             "emission": m.is_emitter().then(|| m.ke.to_array()),
             "vertex_normals": mesh.vertex_normals,
         }));
