@@ -1,5 +1,6 @@
 //! Reading scenes from files: a scene directory (one `.obj` + its `.mtl` and a
-//! `camera.json`), a small TOML scene file, or the built-in Cornell box.
+//! `camera.json`), a small TOML scene file (over an OBJ or a glTF file), a glTF
+//! file ([`super::gltf`]), or the built-in Cornell box.
 //!
 //! Owns: parsing and validating OBJ, MTL, camera JSON and scene TOML, with errors
 //! that name the file and the line or field. Must not touch: rendering.
@@ -11,6 +12,7 @@
 use super::camera::Camera;
 use super::displace::Displacement;
 use super::distant::{Distant, LightSpec, PortalSpec, read_lights, read_portals};
+use super::gltf;
 use super::material::{Bsdf, Material};
 use super::prepass::{self, MapKind, MapLine};
 use super::surface_map::SurfaceMap;
@@ -84,9 +86,12 @@ const HFOV_TOLERANCE_DEG: f32 = 0.05;
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct SceneFile<R> {
-    /// OBJ file, relative to the TOML file.
-    obj: PathBuf,
-    /// The camera inline, or omitted to read `camera.json` beside the OBJ.
+    /// OBJ file, relative to the TOML file (this or `gltf`).
+    obj: Option<PathBuf>,
+    /// glTF file (`.gltf` or `.glb`), relative to the TOML file (this or `obj`).
+    gltf: Option<PathBuf>,
+    /// The camera inline, or omitted to read `camera.json` beside the OBJ (the
+    /// glTF's own camera for a glTF file).
     camera: Option<CameraSpec>,
     /// A camera JSON file, relative to the TOML file.
     camera_file: Option<PathBuf>,
@@ -175,8 +180,8 @@ fn read_camera_json(source: &Source, path: &Path, scale: f32) -> Result<Camera, 
     validate_camera(path, &c, scale)
 }
 
-/// Loads a scene: a directory, a `.toml` scene file, or an `.obj` with a
-/// `camera.json` beside it.
+/// Loads a scene: a directory, a `.toml` scene file, an `.obj` with a
+/// `camera.json` beside it, or a glTF file (`.gltf`, `.glb`).
 pub(crate) fn load_path<R: RenderSection>(path: &Path) -> Result<(Scene, R), SceneError> {
     if path.is_dir() {
         return Ok((load_dir(&Source::Disk, path)?, R::default()));
@@ -186,12 +191,17 @@ pub(crate) fn load_path<R: RenderSection>(path: &Path) -> Result<(Scene, R), Sce
     }
     match path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref() {
         Some("toml") => load_toml(path),
+        Some("gltf" | "glb") => {
+            let opts =
+                gltf::Options { camera: None, scale: 1.0, lights: SceneLights::default(), exclude: &[], file: path };
+            Ok((gltf::load(path, scene_name(path), opts)?, R::default()))
+        }
         Some("obj") => {
             let dir = path.parent().unwrap_or(Path::new("."));
             let camera = read_camera_json(&Source::Disk, &dir.join("camera.json"), 1.0)?;
             Ok((load_obj_scene(&Source::Disk, path, camera, 1.0, scene_name(path), Extras::default())?, R::default()))
         }
-        _ => Err(SceneError::file(path, "a scene is a directory, a .toml scene file or an .obj file")),
+        _ => Err(SceneError::file(path, "a scene is a directory, a .toml scene file, an .obj, a .gltf or a .glb file")),
     }
 }
 
@@ -243,18 +253,14 @@ fn load_toml<R: RenderSection>(path: &Path) -> Result<(Scene, R), SceneError> {
     }
     file.render.check().map_err(|(f, m)| SceneError::field(path, &format!("render.{f}"), &m))?;
     let base = path.parent().unwrap_or(Path::new("."));
-    let obj = base.join(&file.obj);
-    if obj.is_dir() {
-        let msg = format!("'{}' is a folder: name the .obj file in it", obj.display());
-        return Err(SceneError::field(path, "obj", &msg));
-    }
-    if !obj.is_file() {
-        return Err(SceneError::field(path, "obj", &format!("'{}' not found", obj.display())));
-    }
+    let (geometry, is_gltf) = geometry_file(path, base, &file)?;
     let camera = match (&file.camera, &file.camera_file) {
-        (Some(c), None) => validate_camera(path, c, file.scale)?,
-        (None, Some(f)) => read_camera_json(&Source::Disk, &base.join(f), file.scale)?,
-        (None, None) => read_camera_json(&Source::Disk, &obj.parent().unwrap_or(base).join("camera.json"), file.scale)?,
+        (Some(c), None) => Some(validate_camera(path, c, file.scale)?),
+        (None, Some(f)) => Some(read_camera_json(&Source::Disk, &base.join(f), file.scale)?),
+        (None, None) if is_gltf => None,
+        (None, None) => {
+            Some(read_camera_json(&Source::Disk, &geometry.parent().unwrap_or(base).join("camera.json"), file.scale)?)
+        }
         (Some(_), Some(_)) => {
             return Err(SceneError::field(path, "camera", "give either [camera] or camera_file, not both"));
         }
@@ -265,11 +271,45 @@ fn load_toml<R: RenderSection>(path: &Path) -> Result<(Scene, R), SceneError> {
     if !portals.is_empty() && environments == 0 {
         warnings.push(format!("{}: the [[portals]] do nothing without an envmap or a sky", path.display()));
     }
-    let extras = Extras { lights, exclude: file.exclude_materials, file: path.to_path_buf() };
-    let mut scene = load_obj_scene(&Source::Disk, &obj, camera, file.scale, scene_name(path), extras)?;
+    let mut scene = match camera {
+        Some(camera) if !is_gltf => {
+            let extras = Extras { lights, exclude: file.exclude_materials, file: path.to_path_buf() };
+            load_obj_scene(&Source::Disk, &geometry, camera, file.scale, scene_name(path), extras)?
+        }
+        camera => {
+            let opts =
+                gltf::Options { camera, scale: file.scale, lights, exclude: &file.exclude_materials, file: path };
+            gltf::load(&geometry, scene_name(path), opts)?
+        }
+    };
     scene.report.warnings.extend(warnings);
     scene.lights.set_portals(portals);
     Ok((scene, file.render))
+}
+
+/// The geometry file a scene file names (`obj` or `gltf`, exactly one, an existing
+/// file) and whether it is a glTF file.
+fn geometry_file<R>(path: &Path, base: &Path, file: &SceneFile<R>) -> Result<(PathBuf, bool), SceneError> {
+    let (field, name) = match (&file.obj, &file.gltf) {
+        (Some(o), None) => ("obj", o),
+        (None, Some(g)) => ("gltf", g),
+        (Some(_), Some(_)) => {
+            return Err(SceneError::field(path, "gltf", "give either obj or gltf, not both"));
+        }
+        (None, None) => {
+            let msg = "missing: name the geometry, obj = \"scene.obj\" or gltf = \"scene.glb\"";
+            return Err(SceneError::field(path, "obj", msg));
+        }
+    };
+    let geometry = base.join(name);
+    if geometry.is_dir() {
+        let msg = format!("'{}' is a folder: name the .{field} file in it", geometry.display());
+        return Err(SceneError::field(path, field, &msg));
+    }
+    if !geometry.is_file() {
+        return Err(SceneError::field(path, field, &format!("'{}' not found", geometry.display())));
+    }
+    Ok((geometry, field == "gltf"))
 }
 
 /// Decodes the map of an MTL map statement (relative to its MTL file `mtl`) once,

@@ -13,6 +13,7 @@ pub mod camera;
 pub mod displace;
 pub mod distant;
 pub mod geometry;
+mod gltf;
 pub mod light;
 mod load;
 pub mod material;
