@@ -183,7 +183,7 @@ fn parse(path: &Path, bytes: &[u8]) -> Result<(Document, Option<Vec<u8>>), Scene
         );
         return Err(err(msg));
     }
-    check_position_indices(g.document.as_json()).map_err(err)?;
+    check_unchecked(g.document.as_json()).map_err(err)?;
     let blob = g.blob;
     let doc = Document::from_json(g.document.into_json()).map_err(|e| err(e.to_string()))?;
     Ok((doc, blob))
@@ -199,15 +199,20 @@ fn check_glb_header(bytes: &[u8]) -> Result<(), String> {
     if version != 2 {
         return Err(format!("version {version}: only glTF 2.0 is read"));
     }
-    if (length as usize) < 20 || length as usize > bytes.len() {
-        return Err(format!("the header gives a length of {length} bytes; the file has {} (truncated?)", bytes.len()));
+    if length < 20 {
+        return Err(format!("the header gives a length of {length} bytes, less than its own 12 and a chunk's 8"));
+    }
+    if length as usize > bytes.len() {
+        return Err(format!("the header gives a length of {length} bytes; the file has {} (truncated)", bytes.len()));
     }
     Ok(())
 }
 
-/// Every primitive's POSITION accessor exists: the crate's validation indexes the
-/// accessors with it unchecked.
-fn check_position_indices(root: &::gltf::json::Root) -> Result<(), String> {
+/// What the crate would index or unwrap unchecked: every primitive's POSITION
+/// accessor exists (its validation indexes the accessors with it), and a camera
+/// of a type has that type's parameters (its projection unwraps them).
+fn check_unchecked(root: &::gltf::json::Root) -> Result<(), String> {
+    use ::gltf::json::camera::Type;
     use ::gltf::json::mesh::Semantic;
     use ::gltf::json::validation::Checked;
     for (i, m) in root.meshes.iter().enumerate() {
@@ -218,6 +223,17 @@ fn check_position_indices(root: &::gltf::json::Root) -> Result<(), String> {
                 let n = root.accessors.len();
                 return Err(format!("{mesh}, primitive {j}: POSITION names accessor #{}, of {n}", a.value()));
             }
+        }
+    }
+    for (i, c) in root.cameras.iter().enumerate() {
+        let missing = match c.type_ {
+            Checked::Valid(Type::Perspective) => c.perspective.is_none().then_some("perspective"),
+            Checked::Valid(Type::Orthographic) => c.orthographic.is_none().then_some("orthographic"),
+            Checked::Invalid => None,
+        };
+        if let Some(kind) = missing {
+            let cam = uri::label("camera", i, c.name.as_deref());
+            return Err(format!("{cam}: its type is {kind} but it has no `{kind}` parameters"));
         }
     }
     Ok(())

@@ -11,7 +11,7 @@ use ::gltf::buffer::View;
 
 /// The most elements an accessor without a buffer view (all zeros but for its
 /// sparse values) may have: its count is not backed by any bytes.
-const MAX_VIEWLESS_COUNT: usize = 1 << 24;
+const MAX_VIEWLESS_COUNT: usize = 1 << 21;
 
 /// How an accessor is named in messages: `POSITION (accessor #3)`.
 pub(super) fn label(what: &str, a: &Accessor) -> String {
