@@ -1,5 +1,6 @@
 //! Helpers shared by the integration tests: scenes built in code, scene files
-//! written to temporary directories, the project root, and a path-traced reference.
+//! written to temporary directories (glTF ones assembled by hand: `.glb`, base64,
+//! PNG), the project root, and a path-traced reference.
 // Each test binary uses its own part of these helpers.
 #![allow(dead_code)]
 
@@ -145,4 +146,56 @@ pub fn path_reference(scene: &Scene, spp_half: u32) -> (icpreview::render::Image
     let n = a.pixels.len() as f64;
     let noise = icpreview::metrics::noise_relmse(&a, &b, &mean).expect("same sizes");
     (mean, sq.map(|s| s.sqrt() / (2.0 * n)), noise)
+}
+
+/// A `.glb`: the 12-byte header, the JSON chunk padded with spaces, the BIN chunk
+/// padded with zeros.
+pub fn glb(json: &[u8], bin: &[u8]) -> Vec<u8> {
+    let pad = |b: &[u8], with: u8| {
+        let mut v = b.to_vec();
+        while !v.len().is_multiple_of(4) {
+            v.push(with);
+        }
+        v
+    };
+    let (json, bin) = (pad(json, b' '), pad(bin, 0));
+    let total = 12 + 8 + json.len() + if bin.is_empty() { 0 } else { 8 + bin.len() };
+    let mut out = b"glTF".to_vec();
+    out.extend(2u32.to_le_bytes());
+    out.extend((total as u32).to_le_bytes());
+    out.extend((json.len() as u32).to_le_bytes());
+    out.extend(b"JSON");
+    out.extend(&json);
+    if !bin.is_empty() {
+        out.extend((bin.len() as u32).to_le_bytes());
+        out.extend(b"BIN\0");
+        out.extend(&bin);
+    }
+    out
+}
+
+/// Base64 (standard alphabet, padded).
+pub fn b64(bytes: &[u8]) -> String {
+    const A: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut s = String::new();
+    for c in bytes.chunks(3) {
+        let n =
+            (u32::from(c[0]) << 16) | (u32::from(*c.get(1).unwrap_or(&0)) << 8) | u32::from(*c.get(2).unwrap_or(&0));
+        for k in 0..4 {
+            if k <= c.len() {
+                s.push(A[(n >> (18 - 6 * k) & 63) as usize] as char);
+            } else {
+                s.push('=');
+            }
+        }
+    }
+    s
+}
+
+/// A PNG of `w` × `h` RGB texels.
+pub fn png(w: u32, h: u32, rgb: &[u8]) -> Vec<u8> {
+    let img = image::RgbImage::from_raw(w, h, rgb.to_vec()).unwrap();
+    let mut out = std::io::Cursor::new(Vec::new());
+    image::DynamicImage::ImageRgb8(img).write_to(&mut out, image::ImageFormat::Png).unwrap();
+    out.into_inner()
 }
