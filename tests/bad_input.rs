@@ -440,3 +440,11 @@ fn bad_maps_name_the_mtl_line() {
     let d = scene_dir("map-first", OBJ_OK, &format!("disp h.png\n{MTL_OK}"), CAMERA_JSON);
     expect_error(&d, ".", &[], &["s.mtl:1:", "before any newmtl"]);
 }
+
+#[test]
+fn a_gltf_file_requiring_an_unknown_extension_fails_cleanly() {
+    let d = temp_dir("gltf-cli");
+    let json = r#"{"asset": {"version": "2.0"}, "extensionsRequired": ["KHR_draco_mesh_compression"]}"#;
+    std::fs::write(d.join("s.glb"), glb(json.as_bytes(), &[])).unwrap();
+    expect_error(&d, "s.glb", &[], &["s.glb", "KHR_draco_mesh_compression"]);
+}

@@ -711,3 +711,68 @@ fn a_file_without_triangles_is_the_no_triangles_error() {
     let p = write(&d, "nothing.gltf", "{\"asset\": {\"version\": \"2.0\"}}");
     expect_error(&p, &["no (non-degenerate) triangles"]);
 }
+
+#[test]
+fn a_normal_maps_green_points_up_its_image() {
+    let d = temp_dir("gltf-normal-green");
+    let mut g = Gltf::new(json!({}));
+    let prim = quad(&mut g, Some(0));
+    let up = g.view(&png(1, 1, &[128, 255, 255]));
+    g.rest = json!({
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [prim]}],
+        "materials": [{"emissiveFactor": [1, 1, 1], "normalTexture": {"index": 0},
+            "pbrMetallicRoughness": {"metallicFactor": 0}}],
+        "textures": [{"source": 0}],
+        "images": [{"bufferView": up, "mimeType": "image/png"}],
+    });
+    let s = load(&g.write(&d, "green", Storage::Glb)).unwrap();
+    let map = s.materials[0].surface_map.as_ref().unwrap();
+    // The quad's top edge (y = 1) has glTF v = 0, the image's top row: a texel of
+    // +Y (green) tilts the normal toward +y.
+    let k = (0..2).find(|&i| s.geometry.vertices(i).iter().all(|v| !close(*v, Vec3A::new(0.0, 1.0, 0.0)))).unwrap();
+    let p = s.geometry.prim(k);
+    let n = map.perturb(p.ng, p.ng, p.tangents.unwrap(), Vec2::new(0.7, 0.3));
+    let expect = Vec3A::new(0.0, 1.0, 1.0).normalize();
+    assert!((n - expect).length() < 1e-2, "{n} vs {expect}");
+}
+
+#[test]
+fn jpeg_textures_decode() {
+    let d = temp_dir("gltf-jpeg");
+    let img = image::RgbImage::from_pixel(8, 8, image::Rgb([200, 100, 50]));
+    let mut jpeg = std::io::Cursor::new(Vec::new());
+    image::DynamicImage::ImageRgb8(img).write_to(&mut jpeg, image::ImageFormat::Jpeg).unwrap();
+    let mut g = Gltf::new(json!({}));
+    let prim = quad(&mut g, Some(0));
+    let view = g.view(jpeg.get_ref());
+    g.rest = json!({
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [prim]}],
+        "materials": [{"emissiveFactor": [1, 1, 1], "pbrMetallicRoughness": {"baseColorTexture": {"index": 0},
+            "metallicFactor": 0}}],
+        "textures": [{"source": 0}],
+        "images": [{"bufferView": view, "mimeType": "image/jpeg"}],
+    });
+    let s = load(&g.write(&d, "jpeg", Storage::Glb)).unwrap();
+    let mean = s.materials[0].kd_map.as_ref().unwrap().mean();
+    let srgb = |c: f32| icpreview::scene::texture::srgb_to_linear(c / 255.0);
+    let expect = Vec3A::new(srgb(200.0), srgb(100.0), srgb(50.0));
+    assert!((mean - expect).abs().max_element() < 0.02, "{mean} vs {expect}");
+}
+
+#[test]
+fn the_default_scene_is_read_or_else_the_first() {
+    let d = temp_dir("gltf-scenes");
+    let mut g = transformed_quad();
+    g.rest["nodes"].as_array_mut().unwrap().push(json!({"mesh": 0, "translation": [0, 0, 40]}));
+    g.rest["scenes"] = json!([{"nodes": [0]}, {"nodes": [2]}]);
+    g.rest["scene"] = json!(1);
+    let s = load(&g.write(&d, "second", Storage::Glb)).unwrap();
+    assert_eq!((s.geometry.len(), s.bounds.0.z), (2, 40.0), "the default scene, 1");
+    g.rest.as_object_mut().unwrap().remove("scene");
+    let s = load(&g.write(&d, "first", Storage::Glb)).unwrap();
+    assert_eq!((s.geometry.len(), s.bounds.0.z), (2, 6.0), "no default scene: the first");
+}
