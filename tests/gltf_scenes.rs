@@ -40,7 +40,8 @@ fn the_blender_cornell_box_loads_as_its_obj_twin() {
     }
     let (gc, oc) = (&g.camera, &o.camera);
     assert!((gc.eye - oc.eye).length() < 1e-5 && (gc.forward() - oc.forward()).length() < 1e-5);
-    assert_eq!((gc.width, gc.height), (oc.width, oc.height));
+    // glTF has no image size, only the aspect ratio (the loader makes it 300 high).
+    assert_eq!(gc.width * oc.height, gc.height * oc.width);
     let (gp, op) = (&g.lights.punctual()[0], &o.lights.punctual()[0]);
     assert!((gp.position - op.position).length() < 1e-5, "{gp:?} vs {op:?}");
     assert!(((gp.intensity - op.intensity) / op.intensity).abs().max_element() < 1e-5, "{gp:?} vs {op:?}");
@@ -60,16 +61,25 @@ fn the_blender_cornell_box_renders_like_its_obj_twin() {
     for cached in [false, true] {
         let spp = if cached { 16 } else { 64 };
         let (g, gs) = load("scenes/gltf/cornell-box.glb");
+        let g = Scene { camera: g.camera.with_size(256, 256), ..g };
         let (o, os) = load("scenes/cornell-box-point.toml");
         let gi = render(g, gs, cached, spp, 5);
         let oi = render(o, os, cached, spp, 5);
         let (cg, co) = (icpreview::metrics::compare(&gi, &r).unwrap(), icpreview::metrics::compare(&oi, &r).unwrap());
-        eprintln!("cached {cached}: glTF relMSE {:.3e} mean {:?}; OBJ {:.3e} {:?}", cg.relmse, cg.mean_ratio, co.relmse, co.mean_ratio);
+        eprintln!(
+            "cached {cached}: glTF relMSE {:.3e} mean {:?}; OBJ {:.3e} {:?}",
+            cg.relmse, cg.mean_ratio, co.relmse, co.mean_ratio
+        );
         for c in cg.mean_ratio {
             let c = c.expect("the reference is lit");
             assert!((c - 1.0).abs() < 0.005, "cached {cached}: glTF mean ratio {:?}", cg.mean_ratio);
         }
-        assert!(cg.relmse < 1.1 * co.relmse && co.relmse < 1.1 * cg.relmse, "cached {cached}: {} vs {}", cg.relmse, co.relmse);
+        assert!(
+            cg.relmse < 1.1 * co.relmse && co.relmse < 1.1 * cg.relmse,
+            "cached {cached}: {} vs {}",
+            cg.relmse,
+            co.relmse
+        );
     }
 }
 

@@ -89,9 +89,8 @@ pub fn unsupported(scene: &Scene) -> Option<String> {
             Some(format!("'{}' has {what}", m.name))
         })
         .collect();
-    (!bad.is_empty()).then(|| {
-        format!("the export to Mitsuba does not carry shading maps or emission textures: {}", bad.join(", "))
-    })
+    (!bad.is_empty())
+        .then(|| format!("the export to Mitsuba does not carry shading maps or emission textures: {}", bad.join(", ")))
 }
 
 /// The materials some triangle uses, ascending.
