@@ -54,9 +54,9 @@ fn the_blender_cornell_box_renders_like_its_obj_twin() {
     // Against the OBJ twin's converged reference (references/cornell-box-point:
     // 2 × 1024 spp, its noise relMSE in its JSON): the glTF's mean within 0.5 %
     // (64 spp of the path tracer: mean SE about 0.1 %), and its relMSE at the
-    // noise of the OBJ's own render at the same spp and seed (within 10 %: the
-    // two are the same estimator of the same image, their triangles in another
-    // order, so only their noise differs).
+    // noise of the OBJ's own render at the same spp and seed (the two are the
+    // same estimator of the same image, their triangles in another order, so only
+    // their noise differs).
     let r = Image::load(&root().join("references/cornell-box-point/full_256.exr")).expect("the reference loads");
     for cached in [false, true] {
         let spp = if cached { 16 } else { 64 };
@@ -74,8 +74,13 @@ fn the_blender_cornell_box_renders_like_its_obj_twin() {
             let c = c.expect("the reference is lit");
             assert!((c - 1.0).abs() < 0.005, "cached {cached}: glTF mean ratio {:?}", cg.mean_ratio);
         }
+        // The cache's error depends on where its records land, which moves with
+        // the triangles' order: at 16 spp over seeds 5–8 the OBJ's relMSE spans
+        // 1.93–2.01e-3 and the glTF's 1.81–2.09e-3, so one seed each is held to
+        // 25 %; the path tracer's noise is the same to 10 %.
+        let tol = if cached { 1.25 } else { 1.1 };
         assert!(
-            cg.relmse < 1.1 * co.relmse && co.relmse < 1.1 * cg.relmse,
+            cg.relmse < tol * co.relmse && co.relmse < tol * cg.relmse,
             "cached {cached}: {} vs {}",
             cg.relmse,
             co.relmse
