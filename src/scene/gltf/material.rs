@@ -242,6 +242,19 @@ fn emission_of(m: &::gltf::Material) -> Result<Vec3A, (&'static str, String)> {
     Ok(factor * strength)
 }
 
+/// The extension that scales a dielectric's specular layer.
+const SPECULAR: &str = "KHR_materials_specular";
+
+/// Whether a `KHR_materials_specular` object turns the specular layer off
+/// (`specularFactor` 0 or `specularColorFactor` black, as Blender writes a
+/// Principled BSDF of specular 0): what is left is the diffuse layer the engine
+/// shades, so nothing is approximated.
+fn no_specular(v: &serde_json::Value) -> bool {
+    let factor = v.get("specularFactor").and_then(|f| f.as_f64());
+    let colour = v.get("specularColorFactor").and_then(|c| c.as_array());
+    factor == Some(0.0) || colour.is_some_and(|c| c.len() == 3 && c.iter().all(|x| x.as_f64() == Some(0.0)))
+}
+
 /// What a material has that the engine does not use.
 fn ignored(m: &::gltf::Material) -> Vec<String> {
     let mut r = Vec::new();
@@ -260,7 +273,12 @@ fn ignored(m: &::gltf::Material) -> Vec<String> {
     }
     let others: Vec<&str> = m
         .extensions()
-        .map(|e| e.keys().map(String::as_str).filter(|k| !READ_EXTENSIONS.contains(k)).collect())
+        .map(|e| {
+            e.iter()
+                .filter(|(k, v)| !READ_EXTENSIONS.contains(&k.as_str()) && !(k.as_str() == SPECULAR && no_specular(v)))
+                .map(|(k, _)| k.as_str())
+                .collect()
+        })
         .unwrap_or_default();
     if !others.is_empty() {
         r.push(format!("with extensions the renderer ignores ({})", others.join(", ")));
