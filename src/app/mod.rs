@@ -61,7 +61,7 @@ use view::View;
 /// `icpreview view`: open a scene in the window.
 #[derive(clap::Args, Debug, Default)]
 pub struct ViewArgs {
-    /// Scene directory, .toml scene file or .obj (with camera.json beside it);
+    /// Scene directory, .toml scene file, .obj (with camera.json beside it), .gltf or .glb;
     /// omitted or `builtin`: the built-in Cornell box.
     pub scene: Option<PathBuf>,
     /// Reference image (EXR) for the live speed-vs-error plot.
@@ -282,6 +282,11 @@ struct Viewer {
     message: Option<Message>,
     /// The window's title as last set.
     title: String,
+    /// Whether the next scene's first image may set the exposure: when the
+    /// stored one leaves that image mostly white or black (a daylit scene's radiance
+    /// is in the hundreds), it is exposed as the Auto button would. Off once the
+    /// command line gives `--exposure`, until another scene is opened.
+    expose_first: bool,
 }
 
 impl Viewer {
@@ -319,6 +324,7 @@ impl Viewer {
         let _ = wake.set(cc.egui_ctx.clone());
         cc.egui_ctx.request_repaint();
         let automation = Automation::new(args.automation, then_camera, exit);
+        let expose_first = args.exposure.is_none();
         Ok(Self {
             prefs,
             channel,
@@ -332,6 +338,7 @@ impl Viewer {
             automation,
             message: None,
             title: TITLE.to_string(),
+            expose_first,
         })
     }
 
@@ -340,6 +347,7 @@ impl Viewer {
         self.view.clear();
         self.edit.clear();
         self.channel.open(source);
+        self.expose_first = true;
     }
 
     /// Takes the newest published frame and updates the title, the texture, the
@@ -352,6 +360,13 @@ impl Viewer {
             self.title = title;
         }
         self.view.catch_up(&frame);
+        if self.expose_first && frame.has_image {
+            self.expose_first = false;
+            if let Some(e) = panels::exposure_if_unreadable(&frame.image, self.prefs.exposure) {
+                self.prefs.exposure = e;
+                self.message = Some((format!("exposure set to {e:.1} stops for this scene (Auto)"), false));
+            }
+        }
         let reference = self.plot.reference();
         if let Some(seconds) = self.textures.update_texture(ctx, &frame, &self.prefs, reference, self.plot.seq()) {
             self.timing.texture_seconds = seconds;

@@ -250,6 +250,25 @@ fn rss_bytes() -> Option<u64> {
     Some(pages * 4096)
 }
 
+/// The Auto exposure for `image` when `exposure` shows it mostly clipped (over
+/// half its lit pixels white) or nearly black (its median below 1 % grey), else
+/// `None`.
+pub(super) fn exposure_if_unreadable(image: &icpreview::render::Image, exposure: f32) -> Option<f32> {
+    let gain = exposure.exp2();
+    let lum: Vec<f32> = image
+        .pixels
+        .iter()
+        .map(|p| icpreview::scene::luminance(*p) * gain)
+        .filter(|l| *l > 0.0 && l.is_finite())
+        .collect();
+    if lum.is_empty() {
+        return None;
+    }
+    let white = lum.iter().filter(|l| **l >= 1.0).count();
+    let dark = lum.iter().filter(|l| **l < 0.01).count();
+    (2 * white > lum.len() || 2 * dark > lum.len()).then(|| auto_exposure(image)).flatten()
+}
+
 /// The exposure (stops, within the slider's ±10) that maps the median luminance of
 /// `image`'s lit pixels to 0.18; `None` for a black image.
 fn auto_exposure(image: &icpreview::render::Image) -> Option<f32> {

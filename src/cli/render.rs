@@ -10,7 +10,7 @@ use std::time::Instant;
 
 #[derive(Args)]
 pub struct RenderArgs {
-    /// Scene directory, .toml scene file or .obj (with camera.json beside it);
+    /// Scene directory, .toml scene file, .obj (with camera.json beside it), .gltf or .glb;
     /// omitted or `builtin`: the built-in Cornell box.
     scene: Option<PathBuf>,
     /// Output image; the extension picks the format (.exr, .hdr, .png).
