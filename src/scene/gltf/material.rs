@@ -275,7 +275,7 @@ fn ignored(m: &::gltf::Material) -> Vec<String> {
         .extensions()
         .map(|e| {
             e.iter()
-                .filter(|(k, v)| !READ_EXTENSIONS.contains(&k.as_str()) && !(k.as_str() == SPECULAR && no_specular(v)))
+                .filter(|(k, v)| !(READ_EXTENSIONS.contains(&k.as_str()) || k.as_str() == SPECULAR && no_specular(v)))
                 .map(|(k, _)| k.as_str())
                 .collect()
         })
