@@ -13,9 +13,14 @@
 //! Pᵢ = lum(Φᵢ)/Σ lum(Φ) and a point on it uniformly, so the area density of a light
 //! sample at a point of triangle i is Pᵢ / Aᵢ.
 //!
-//! Delta lights (points, spots, a sun of diameter 0) are chosen the same way, by
-//! their power, and reached by light sampling alone: no BSDF-sampled ray meets
-//! them, so their samples carry MIS weight 1 and the BSDF side never counts them.
+//! Delta lights (points, spots, a sun of diameter 0) are reached by light sampling
+//! alone: no BSDF-sampled ray meets them, so their samples carry MIS weight 1 and
+//! the BSDF side never counts them. Up to [`PUNCTUAL_APART`] punctual lights are
+//! each sampled at every light sample, beside the one light chosen by power among
+//! the others: a spot's power is a thousandth of a sun's through the scene's disc,
+//! so chosen by power it would be sampled once in a thousand times in its own pool
+//! of light ([figures](../../docs/lights.md#sampled-apart)). More punctual lights
+//! than that join the choice by power. Photons always choose by power.
 
 use super::distant::Distant;
 use super::distant::portal::Portals;
@@ -27,6 +32,9 @@ use crate::sampling::{Distribution1D, SampleContext, cosine_hemisphere, power_he
 use glam::{Vec2, Vec3A};
 use obvhs::ray::Ray;
 use std::f32::consts::{FRAC_1_PI, PI};
+
+/// The most punctual lights that are each sampled at every light sample.
+pub const PUNCTUAL_APART: usize = 8;
 
 /// Rec. 709 luminance of a linear RGB value.
 #[inline]
@@ -130,11 +138,20 @@ pub struct Lights {
     area: Option<AreaLights>,
     distant: Vec<Distant>,
     punctual: Vec<Punctual>,
-    /// The choice among the groups: the triangles (if any), then each distant
-    /// light, then each punctual light.
+    /// The choice of a photon's light among the groups: the triangles (if any),
+    /// then each distant light, then each punctual light.
     choice: Distribution1D,
-    /// The probability of each distant light's choice.
+    /// The choice of a light sample's light: the same groups, but for the
+    /// punctual lights when they are sampled apart (`None` when nothing else is
+    /// left to choose).
+    nee: Option<Distribution1D>,
+    /// Whether every punctual light is sampled at every light sample.
+    apart: bool,
+    /// The probability of each distant light's choice for a light sample.
     p_distant: Vec<f32>,
+    /// The triangles' probability as a photon's light over theirs as a light
+    /// sample's (photon powers scale the light samples' area densities by it).
+    area_emit_ratio: f32,
     /// The sphere bounding the scene (centre, radius): distant lights' photons
     /// start on a disc of its radius.
     sphere: (Vec3A, f32),
@@ -169,16 +186,22 @@ impl Lights {
             power += phi;
         }
         let choice = Distribution1D::new(&weights)?;
+        let apart = punctual.len() <= PUNCTUAL_APART;
+        let nee = if apart { Distribution1D::new(&weights[..weights.len() - punctual.len()]) } else { Some(choice.clone()) };
         let first = usize::from(area.is_some());
-        let p_distant = (0..distant.len()).map(|j| choice.pdf(first + j)).collect();
+        let p_nee = |k: usize| nee.as_ref().map_or(0.0, |d| d.pdf(k));
+        let p_distant = (0..distant.len()).map(|j| p_nee(first + j)).collect();
+        let mut area_emit_ratio = 1.0;
         if let Some(a) = &mut area {
-            let p_group = choice.pdf(0);
+            let p_group = p_nee(0);
+            area_emit_ratio = choice.pdf(0) / p_group;
             a.pdf_area = vec![0.0; geometry.len()];
             for (k, &p) in a.prims.iter().enumerate() {
                 a.pdf_area[p as usize] = p_group * a.distribution.pdf(k) / geometry.prim(p).area;
             }
         }
-        Some(Self { area, distant, punctual, choice, p_distant, sphere, power, portals: Portals::default() })
+        let portals = Portals::default();
+        Some(Self { area, distant, punctual, choice, nee, apart, p_distant, area_emit_ratio, sphere, power, portals })
     }
 
     /// Samples the environments through `portals` from now on.
@@ -219,6 +242,13 @@ impl Lights {
     /// The punctual lights.
     pub fn punctual(&self) -> &[Punctual] {
         &self.punctual
+    }
+
+    /// The punctual lights each light sample samples besides its chosen light
+    /// (all of them, or none when there are more than [`PUNCTUAL_APART`]).
+    #[inline]
+    pub fn punctual_apart(&self) -> &[Punctual] {
+        if self.apart { &self.punctual } else { &[] }
     }
 
     /// Whether any light is at infinity (a ray that leaves the scene may see one).
@@ -280,15 +310,20 @@ impl Lights {
 
     /// Chooses a light by power (u), then a point on a triangle by area or a
     /// direction toward a distant light (uv), seen from `x` (an environment is
-    /// sampled through the portals from there, where there are any).
+    /// sampled through the portals from there, where there are any). The
+    /// punctual lights sampled apart are not among the choices; when nothing else
+    /// is, the sample gives nothing.
     #[inline]
     pub fn sample(&self, geometry: &Geometry, materials: &[Material], x: Vec3A, u: f32, uv: Vec2) -> LightSample {
-        match self.pick(u) {
+        let Some(nee) = &self.nee else {
+            return LightSample::Distant { wi: Vec3A::Y, le: Vec3A::ZERO, pdf: 0.0, delta: false };
+        };
+        match self.pick(nee, u) {
             Picked::Area(a, u) => LightSample::Area(area_sample(a, geometry, materials, u, uv)),
             Picked::Distant(Distant::Environment(e), pk, k) if !self.portals.is_empty() => {
                 // u's offset within this light's share picks the portal.
-                let (at, _, _) = self.choice.sample_continuous(u);
-                let du = (at * self.choice.len() as f32 - k as f32).clamp(0.0, 1.0 - f32::EPSILON / 2.0);
+                let (at, _, _) = nee.sample_continuous(u);
+                let du = (at * nee.len() as f32 - k as f32).clamp(0.0, 1.0 - f32::EPSILON / 2.0);
                 match self.portals.sample(x, du, uv) {
                     Some((wi, pdf)) => LightSample::Distant { wi, le: e.le(wi), pdf: pdf * pk, delta: false },
                     None => LightSample::Distant { wi: Vec3A::Y, le: Vec3A::ZERO, pdf: 0.0, delta: false },
@@ -305,10 +340,10 @@ impl Lights {
         }
     }
 
-    /// The light `u` chooses by power.
+    /// The light `u` chooses by power with `choice` (either of the two).
     #[inline]
-    fn pick(&self, u: f32) -> Picked<'_> {
-        let (k, pk) = self.choice.sample(u);
+    fn pick<'a>(&'a self, choice: &Distribution1D, u: f32) -> Picked<'a> {
+        let (k, pk) = choice.sample(u);
         let j = k - usize::from(self.area.is_some());
         match &self.area {
             // Reuse u within the group: its offset in the group's share.
@@ -331,12 +366,12 @@ impl Lights {
     /// `u` holds five uniform numbers. Returns origin, direction, power.
     pub fn emit(&self, geometry: &Geometry, materials: &[Material], u: [f32; 5], n: u32) -> (Vec3A, Vec3A, Vec3A) {
         let (uv, st) = (Vec2::new(u[1], u[2]), Vec2::new(u[3], u[4]));
-        let (light, pk) = match self.pick(u[0]) {
+        let (light, pk) = match self.pick(&self.choice, u[0]) {
             Picked::Area(a, u) => {
                 let ls = area_sample(a, geometry, materials, u, uv);
-                // Φ = Le π A / (P_k N): ls.pdf_area = P_k / A, and cosine emission
-                // has density cos θ / π, so Le cos θ / (p_A p_ω) = π Le / p_A.
-                let power = ls.le * (PI / (ls.pdf_area * n as f32));
+                // Φ = Le π A / (P_k N): ls.pdf_area · ratio = P_k / A, and cosine
+                // emission has density cos θ / π, so Le cos θ / (p_A p_ω) = π Le / p_A.
+                let power = ls.le * (PI / (ls.pdf_area * self.area_emit_ratio * n as f32));
                 let dir = to_world(cosine_hemisphere(st), ls.n);
                 return (offset_point(ls.p, ls.p_err, ls.n, dir), dir, power);
             }
@@ -394,6 +429,26 @@ fn area_sample(a: &AreaLights, geometry: &Geometry, materials: &[Material], u: f
 /// `n_g`, `n_s` face the viewer. Counts the shadow ray.
 #[inline]
 pub fn direct_diffuse(
+    scene: &Scene,
+    hit: &Hit,
+    n_g: Vec3A,
+    n_s: Vec3A,
+    albedo: Vec3A,
+    ctx: &mut SampleContext,
+    mis: bool,
+) -> Vec3A {
+    // The punctual lights sampled apart, each with probability 1.
+    let mut apart = Vec3A::ZERO;
+    for l in scene.lights.punctual_apart() {
+        let w = (hit.p - l.position).normalize_or_zero();
+        apart += direct_point(scene, hit, n_g, n_s, albedo, ctx, (l.position, l.intensity_toward(w), 1.0));
+    }
+    apart + chosen_light(scene, hit, n_g, n_s, albedo, ctx, mis)
+}
+
+/// [`direct_diffuse`]'s sample of the one light chosen by power.
+#[inline]
+fn chosen_light(
     scene: &Scene,
     hit: &Hit,
     n_g: Vec3A,
