@@ -91,9 +91,10 @@ fn the_blender_cornell_box_renders_like_its_obj_twin() {
 #[test]
 fn the_blender_sponza_matches_its_reference_with_the_path_tracer_and_the_cache() {
     // Per-channel image means within 1 % of the converged reference
-    // (references/sponza-gltf: the path tracer, 2 halves; their means agree to
-    // the JSON's halves_ratio). The path tracer at 32 spp has a mean SE of about
-    // 0.2 % here; the cached pipeline at 16 spp over 2 seeds likewise.
+    // (references/sponza-gltf: the path tracer, 2 × 2048 spp, its halves' means
+    // within 1e-4 of each other, so 32 spp has a mean SE near 0.1 %). The cached
+    // pipeline at 16 spp is 0.3–0.5 % low here (seeds 3, 11, 12: its interpolation
+    // across the sun's shadow edges), averaged over 2 seeds.
     let r = Image::load(&root().join("references/sponza-gltf/full_200x150.exr")).expect("the reference loads").mean();
     for cached in [false, true] {
         let runs = if cached { 2 } else { 1 };
