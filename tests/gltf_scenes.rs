@@ -92,9 +92,9 @@ fn the_blender_cornell_box_renders_like_its_obj_twin() {
 fn the_blender_sponza_matches_its_reference_with_the_path_tracer_and_the_cache() {
     // Per-channel image means within 1 % of the converged reference
     // (references/sponza-gltf: the path tracer, 2 × 2048 spp, its halves' means
-    // within 1e-4 of each other, so 32 spp has a mean SE near 0.1 %). The cached
-    // pipeline at 16 spp is 0.3–0.5 % low here (seeds 3, 11, 12: its interpolation
-    // across the sun's shadow edges), averaged over 2 seeds.
+    // within 1e-4 of each other); the path tracer at 32 spp is within 0.3 % of it
+    // here. The cached pipeline at 16 spp moves by about ±0.5 % with the seed (0.5 %
+    // low at seed 3, 0.2 % high over seeds 11 and 12), so 2 seeds are averaged.
     let r = Image::load(&root().join("references/sponza-gltf/full_200x150.exr")).expect("the reference loads").mean();
     for cached in [false, true] {
         let runs = if cached { 2 } else { 1 };
