@@ -187,7 +187,8 @@ impl Lights {
         }
         let choice = Distribution1D::new(&weights)?;
         let apart = punctual.len() <= PUNCTUAL_APART;
-        let nee = if apart { Distribution1D::new(&weights[..weights.len() - punctual.len()]) } else { Some(choice.clone()) };
+        let nee =
+            if apart { Distribution1D::new(&weights[..weights.len() - punctual.len()]) } else { Some(choice.clone()) };
         let first = usize::from(area.is_some());
         let p_nee = |k: usize| nee.as_ref().map_or(0.0, |d| d.pdf(k));
         let p_distant = (0..distant.len()).map(|j| p_nee(first + j)).collect();
