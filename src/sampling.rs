@@ -188,6 +188,13 @@ pub fn cosine_hemisphere(u: Vec2) -> Vec3A {
     Vec3A::new(r * phi.cos(), r * phi.sin(), z)
 }
 
+/// Rec. 709 luminance of a linear RGB value (the weight lights and samples are
+/// chosen by).
+#[inline]
+pub fn luminance(c: Vec3A) -> f32 {
+    0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
+}
+
 /// Uniform direction on the unit sphere: z = 1 − 2u₁, φ = 2π u₂, density 1/(4π).
 #[inline]
 pub fn uniform_sphere(u: Vec2) -> Vec3A {

@@ -5,8 +5,8 @@
 mod common;
 use common::*;
 use glam::Vec3A;
+use icpreview::render::Image;
 use icpreview::render::progressive::Job;
-use icpreview::render::{Image, render_scene};
 use icpreview::scene::Scene;
 use icpreview::settings::Rebuild;
 use icpreview::settings::{IntegratorKind, RenderSettings};
@@ -14,33 +14,8 @@ use std::path::Path;
 use std::process::Command;
 use std::sync::Arc;
 
-/// A horizontal square of side 4 at y = 0 (Kd `kd`), seen from above by a camera
-/// that sees nothing else, with the scene file's `lights` text; in a fresh folder.
-fn plane_scene(name: &str, kd: f32, lights: &str) -> std::path::PathBuf {
-    let d = temp_dir(name);
-    write(&d, "p.obj", "mtllib p.mtl\nv -2 0 -2\nv -2 0 2\nv 2 0 2\nv 2 0 -2\nusemtl grey\nf 1 2 3 4\n");
-    write(&d, "p.mtl", &format!("newmtl grey\nKd {kd} {kd} {kd}\n"));
-    let camera =
-        "[camera]\neye = [0, 3, 0.01]\ntarget = [0, 0, 0]\nup = [0, 1, 0]\nvfov_deg = 30\nwidth = 24\nheight = 24\n";
-    write(&d, "scene.toml", &format!("obj = \"p.obj\"\n{camera}\n{lights}"));
-    d
-}
-
 fn load(dir: &Path) -> (Scene, RenderSettings) {
     icpreview::settings::load(&dir.join("scene.toml")).expect("the scene loads")
-}
-
-/// The image of `scene` with the path tracer, or the default cached pipeline.
-fn render(scene: Scene, mut s: RenderSettings, cached: bool, spp: u32, seed: u64) -> Image {
-    s.spp = spp;
-    s.seed = seed;
-    if cached {
-        s.integrator = IntegratorKind::Photon;
-        s.ic.enabled = true;
-    } else {
-        s.integrator = IntegratorKind::Path;
-    }
-    render_scene(Arc::new(scene), s, &|_, _, _| {}).image
 }
 
 /// Writes a constant 8 × 5 EXR of radiance `l`.
@@ -63,7 +38,7 @@ fn a_plane_under_a_constant_environment_reflects_albedo_times_its_radiance() {
     constant_map(&d, l / 2.0);
     for cached in [false, true] {
         let (scene, s) = load(&d);
-        let m = render(scene, s, cached, 32, 1).mean();
+        let m = render_pipeline(scene, s, cached, 32, 1).mean();
         let want = rho * l;
         assert!(((m - Vec3A::splat(want)) / want).abs().max_element() < 0.01, "cached {cached}: {m} vs {want}");
     }
@@ -86,7 +61,7 @@ fn a_plane_lit_by_the_sun_alone_shows_irradiance_times_cosine() {
     let d = plane_scene("sun-plane", rho, &lights);
     for cached in [false, true] {
         let (scene, s) = load(&d);
-        let m = render(scene, s, cached, 8, 2).mean();
+        let m = render_pipeline(scene, s, cached, 8, 2).mean();
         let want = rho * e * a.cos() / std::f32::consts::PI;
         assert!(((m - Vec3A::splat(want)) / want).abs().max_element() < 0.005, "cached {cached}: {m} vs {want}");
     }
@@ -126,7 +101,7 @@ fn the_daylit_scenes_match_their_references_with_the_path_tracer_and_the_cache()
             for seed in 0..runs {
                 let (scene, s) = icpreview::settings::load(&root().join(file)).expect("the scene loads");
                 let scene = Scene { camera: scene.camera.with_size(w, h), ..scene };
-                m += render(scene, s, cached, if cached { spp } else { 64 }, 7 + seed).mean() / runs as f32;
+                m += render_pipeline(scene, s, cached, if cached { spp } else { 64 }, 7 + seed).mean() / runs as f32;
             }
             let rel = ((m - r) / r).abs().max_element();
             eprintln!("{file}: cached {cached}: mean {m} vs reference {r}: {rel:.4}");
@@ -251,7 +226,7 @@ fn moving_the_sun_keeps_the_records_and_gathers_them_again() {
     }
     assert!(changed * 10 > before.len() * 9, "only {changed} of {} records were gathered again", before.len());
     let relit = job.image().mean();
-    let want = render((*scene).clone(), moved, false, 64, 3);
+    let want = render_pipeline((*scene).clone(), moved, false, 64, 3);
     let want = want.mean();
     let rel = ((relit - want) / want).abs().max_element();
     eprintln!("relit {relit} vs path tracer {want}: {rel:.4}");

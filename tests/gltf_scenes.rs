@@ -5,26 +5,12 @@
 mod common;
 use common::*;
 use glam::Vec3A;
-use icpreview::render::{Image, render_scene};
+use icpreview::render::Image;
 use icpreview::scene::Scene;
-use icpreview::settings::{IntegratorKind, RenderSettings};
-use std::sync::Arc;
+use icpreview::settings::RenderSettings;
 
 fn load(file: &str) -> (Scene, RenderSettings) {
     icpreview::settings::load(&root().join(file)).unwrap_or_else(|e| panic!("{file} loads: {e}"))
-}
-
-/// The image of `scene` with the path tracer, or the default cached pipeline.
-fn render(scene: Scene, mut s: RenderSettings, cached: bool, spp: u32, seed: u64) -> Image {
-    s.spp = spp;
-    s.seed = seed;
-    if cached {
-        s.integrator = IntegratorKind::Photon;
-        s.ic.enabled = true;
-    } else {
-        s.integrator = IntegratorKind::Path;
-    }
-    render_scene(Arc::new(scene), s, &|_, _, _| {}).image
 }
 
 #[test]
@@ -63,8 +49,8 @@ fn the_blender_cornell_box_renders_like_its_obj_twin() {
         let (g, gs) = load("scenes/gltf/cornell-box.glb");
         let g = Scene { camera: g.camera.with_size(256, 256), ..g };
         let (o, os) = load("scenes/cornell-box-point.toml");
-        let gi = render(g, gs, cached, spp, 5);
-        let oi = render(o, os, cached, spp, 5);
+        let gi = render_pipeline(g, gs, cached, spp, 5);
+        let oi = render_pipeline(o, os, cached, spp, 5);
         let (cg, co) = (icpreview::metrics::compare(&gi, &r).unwrap(), icpreview::metrics::compare(&oi, &r).unwrap());
         eprintln!(
             "cached {cached}: glTF relMSE {:.3e} mean {:?}; OBJ {:.3e} {:?}",
@@ -102,7 +88,7 @@ fn the_blender_sponza_matches_its_reference_with_the_path_tracer_and_the_cache()
         for seed in 0..runs {
             let (scene, s) = load("scenes/gltf/sponza.glb");
             let scene = Scene { camera: scene.camera.with_size(200, 150), ..scene };
-            m += render(scene, s, cached, if cached { 16 } else { 32 }, 11 + seed).mean() / runs as f32;
+            m += render_pipeline(scene, s, cached, if cached { 16 } else { 32 }, 11 + seed).mean() / runs as f32;
         }
         let rel = ((m - r) / r).abs().max_element();
         eprintln!("sponza.glb: cached {cached}: mean {m} vs reference {r}: {rel:.4}");

@@ -6,41 +6,14 @@
 mod common;
 use common::*;
 use glam::{Vec2, Vec3A};
-use icpreview::render::{Image, render_scene};
 use icpreview::scene::Scene;
-use icpreview::settings::{IntegratorKind, RenderSettings};
+use icpreview::settings::RenderSettings;
 use std::f32::consts::PI;
 use std::path::Path;
 use std::process::Command;
-use std::sync::Arc;
-
-/// A horizontal square of side 4 at y = 0 (Kd `kd`), seen from above by a camera
-/// that sees nothing else, with the scene file's `lights` text; in a fresh folder.
-fn plane_scene(name: &str, kd: f32, lights: &str) -> std::path::PathBuf {
-    let d = temp_dir(name);
-    write(&d, "p.obj", "mtllib p.mtl\nv -2 0 -2\nv -2 0 2\nv 2 0 2\nv 2 0 -2\nusemtl grey\nf 1 2 3 4\n");
-    write(&d, "p.mtl", &format!("newmtl grey\nKd {kd} {kd} {kd}\n"));
-    let camera =
-        "[camera]\neye = [0, 3, 0.01]\ntarget = [0, 0, 0]\nup = [0, 1, 0]\nvfov_deg = 30\nwidth = 24\nheight = 24\n";
-    write(&d, "scene.toml", &format!("obj = \"p.obj\"\n{camera}\n{lights}"));
-    d
-}
 
 fn load(dir: &Path) -> (Scene, RenderSettings) {
     icpreview::settings::load(&dir.join("scene.toml")).expect("the scene loads")
-}
-
-/// The image of `scene` with the path tracer, or the default cached pipeline.
-fn render(scene: Scene, mut s: RenderSettings, cached: bool, spp: u32) -> Image {
-    s.spp = spp;
-    s.seed = 3;
-    if cached {
-        s.integrator = IntegratorKind::Photon;
-        s.ic.enabled = true;
-    } else {
-        s.integrator = IntegratorKind::Path;
-    }
-    render_scene(Arc::new(scene), s, &|_, _, _| {}).image
 }
 
 /// The image mean of the plane's radiance `l(x)` by quadrature: 8 × 8 points in
@@ -69,7 +42,7 @@ fn analytic_mean(scene: &Scene, l: impl Fn(Vec3A) -> f32) -> f32 {
 fn check(dir: &Path, want: f32, tol: f32) {
     for cached in [false, true] {
         let (scene, s) = load(dir);
-        let m = render(scene, s, cached, 8).mean();
+        let m = render_pipeline(scene, s, cached, 8, 3).mean();
         assert!(((m - Vec3A::splat(want)) / want).abs().max_element() < tol, "cached {cached}: {m} vs {want}");
     }
 }

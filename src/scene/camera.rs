@@ -10,6 +10,9 @@
 
 use glam::{Vec2, Vec3A};
 
+/// The largest image side accepted (a 16k image is ~3 GB of f32 RGB film).
+pub const MAX_IMAGE_SIDE: u32 = 16_384;
+
 /// A pinhole look-at camera with its image size.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Camera {

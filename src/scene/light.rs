@@ -36,11 +36,7 @@ use std::f32::consts::{FRAC_1_PI, PI};
 /// The most punctual lights that are each sampled at every light sample.
 pub const PUNCTUAL_APART: usize = 8;
 
-/// Rec. 709 luminance of a linear RGB value.
-#[inline]
-pub fn luminance(c: Vec3A) -> f32 {
-    0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
-}
+pub use crate::sampling::luminance;
 
 /// A point sampled on an emitting triangle.
 #[derive(Clone, Copy, Debug)]

@@ -129,8 +129,7 @@ fn one() -> f32 {
     1.0
 }
 
-/// The largest image side accepted (a 16k image is ~3 GB of f32 RGB film).
-pub const MAX_IMAGE_SIDE: u32 = 16_384;
+pub use super::camera::MAX_IMAGE_SIDE;
 
 fn validate_camera(path: &Path, c: &CameraSpec, scale: f32) -> Result<Camera, SceneError> {
     let CameraSpec { eye, target, up, vfov_deg, hfov_deg, width, height } = *c;

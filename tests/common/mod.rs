@@ -29,6 +29,39 @@ pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     p
 }
 
+/// A horizontal square of side 4 at y = 0 (Kd `kd`), seen from above by a camera
+/// that sees nothing else, with the scene file's `lights` text; in a fresh folder
+/// (its `scene.toml`).
+pub fn plane_scene(name: &str, kd: f32, lights: &str) -> PathBuf {
+    let d = temp_dir(name);
+    write(&d, "p.obj", "mtllib p.mtl\nv -2 0 -2\nv -2 0 2\nv 2 0 2\nv 2 0 -2\nusemtl grey\nf 1 2 3 4\n");
+    write(&d, "p.mtl", &format!("newmtl grey\nKd {kd} {kd} {kd}\n"));
+    let camera =
+        "[camera]\neye = [0, 3, 0.01]\ntarget = [0, 0, 0]\nup = [0, 1, 0]\nvfov_deg = 30\nwidth = 24\nheight = 24\n";
+    write(&d, "scene.toml", &format!("obj = \"p.obj\"\n{camera}\n{lights}"));
+    d
+}
+
+/// The image of `scene` with the path tracer, or the default cached pipeline
+/// (the photon integrator with the cache), at `spp` and `seed`.
+pub fn render_pipeline(
+    scene: Scene,
+    mut s: RenderSettings,
+    cached: bool,
+    spp: u32,
+    seed: u64,
+) -> icpreview::render::Image {
+    s.spp = spp;
+    s.seed = seed;
+    if cached {
+        s.integrator = icpreview::settings::IntegratorKind::Photon;
+        s.ic.enabled = true;
+    } else {
+        s.integrator = icpreview::settings::IntegratorKind::Path;
+    }
+    icpreview::render::render_scene(std::sync::Arc::new(scene), s, &|_, _, _| {}).image
+}
+
 /// A valid camera.json text.
 pub const CAMERA_JSON: &str =
     r#"{"eye": [0, 0, 3.9], "target": [0, 0, 0], "up": [0, 1, 0], "vfov_deg": 40, "width": 16, "height": 16}"#;

@@ -13,7 +13,7 @@
 use super::sky::CieSky;
 use super::{from_uv, to_uv};
 use crate::sampling::Distribution2D;
-use crate::scene::light::luminance;
+use crate::sampling::luminance;
 use glam::{Vec2, Vec3A};
 use std::f32::consts::PI;
 use std::sync::Arc;

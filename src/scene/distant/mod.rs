@@ -143,7 +143,7 @@ pub fn adjust(base: &[Distant], adj: &LightAdjust) -> Vec<Distant> {
     for l in base {
         if let Distant::Sun(s) = l {
             let moved = s.toward(turned(s.direction(), adj.turn_deg, adj.sun_raise_deg));
-            sun_horizontal += crate::scene::light::luminance(moved.irradiance()) * moved.direction().y.max(0.0);
+            sun_horizontal += crate::sampling::luminance(moved.irradiance()) * moved.direction().y.max(0.0);
             out.push(Distant::Sun(moved));
         }
     }

@@ -32,7 +32,7 @@
 
 use super::sky::{CieSky, SkyKind};
 use super::{Distant, Environment, Sun};
-use crate::scene::light::luminance;
+use crate::sampling::luminance;
 use crate::scene::{Punctual, SceneError, SceneLights};
 use glam::Vec3A;
 use serde::Deserialize;

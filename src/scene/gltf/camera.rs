@@ -33,7 +33,7 @@ pub(super) fn from_node(cx: &Ctx, node: &::gltf::Node, world: &Mat4) -> Result<O
     }
     let width = match p.aspect_ratio() {
         Some(a) if a > 0.0 && a.is_finite() => {
-            (HEIGHT as f32 * a).round().clamp(1.0, super::super::load::MAX_IMAGE_SIDE as f32) as u32
+            (HEIGHT as f32 * a).round().clamp(1.0, crate::scene::camera::MAX_IMAGE_SIDE as f32) as u32
         }
         Some(a) => return Err(err(format!("aspectRatio must be a finite number above 0, got {a}"))),
         None => WIDTH,
