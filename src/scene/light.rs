@@ -341,12 +341,14 @@ impl Lights {
     #[inline]
     fn pick<'a>(&'a self, choice: &Distribution1D, u: f32) -> Picked<'a> {
         let (k, pk) = choice.sample(u);
-        let j = k - usize::from(self.area.is_some());
-        match &self.area {
+        if let (Some(a), 0) = (&self.area, k) {
             // Reuse u within the group: its offset in the group's share.
-            Some(a) if k == 0 => Picked::Area(a, (u / pk).min(1.0 - f32::EPSILON / 2.0)),
-            _ if j < self.distant.len() => Picked::Distant(&self.distant[j], pk, k),
-            _ => Picked::Punctual(&self.punctual[j - self.distant.len()], pk),
+            return Picked::Area(a, (u / pk).min(1.0 - f32::EPSILON / 2.0));
+        }
+        let j = k - usize::from(self.area.is_some());
+        match self.distant.get(j) {
+            Some(d) => Picked::Distant(d, pk, k),
+            None => Picked::Punctual(&self.punctual[j - self.distant.len()], pk),
         }
     }
 
