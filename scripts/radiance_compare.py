@@ -75,13 +75,14 @@ def run_icpreview(args, spp, images):
     path = os.path.join(images, f"icpreview_{spp}spp.exr")
     stats = path.replace(".exr", ".json")
     cmd = [ICPREVIEW, "render", args.scene, "--ic", "on", "--spp", str(spp), "--threads", "1", "--seed", "0", "-o", path, "--stats", stats]
+    cmd += args.icpreview_args.split()
     cpu, wall, rc, text = cpu_of(cmd)
     log(args.out, f"$ {' '.join(cmd)}\n{text}")
     if rc != 0:
         raise RuntimeError(f"render failed: {text}")
     with open(stats) as f:
         records = json.load(f).get("records")
-    return {"renderer": "icpreview", "setting": f"--ic on --spp {spp}", "spp": spp, "cpu_s": cpu, "wall_s": wall, "records": records, "image": path}
+    return {"renderer": "icpreview", "setting": " ".join(["--ic on --spp", str(spp)] + args.icpreview_args.split()), "spp": spp, "cpu_s": cpu, "wall_s": wall, "records": records, "image": path}
 
 
 def cpu_of(cmd):
@@ -134,6 +135,7 @@ def main():
     ap.add_argument("--spp", default="4,8,16,32,64,128,256")
     ap.add_argument("--ds", default="0.05", help="Radiance's -ds (direct sampling)")
     ap.add_argument("--supersample", type=int, default=1, help="Radiance's image at N × N pixel centres per pixel, box-filtered (radiance_peer.py --supersample)")
+    ap.add_argument("--icpreview-args", default="", help="more flags for icpreview's renders (e.g. '--radius min')")
     ap.add_argument("--recompare", action="store_true", help="compare the renders of OUT/runs.json again without rendering")
     args = ap.parse_args()
     if not os.path.exists(ICPREVIEW):
