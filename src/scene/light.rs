@@ -547,9 +547,8 @@ fn direct_point(
         return Vec3A::ZERO;
     }
     ctx.rays += 1;
-    let ray = hit.spawn(wi);
-    let segment = Ray { tmax: (p - ray.origin).length() * (1.0 - 1e-5), ..ray };
-    if scene.geometry.occluded(&segment) {
+    // The light is a point: nothing to offset at its end.
+    if scene.geometry.segment_occluded(hit.p, hit.p_err, n_g, p, Vec3A::ZERO, -wi) {
         return Vec3A::ZERO;
     }
     albedo * FRAC_1_PI * intensity * (cos_s / (dist2 * pk))
