@@ -203,6 +203,10 @@ fn moving_the_sun_keeps_the_records_and_gathers_them_again() {
     let scene = Arc::new(Scene { camera: scene.camera.with_size(80, 60), ..scene });
     s.integrator = IntegratorKind::Photon;
     s.ic.enabled = true;
+    // The nearest-hit radius: the harmonic one shares the records' gather rays and
+    // biases this room's cached mean 1–3 % high, varying with the threads' order
+    // (docs/results/radiance-daylight.md), which this test is not about.
+    s.ic.radius = icpreview::irradiance::RadiusMode::Min;
     s.spp = 8;
     let mut job = Job::new(scene.clone(), s.clone());
     job.set_preview(false);
