@@ -73,6 +73,13 @@ impl SampleContext {
 /// uniform), and its error falls faster than with independent numbers where the
 /// integrand is smooth in those dimensions: the pixel footprint, the light sample,
 /// the first bounces. Renders with different seeds remain independent.
+///
+/// The even and the odd samples are two such sequences, each scrambled with its
+/// own seed: a progressive render's even passes and odd passes are then two
+/// independent estimates of the pixel, each stratified within itself, which the
+/// error estimate's noise part needs ([`crate::render::estimate`]: with one
+/// sequence the two halves' points are stratified against each other and their
+/// difference overstates the noise of the mean).
 #[derive(Clone, Copy, Debug)]
 pub struct Sobol {
     seed: u32,
@@ -117,8 +124,11 @@ impl Sobol {
         }
         self.dim += 1;
         if d & 3 == 0 {
-            let set_seed = self.seed.wrapping_add((d >> 2).wrapping_mul(0x9e37_79b9));
-            self.set = sobol_burley::sample_4d(self.index, 0, set_seed);
+            // Sample i is point i/2 of the sequence of half i mod 2, each half
+            // scrambled with its own seed.
+            let half = (self.index & 1).wrapping_mul(0x68e3_1da4);
+            let set_seed = self.seed.wrapping_add((d >> 2).wrapping_mul(0x9e37_79b9)) ^ half;
+            self.set = sobol_burley::sample_4d(self.index >> 1, 0, set_seed);
         }
         Some(self.set[(d & 3) as usize])
     }

@@ -413,6 +413,7 @@ impl Automation {
                 records: &frame.records,
                 lookups: &frame.lookups,
                 reference: w.reference,
+                estimate: frame.estimate_map.as_deref(),
                 exposure: w.prefs.exposure,
                 srgb: w.prefs.srgb,
                 parameters: snapshot::parameters(frame, w.prefs.exposure, w.prefs.srgb),

@@ -93,12 +93,36 @@ impl Edit {
                 Value::Name(name)
             }
             (Ty::Int { .. }, Value::Int(n)) => Value::Int(self.slider(ui, n as f64, w, true).round() as u64),
+            // A value whose 0 means "none" (the target error) below a positive
+            // slider: a check box, and the slider while it is ticked.
+            (Ty::Real { lo: 0.0, .. }, Value::Real(x)) if w.slider.is_some_and(|r| r.0 > 0.0) => {
+                Value::Real(self.optional_slider(ui, x, w))
+            }
             (Ty::Real { .. }, Value::Real(x)) => Value::Real(self.slider(ui, x, w, false)),
             _ => return,
         };
         if new != v {
             (e.set)(s, new);
         }
+    }
+
+    /// A check box that turns a value on (the slider's geometric middle) or off
+    /// (0), and the slider while it is on.
+    fn optional_slider(&mut self, ui: &mut egui::Ui, x: f64, w: Widget) -> f64 {
+        let Some((lo, hi)) = w.slider else { return x };
+        let mut on = x > 0.0;
+        let mut x = x;
+        ui.horizontal(|ui| {
+            let label = if on { "" } else { w.label };
+            if hover(ui.checkbox(&mut on, label), w.hover).changed() {
+                x = if on { (lo * hi).sqrt() } else { 0.0 };
+                self.commit = true;
+            }
+            if on {
+                x = self.slider(ui, x, w, false);
+            }
+        });
+        x
     }
 
     /// A slider over the widget's range, logarithmic where the range is positive

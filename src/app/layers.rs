@@ -1,6 +1,7 @@
 //! The layers the image view shows in place of the render (`view --layer`, the
-//! Display panel): the per-pixel relative error against the loaded reference, what
-//! each pixel's cache lookup did, and how many records it used.
+//! Display panel): the per-pixel relative error against the loaded reference, the
+//! estimated error without one, what each pixel's cache lookup did, and how many
+//! records it used.
 //!
 //! Owns: the layer choice, each layer's colouring into 8-bit RGB (what the window
 //! displays and a snapshot saves as `error.png`, `cache.png`, `records.png`) and
@@ -11,6 +12,7 @@
 use super::overlay::ramp;
 use icpreview::irradiance::{Lookup, Outcome};
 use icpreview::render::Image;
+use icpreview::render::estimate::EstimateMap;
 use serde::{Deserialize, Serialize};
 
 /// What the image view shows.
@@ -21,6 +23,9 @@ pub enum Layer {
     Image,
     /// Relative error against the reference, log scale.
     Error,
+    /// The estimated relative error without a reference, log scale: each pixel's
+    /// noise, and the probes' bias as squares.
+    Estimate,
     /// What each pixel's lookup did.
     Cache,
     /// The number of records each lookup used.
@@ -28,11 +33,12 @@ pub enum Layer {
 }
 
 impl Layer {
-    pub const ALL: [Layer; 4] = [Layer::Image, Layer::Error, Layer::Cache, Layer::Records];
+    pub const ALL: [Layer; 5] = [Layer::Image, Layer::Error, Layer::Estimate, Layer::Cache, Layer::Records];
     pub fn name(self) -> &'static str {
         match self {
             Layer::Image => "image",
             Layer::Error => "error",
+            Layer::Estimate => "estimate",
             Layer::Cache => "cache",
             Layer::Records => "records",
         }
@@ -76,6 +82,36 @@ pub fn error_rgb8(image: &Image, reference: Option<&Image>) -> Result<Vec<u8>, S
         .zip(&r.pixels)
         .flat_map(|(t, r)| rgb8(ramp(log_position(relative_error(*t, *r), ERROR_DECADES))))
         .collect())
+}
+
+/// The estimate layer, or why there is none: each pixel's estimated noise
+/// (√ of its relMSE term) on the error layer's ramp, darkened to half so that the
+/// probes stand out: a 3 × 3 square at each probe in full colour, its bias (√ of
+/// its bias² term) on the same ramp, ringed in white.
+pub fn estimate_rgb8(map: Option<&EstimateMap>, w: u32, h: u32) -> Result<Vec<u8>, String> {
+    let m = map.ok_or("no error estimate yet (it needs two final passes, and the estimate on)")?;
+    if (m.width, m.height) != (w, h) || m.noise.len() != (w * h) as usize {
+        return Err("the estimate is of another image size".into());
+    }
+    let mut rgb: Vec<u8> =
+        m.noise.iter().flat_map(|&e| rgb8(ramp(log_position(e, ERROR_DECADES)).map(|c| 0.5 * c))).collect();
+    let mut put = |x: i64, y: i64, c: [u8; 3]| {
+        if x >= 0 && y >= 0 && (x as u32) < w && (y as u32) < h {
+            let i = 3 * (y as usize * w as usize + x as usize);
+            rgb[i..i + 3].copy_from_slice(&c);
+        }
+    };
+    for &(x, y, b) in &m.probes {
+        let (x, y) = (x as i64, y as i64);
+        let c = rgb8(ramp(log_position(b, ERROR_DECADES)));
+        for dy in -2..=2i64 {
+            for dx in -2..=2i64 {
+                let ring = dx.abs() == 2 || dy.abs() == 2;
+                put(x + dx, y + dy, if ring { [255, 255, 255] } else { c });
+            }
+        }
+    }
+    Ok(rgb)
 }
 
 /// The cache layer's colours, one per outcome, with the legend's names.
@@ -152,11 +188,28 @@ pub enum Legend {
     Swatches(Vec<(String, [u8; 3])>),
 }
 
+/// What the layers are coloured from.
+#[derive(Clone, Copy)]
+pub struct Sources<'a> {
+    pub image: &'a Image,
+    pub reference: Option<&'a Image>,
+    pub lookups: &'a [Lookup],
+    pub estimate: Option<&'a EstimateMap>,
+}
+
 /// Colours `layer` (not [`Layer::Image`], which the caller displays itself).
-pub fn render(layer: Layer, image: &Image, reference: Option<&Image>, lookups: &[Lookup]) -> Result<Rendered, String> {
+pub fn render(layer: Layer, src: Sources<'_>) -> Result<Rendered, String> {
+    let Sources { image, reference, lookups, estimate } = src;
     let (w, h) = (image.width, image.height);
     match layer {
         Layer::Image => Err("the image is not a layer".into()),
+        Layer::Estimate => {
+            let labels = (ERROR_DECADES.0 as i32..=ERROR_DECADES.1 as i32).map(|d| format!("1e{d}")).collect();
+            Ok(Rendered {
+                rgb: estimate_rgb8(estimate, w, h)?,
+                legend: Legend::Ramp { title: "estimated error (dim: noise; ringed squares: probes' bias)", labels },
+            })
+        }
         Layer::Error => {
             let labels = (ERROR_DECADES.0 as i32..=ERROR_DECADES.1 as i32).map(|d| format!("1e{d}")).collect();
             Ok(Rendered {

@@ -65,6 +65,7 @@ impl Saving {
                 records: &frame.records,
                 lookups: &frame.lookups,
                 reference: reference.as_ref(),
+                estimate: frame.estimate_map.as_deref(),
                 exposure,
                 srgb,
                 parameters,

@@ -25,6 +25,8 @@ pub struct Snapshot<'a> {
     pub lookups: &'a [icpreview::irradiance::Lookup],
     /// The reference the error layer is measured against.
     pub reference: Option<&'a Image>,
+    /// The error estimate's map (the estimate layer; none before two passes).
+    pub estimate: Option<&'a icpreview::render::estimate::EstimateMap>,
     /// Display transform of the PNG.
     pub exposure: f32,
     pub srgb: bool,
@@ -117,9 +119,15 @@ pub fn write(parent: &Path, snap: &Snapshot<'_>) -> Result<PathBuf> {
 pub fn write_into(dir: &Path, snap: &Snapshot<'_>) -> Result<()> {
     let (w, h) = (snap.image.width, snap.image.height);
     write_png(&dir.join("image.png"), w, h, display_rgb8(snap.image, snap.exposure, snap.srgb))?;
-    for layer in [Layer::Error, Layer::Cache, Layer::Records] {
+    let sources = super::layers::Sources {
+        image: snap.image,
+        reference: snap.reference,
+        lookups: snap.lookups,
+        estimate: snap.estimate,
+    };
+    for layer in [Layer::Error, Layer::Estimate, Layer::Cache, Layer::Records] {
         // A layer that cannot be shown (no reference, no cache) is not written.
-        if let Ok(r) = super::layers::render(layer, snap.image, snap.reference, snap.lookups) {
+        if let Ok(r) = super::layers::render(layer, sources) {
             write_png(&dir.join(format!("{}.png", layer.name())), w, h, r.rgb)?;
         }
     }
@@ -191,6 +199,7 @@ mod tests {
             records: &[],
             lookups: &[],
             reference: None,
+            estimate: None,
             exposure: 0.0,
             srgb: true,
             parameters: serde_json::json!({"k": 1.0}),
@@ -203,14 +212,21 @@ mod tests {
         assert_eq!(Image::load(&dir.join("image.exr")).unwrap(), img);
         let png = image::open(dir.join("image.png")).unwrap().to_rgb8();
         assert_eq!(png.get_pixel(1, 1).0, [255, 188, 137]);
-        for layer in ["error.png", "cache.png", "records.png"] {
-            assert!(!dir.join(layer).exists(), "{layer}: no reference, no lookups, no layer");
+        for layer in ["error.png", "estimate.png", "cache.png", "records.png"] {
+            assert!(!dir.join(layer).exists(), "{layer}: no reference, no estimate, no lookups, no layer");
         }
-        // With a reference and the lookups of a cached pass, each layer is saved.
+        // With a reference, an estimate and the lookups of a cached pass, each
+        // layer is saved.
         let lookups = vec![icpreview::irradiance::Lookup::default(); 12];
-        let with_layers = Snapshot { lookups: &lookups, reference: Some(&img), ..snap };
+        let map = icpreview::render::estimate::EstimateMap {
+            width: 4,
+            height: 3,
+            noise: vec![0.01; 12],
+            probes: vec![(1, 1, 0.1)],
+        };
+        let with_layers = Snapshot { lookups: &lookups, reference: Some(&img), estimate: Some(&map), ..snap };
         let dir = write(&parent, &with_layers).unwrap();
-        for layer in ["error.png", "cache.png", "records.png"] {
+        for layer in ["error.png", "estimate.png", "cache.png", "records.png"] {
             let png = image::open(dir.join(layer)).unwrap_or_else(|e| panic!("{layer}: {e}")).to_rgb8();
             assert_eq!(png.dimensions(), (4, 3), "{layer}");
         }

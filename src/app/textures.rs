@@ -119,7 +119,15 @@ impl Textures {
     fn layer_rgb8(&mut self, frame: &Frame, prefs: &Prefs, reference: Option<&Image>) -> Vec<u8> {
         let layer = match self.layer {
             Layer::Image => Err(String::new()),
-            l => layers::render(l, &frame.image, reference, &frame.lookups),
+            l => layers::render(
+                l,
+                layers::Sources {
+                    image: &frame.image,
+                    reference,
+                    lookups: &frame.lookups,
+                    estimate: frame.estimate_map.as_deref(),
+                },
+            ),
         };
         match layer {
             Ok(r) => {

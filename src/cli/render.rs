@@ -200,6 +200,28 @@ fn summary(args: &RenderArgs, stats: &RenderStats) {
             ic.seconds_final
         );
     }
+    if let (Some(e), Some(last)) = (stats.estimated_relmse, stats.estimates.last()) {
+        let bias = if last.bias_probed {
+            format!("bias² {:.2e} from {} probes", last.bias2, last.probes)
+        } else {
+            "bias² 0: the path tracer is unbiased".into()
+        };
+        eprintln!(
+            "estimated relMSE {e:.3e} without a reference: noise {:.2e}, {bias}; the estimate took {:.1} % of the rays",
+            last.noise,
+            100.0 * last.cost_share
+        );
+    }
+    if stats.target_error > 0.0 {
+        match stats.estimated_relmse {
+            Some(e) if e <= stats.target_error as f64 => {
+                eprintln!("stopped at the target error {:.1e} after {} passes", stats.target_error, stats.spp)
+            }
+            _ => {
+                eprintln!("the target error {:.1e} was not reached in {} passes (--spp)", stats.target_error, stats.spp)
+            }
+        }
+    }
     if stats.discarded_samples > 0 {
         eprintln!("warning: {} samples were NaN/inf and were discarded", stats.discarded_samples);
     }

@@ -15,6 +15,7 @@
 
 pub mod cache_file;
 pub mod cached_gather;
+pub mod estimate;
 pub mod film;
 pub mod fresh_gather;
 pub mod invalidation;
@@ -70,6 +71,17 @@ pub struct RenderStats {
     /// The irradiance cache (`--ic on`).
     #[serde(skip_serializing_if = "Option::is_none", flatten)]
     pub ic: Option<progressive::IcStats>,
+    /// The error estimate of the image without a reference ([`estimate`]): its
+    /// relMSE against the truth, noise + bias² (null before two passes or with
+    /// the estimate off).
+    pub estimated_relmse: Option<f64>,
+    pub estimated_noise: Option<f64>,
+    pub estimated_bias2: Option<f64>,
+    /// The target error the render stops at (0: none).
+    pub target_error: f32,
+    /// The estimate after each final pass (its probes, samples and cost beside it).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub estimates: Vec<estimate::Estimate>,
 }
 
 /// Image-side settings of a render.
@@ -257,6 +269,11 @@ pub fn render_cancellable<I: Integrator>(
         gather_rays: run.gather_rays,
         gather_rays_per_gather: None,
         ic: None,
+        estimated_relmse: None,
+        estimated_noise: None,
+        estimated_bias2: None,
+        target_error: 0.0,
+        estimates: Vec::new(),
     };
     Some((image, stats))
 }

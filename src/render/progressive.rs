@@ -17,6 +17,7 @@
 
 mod passes;
 
+use super::estimate::{Estimate, EstimateMap, Estimator};
 pub use super::invalidation::{Built, Rebuild, invalidation};
 pub use super::progress::{Progress, ProgressSnapshot, Stage};
 use super::{Image, PathTracer, PhotonIntegrator, RenderOptions, RenderStats, render_cancellable};
@@ -104,6 +105,8 @@ pub struct Job {
     relight_pending: bool,
     /// Relightings so far (a stream of random numbers each).
     relit: u32,
+    /// The error estimate's halves and probes over the current image.
+    estimator: Estimator,
 }
 
 impl Job {
@@ -117,6 +120,7 @@ impl Job {
             base_lights,
             relight_pending: false,
             relit: 0,
+            estimator: Estimator::default(),
             settings,
             maps: None,
             cache: None,
@@ -281,6 +285,44 @@ impl Job {
         self.cache.as_ref().map(|c| c.records()).unwrap_or_default()
     }
 
+    /// Whether another final pass is due: fewer than `spp`, and the estimate not yet
+    /// at the target error where one is set.
+    fn more_passes(&self) -> bool {
+        let target = self.settings.target_error as f64;
+        let reached = target > 0.0 && self.estimate().is_some_and(|e| e.relmse <= target);
+        self.passes < self.settings.spp && !reached
+    }
+
+    /// The error estimate after the latest final pass (None before two, or with the
+    /// estimate off).
+    pub fn estimate(&self) -> Option<&Estimate> {
+        self.estimator.latest().filter(|e| e.spp == self.passes)
+    }
+
+    /// The estimate after each final pass of the current image.
+    pub fn estimates(&self) -> &[Estimate] {
+        self.estimator.history()
+    }
+
+    /// Where the latest estimate's error is, per pixel (the window's `estimate`
+    /// layer); None where there is no estimate.
+    pub fn estimate_map(&self) -> Option<EstimateMap> {
+        self.estimate()?;
+        let cam = &self.scene.camera;
+        self.estimator.map(&self.sum, self.passes, cam.width, cam.height)
+    }
+
+    /// The time to reach the target error (or `target`), from the estimates so far:
+    /// [`super::estimate::eta`].
+    pub fn eta(&self, target: f64) -> Option<f64> {
+        super::estimate::eta(self.estimator.history(), target)
+    }
+
+    /// All rays traced so far, the photon pass's included.
+    fn all_rays(&self) -> u64 {
+        self.rays + self.maps.as_ref().map_or(0, |m| m.stats.rays)
+    }
+
     /// Cache statistics (records per pass, lookups, …).
     pub fn ic_stats(&self) -> Option<IcStats> {
         let cache = self.cache.as_ref()?;
@@ -314,6 +356,11 @@ impl Job {
             gather_rays: self.gather_rays,
             gather_rays_per_gather: self.uses_photons().then(|| self.gather().rays as u32),
             ic: if self.uses_cache() { self.ic_stats() } else { None },
+            estimated_relmse: self.estimate().map(|e| e.relmse),
+            estimated_noise: self.estimate().map(|e| e.noise),
+            estimated_bias2: self.estimate().map(|e| e.bias2),
+            target_error: self.settings.target_error,
+            estimates: self.estimates().to_vec(),
         }
     }
 
@@ -334,6 +381,7 @@ impl Job {
     }
 
     fn reset_image(&mut self) {
+        self.estimator.reset();
         self.sum.iter_mut().for_each(|p| *p = Vec3A::ZERO);
         self.passes = 0;
         self.preview = None;
@@ -377,7 +425,7 @@ impl Job {
             Rebuild::Nothing => {
                 // Only the sample count may have changed: go on, or stop earlier.
                 if matches!(self.stage, Stage::Final(_) | Stage::Done) {
-                    self.stage = if self.passes >= self.settings.spp { Stage::Done } else { Stage::Final(self.passes) };
+                    self.stage = if self.more_passes() { Stage::Final(self.passes) } else { Stage::Done };
                 }
                 return rebuild;
             }
@@ -422,11 +470,14 @@ impl Job {
         if !ok {
             return false;
         }
+        if slot == 2 {
+            self.record_estimate();
+        }
         self.stage = match stage {
             Stage::Glance | Stage::Photons => self.first_stage(),
             Stage::Prepass(l) if (l as usize) + 1 < PREPASS_SPACINGS.len() => Stage::Prepass(l + 1),
             Stage::Prepass(_) => Stage::Final(self.passes),
-            Stage::Final(_) if self.passes < self.settings.spp => Stage::Final(self.passes),
+            Stage::Final(_) if self.more_passes() => Stage::Final(self.passes),
             _ => Stage::Done,
         };
         self.progress.set(self.stage, 0);

@@ -13,6 +13,7 @@
 //! answers (each control's handling is a few lines beside the others).
 
 use super::Image;
+use super::estimate::{Estimate, EstimateMap};
 use super::progressive::{Job, MAX_SPECULAR, ProgressSnapshot, Rebuild, Stage};
 use crate::irradiance::{Lookup, Record};
 use crate::sampling::{Rng, SampleContext};
@@ -104,6 +105,12 @@ pub struct Frame {
     pub depth: Arc<Vec<f32>>,
     /// What each pixel's cache lookup did in the latest cached pass ([`Job::lookups`]).
     pub lookups: Arc<Vec<Lookup>>,
+    /// The error estimate after the latest final pass ([`Job::estimate`]), where
+    /// to the pixel it is ([`Job::estimate_map`]), and the seconds still needed to
+    /// reach the settings' target error from the estimates so far ([`Job::eta`]).
+    pub estimate: Option<Estimate>,
+    pub estimate_map: Option<Arc<EstimateMap>>,
+    pub eta: Option<f64>,
     pub camera: Camera,
     /// The scene's own camera (as loaded, before any move): where a reset goes.
     pub home_camera: Camera,
@@ -504,9 +511,11 @@ impl Worker {
                 Some(depth.to_vec())
             };
             let lookups = Arc::new(job.lookups().to_vec());
-            (finite_image(job), records, depth, lookups, job.render_stats(), job.passes_done())
+            let target = job.settings().target_error as f64;
+            let estimate = (job.estimate().cloned(), job.estimate_map().map(Arc::new), job.eta(target));
+            (finite_image(job), records, depth, lookups, job.render_stats(), job.passes_done(), estimate)
         });
-        let (image, records, depth, lookups, stats, final_passes) = match snapshot {
+        let (image, records, depth, lookups, stats, final_passes, (estimate, estimate_map, eta)) = match snapshot {
             Ok(s) => s,
             Err(e) => return self.fail(e),
         };
@@ -533,6 +542,9 @@ impl Worker {
             records,
             depth: self.depth.clone(),
             lookups,
+            estimate,
+            estimate_map,
+            eta,
             camera: job.scene().camera.clone(),
             home_camera: self.home_camera.clone().unwrap_or_else(|| job.scene().camera.clone()),
             scene_name: source.label(),

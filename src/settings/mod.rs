@@ -67,6 +67,10 @@ pub struct RenderSettings {
     /// Samples per pixel.
     pub spp: u32,
     pub seed: u64,
+    /// The error estimate without a reference ([`crate::render::estimate`]).
+    pub estimate: bool,
+    /// Stop once the estimated relMSE is at or below this; 0: no target.
+    pub target_error: f32,
     /// Hard cap on path length; Russian roulette ends paths long before it in any
     /// scene of albedo below one.
     pub max_depth: u32,
@@ -98,6 +102,8 @@ impl Default for RenderSettings {
             integrator: IntegratorKind::Path,
             spp: 16,
             seed: 0,
+            estimate: true,
+            target_error: 0.0,
             max_depth: 256,
             ic: IcSettings::default(),
             gather_rays: 64,
@@ -206,6 +212,10 @@ impl RenderSettings {
         if self.ic.max_px < self.ic.min_px {
             let msg = format!("must be at least min_px = {}, got {}", self.ic.min_px, self.ic.max_px);
             return Err(Invalid::new("ic.max_px", msg));
+        }
+        if self.target_error > 0.0 && !self.estimate {
+            let msg = "a target error needs the error estimate (estimate = true, --estimate on)";
+            return Err(Invalid::new("target_error", msg));
         }
         if self.integrator == IntegratorKind::Photon && self.photons.photons == 0 {
             let msg = "the photon integrator needs at least 1 global photon";

@@ -20,6 +20,10 @@ pub struct Overrides {
     pub spp: Option<u32>,
     #[arg(long, help = table::doc("seed"))]
     pub seed: Option<u64>,
+    #[arg(long, value_enum, help = table::doc("estimate"))]
+    pub estimate: Option<OnOff>,
+    #[arg(long, help = table::doc("target_error"))]
+    pub target_error: Option<f32>,
     #[arg(long, value_enum, help = table::doc("ic.enabled"))]
     pub ic: Option<OnOff>,
     #[arg(long, help = table::doc("photons.photons"))]

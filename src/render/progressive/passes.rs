@@ -423,11 +423,41 @@ impl Job {
             })
         };
         let Some(image) = image else { return false };
+        if !self.probe_step() {
+            return false;
+        }
         for (s, p) in self.sum.iter_mut().zip(&image.pixels) {
             *s += *p;
         }
+        self.estimator.add_pass(self.passes, &image);
         self.passes += 1;
         true
+    }
+
+    /// The error estimate's probes for this pass ([`Estimator::probe`]): none for
+    /// the path tracer, whose image is unbiased. False when cancelled.
+    fn probe_step(&mut self) -> bool {
+        if !(self.settings.estimate && self.uses_photons()) {
+            return true;
+        }
+        let pt = PathTracer { max_depth: self.settings.max_depth, ..PathTracer::default() };
+        let other = self.all_rays() - self.estimator.probe_rays();
+        match self.estimator.probe(&self.scene, &pt, self.settings.seed, other, &self.cancel) {
+            Some(rays) => {
+                self.rays += rays;
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Records the estimate of the image after a final pass, at the job's time.
+    pub(super) fn record_estimate(&mut self) {
+        if self.settings.estimate {
+            let seconds = self.seconds.iter().sum();
+            let (rays, probed) = (self.all_rays(), self.uses_photons());
+            self.estimator.estimate(&self.sum, self.passes, seconds, rays, probed);
+        }
     }
 }
 
