@@ -74,16 +74,20 @@ impl SampleContext {
 /// integrand is smooth in those dimensions: the pixel footprint, the light sample,
 /// the first bounces. Renders with different seeds remain independent.
 ///
-/// The even and the odd samples are two such sequences, each scrambled with its
-/// own seed: a progressive render's even passes and odd passes are then two
-/// independent estimates of the pixel, each stratified within itself, which the
-/// error estimate's noise part needs ([`crate::render::estimate`]: with one
-/// sequence the two halves' points are stratified against each other and their
-/// difference overstates the noise of the mean).
+/// In halves ([`Sobol::halves`]) the even and the odd samples are two such
+/// sequences, each scrambled with its own seed: a progressive render's even passes
+/// and odd passes are then two independent estimates of the pixel, each stratified
+/// within itself, which the error estimate's noise part needs
+/// ([`crate::render::estimate`]: with one sequence the two halves' points are
+/// stratified against each other and their difference overstates the noise of
+/// the mean). One sequence stratifies the whole pixel, two only each half: the
+/// price is measured in `docs/results/estimate.md`.
 #[derive(Clone, Copy, Debug)]
 pub struct Sobol {
     seed: u32,
     index: u32,
+    /// Two interleaved sequences (even and odd samples) instead of one.
+    halves: bool,
     dim: u32,
     /// The current set's four values (computed together, when its first is drawn).
     set: [f32; 4],
@@ -105,7 +109,12 @@ impl Sobol {
     /// [`Sobol::SAMPLES`]).
     pub fn new(seed: u64, pixel: u64, index: u32) -> Option<Self> {
         let h = Rng::new(seed, pixel, 0x0005_0b01).0.next_u32();
-        Self { seed: h, index: 0, dim: 0, set: [0.0; 4] }.at(index)
+        Self { seed: h, index: 0, halves: false, dim: 0, set: [0.0; 4] }.at(index)
+    }
+
+    /// As [`Sobol::new`], the even and the odd samples two independent sequences.
+    pub fn halves(seed: u64, pixel: u64, index: u32) -> Option<Self> {
+        Self::new(seed, pixel, index).map(|s| Self { halves: true, ..s })
     }
 
     fn at(self, index: u32) -> Option<Self> {
@@ -124,11 +133,15 @@ impl Sobol {
         }
         self.dim += 1;
         if d & 3 == 0 {
-            // Sample i is point i/2 of the sequence of half i mod 2, each half
-            // scrambled with its own seed.
-            let half = (self.index & 1).wrapping_mul(0x68e3_1da4);
-            let set_seed = self.seed.wrapping_add((d >> 2).wrapping_mul(0x9e37_79b9)) ^ half;
-            self.set = sobol_burley::sample_4d(self.index >> 1, 0, set_seed);
+            let set_seed = self.seed.wrapping_add((d >> 2).wrapping_mul(0x9e37_79b9));
+            self.set = if self.halves {
+                // Sample i is point i/2 of the sequence of half i mod 2, each
+                // half scrambled with its own seed.
+                let half = (self.index & 1).wrapping_mul(0x68e3_1da4);
+                sobol_burley::sample_4d(self.index >> 1, 0, set_seed ^ half)
+            } else {
+                sobol_burley::sample_4d(self.index, 0, set_seed)
+            };
         }
         Some(self.set[(d & 3) as usize])
     }

@@ -1,5 +1,5 @@
 //! `icpreview bench`: speed against error over the cache's settings, against a
-//! converged reference.
+//! converged reference, or without one on each run's own error estimate.
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
@@ -9,11 +9,17 @@ use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct BenchArgs {
-    /// Scene (as for `render`); rendered at the reference's resolution.
+    /// Scene (as for `render`); rendered at the reference's resolution, or the
+    /// scene's (and --width/--height) without one.
     pub scene: PathBuf,
-    /// Converged reference image (.exr/.hdr).
+    /// Converged reference image (.exr/.hdr); without one every run's error is
+    /// its own estimate (`render --stats`' estimated_relmse), flagged as such.
     #[arg(long)]
-    pub reference: PathBuf,
+    pub reference: Option<PathBuf>,
+    #[arg(long)]
+    pub width: Option<u32>,
+    #[arg(long)]
+    pub height: Option<u32>,
     /// Output folder.
     #[arg(long, default_value = "bench")]
     pub out: PathBuf,
@@ -35,11 +41,21 @@ pub struct BenchArgs {
 
 /// Runs the sweep and writes its files.
 pub fn run(args: &BenchArgs) -> Result<()> {
-    let BenchArgs { scene, reference, out, quick, target, mitsuba, settings: overrides } = args;
+    let BenchArgs { scene, reference, width, height, out, quick, target, mitsuba, settings: overrides } = args;
     let (quick, target, mitsuba) = (*quick, *target, *mitsuba);
-    let reference_img = Image::load(reference)?;
+    let reference_img = reference.as_deref().map(Image::load).transpose()?;
     let (mut scene, mut settings) = super::load_scene(Some(scene))?;
-    scene.camera = scene.camera.with_size(reference_img.width, reference_img.height);
+    let (w, h) = match &reference_img {
+        Some(r) if width.is_some_and(|w| w != r.width) || height.is_some_and(|h| h != r.height) => {
+            bail!("--width/--height: the runs are rendered at the reference's size, {}×{}", r.width, r.height)
+        }
+        Some(r) => (r.width, r.height),
+        None => (width.unwrap_or(scene.camera.width), height.unwrap_or(scene.camera.height)),
+    };
+    if !(1..=16_384).contains(&w) || !(1..=16_384).contains(&h) {
+        bail!("--width/--height: must be between 1 and 16384");
+    }
+    scene.camera = scene.camera.with_size(w, h);
     // The bench's runs use the photon integrator with the cache (its path-tracer
     // and per-pixel-gather runs are derived from them), so its flags apply to that.
     settings.integrator = icpreview::settings::IntegratorKind::Photon;
@@ -52,15 +68,18 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let files = metrics::bench::files(out);
     icpreview::output::check_files(&files.iter().map(|f| ("--out", f.as_path())).collect::<Vec<_>>())?;
     let scene = std::sync::Arc::new(scene);
+    if !settings.estimate && reference_img.is_none() {
+        bail!("--estimate off: without --reference the bench measures each run by its estimate");
+    }
     eprintln!(
-        "bench {} at {}×{} on {} threads{}",
+        "bench {} at {w}×{h} on {} threads{}{}",
         scene.name,
-        reference_img.width,
-        reference_img.height,
         rayon::current_num_threads(),
-        if quick { " (quick)" } else { "" }
+        if quick { " (quick)" } else { "" },
+        if reference_img.is_none() { ", no reference: errors are the runs' estimates" } else { "" }
     );
-    let report = metrics::bench::run(&scene, &settings, &reference_img, quick, mitsuba, &|line| eprintln!("{line}"))?;
+    let log = |line: &str| eprintln!("{line}");
+    let report = metrics::bench::run(&scene, &settings, reference_img.as_ref(), quick, mitsuba, &log)?;
     metrics::bench::write(out, &report)?;
     println!("{}", metrics::bench::table(&report, target));
     println!("wrote {}/results.csv, error-vs-time.png/.svg, records-vs-k, error-vs-records .png/.svg", out.display());

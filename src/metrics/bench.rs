@@ -46,13 +46,21 @@ pub struct Row {
     pub seconds: f64,
     pub rays: u64,
     pub records: usize,
-    pub rmse: f64,
+    /// Against the reference (none without one).
+    pub rmse: Option<f64>,
+    /// The relMSE the curves and times use: against the reference where there
+    /// is one, else the run's own estimate ([`Row::error_from`] says which).
     pub relmse: f64,
+    /// The run's estimate without a reference ([`crate::render::estimate`]),
+    /// beside the true value where there is a reference.
+    pub estimated_relmse: Option<f64>,
+    /// `reference` or `estimate`: where `relmse` comes from.
+    pub error_from: &'static str,
     /// Per-channel mean over the reference's (bias apart from noise: a run whose
     /// relMSE is low but whose means are off by a percent is biased, not noisy).
-    pub mean_r: f64,
-    pub mean_g: f64,
-    pub mean_b: f64,
+    pub mean_r: Option<f64>,
+    pub mean_g: Option<f64>,
+    pub mean_b: Option<f64>,
     /// Where the gather rays' radiance came from (blank for the path tracer).
     pub gather_radiance: String,
 }
@@ -63,6 +71,8 @@ pub struct Report {
     pub photon_seconds: f64,
     /// How the peer ran (its variant and threads), when it did.
     pub peer: Option<String>,
+    /// Whether the errors are against a reference, or the runs' estimates.
+    pub estimated: bool,
 }
 
 /// Whether the bench adds the Mitsuba peer's rows.
@@ -86,17 +96,20 @@ fn ward_a(k: f32) -> f32 {
 }
 
 /// Runs the sweep on `scene` (at the reference's resolution) from `settings`
-/// against `reference`, with the Mitsuba peer as `peer` says.
+/// against `reference`, with the Mitsuba peer as `peer` says; without a
+/// reference, on each run's own error estimate (the peer then cannot be
+/// measured and is left out; runs too short for an estimate, one pass, too).
 pub fn run(
     scene: &Arc<Scene>,
     settings: &RenderSettings,
-    reference: &Image,
+    reference: Option<&Image>,
     quick: bool,
     peer: Peer,
     log: &dyn Fn(&str),
 ) -> Result<Report> {
-    let m = reference.mean();
-    if !(m.min_element() > 0.0) {
+    if let Some(m) = reference.map(Image::mean)
+        && !(m.min_element() > 0.0)
+    {
         let msg =
             format!("the reference is black in some channel (mean {m}): the bench's mean ratios would be undefined");
         return Err(Error::Images(msg));
@@ -133,8 +146,12 @@ pub fn run(
         }
         while job.step() {}
         let image = job.image();
-        let c: Comparison = compare(&image, reference)?;
+        let c: Option<Comparison> = reference.map(|r| compare(&image, r)).transpose()?;
         let st = job.render_stats();
+        let Some(relmse) = c.as_ref().map(|c| c.relmse).or(st.estimated_relmse) else {
+            log(&format!("{method} at {} spp: no reference and no estimate (it needs two passes): left out", s.spp));
+            return Ok(());
+        };
         let seconds = st.seconds + own_photons;
         let row = Row {
             method: method.to_string(),
@@ -147,12 +164,14 @@ pub fn run(
             seconds,
             rays: st.rays,
             records: st.ic.as_ref().map_or(0, |i| i.records),
-            rmse: c.rmse,
-            relmse: c.relmse,
+            rmse: c.as_ref().map(|c| c.rmse),
+            relmse,
+            estimated_relmse: st.estimated_relmse,
+            error_from: if c.is_some() { "reference" } else { "estimate" },
             // Defined: `run` refuses a reference with a black channel.
-            mean_r: c.mean_ratio[0].unwrap_or(0.0),
-            mean_g: c.mean_ratio[1].unwrap_or(0.0),
-            mean_b: c.mean_ratio[2].unwrap_or(0.0),
+            mean_r: c.as_ref().and_then(|c| c.mean_ratio[0]),
+            mean_g: c.as_ref().and_then(|c| c.mean_ratio[1]),
+            mean_b: c.as_ref().and_then(|c| c.mean_ratio[2]),
             gather_radiance: if photon_based { s.gather_radiance.name() } else { "" }.to_string(),
         };
         log(&row_line(&row));
@@ -167,20 +186,25 @@ pub fn run(
     for &spp in &path_spp {
         go("path", RenderSettings { spp, ..path.clone() })?;
     }
-    let peer_note = if peer == Peer::Off {
-        None
-    } else {
-        let (peer_rows, note) = peer_rows(scene, &path_spp, base.seed, reference, log);
-        rows.extend(peer_rows);
-        note
+    let peer_note = match reference {
+        _ if peer == Peer::Off => None,
+        None => {
+            log("mitsuba peer: left out: its renders have no error estimate, and there is no reference");
+            None
+        }
+        Some(reference) => {
+            let (peer_rows, note) = peer_rows(scene, &path_spp, base.seed, reference, log);
+            rows.extend(peer_rows);
+            note
+        }
     };
-    Ok(Report { rows, photon_seconds, peer: peer_note })
+    Ok(Report { rows, photon_seconds, peer: peer_note, estimated: reference.is_none() })
 }
 
 /// One run as the log line the bench prints for it.
 fn row_line(row: &Row) -> String {
     format!(
-        "{:10} {:9} k/a {:5.3} spr {:5} spp {:5}: {:7.2}s relMSE {:.3e} mean {:.4}/{:.4}/{:.4} records {}",
+        "{:10} {:9} k/a {:5.3} spr {:5} spp {:5}: {:7.2}s relMSE {:.3e}{} mean {} records {}",
         row.method,
         row.gather_radiance,
         row.k,
@@ -188,11 +212,22 @@ fn row_line(row: &Row) -> String {
         row.spp,
         row.seconds,
         row.relmse,
-        row.mean_r,
-        row.mean_g,
-        row.mean_b,
+        match (row.error_from, row.estimated_relmse) {
+            ("estimate", _) => " (estimated)".to_string(),
+            (_, Some(e)) => format!(" (estimated {e:.3e})"),
+            _ => String::new(),
+        },
+        means(row),
         row.records
     )
+}
+
+/// A row's per-channel means over the reference's, `r/g/b`, or `-` without one.
+fn means(row: &Row) -> String {
+    match (row.mean_r, row.mean_g, row.mean_b) {
+        (Some(r), Some(g), Some(b)) => format!("{r:.4}/{g:.4}/{b:.4}"),
+        _ => "-".into(),
+    }
 }
 
 /// The sweep over the cache's settings and the per-pixel gather, each run through
@@ -303,11 +338,13 @@ fn peer_rows(
             seconds: r.seconds,
             rays: 0,
             records: 0,
-            rmse: c.rmse,
+            rmse: Some(c.rmse),
             relmse: c.relmse,
-            mean_r: c.mean_ratio[0].unwrap_or(0.0),
-            mean_g: c.mean_ratio[1].unwrap_or(0.0),
-            mean_b: c.mean_ratio[2].unwrap_or(0.0),
+            estimated_relmse: None,
+            error_from: "reference",
+            mean_r: c.mean_ratio[0],
+            mean_g: c.mean_ratio[1],
+            mean_b: c.mean_ratio[2],
             gather_radiance: String::new(),
         };
         log(&row_line(&row));
@@ -375,12 +412,16 @@ pub fn best_within<'a>(rows: &'a [Row], method: &str, seconds: f64) -> Option<&'
 /// The CSV written to `results.csv` (column names are read by other tools).
 pub fn csv(rows: &[Row]) -> String {
     let mut s = String::from(
-        "method,integrator,ic,weighting,k,samples_per_record,spp,seconds,rays,records,rmse,relmse,mean_r,mean_g,mean_b,gather_radiance\n",
+        "method,integrator,ic,weighting,k,samples_per_record,spp,seconds,rays,records,rmse,relmse,estimated_relmse,error_from,mean_r,mean_g,mean_b,gather_radiance\n",
     );
+    // Blank where there is no value (no reference, no estimate).
+    let opt = |v: Option<f64>, f: fn(f64) -> String| v.map(f).unwrap_or_default();
+    let e6 = |v: f64| format!("{v:.6e}");
+    let f5 = |v: f64| format!("{v:.5}");
     for r in rows {
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{:.4},{},{},{:.6e},{:.6e},{:.5},{:.5},{:.5},{}",
+            "{},{},{},{},{},{},{},{:.4},{},{},{},{:.6e},{},{},{},{},{},{}",
             r.method,
             r.integrator,
             r.ic,
@@ -391,11 +432,13 @@ pub fn csv(rows: &[Row]) -> String {
             r.seconds,
             r.rays,
             r.records,
-            r.rmse,
+            opt(r.rmse, e6),
             r.relmse,
-            r.mean_r,
-            r.mean_g,
-            r.mean_b,
+            opt(r.estimated_relmse, e6),
+            r.error_from,
+            opt(r.mean_r, f5),
+            opt(r.mean_g, f5),
+            opt(r.mean_b, f5),
             r.gather_radiance
         );
     }
@@ -432,10 +475,16 @@ pub fn write(dir: &Path, report: &Report) -> Result<()> {
             series.push(Series { name: m.to_string(), color: COLORS[i], points: pts, lines: !m.starts_with("cache-") });
         }
     }
+    // Without a reference every error is an estimate, and the plots say so.
+    let (flag, y_label) = if report.estimated {
+        (" (estimated, no reference)", "relative MSE (estimated)")
+    } else {
+        ("", "relative MSE")
+    };
     let plot = Plot {
-        title: "relative MSE against wall time".into(),
+        title: format!("relative MSE against wall time{flag}"),
         x_label: "seconds".into(),
-        y_label: "relative MSE".into(),
+        y_label: y_label.into(),
         series,
     };
     save_plot(dir, PLOTS[0], &plot)?;
@@ -453,9 +502,9 @@ pub fn write(dir: &Path, report: &Report) -> Result<()> {
     // given number of records, independent of the machine's timing noise.
     let series = k_sweep_series(report, |_, r| (r.records.max(1) as f64, r.relmse));
     let plot = Plot {
-        title: "relative MSE against records (K sweep)".into(),
+        title: format!("relative MSE against records (K sweep){flag}"),
         x_label: "records".into(),
-        y_label: "relative MSE".into(),
+        y_label: y_label.into(),
         series,
     };
     save_plot(dir, PLOTS[2], &plot)
@@ -506,7 +555,7 @@ pub fn table(report: &Report, target: f64) -> String {
     for r in &report.rows {
         let _ = writeln!(
             s,
-            "{:10} {:9} {:>6.3} {:>5} {:>6} {:>8.2} {:>8} {:>11.3e} {:.4}/{:.4}/{:.4}",
+            "{:10} {:9} {:>6.3} {:>5} {:>6} {:>8.2} {:>8} {:>11.3e} {:>20}",
             r.method,
             r.gather_radiance,
             r.k,
@@ -515,10 +564,11 @@ pub fn table(report: &Report, target: f64) -> String {
             r.seconds,
             r.records,
             r.relmse,
-            r.mean_r,
-            r.mean_g,
-            r.mean_b
+            means(r)
         );
+    }
+    if report.estimated {
+        let _ = writeln!(s, "(no reference: every relMSE here is the run's own estimate)");
     }
     let t = |m: &str| time_to_target(&report.rows, m, target);
     let _ = writeln!(
@@ -656,11 +706,13 @@ mod tests {
             seconds,
             rays: 0,
             records: 0,
-            rmse: 0.0,
+            rmse: Some(0.0),
             relmse,
-            mean_r: 1.0,
-            mean_g: 1.0,
-            mean_b: 1.0,
+            estimated_relmse: None,
+            error_from: "reference",
+            mean_r: Some(1.0),
+            mean_g: Some(1.0),
+            mean_b: Some(1.0),
             gather_radiance: String::new(),
         }
     }
@@ -679,9 +731,16 @@ mod tests {
         assert!((time_to_target(&rows, "a", 2e-3).unwrap() - 5.0).abs() < 1e-9);
         assert!(
             csv(&rows).starts_with(
-                "method,integrator,ic,weighting,k,samples_per_record,spp,seconds,rays,records,rmse,relmse,mean_r,mean_g,mean_b,gather_radiance\n"
+                "method,integrator,ic,weighting,k,samples_per_record,spp,seconds,rays,records,rmse,relmse,estimated_relmse,error_from,mean_r,mean_g,mean_b,gather_radiance\n"
             )
         );
+        // Without a reference: the estimate is the error, the columns of the
+        // reference blank, never NaN.
+        let mut e = row("cache", 1.0, 2e-3);
+        (e.rmse, e.mean_r, e.mean_g, e.mean_b) = (None, None, None, None);
+        (e.estimated_relmse, e.error_from) = (Some(2e-3), "estimate");
+        let line = csv(&[e]).lines().nth(1).unwrap().to_string();
+        assert!(line.contains(",,2.000000e-3,2.000000e-3,estimate,,,,"), "{line}");
     }
 
     #[test]
@@ -705,7 +764,12 @@ mod tests {
         for (r, spp) in rows.iter_mut().zip([16, 64, 4, 16, 64]) {
             r.spp = spp;
         }
-        let mut report = Report { rows, photon_seconds: 0.0, peer: Some("Mitsuba llvm_ad_rgb on 2 threads".into()) };
+        let mut report = Report {
+            rows,
+            photon_seconds: 0.0,
+            peer: Some("Mitsuba llvm_ad_rgb on 2 threads".into()),
+            estimated: false,
+        };
         let t = table(&report, 5e-3);
         assert!(t.contains("  mitsuba     2.00s"), "{t}");
         assert!(t.contains("cache / mitsuba 0.500"), "{t}");
@@ -738,11 +802,18 @@ mod tests {
         }
         let dir = std::env::temp_dir().join(format!("icpreview-bench-write-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
-        write(&dir, &Report { rows, photon_seconds: 0.1, peer: None }).unwrap();
+        let report = Report { rows, photon_seconds: 0.1, peer: None, estimated: false };
+        write(&dir, &report).unwrap();
         for name in ["error-vs-time", "records-vs-k", "error-vs-records"] {
             let svg = std::fs::read_to_string(dir.join(format!("{name}.svg"))).unwrap();
             assert!(svg.contains("cache-hessian"), "{name}.svg names every weighting");
             assert!(image::open(dir.join(format!("{name}.png"))).unwrap().width() == 720);
+        }
+        // Without a reference the error plots say that their errors are estimates.
+        write(&dir, &Report { estimated: true, ..report }).unwrap();
+        for name in ["error-vs-time", "error-vs-records"] {
+            let svg = std::fs::read_to_string(dir.join(format!("{name}.svg"))).unwrap();
+            assert!(svg.contains("estimated"), "{name}.svg flags the estimate");
         }
         let _ = std::fs::remove_dir_all(&dir);
     }

@@ -1,5 +1,6 @@
 //! The error estimate without a reference: the relative MSE of the progressive
-//! job's image against the converged truth, after every final pass, in two parts.
+//! job's image against the converged truth, after every second final pass (the
+//! halves then equal), in two parts.
 //!
 //! Owns: the second half-accumulation (the odd passes' sum), the probes and their
 //! ray budget, the estimate's figures ([`Estimate`]) and its per-pixel map
@@ -9,39 +10,43 @@
 //! noise + bias², estimated apart (derivation and measurements:
 //! `docs/results/estimate.md`).
 //!
-//! **Noise.** The even passes' mean A (n_a passes) and the odd passes' mean B (n_b)
-//! have, per pixel and channel, the same expectation and independent per-pass
-//! noise of variance σ² each, so E[(A − B)²] = σ²(1/n_a + 1/n_b) and the image
-//! I = (n_a A + n_b B)/n has variance σ²/n = (A − B)² · n_a n_b / n² in
-//! expectation. What the halves share — the photon maps, the cache's records
-//! (their interpolation error and their own gathers' noise), everything a pass
-//! reads and does not draw anew — is the same in A and B, cancels in A − B, and is
-//! therefore not noise here: it is a bias of every pass, and the probes count it.
+//! **Noise.** The even passes' mean A and the odd passes' mean B (n/2 passes each;
+//! the pixel's samples are two independent Sobol sequences, [`Sobol::halves`]) have,
+//! per pixel and channel, the same expectation and independent noise, so
+//! E[(A − B)²] = Var A + Var B and the image I = (A + B)/2 has variance
+//! v̂ = (A − B)²/4 in expectation. What the halves share — the photon maps, the
+//! cache's records (their interpolation error and their own gathers' noise),
+//! everything a pass reads and does not draw anew — is the same in A and B, cancels
+//! in A − B, and is therefore not noise here: it is a bias of every pass, and the
+//! probes count it.
 //!
-//! **Bias.** Probes are random pixels (without repeats), each with an independent
-//! unbiased estimate U of its value: the path tracer ([`PathTracer`]), which shares
-//! no photon, record or random number with the image. With n_U samples of sample
-//! variance s², E[(I − U)²] = b² + Var I + Var U, so per probe and channel
-//! b̂² = (I − U)² − s²/n_U − (A − B)² n_a n_b / n² is unbiased for b², and its mean over
-//! the probes (relative, as the metric weighs it) for the image's mean relative
-//! bias². Probes are kept as the passes go on and new ones are added: every probe
-//! stays an unbiased estimate of the truth whatever the cache did since, so each
-//! pass compares the current image with all of them. A pass's budget tops the total
-//! T samples up so that the probes and their samples each grow as √T (the term's
-//! noise falls as 1/(n_U √M), the spread of b² over the image as 1/√M).
-//! The path tracer is unbiased, so with `--integrator path` there is no probe and
-//! the bias is 0 by construction.
+//! **Bias.** Probes are pixels, each with an independent unbiased estimate U of its
+//! value: the path tracer ([`PathTracer`]), which shares no photon, record or
+//! random number with the image. With Var U estimated from the probe's independent
+//! groups of samples, E[(I − U)²] = b² + Var I + Var U, so per probe and channel
+//! b̂² = (I − U)² − Var U − v̂ is unbiased for b²; divided by R² + 0.01 estimated from
+//! U itself (max(U² − Var U, 0) + 0.01: the image, biased there by what is being
+//! measured, cannot give it) and weighted by 1/(N p) for the probability p its
+//! pixel was drawn with, the probes' mean is unbiased for the image's mean relative
+//! bias². Half the probes are drawn uniformly and half by the image's local
+//! contrast, where a cache's bias gathers ([`ProbeChoice`]). Probes are kept as the
+//! passes go on and new ones are added: every probe stays an unbiased estimate of
+//! the truth whatever the cache did since, so each estimate compares the current
+//! image with all of them. A pass's budget tops the total T samples up so that
+//! there are 2√T probes of √T/2 samples each. The path tracer is unbiased, so with
+//! `--integrator path` there is no probe and the bias is 0 by construction.
 //!
 //! **Cost.** Probe rays are at most [`SHARE`] of the rays the job traced otherwise
 //! (photons, prepass, passes, refinement), so the estimate costs about a tenth of
 //! the render's time, wherever it is in its passes.
 //!
-//! **Denominator.** The metric divides by R² + 0.01 and R is unknown: both parts
-//! divide by max(I² − v̂, 0) + 0.01, v̂ the pixel's noise variance from the halves
-//! (E[I²] = R² + Var I).
+//! **Denominator.** The metric divides by R² + 0.01 and R is unknown. The noise
+//! divides by I² − v̂ + 0.01 (E[I²] = R² + Var I), or, where v̂ is nearly all of I²
+//! (one bright sample in one half: I² − v̂ is then about 0 whatever R is), by
+//! max(I² − v̂, m²) + 0.01 with m the pixel's 3 × 3 median ([`denominator`]).
 
 use super::{Image, PathTracer};
-use crate::sampling::{Rng, SampleContext};
+use crate::sampling::{Distribution1D, Rng, SampleContext, Sobol};
 use crate::scene::Scene;
 use glam::{Vec2, Vec3A};
 use obvhs::ray::Ray;
@@ -98,24 +103,78 @@ pub struct EstimateMap {
     pub probes: Vec<(u32, u32, f32)>,
 }
 
-/// One probe pixel's path-traced samples.
+/// Independent groups of a probe's samples (its variance is their spread).
+const GROUPS: usize = 8;
+
+/// One probe pixel's path-traced samples, in [`GROUPS`] groups: each group is
+/// one Owen-scrambled Sobol sequence of its own ([`Sobol`]), so its mean is
+/// stratified over the pixel's footprint and the path's first bounces (a pixel
+/// on a light's edge converges as an edge, not as a coin), and the groups are
+/// independent, so the spread of their means gives the variance of the probe's
+/// mean without assuming independent samples.
 #[derive(Clone, Debug)]
 struct Probe {
     pixel: u32,
-    sum: [f64; 3],
-    sum_sq: [f64; 3],
+    /// 1/(N p): the pixel was drawn with probability p out of N pixels
+    /// (Horvitz–Thompson), so the weighted mean over the probes is unbiased.
+    weight: f64,
+    sum: [[f64; 3]; GROUPS],
+    /// Samples per group (the groups are topped up together: equal counts).
     n: u32,
 }
 
 impl Probe {
-    /// The mean, and the variance of that mean, per channel.
+    fn new(pixel: u32, weight: f64) -> Self {
+        Self { pixel, weight, sum: [[0.0; 3]; GROUPS], n: 0 }
+    }
+
+    fn samples(&self) -> u32 {
+        self.n * GROUPS as u32
+    }
+
+    /// The mean, and the variance of that mean, per channel: from the G group
+    /// means m_g, U = mean m_g and Var U = Σ (m_g − U)² / (G (G − 1)).
     fn mean_and_variance(&self) -> ([f64; 3], [f64; 3]) {
-        let n = self.n.max(2) as f64;
-        let mean = self.sum.map(|s| s / n);
-        let var = std::array::from_fn(|c| ((self.sum_sq[c] - n * mean[c] * mean[c]) / (n - 1.0)).max(0.0) / n);
+        let (g, n) = (GROUPS as f64, self.n.max(1) as f64);
+        let mean: [f64; 3] = std::array::from_fn(|c| self.sum.iter().map(|s| s[c]).sum::<f64>() / (g * n));
+        let var = std::array::from_fn(|c| {
+            self.sum.iter().map(|s| (s[c] / n - mean[c]).powi(2)).sum::<f64>() / (g * (g - 1.0))
+        });
         (mean, var)
     }
+
+    /// Adds `add` samples to each group: group g of probe `id` is the Sobol
+    /// sequence (seed, id·G + g) continued from its sample n, its other
+    /// dimensions from the stream of (seed, id·G + g, `stream`). Returns the rays.
+    fn trace(&mut self, scene: &Scene, pt: &PathTracer, (id, add): (usize, u32), (seed, stream): (u64, u64)) -> u64 {
+        let cam = &scene.camera;
+        let (x, y) = (self.pixel % cam.width, self.pixel / cam.width);
+        let mut rays = 0;
+        for (g, sum) in self.sum.iter_mut().enumerate() {
+            let key = (id * GROUPS + g) as u64;
+            let sobol = Sobol::new(seed ^ PROBE_KEY, key, self.n);
+            let mut ctx = SampleContext::new(Rng::new(seed, key, stream)).with_sobol(sobol);
+            for s in 0..add {
+                ctx.start_sample(self.n + s);
+                let raster = Vec2::new(x as f32, y as f32) + ctx.sample_2d();
+                let ray = Ray::new(cam.eye, cam.direction(raster), 0.0, f32::INFINITY);
+                let l = super::Integrator::radiance(pt, scene, ray, &mut ctx);
+                // A non-finite sample counts as black, as the image's are.
+                if l.is_finite() {
+                    for c in 0..3 {
+                        sum[c] += l[c] as f64;
+                    }
+                }
+            }
+            rays += ctx.rays;
+        }
+        self.n += add;
+        rays
+    }
 }
+
+/// Keeps the probes' Sobol sequences apart from the image's.
+const PROBE_KEY: u64 = 0x7072_6f62_6573_0001;
 
 /// The estimator's state over one image's passes.
 #[derive(Clone, Debug, Default)]
@@ -172,31 +231,36 @@ impl Estimator {
         &mut self,
         scene: &Scene,
         pt: &PathTracer,
-        seed: u64,
+        (seed, image): (u64, &Image),
         other_rays: u64,
         cancel: &AtomicBool,
     ) -> Option<u64> {
         let cam = &scene.camera;
         let pixels = (cam.width * cam.height) as usize;
-        let rps = if self.probe_samples > 0 { self.rays_per_sample } else { 4.0 };
         let budget = (SHARE * other_rays as f64 - self.probe_rays as f64).max(0.0);
+        // Before any sample the rays a path costs are a guess (Šibenik's are about
+        // 6): the first round spends half its budget, the next ones the measured
+        // rate's share, so the total stays under [`SHARE`].
+        let (rps, budget) = if self.probe_samples > 0 { (self.rays_per_sample, budget) } else { (8.0, 0.5 * budget) };
         let total = self.probe_samples as f64 + budget / rps;
         let max_probes = ((pixels as f64 * MAX_PROBE_SHARE) as usize).max(1);
         let want = ((PROBES_PER_ROOT * total.sqrt()) as usize)
             .min((total / MIN_PROBE_SAMPLES as f64) as usize)
             .min(max_probes);
         self.rounds += 1;
-        let mut rng = Rng::new(seed, 0x00e5_7173, self.rounds);
-        while self.probes.len() < want {
-            let pixel = ((rng.uniform() as f64 * pixels as f64) as usize).min(pixels - 1) as u32;
-            self.probes.push(Probe { pixel, sum: [0.0; 3], sum_sq: [0.0; 3], n: 0 });
+        if self.probes.len() < want {
+            let choice = ProbeChoice::new(image);
+            let mut rng = Rng::new(seed, 0x00e5_7173, self.rounds);
+            while self.probes.len() < want {
+                let (pixel, weight) = choice.sample(rng.uniform());
+                self.probes.push(Probe::new(pixel, weight));
+            }
         }
         if self.probes.is_empty() {
             return Some(0);
         }
-        let per = (total / self.probes.len() as f64) as u32;
+        let per = (total / (self.probes.len() * GROUPS) as f64) as u32;
         let stream = 3_000_000 + self.rounds;
-        let w = cam.width;
         let work: Vec<(usize, u32)> =
             self.probes.iter().enumerate().filter(|(_, p)| p.n < per).map(|(k, p)| (k, per - p.n)).collect();
         let out: Vec<Option<(usize, Probe, u64)>> = work
@@ -206,23 +270,8 @@ impl Estimator {
                     return None;
                 }
                 let mut p = self.probes[k].clone();
-                let (x, y) = (p.pixel % w, p.pixel / w);
-                // Its own stream: a pixel may be drawn twice, as two probes.
-                let mut ctx = SampleContext::new(Rng::new(seed, k as u64, stream));
-                for _ in 0..add {
-                    let raster = Vec2::new(x as f32, y as f32) + ctx.sample_2d();
-                    let ray = Ray::new(cam.eye, cam.direction(raster), 0.0, f32::INFINITY);
-                    let l = super::Integrator::radiance(pt, scene, ray, &mut ctx);
-                    // A non-finite sample is dropped, as the image drops one.
-                    if l.is_finite() {
-                        for c in 0..3 {
-                            p.sum[c] += l[c] as f64;
-                            p.sum_sq[c] += (l[c] as f64).powi(2);
-                        }
-                        p.n += 1;
-                    }
-                }
-                Some((k, p, ctx.rays))
+                let rays = p.trace(scene, pt, (k, add), (seed, stream));
+                Some((k, p, rays))
             })
             .collect();
         if cancel.load(Ordering::Relaxed) || out.iter().any(Option::is_none) {
@@ -231,7 +280,7 @@ impl Estimator {
         let mut rays = 0;
         let mut samples = 0u64;
         for (k, p, r) in out.into_iter().flatten() {
-            samples += (p.n - self.probes[k].n) as u64;
+            samples += (p.samples() - self.probes[k].samples()) as u64;
             self.probes[k] = p;
             rays += r;
         }
@@ -248,19 +297,26 @@ impl Estimator {
     pub fn estimate(
         &mut self,
         sum: &[Vec3A],
-        passes: u32,
+        at: (u32, u32),
         seconds: f64,
         all_rays: u64,
         probed: bool,
     ) -> Option<Estimate> {
-        let e = self.compute(sum, passes, seconds, all_rays, probed)?;
+        let e = self.compute(sum, at, seconds, all_rays, probed)?;
         self.history.push(e.clone());
         Some(e)
     }
 
     /// The estimate of the image `sum / passes`, not recorded.
-    pub fn compute(&self, sum: &[Vec3A], passes: u32, seconds: f64, all_rays: u64, probed: bool) -> Option<Estimate> {
-        let parts = self.parts(sum, passes)?;
+    pub fn compute(
+        &self,
+        sum: &[Vec3A],
+        (passes, width): (u32, u32),
+        seconds: f64,
+        all_rays: u64,
+        probed: bool,
+    ) -> Option<Estimate> {
+        let parts = self.parts(sum, (passes, width))?;
         let mut noise = 0.0f64;
         for (v, d) in parts.variance.iter().zip(&parts.denominator) {
             for c in 0..3 {
@@ -269,9 +325,10 @@ impl Estimator {
         }
         noise /= 3.0 * sum.len().max(1) as f64;
         let (bias2, probes) = if probed {
-            let terms: Vec<f64> = self.bias_terms(&parts).map(|(_, t)| t).collect();
-            let mean = terms.iter().sum::<f64>() / terms.len().max(1) as f64;
-            (mean.max(0.0), terms.len())
+            let terms: Vec<ProbeTerms> = self.probe_terms(&parts).collect();
+            let m = terms.len().max(1) as f64;
+            let bias2 = terms.iter().map(|t| t.weight * t.bias2).sum::<f64>() / m;
+            (bias2.max(0.0), terms.len())
         } else {
             (0.0, 0)
         };
@@ -291,7 +348,7 @@ impl Estimator {
 
     /// The per-pixel map of the latest estimate's parts.
     pub fn map(&self, sum: &[Vec3A], passes: u32, width: u32, height: u32) -> Option<EstimateMap> {
-        let parts = self.parts(sum, passes)?;
+        let parts = self.parts(sum, (passes, width))?;
         let noise = parts
             .variance
             .iter()
@@ -299,30 +356,32 @@ impl Estimator {
             .map(|(v, d)| ((0..3).map(|c| v[c] / d[c]).sum::<f64>() / 3.0).sqrt() as f32)
             .collect();
         let probes = self
-            .bias_terms(&parts)
-            .map(|(pixel, t)| (pixel % width, pixel / width, (t.max(0.0)).sqrt() as f32))
+            .probe_terms(&parts)
+            .map(|t| (t.pixel % width, t.pixel / width, t.bias2.max(0.0).sqrt() as f32))
             .collect();
         Some(EstimateMap { width, height, noise, probes })
     }
 
-    /// Each counted probe's pixel and relative bias term, the mean over channels
-    /// of b̂² / (D² + 0.01).
-    fn bias_terms<'a>(&'a self, parts: &'a Parts) -> impl Iterator<Item = (u32, f64)> + 'a {
-        self.probes.iter().filter(|p| p.n >= MIN_PROBE_SAMPLES).map(move |p| {
+    /// Each counted probe's terms.
+    fn probe_terms<'a>(&'a self, parts: &'a Parts) -> impl Iterator<Item = ProbeTerms> + 'a {
+        self.probes.iter().filter(|p| p.samples() >= MIN_PROBE_SAMPLES).map(move |p| {
             let i = p.pixel as usize;
             let (u, var_u) = p.mean_and_variance();
-            let t: f64 = (0..3)
-                .map(|c| {
-                    let d = parts.image[i][c] as f64 - u[c];
-                    (d * d - var_u[c] - parts.variance[i][c]) / parts.denominator[i][c]
-                })
-                .sum();
-            (p.pixel, t / 3.0)
+            let mut bias2 = 0.0;
+            for c in 0..3 {
+                let d = parts.image[i][c] as f64 - u[c];
+                // The probe's own mean estimates R, unbiased, as the image (biased
+                // here, by what is measured) cannot.
+                let r2 = (u[c] * u[c] - var_u[c]).max(0.0) + 0.01;
+                let v = parts.variance[i][c];
+                bias2 += (d * d - var_u[c] - v) / r2;
+            }
+            ProbeTerms { pixel: p.pixel, weight: p.weight, bias2: bias2 / 3.0 }
         })
     }
 
     /// The image, each pixel's noise variance and each pixel's denominator.
-    fn parts(&self, sum: &[Vec3A], passes: u32) -> Option<Parts> {
+    fn parts(&self, sum: &[Vec3A], (passes, width): (u32, u32)) -> Option<Parts> {
         let (n, nb) = (passes, self.odd);
         let na = n.checked_sub(nb)?;
         if na == 0 || nb == 0 || self.odd_sum.len() != sum.len() {
@@ -342,9 +401,63 @@ impl Estimator {
                 })
             })
             .collect();
-        let denominator = denominator(&image, &variance);
+        let denominator = denominator(&image, &variance, width as usize);
         Some(Parts { image, variance, denominator })
     }
+}
+
+/// Where probes go: half of them uniformly over the pixels, half in proportion to
+/// the image's local contrast e (the relative difference of a pixel from its four
+/// neighbours' mean), where a cache's interpolation error gathers (edges, corners,
+/// contact shadows). Pixel i is drawn with p_i = (½ + ½ e_i/ē)/N; the mixture keeps
+/// p_i ≥ ½/N, so no probe weighs more than 2.
+struct ProbeChoice {
+    pick: Distribution1D,
+    n: usize,
+}
+
+impl ProbeChoice {
+    fn new(image: &Image) -> Self {
+        let (w, h) = (image.width as usize, image.height as usize);
+        let contrast: Vec<f32> = (0..w * h).into_par_iter().map(|i| contrast(image, i % w, i / w)).collect();
+        let mean = contrast.iter().map(|&e| e as f64).sum::<f64>() / contrast.len().max(1) as f64;
+        let weights: Vec<f32> =
+            contrast.iter().map(|&e| if mean > 0.0 { 0.5 + 0.5 * (e as f64 / mean) as f32 } else { 1.0 }).collect();
+        let pick = Distribution1D::new(&weights).expect("weights of at least ½");
+        Self { pick, n: w * h }
+    }
+
+    /// A pixel and its probe's weight 1/(N p).
+    fn sample(&self, u: f32) -> (u32, f64) {
+        let (i, p) = self.pick.sample(u);
+        (i as u32, 1.0 / (self.n as f64 * p as f64))
+    }
+}
+
+/// Pixel (x, y)'s contrast with its four neighbours' mean m: Σ|p − m| / (Σ(p + m) + 0.1)
+/// over the channels, in [0, 1].
+fn contrast(image: &Image, x: usize, y: usize) -> f32 {
+    let (w, h) = (image.width as usize, image.height as usize);
+    let mut sum = Vec3A::ZERO;
+    let mut k = 0.0;
+    for (dx, dy) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
+        let (xx, yy) = (x as i64 + dx, y as i64 + dy);
+        if xx >= 0 && yy >= 0 && (xx as usize) < w && (yy as usize) < h {
+            sum += image.pixels[yy as usize * w + xx as usize];
+            k += 1.0;
+        }
+    }
+    let (p, m) = (image.pixels[y * w + x], sum / k);
+    let e = (p - m).abs().element_sum() / ((p + m).abs().element_sum() + 0.1);
+    if e.is_finite() { e } else { 0.0 }
+}
+
+/// What one probe says: its pixel, its weight, and its bias term b̂² /
+/// (max(U² − Var U, 0) + 0.01), the mean over channels.
+struct ProbeTerms {
+    pixel: u32,
+    weight: f64,
+    bias2: f64,
 }
 
 /// An image's parts as the estimate reads them.
@@ -355,15 +468,40 @@ struct Parts {
     denominator: Vec<[f64; 3]>,
 }
 
-/// R² + 0.01 estimated per pixel and channel: E[I²] = R² + Var I, so
-/// max(I² − v̂, 0) with v̂ the halves' variance estimate is R² less the noise
-/// that would inflate I² (a pixel brightened by one rare bright sample would
-/// otherwise hide its own noise).
-fn denominator(image: &[Vec3A], variance: &[[f64; 3]]) -> Vec<[f64; 3]> {
-    image
-        .iter()
-        .zip(variance)
-        .map(|(p, v)| std::array::from_fn(|c| ((p[c] as f64).powi(2) - v[c]).max(0.0) + 0.01))
+/// Where v̂ exceeds this share of I², a pixel's square is one half's bright sample
+/// (with halves f and b, v̂/I² = ((f − b)/(f + b))²: above 0.9 where b < 0.026 f).
+/// A lower share floors ordinary noisy pixels too and lowers the path tracer's
+/// estimate (`docs/results/estimate.md#the-denominator`).
+const FIREFLY: f64 = 0.9;
+
+/// R² + 0.01 estimated per pixel and channel: E[I²] = R² + Var I, so I² − v̂, with
+/// v̂ the halves' variance estimate, is R² less the noise that inflates I². Where v̂
+/// is nearly all of I² ([`FIREFLY`]), the pixel's square is one bright sample in one
+/// half (I² − v̂ is then near 0 whatever R is), and the pixel's 3 × 3 median m, which
+/// such a sample does not move, floors it.
+fn denominator(image: &[Vec3A], variance: &[[f64; 3]], w: usize) -> Vec<[f64; 3]> {
+    let h = image.len() / w.max(1);
+    (0..image.len())
+        .into_par_iter()
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            std::array::from_fn(|c| {
+                let mut v = [0f32; 9];
+                let mut k = 0;
+                for yy in y.saturating_sub(1)..(y + 2).min(h) {
+                    for xx in x.saturating_sub(1)..(x + 2).min(w) {
+                        v[k] = image[yy * w + xx][c];
+                        k += 1;
+                    }
+                }
+                let v = &mut v[..k];
+                v.sort_by(f32::total_cmp);
+                let m = if k % 2 == 1 { v[k / 2] } else { 0.5 * (v[k / 2 - 1] + v[k / 2]) } as f64;
+                let (i2, v) = ((image[i][c] as f64).powi(2), variance[i][c]);
+                let d2 = if v > FIREFLY * i2 { (i2 - v).max(m * m) } else { i2 - v };
+                d2 + 0.01
+            })
+        })
         .collect()
 }
 
@@ -403,3 +541,101 @@ pub fn eta(history: &[Estimate], target: f64) -> Option<f64> {
 
 /// Estimates the time to a target is read from (the latest).
 pub const ETA_POINTS: usize = 8;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Passes of R + Gaussian noise of σ (Box–Muller), a flat image.
+    fn noisy_pass(r: f32, sigma: f32, n: usize, rng: &mut Rng) -> Image {
+        let mut img = Image::new(n as u32, 1);
+        for p in &mut img.pixels {
+            let g = |rng: &mut Rng| {
+                let (u, v) = (rng.uniform().max(1e-7), rng.uniform());
+                (-2.0 * u.ln()).sqrt() * (std::f32::consts::TAU * v).cos()
+            };
+            *p = Vec3A::new(r + sigma * g(rng), r + sigma * g(rng), r + sigma * g(rng));
+        }
+        img
+    }
+
+    #[test]
+    fn the_halves_give_the_noise_of_the_mean() {
+        // Independent passes of σ = 0.2 about R = 1: the mean of n has relMSE
+        // σ²/n / (R² + 0.01) against the truth. Over 20 000 pixels × 3 channels
+        // the estimate (one χ²₁ term per pixel and channel) has a relative spread
+        // of √(2/60 000) = 0.6 %: 3 % is five of them.
+        let (r, sigma, n) = (1.0f32, 0.2f32, 20_000);
+        let mut rng = Rng::new(7, 0, 0);
+        let mut est = Estimator::default();
+        let mut sum = vec![Vec3A::ZERO; n];
+        let mut ratios = Vec::new();
+        for pass in 0..8u32 {
+            let img = noisy_pass(r, sigma, n, &mut rng);
+            for (s, p) in sum.iter_mut().zip(&img.pixels) {
+                *s += *p;
+            }
+            est.add_pass(pass, &img);
+            if pass % 2 == 1 {
+                let passes = pass + 1;
+                let e = est.estimate(&sum, (passes, n as u32), 1.0, 1, false).unwrap();
+                let truth = (sigma * sigma) as f64 / passes as f64 / (1.0 + 0.01);
+                ratios.push(e.noise / truth);
+                assert_eq!((e.bias2, e.bias_probed, e.relmse), (0.0, false, e.noise));
+            }
+        }
+        // Beside that spread, the denominator I² − v̂ is itself noisy (relative
+        // variance about 4σ²/(n R²)), and 1/x is convex: a second-order bias of
+        // that order, positive (found: +15 % at 2 passes, +3.4 % at 8). Bound:
+        // 3 % + 8σ²/(n R²).
+        for (k, q) in ratios.iter().enumerate() {
+            let passes = 2.0 * (k + 1) as f64;
+            let bound = 0.03 + 8.0 * (sigma * sigma) as f64 / passes / (r * r) as f64;
+            assert!((q - 1.0).abs() < bound, "{passes} passes: {q} times the truth (bound {bound})");
+        }
+        assert!(ratios.windows(2).all(|w| w[1] < w[0]), "the bias falls with the passes: {ratios:?}");
+        assert_eq!(est.history().len(), 4);
+        // One pass: no halves, no estimate.
+        let mut one = Estimator::default();
+        let img = noisy_pass(r, sigma, n, &mut rng);
+        one.add_pass(0, &img);
+        assert!(one.compute(&img.pixels, (1, n as u32), 1.0, 1, false).is_none());
+    }
+
+    #[test]
+    fn a_firefly_in_one_half_is_measured_against_its_neighbours() {
+        // A flat 0.5 image (3 × 3 median 0.5) but its centre pixel, I = 0.3 or 5.5
+        // (f32 pixels: their squares agree with the decimal ones to 1e-7).
+        let w = 5;
+        let mut image = vec![Vec3A::splat(0.5); 25];
+        let mut variance = vec![[0.0; 3]; 25];
+        let d = |image: &[Vec3A], variance: &[[f64; 3]]| denominator(image, variance, w)[12][0];
+        // Ordinary noise (v̂ well under I²): I² − v̂, below the median's square.
+        image[12] = Vec3A::splat(0.3);
+        variance[12] = [0.02; 3];
+        assert!((d(&image, &variance) - (0.09 - 0.02 + 0.01)).abs() < 1e-6);
+        // Halves 10.5 and 0.5: I = 5.5, v̂ = 25 = 0.83 I²: still the pixel's own,
+        // I² − v̂ = 5.25 (half A's bright sample is not alone).
+        image[12] = Vec3A::splat(5.5);
+        variance[12] = [25.0; 3];
+        assert!((d(&image, &variance) - (30.25 - 25.0 + 0.01)).abs() < 1e-6);
+        // Halves 11 and 0: v̂ = I², I² − v̂ = 0: the median's 0.5² instead.
+        variance[12] = [30.25; 3];
+        assert!((d(&image, &variance) - (0.25 + 0.01)).abs() < 1e-6);
+        assert!((denominator(&image, &variance, w)[0][0] - (0.25 + 0.01)).abs() < 1e-6, "a quiet pixel: I²");
+    }
+
+    #[test]
+    fn the_time_to_a_target_follows_the_log_log_line() {
+        // relMSE = 0.01 / t: 1e-3 is reached at t = 10, 7 s after the last at 3 s.
+        let history: Vec<Estimate> =
+            [1.0, 2.0, 3.0].iter().map(|&t| Estimate { seconds: t, relmse: 0.01 / t, ..Default::default() }).collect();
+        let eta = eta(&history, 1e-3).unwrap();
+        assert!((eta - 7.0).abs() < 1e-6, "{eta}");
+        assert_eq!(super::eta(&history, 0.01), Some(0.0), "already reached");
+        assert_eq!(super::eta(&history[..2], 1e-3), None, "two points are too few");
+        let flat: Vec<Estimate> =
+            [1.0, 2.0, 3.0].iter().map(|&t| Estimate { seconds: t, relmse: 0.01, ..Default::default() }).collect();
+        assert_eq!(super::eta(&flat, 1e-3), None, "an error that does not fall has no time");
+    }
+}

@@ -94,11 +94,23 @@ pub struct RenderOptions {
     /// The index of this render's first sample in each pixel's [`Sobol`] sequence
     /// (a progressive pass's number; 0 for a render of its own).
     pub first_sample: u32,
+    /// Whether the pixel's sequence is two, in halves ([`Sobol::halves`]: what the
+    /// progressive job's error estimate needs), or one.
+    pub halves: bool,
+}
+
+/// Where a pass's camera samples are in each pixel's [`Sobol`] sequence.
+#[derive(Clone, Copy, Debug)]
+pub struct SobolSample {
+    /// The sample's index (a progressive pass's number).
+    pub index: u32,
+    /// Two interleaved sequences ([`Sobol::halves`]) instead of one.
+    pub halves: bool,
 }
 
 impl RenderOptions {
     pub fn new(spp: u32, seed: u64) -> Self {
-        Self { spp, seed, stream: 0, first_sample: 0 }
+        Self { spp, seed, stream: 0, first_sample: 0, halves: false }
     }
 }
 
@@ -158,7 +170,7 @@ pub fn for_pixels<T: Send>(
     chunk: usize,
     seed: u64,
     stream: u64,
-    sample: Option<u32>,
+    sample: Option<SobolSample>,
     cancel: &AtomicBool,
     tick: &(dyn Fn(usize) + Sync),
     f: impl Fn(u32, u32, &mut SampleContext) -> T + Sync,
@@ -176,7 +188,9 @@ pub fn for_pixels<T: Send>(
                 .iter()
                 .map(|&(x, y)| {
                     let pixel = y as u64 * width as u64 + x as u64;
-                    let sobol = sample.and_then(|i| Sobol::new(seed, pixel, i));
+                    let sobol = sample.and_then(|s| {
+                        if s.halves { Sobol::halves(seed, pixel, s.index) } else { Sobol::new(seed, pixel, s.index) }
+                    });
                     let mut ctx = SampleContext::new(Rng::new(seed, pixel, stream)).with_sobol(sobol);
                     let v = f(x, y, &mut ctx);
                     r += ctx.rays;
@@ -231,7 +245,7 @@ pub fn render_cancellable<I: Integrator>(
     let chunks = pixels.len().div_ceil(chunk);
     let done = AtomicUsize::new(0);
     let tick = |_: usize| progress(done.fetch_add(1, Ordering::Relaxed) + 1, chunks);
-    let first = Some(opts.first_sample);
+    let first = Some(SobolSample { index: opts.first_sample, halves: opts.halves });
     let run = for_pixels(w, &pixels, chunk, opts.seed, opts.stream, first, cancel, &tick, |x, y, ctx| {
         let mut sum = Vec3A::ZERO;
         let mut discarded = 0u64;

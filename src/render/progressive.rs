@@ -293,10 +293,10 @@ impl Job {
         self.passes < self.settings.spp && !reached
     }
 
-    /// The error estimate after the latest final pass (None before two, or with the
-    /// estimate off).
+    /// The error estimate after the latest even number of final passes (None
+    /// before two, or with the estimate off).
     pub fn estimate(&self) -> Option<&Estimate> {
-        self.estimator.latest().filter(|e| e.spp == self.passes)
+        self.estimator.latest()
     }
 
     /// The estimate after each final pass of the current image.

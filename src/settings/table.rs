@@ -448,15 +448,16 @@ pub const ALL: &[Setting] = &[
     },
     Setting {
         key: "estimate",
-        doc: "Estimate the image's error without a reference after every pass: noise from two half-images, bias at path-traced probe pixels (about a tenth of the render's rays).",
+        doc: "Estimate the image's error without a reference after every pass: noise from two half-images, bias at path-traced probe pixels (about a tenth of the render's rays; off, the passes' samples are one sequence, a little less noisy at few samples).",
         ty: Ty::Bool,
         default: Value::Bool(true),
         flag: flag!("--estimate", estimate),
         widget: widget(
             "error estimate",
-            "noise from two half-images, bias at path-traced probe pixels (about 10 % of the rays)",
+            "noise from two half-images, bias at path-traced probe pixels (about 10 % of the rays); switching it restarts the image",
         ),
-        invalidates: Always(Nothing),
+        // The passes' samples are two sequences with it and one without.
+        invalidates: Always(Restart),
         in_key: InKey::No,
         part: Part::Any,
         get: |s| b(s.estimate),

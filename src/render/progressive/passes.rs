@@ -28,7 +28,7 @@ impl Job {
     pub(super) fn glance_step(&mut self) -> bool {
         let cam = &self.scene.camera;
         self.progress.set(Stage::Glance, (cam.width * cam.height) as u64);
-        let opts = RenderOptions { spp: 1, seed: self.settings.seed, stream: 900, first_sample: 0 };
+        let opts = RenderOptions { spp: 1, seed: self.settings.seed, stream: 900, first_sample: 0, halves: false };
         let Some((image, stats)) = self.uncached_pass(opts, false) else {
             return false;
         };
@@ -205,13 +205,14 @@ impl Job {
     /// One sample per pixel with the cached integrator (`create`: make missing
     /// records), sample `sample` of each pixel's Sobol sequence where given; keeps
     /// what each pixel's lookup did ([`Job::lookups`]).
-    fn ic_pass<D: Discriminator>(&mut self, d: D, create: bool, stream: u64, sample: Option<u32>) -> Option<Image> {
+    fn ic_pass<D: Discriminator>(&mut self, d: D, create: bool, stream: u64, pass: Option<u32>) -> Option<Image> {
+        let sample = pass.map(|index| crate::render::SobolSample { index, halves: self.settings.estimate });
         let cam = &self.scene.camera;
         let (w, h) = (cam.width, cam.height);
         let pixels = crate::render::tile_order(w, h);
-        let pass = if create { FINAL_PASS } else { 0 };
+        let record_pass = if create { FINAL_PASS } else { 0 };
         let creator = self.creator(d.clone());
-        let integrator = self.integrator(&creator, d, create, pass);
+        let integrator = self.integrator(&creator, d, create, record_pass);
         let progress = &*self.progress;
         let tick = |n: usize| progress.add(n as u64);
         let scene = &*self.scene;
@@ -414,7 +415,8 @@ impl Job {
             }
             image
         } else {
-            let opts = RenderOptions { spp: 1, seed: self.settings.seed, stream, first_sample: pass };
+            let halves = self.settings.estimate;
+            let opts = RenderOptions { spp: 1, seed: self.settings.seed, stream, first_sample: pass, halves };
             self.uncached_pass(opts, self.uses_photons()).map(|(image, stats)| {
                 self.rays += stats.rays;
                 self.gather_rays += stats.gather_rays;
@@ -423,7 +425,7 @@ impl Job {
             })
         };
         let Some(image) = image else { return false };
-        if !self.probe_step() {
+        if !self.probe_step(&image) {
             return false;
         }
         for (s, p) in self.sum.iter_mut().zip(&image.pixels) {
@@ -436,13 +438,13 @@ impl Job {
 
     /// The error estimate's probes for this pass ([`Estimator::probe`]): none for
     /// the path tracer, whose image is unbiased. False when cancelled.
-    fn probe_step(&mut self) -> bool {
+    fn probe_step(&mut self, image: &Image) -> bool {
         if !(self.settings.estimate && self.uses_photons()) {
             return true;
         }
         let pt = PathTracer { max_depth: self.settings.max_depth, ..PathTracer::default() };
         let other = self.all_rays() - self.estimator.probe_rays();
-        match self.estimator.probe(&self.scene, &pt, self.settings.seed, other, &self.cancel) {
+        match self.estimator.probe(&self.scene, &pt, (self.settings.seed, image), other, &self.cancel) {
             Some(rays) => {
                 self.rays += rays;
                 true
@@ -451,12 +453,16 @@ impl Job {
         }
     }
 
-    /// Records the estimate of the image after a final pass, at the job's time.
+    /// Records the estimate of the image after a final pass, at the job's time:
+    /// after every second pass, where the halves are equal (with one pass more in
+    /// one half, its lone pass's noise weighs more than the formula's shared σ²
+    /// assumes: the estimates at odd counts ran up to 6× those beside them).
     pub(super) fn record_estimate(&mut self) {
-        if self.settings.estimate {
+        if self.settings.estimate && self.passes.is_multiple_of(2) {
             let seconds = self.seconds.iter().sum();
             let (rays, probed) = (self.all_rays(), self.uses_photons());
-            self.estimator.estimate(&self.sum, self.passes, seconds, rays, probed);
+            let at = (self.passes, self.scene.camera.width);
+            self.estimator.estimate(&self.sum, at, seconds, rays, probed);
         }
     }
 }

@@ -25,7 +25,7 @@ fn other(ty: Ty, v: Value) -> Value {
         (Ty::Bool, Value::Bool(b)) => Value::Bool(!b),
         (Ty::Int { hi, .. }, Value::Int(n)) => Value::Int(if n < hi { n + 1 } else { n - 1 }),
         // Computed in f32, the settings' precision, so the value reads back exactly.
-        (Ty::Real { hi, .. }, Value::Real(x)) if x == 0.0 => Value::Real(f64::from(1e-3f32).min(hi)),
+        (Ty::Real { hi, .. }, Value::Real(0.0)) => Value::Real(f64::from(1e-3f32).min(hi)),
         (Ty::Real { hi, .. }, Value::Real(x)) => Value::Real(f64::from(x as f32 * 1.25).min(hi)),
         (Ty::Choice(names), Value::Name(s)) => Value::Name(names.iter().find(|n| **n != s).expect("two names")),
         (ty, v) => panic!("no other value for {ty:?} {v:?}"),
