@@ -24,7 +24,7 @@ pub enum Layer {
     /// Relative error against the reference, log scale.
     Error,
     /// The estimated relative error without a reference, log scale: each pixel's
-    /// noise, and the probes' bias as squares.
+    /// noise, and the probes' bias at their ringed pixels.
     Estimate,
     /// What each pixel's lookup did.
     Cache,
@@ -86,8 +86,8 @@ pub fn error_rgb8(image: &Image, reference: Option<&Image>) -> Result<Vec<u8>, S
 
 /// The estimate layer, or why there is none: each pixel's estimated noise
 /// (√ of its relMSE term) on the error layer's ramp, darkened to half so that the
-/// probes stand out: a 3 × 3 square at each probe in full colour, its bias (√ of
-/// its bias² term) on the same ramp, ringed in white.
+/// probes stand out: each probe's pixel in full colour, its bias (√ of its bias²
+/// term) on the same ramp, ringed in white (3 × 3 pixels in all).
 pub fn estimate_rgb8(map: Option<&EstimateMap>, w: u32, h: u32) -> Result<Vec<u8>, String> {
     let m = map.ok_or("no error estimate yet (it needs two final passes, and the estimate on)")?;
     if (m.width, m.height) != (w, h) || m.noise.len() != (w * h) as usize {
@@ -104,9 +104,9 @@ pub fn estimate_rgb8(map: Option<&EstimateMap>, w: u32, h: u32) -> Result<Vec<u8
     for &(x, y, b) in &m.probes {
         let (x, y) = (x as i64, y as i64);
         let c = rgb8(ramp(log_position(b, ERROR_DECADES)));
-        for dy in -2..=2i64 {
-            for dx in -2..=2i64 {
-                let ring = dx.abs() == 2 || dy.abs() == 2;
+        for dy in -1..=1i64 {
+            for dx in -1..=1i64 {
+                let ring = dx != 0 || dy != 0;
                 put(x + dx, y + dy, if ring { [255, 255, 255] } else { c });
             }
         }
@@ -207,7 +207,7 @@ pub fn render(layer: Layer, src: Sources<'_>) -> Result<Rendered, String> {
             let labels = (ERROR_DECADES.0 as i32..=ERROR_DECADES.1 as i32).map(|d| format!("1e{d}")).collect();
             Ok(Rendered {
                 rgb: estimate_rgb8(estimate, w, h)?,
-                legend: Legend::Ramp { title: "estimated error (dim: noise; ringed squares: probes' bias)", labels },
+                legend: Legend::Ramp { title: "estimated error (dim: noise; ringed pixels: probes' bias)", labels },
             })
         }
         Layer::Error => {
@@ -252,6 +252,19 @@ mod tests {
         assert_eq!(&rgb[3..6], &rgb8(ramp(1.0)), "off by 1/0.51: the top");
         assert!(error_rgb8(&img, None).is_err());
         assert!(error_rgb8(&img, Some(&Image::new(3, 1))).unwrap_err().contains("3×1"));
+    }
+
+    #[test]
+    fn the_estimate_layer_dims_the_noise_and_rings_the_probes() {
+        let map = EstimateMap { width: 5, height: 5, noise: vec![1e-3; 25], probes: vec![(2, 2, 1.0)] };
+        let rgb = estimate_rgb8(Some(&map), 5, 5).unwrap();
+        let px = |x: usize, y: usize| [rgb[3 * (5 * y + x)], rgb[3 * (5 * y + x) + 1], rgb[3 * (5 * y + x) + 2]];
+        assert_eq!(px(0, 0), rgb8(ramp(0.0).map(|c| 0.5 * c)), "noise at the low end, dimmed");
+        assert_eq!(px(2, 2), rgb8(ramp(1.0)), "the probe's bias at the top, full colour");
+        assert_eq!(px(1, 2), [255, 255, 255], "its ring");
+        assert_eq!(px(4, 4), px(0, 0), "outside the ring: the noise");
+        assert!(estimate_rgb8(None, 5, 5).unwrap_err().contains("two final passes"));
+        assert!(estimate_rgb8(Some(&map), 4, 5).is_err(), "a map of another size is refused");
     }
 
     #[test]
