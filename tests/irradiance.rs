@@ -49,7 +49,7 @@ fn triangles_of(scene: &Scene) -> Vec<TriangleInput> {
             normals: scene.geometry.prim(i).normals,
             uvs: scene.geometry.prim(i).uvs,
             material: scene.geometry.prim(i).material,
-            base: scene.geometry.prim(i).base.clone(),
+            base: scene.geometry.prim(i).base.map(Box::new),
         })
         .collect()
 }

@@ -85,10 +85,13 @@ pub fn run(args: RenderArgs) -> Result<()> {
     if let Some(t) = args.threads {
         rayon::ThreadPoolBuilder::new().num_threads(t).build_global().context("thread pool")?;
     }
+    let bytes = scene.geometry.bytes();
     eprintln!(
-        "{}: {} triangles, {} emitters, {}×{}, {} spp, integrator {} (loaded in {:.2}s)",
+        "{}: {} triangles ({:.1} MB, {:.0} B a triangle), {} emitters, {}×{}, {} spp, integrator {} (loaded in {:.2}s)",
         scene.name,
         scene.report.triangles,
+        bytes as f64 / 1e6,
+        bytes as f64 / scene.report.triangles as f64,
         scene.report.emitters,
         w,
         h,
@@ -96,6 +99,8 @@ pub fn run(args: RenderArgs) -> Result<()> {
         settings.integrator.name(),
         load_start.elapsed().as_secs_f64()
     );
+    let stages: Vec<String> = scene.report.stages.iter().map(|(s, t)| format!("{s} {t:.2}s")).collect();
+    eprintln!("load: {}", stages.join(", "));
     let bar = progress_bar();
     let loaded = match &args.load_cache {
         Some(path) => {

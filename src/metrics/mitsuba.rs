@@ -95,7 +95,8 @@ pub fn unsupported(scene: &Scene) -> Option<String> {
 
 /// The materials some triangle uses, ascending.
 fn used_materials(scene: &Scene) -> Vec<u32> {
-    let mut v: Vec<u32> = scene.geometry.prims().iter().map(|p| p.material).collect();
+    let g = &scene.geometry;
+    let mut v: Vec<u32> = (0..g.len() as u32).map(|i| g.material(i)).collect();
     v.sort_unstable();
     v.dedup();
     v
@@ -146,7 +147,7 @@ pub struct Mesh {
 /// has texture coordinates for a textured material).
 pub fn meshes(scene: &Scene) -> Vec<Mesh> {
     let mut out: Vec<Mesh> = Vec::new();
-    for (i, p) in scene.geometry.prims().iter().enumerate() {
+    for (i, p) in scene.geometry.prims().enumerate() {
         let textured = scene.materials[p.material as usize].kd_map.is_some() && p.uvs.is_some();
         let key = (p.material, p.normals.is_some(), textured);
         match out.iter_mut().find(|m| (m.material, m.vertex_normals, m.uvs) == key) {
@@ -525,7 +526,7 @@ mod tests {
             }
         }
         assert_eq!(found.values().sum::<usize>(), s.geometry.len());
-        for (i, p) in s.geometry.prims().iter().enumerate() {
+        for (i, p) in s.geometry.prims().enumerate() {
             let v = s.geometry.vertices(i as u32);
             assert_eq!(found.get(&(bits(&v), p.material)), Some(&1), "triangle {i} once, with its material");
         }

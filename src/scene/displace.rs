@@ -68,6 +68,9 @@ pub fn displace(
     camera: &Camera,
     budget: usize,
 ) -> (Vec<TriangleInput>, Vec<String>) {
+    if displacements.iter().all(Option::is_none) {
+        return (input, Vec::new());
+    }
     let disp = |t: &TriangleInput| displacements.get(t.material as usize).copied().flatten();
     let mut rates: Vec<u32> = input.iter().map(|t| if disp(t).is_some() { segments(t, camera) } else { 0 }).collect();
     let mut warnings = Vec::new();

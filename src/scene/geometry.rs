@@ -19,7 +19,7 @@
 
 use super::surface_map::SurfaceMap;
 use super::wide_bvh::WideBvh;
-use glam::{Vec2, Vec3A, Vec4};
+use glam::{Vec2, Vec3, Vec3A, Vec4};
 use obvhs::{BvhBuildParams, bvh2::builder::build_bvh2_from_tris, ray::Ray, triangle::Triangle};
 use std::time::Duration;
 
@@ -27,22 +27,168 @@ use std::time::Duration;
 /// with a safety factor of 4 for the intersection's own rounding.
 const OFFSET_GAMMA: f32 = 4.0 * 7.0 * (f32::EPSILON * 0.5) / (1.0 - 7.0 * f32::EPSILON * 0.5);
 
-/// Attributes of one triangle, stored in the geometry's order beside its vertices.
-#[derive(Clone, Debug)]
-pub struct Prim {
-    /// Unit geometric normal, cross(p₁ − p₀, p₂ − p₀) normalised: the front side.
-    pub ng: Vec3A,
-    pub area: f32,
+/// One triangle's attributes as the loaders give them.
+#[derive(Clone, Debug, Default)]
+pub struct Attributes {
     /// Per-vertex shading normals (from `vn`), unit length.
     pub normals: Option<[Vec3A; 3]>,
     /// Per-vertex texture coordinates (from `vt`).
     pub uvs: Option<[Vec2; 3]>,
     pub material: u32,
     /// ∂p/∂u and ∂p/∂v from the UVs, for triangles whose material has a normal or
-    /// bump map (an arbitrary frame about `ng` where the UVs are degenerate).
+    /// bump map (an arbitrary frame about the geometric normal where the UVs are
+    /// degenerate).
     pub tangents: Option<[Vec3A; 2]>,
     /// The surface this triangle was displaced from (displaced triangles only).
-    pub base: Option<Box<BaseSurface>>,
+    pub base: Option<BaseSurface>,
+}
+
+/// The attributes of all triangles, in their order, one column each: what
+/// [`Geometry::new`] stores beside the vertices.
+#[derive(Clone, Debug, Default)]
+pub struct AttributeTable {
+    materials: Vec<u32>,
+    normals: Column<[Vec3; 3]>,
+    uvs: Column<[Vec2; 3]>,
+    tangents: Column<[Vec3; 2]>,
+    base: Column<BaseSurface>,
+}
+
+impl AttributeTable {
+    /// The next triangle's attributes.
+    pub fn push(&mut self, a: Attributes) {
+        self.materials.push(a.material);
+        self.normals.push(a.normals.map(|n| n.map(Vec3::from)));
+        self.uvs.push(a.uvs);
+        self.tangents.push(a.tangents.map(|t| t.map(Vec3::from)));
+        self.base.push(a.base);
+    }
+
+    /// Each triangle's material.
+    pub fn materials(&self) -> &[u32] {
+        &self.materials
+    }
+
+    /// The table with its triangles reordered: row j is triangle `order[j]`'s.
+    fn permuted(&self, order: &[u32]) -> Self {
+        let mut materials: Vec<u32> = order.iter().map(|&i| self.materials[i as usize]).collect();
+        materials.shrink_to_fit();
+        Self {
+            materials,
+            normals: self.normals.permuted(order),
+            uvs: self.uvs.permuted(order),
+            tangents: self.tangents.permuted(order),
+            base: self.base.permuted(order),
+        }
+    }
+
+    fn bytes(&self) -> usize {
+        let columns = self.normals.bytes() + self.uvs.bytes() + self.tangents.bytes() + self.base.bytes();
+        4 * self.materials.capacity() + columns
+    }
+}
+
+impl FromIterator<Attributes> for AttributeTable {
+    fn from_iter<I: IntoIterator<Item = Attributes>>(iter: I) -> Self {
+        let mut t = Self::default();
+        iter.into_iter().for_each(|a| t.push(a));
+        t
+    }
+}
+
+/// One triangle's attributes as the renderer reads them ([`Geometry::prim`]): its
+/// [`Attributes`] with its geometric normal and area, which are computed from its
+/// vertices, not stored.
+#[derive(Clone, Debug)]
+pub struct Prim {
+    /// Unit geometric normal, cross(p₁ − p₀, p₂ − p₀) normalised: the front side.
+    pub ng: Vec3A,
+    pub area: f32,
+    pub normals: Option<[Vec3A; 3]>,
+    pub uvs: Option<[Vec2; 3]>,
+    pub material: u32,
+    pub tangents: Option<[Vec3A; 2]>,
+    pub base: Option<BaseSurface>,
+}
+
+/// The unit geometric normal and the area of the triangle `v`: n = (p₁ − p₀) ×
+/// (p₂ − p₀), ng = n/|n|, area = |n|/2 (the loaders drop triangles whose |n| is 0).
+#[inline]
+pub fn normal_and_area(v: &[Vec3A; 3]) -> (Vec3A, f32) {
+    let n = (v[1] - v[0]).cross(v[2] - v[0]);
+    let len = n.length();
+    (n / len, 0.5 * len)
+}
+
+/// A per-triangle attribute that only some triangles may have, stored for those
+/// alone: a scene without shading normals pays nothing for them, one where every
+/// triangle has them pays no index.
+#[derive(Clone, Debug)]
+struct Column<T> {
+    values: Vec<T>,
+    /// Each triangle's entry in `values` ([`NONE`]: it has none); empty when every
+    /// triangle has one (`values` is then indexed by triangle) or none has.
+    at: Vec<u32>,
+}
+
+/// A triangle without the attribute, in [`Column::at`].
+const NONE: u32 = u32::MAX;
+
+impl<T> Default for Column<T> {
+    fn default() -> Self {
+        Self { values: Vec::new(), at: Vec::new() }
+    }
+}
+
+impl<T: Clone> Column<T> {
+    /// The next triangle's entry (while the column is built: `at` holds every
+    /// triangle's until [`Column::finish`]).
+    fn push(&mut self, item: Option<T>) {
+        self.at.push(item.map_or(NONE, |v| {
+            self.values.push(v);
+            self.values.len() as u32 - 1
+        }));
+    }
+
+    /// The column with its index dropped where every triangle or none has an entry.
+    fn finish(mut self) -> Self {
+        if self.values.len() == self.at.len() || self.values.is_empty() {
+            self.at = Vec::new();
+        }
+        self.values.shrink_to_fit();
+        self.at.shrink_to_fit();
+        self
+    }
+
+    /// The column with its triangles reordered: entry j is triangle `order[j]`'s.
+    fn permuted(&self, order: &[u32]) -> Self {
+        let mut c = Self { values: Vec::new(), at: Vec::with_capacity(order.len()) };
+        order.iter().for_each(|&i| c.push(self.get(i).cloned()));
+        c.finish()
+    }
+
+    #[inline]
+    fn get(&self, i: u32) -> Option<&T> {
+        match self.at.get(i as usize) {
+            None => self.values.get(i as usize),
+            Some(&NONE) => None,
+            Some(&k) => Some(&self.values[k as usize]),
+        }
+    }
+
+    /// Asks for triangle `i`'s entry, if it has one (see [`prefetch`]).
+    #[inline(always)]
+    fn prefetch(&self, i: u32) {
+        let k = self.at.get(i as usize).copied().unwrap_or(i);
+        if let Some(v) = self.values.get(k as usize) {
+            prefetch(v);
+        }
+    }
+
+    /// Bytes held on the heap.
+    fn bytes(&self) -> usize {
+        self.values.capacity() * size_of::<T>() + self.at.capacity() * 4
+    }
 }
 
 /// The undisplaced surface under a displaced triangle: its vertices' positions and
@@ -116,24 +262,32 @@ pub fn interpolation_error(v: &[Vec3A; 3], b: [f32; 3]) -> Vec3A {
 /// rather than obvhs's default of eight, or two: `docs/defaults.md#bvh-leaves`.
 const BUILD: BvhBuildParams = BvhBuildParams { max_prims_per_leaf: 4, ..BvhBuildParams::medium_build() };
 
-/// Up to four triangles of one leaf, tested at once: each triangle's vertex p₀,
-/// edges e₁ = p₀ − p₁ and e₂ = p₂ − p₀ and unnormalised normal n = e₁ × e₂ (obvhs's
-/// `Triangle::intersect` arithmetic), one lane per triangle and one vector per
-/// coordinate (structure of arrays, as Embree's `Triangle4` leaves; Wald et al.
-/// 2014, "Embree: A Kernel Framework for Efficient CPU Ray Tracing", §4). Unused
-/// lanes are all zero: their determinant is 0, so their t is NaN and never a hit.
-/// Three cache lines; the packet's first triangle is kept beside it
+/// Above this many triangles the build is obvhs's `fast_build` (a smaller PLOC
+/// search, fewer reinsertions): on 4.7 M triangles it halves the build, for a
+/// slightly worse tree (`docs/results/big-scenes.md`). The shipped scenes, all
+/// below it, keep the medium build.
+const BIG: usize = 1 << 20;
+const BUILD_BIG: BvhBuildParams = BvhBuildParams { max_prims_per_leaf: 4, ..BvhBuildParams::fast_build() };
+
+/// Up to four triangles of one leaf, tested at once: each triangle's vertices p₀,
+/// p₁, p₂ and unnormalised normal n = e₁ × e₂ with e₁ = p₀ − p₁, e₂ = p₂ − p₀
+/// (obvhs's `Triangle::intersect` arithmetic), one lane per triangle and one vector
+/// per coordinate (structure of arrays, as Embree's `Triangle4v` leaves; Wald et
+/// al. 2014, "Embree: A Kernel Framework for Efficient CPU Ray Tracing", §4). The
+/// packets are the only copy of the vertices: the edges are two subtractions per
+/// test, the same ones the build would make, so hits are what stored edges give.
+/// Unused lanes are all zero: their determinant is 0, so their t is NaN and never
+/// a hit. Three cache lines; the packet's first triangle is kept beside it
 /// ([`Packets::first`]), read only for a hit.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
 struct Tri4 {
-    v0: [Vec4; 3],
-    e1: [Vec4; 3],
-    e2: [Vec4; 3],
+    v: [[Vec4; 3]; 3],
     n: [Vec4; 3],
 }
 
 /// The packets of a BVH's leaves, in the order the leaves' item ranges number them.
+/// A triangle's *slot* is 4 × its packet + its lane.
 #[derive(Clone, Debug, Default)]
 struct Packets {
     tri4: Vec<Tri4>,
@@ -142,24 +296,40 @@ struct Packets {
 }
 
 impl Packets {
-    /// Packet `i`'s nearest hit within (tmin, tmax] as (triangle, t), t = ∞ for none.
+    /// Packet `i`'s nearest hit within (tmin, tmax] as (slot, t), t = ∞ for none.
     #[inline(always)]
     fn intersect(&self, i: usize, ray: &Ray) -> (u32, f32) {
-        match self.tri4[i].intersect(ray) {
-            (k, t) if t.is_finite() => (self.first[i] + k, t),
-            miss => miss,
-        }
+        let (k, t) = self.tri4[i].intersect(ray);
+        (4 * i as u32 + k, t)
+    }
+
+    /// The triangle in `slot`.
+    #[inline]
+    fn triangle(&self, slot: u32) -> u32 {
+        self.first[slot as usize / 4] + slot % 4
+    }
+
+    /// The vertices of the triangle in `slot`.
+    #[inline]
+    fn vertices(&self, slot: u32) -> [Vec3A; 3] {
+        let (p, k) = (&self.tri4[slot as usize / 4], slot as usize % 4);
+        p.v.map(|c| Vec3A::new(c[0][k], c[1][k], c[2][k]))
+    }
+
+    fn bytes(&self) -> usize {
+        self.tri4.capacity() * size_of::<Tri4>() + self.first.capacity() * 4
     }
 }
 
 impl Tri4 {
     /// The packet of triangles (at most four).
-    fn new(tris: &[[Vec3A; 3]]) -> Self {
-        let mut p = Self { v0: [Vec4::ZERO; 3], e1: [Vec4::ZERO; 3], e2: [Vec4::ZERO; 3], n: [Vec4::ZERO; 3] };
+    fn new(tris: impl ExactSizeIterator<Item = [Vec3A; 3]>) -> Self {
+        let mut p = Self { v: [[Vec4::ZERO; 3]; 3], n: [Vec4::ZERO; 3] };
         assert!(tris.len() <= 4, "a packet holds four triangles");
-        for (k, &[v0, v1, v2]) in tris.iter().enumerate() {
-            let (e1, e2) = (v0 - v1, v2 - v0);
-            for (field, v) in [(&mut p.v0, v0), (&mut p.e1, e1), (&mut p.e2, e2), (&mut p.n, e1.cross(e2))] {
+        for (k, [v0, v1, v2]) in tris.enumerate() {
+            let n = (v0 - v1).cross(v2 - v0);
+            let [f0, f1, f2] = &mut p.v;
+            for (field, v) in [(f0, v0), (f1, v1), (f2, v2), (&mut p.n, n)] {
                 for axis in 0..3 {
                     field[axis][k] = v[axis];
                 }
@@ -180,12 +350,15 @@ impl Tri4 {
         let s = Vec4::splat;
         let dot = |a: [Vec4; 3], b: [Vec4; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
         let (o, d) = (ray.origin, ray.direction);
-        let c = [self.v0[0] - s(o.x), self.v0[1] - s(o.y), self.v0[2] - s(o.z)];
+        let [v0, v1, v2] = &self.v;
+        let e1 = [v0[0] - v1[0], v0[1] - v1[1], v0[2] - v1[2]];
+        let e2 = [v2[0] - v0[0], v2[1] - v0[1], v2[2] - v0[2]];
+        let c = [v0[0] - s(o.x), v0[1] - s(o.y), v0[2] - s(o.z)];
         let d = [s(d.x), s(d.y), s(d.z)];
         let r = [d[1] * c[2] - d[2] * c[1], d[2] * c[0] - d[0] * c[2], d[0] * c[1] - d[1] * c[0]];
         let inv_det = Vec4::ONE / dot(self.n, d);
-        let u = dot(r, self.e2) * inv_det;
-        let v = dot(r, self.e1) * inv_det;
+        let u = dot(r, e2) * inv_det;
+        let v = dot(r, e1) * inv_det;
         let w = Vec4::ONE - u - v;
         let t = dot(self.n, c) * inv_det;
         // One sign test for all three (a −0.0 counts as negative, as in obvhs).
@@ -210,58 +383,81 @@ impl Tri4 {
 #[derive(Clone, Debug)]
 pub struct SubsetBvh {
     bvh: WideBvh,
-    /// The subset's triangles in its BVH's leaf order, in its leaves' packets, and
-    /// their indices in the geometry's.
+    /// The subset's triangles in its leaves' packets, and each slot's index in the
+    /// geometry (`prims[slot]`; empty lanes hold [`NONE`]).
     packets: Packets,
     prims: Vec<u32>,
 }
 
-/// Triangles with their BVH.
+/// Triangles with their BVH. The vertices live in the BVH's leaf packets alone; the
+/// attributes are one column each, in leaf order, stored only for the triangles that
+/// have them. At rest a triangle costs its share of a packet and of the nodes, its
+/// slot and its material, plus what attributes it has: the bytes per triangle are
+/// measured in `docs/results/big-scenes.md`.
 #[derive(Clone)]
 pub struct Geometry {
-    /// Triangles' vertices in the BVH's leaf order, and (same order) their attributes.
-    tris: Vec<[Vec3A; 3]>,
-    prims: Vec<Prim>,
     bvh: WideBvh,
-    /// The triangles again, in the packets the BVH's leaves hold.
+    /// The triangles, in the packets the BVH's leaves hold.
     packets: Packets,
+    /// Each triangle's slot in `packets` (triangles are numbered in leaf order).
+    slots: Vec<u32>,
+    /// The attributes, in leaf order.
+    attrs: AttributeTable,
     /// Each material's normal or bump map (indexed by material).
     surface_maps: Vec<Option<SurfaceMap>>,
 }
 
-/// The output of [`build`]: the tree, its leaves' packets, and the vertices and
-/// attributes in leaf order (a hit's index addresses them directly).
-type Built<T> = (WideBvh, Packets, Vec<[Vec3A; 3]>, Vec<T>);
+/// The output of [`build`]: the tree, its leaves' packets, the input index of each
+/// triangle in leaf order, and each triangle's slot (by leaf order).
+struct Built {
+    bvh: WideBvh,
+    packets: Packets,
+    order: Vec<u32>,
+    slots: Vec<u32>,
+}
 
 /// obvhs's binary tree over `tris` and its 8-wide collapse, each leaf holding its
 /// triangles in packets of four.
-fn build<T: Clone>(tris: &[Triangle], attrs: &[T]) -> Built<T> {
-    let bvh2 = build_bvh2_from_tris(tris, BUILD, &mut Duration::default());
-    let order = bvh2.primitive_indices.iter().map(|&i| i as usize);
-    let (tris, attrs): (Vec<[Vec3A; 3]>, Vec<T>) =
-        order.map(|i| ([tris[i].v0, tris[i].v1, tris[i].v2], attrs[i].clone())).unzip();
+fn build(tris: &[Triangle]) -> Built {
+    let params = if tris.len() > BIG { BUILD_BIG } else { BUILD };
+    let mut bvh2 = build_bvh2_from_tris(tris, params, &mut Duration::default());
+    let order = &bvh2.primitive_indices;
+    let vertices = |j: u32| {
+        let t = &tris[order[j as usize] as usize];
+        [t.v0, t.v1, t.v2]
+    };
     let mut packets = Packets::default();
+    let mut slots = vec![0; order.len()];
     let bvh = WideBvh::from_bvh2(&bvh2, |first, count| {
         let at = packets.tri4.len() as u32;
         for start in (first..first + count).step_by(4) {
             let end = (start + 4).min(first + count);
-            packets.tri4.push(Tri4::new(&tris[start as usize..end as usize]));
+            for j in start..end {
+                slots[j as usize] = 4 * packets.tri4.len() as u32 + (j - start);
+            }
+            packets.tri4.push(Tri4::new((start..end).map(vertices)));
             packets.first.push(start);
         }
         (at, packets.tri4.len() as u32 - at)
     });
-    (bvh, packets, tris, attrs)
+    packets.tri4.shrink_to_fit();
+    packets.first.shrink_to_fit();
+    let order = std::mem::take(&mut bvh2.primitive_indices);
+    Built { bvh, packets, order, slots }
 }
 
 impl Geometry {
-    /// Builds the BVH and reorders triangles and attributes into its leaf order.
-    /// At least one triangle is required.
-    pub fn new(tris: Vec<Triangle>, prims: Vec<Prim>) -> Self {
-        assert_eq!(tris.len(), prims.len());
+    /// Builds the BVH and stores triangles and attributes in its leaf order.
+    /// At least one triangle is required, none degenerate (the scene's build drops
+    /// those).
+    pub fn new(tris: Vec<Triangle>, attrs: AttributeTable) -> Self {
+        assert_eq!(tris.len(), attrs.materials.len());
         assert!(!tris.is_empty(), "geometry needs at least one triangle");
-        let (bvh, packets, tris, prims) = build(&tris, &prims);
-        assert_eq!(tris.len(), prims.len(), "the build places each triangle in one leaf");
-        Self { tris, prims, bvh, packets, surface_maps: Vec::new() }
+        let Built { bvh, packets, order, slots } = build(&tris);
+        drop(tris);
+        assert_eq!(order.len(), attrs.materials.len(), "the build places each triangle in one leaf");
+        let attrs = attrs.permuted(&order);
+        Self { bvh, packets, slots, attrs, surface_maps: Vec::new() }
     }
 
     /// The geometry with each material's normal or bump map (indexed by material):
@@ -272,45 +468,72 @@ impl Geometry {
 
     /// Number of triangles.
     pub fn len(&self) -> usize {
-        self.tris.len()
+        self.slots.len()
     }
 
     /// Whether there are no triangles (never, by construction).
     pub fn is_empty(&self) -> bool {
-        self.tris.is_empty()
+        self.slots.is_empty()
+    }
+
+    /// Bytes the triangles, their attributes and the BVH hold on the heap.
+    pub fn bytes(&self) -> usize {
+        self.bvh.bytes() + self.packets.bytes() + 4 * self.slots.capacity() + self.attrs.bytes()
     }
 
     /// Triangle `i`'s vertices.
     #[inline]
     pub fn vertices(&self, i: u32) -> [Vec3A; 3] {
-        self.tris[i as usize]
+        self.packets.vertices(self.slots[i as usize])
     }
 
-    /// Triangle `i`'s attributes.
+    /// Triangle `i`'s material.
     #[inline]
-    pub fn prim(&self, i: u32) -> &Prim {
-        &self.prims[i as usize]
+    pub fn material(&self, i: u32) -> u32 {
+        self.attrs.materials[i as usize]
     }
 
-    /// All attributes, in leaf order.
-    pub fn prims(&self) -> &[Prim] {
-        &self.prims
+    /// Triangle `i`'s attributes, its normal and area computed from its vertices.
+    pub fn prim(&self, i: u32) -> Prim {
+        let (ng, area) = normal_and_area(&self.vertices(i));
+        let (a, t) = (Vec3A::from, &self.attrs);
+        Prim {
+            ng,
+            area,
+            normals: t.normals.get(i).map(|n| n.map(a)),
+            uvs: t.uvs.get(i).copied(),
+            material: self.material(i),
+            tangents: t.tangents.get(i).map(|t| t.map(a)),
+            base: t.base.get(i).cloned(),
+        }
+    }
+
+    /// All triangles' attributes, in leaf order.
+    pub fn prims(&self) -> impl ExactSizeIterator<Item = Prim> + '_ {
+        (0..self.len() as u32).map(|i| self.prim(i))
     }
 
     /// The closest intersection along `ray`, if any. Does not count the ray.
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
-        let (prim, t) = self.bvh.closest(ray, |r, i| {
-            let (prim, t) = self.packets.intersect(i, r);
+        let (slot, t) = self.bvh.closest(ray, |r, i| {
+            let (slot, t) = self.packets.intersect(i, r);
             // A finite t is the nearest hit so far (the test is against the shrunk
             // tmax): fetch its attributes while the traversal goes on.
             if t.is_finite() {
-                prefetch(&self.prims[prim as usize]);
-                prefetch(&self.tris[prim as usize]);
+                self.prefetch_attributes(self.packets.triangle(slot));
             }
-            (prim, t)
+            (slot, t)
         })?;
-        Some(self.hit_at(ray, prim, t))
+        Some(self.hit_at(ray, slot, t))
+    }
+
+    /// Asks for triangle `i`'s attributes (see [`prefetch`]).
+    #[inline(always)]
+    fn prefetch_attributes(&self, i: u32) {
+        prefetch(&self.attrs.materials[i as usize]);
+        self.attrs.normals.prefetch(i);
+        self.attrs.uvs.prefetch(i);
     }
 
     /// A BVH over triangles `prims` (geometry indices) alone; `None` for none.
@@ -325,16 +548,20 @@ impl Geometry {
                 Triangle { v0, v1, v2 }
             })
             .collect();
-        let (bvh, packets, _, prims) = build(&tris, prims);
-        Some(SubsetBvh { bvh, packets, prims })
+        let Built { bvh, packets, order, slots } = build(&tris);
+        let mut by_slot = vec![NONE; 4 * packets.tri4.len()];
+        for (j, &slot) in slots.iter().enumerate() {
+            by_slot[slot as usize] = prims[order[j] as usize];
+        }
+        Some(SubsetBvh { bvh, packets, prims: by_slot })
     }
 
     /// The closest triangle of `subset` along `ray`: its geometry index and the
     /// ray's t there. The rest of the scene is not looked at.
     #[inline]
     pub fn closest_in(&self, subset: &SubsetBvh, ray: &Ray) -> Option<(u32, f32)> {
-        let (i, t) = subset.bvh.closest(ray, |r, p| subset.packets.intersect(p, r))?;
-        Some((subset.prims[i as usize], t))
+        let (slot, t) = subset.bvh.closest(ray, |r, p| subset.packets.intersect(p, r))?;
+        Some((subset.prims[slot as usize], t))
     }
 
     /// Whether anything blocks `ray` between its tmin and tmax. Does not count the ray.
@@ -358,15 +585,18 @@ impl Geometry {
         self.occluded(&ray)
     }
 
-    fn hit_at(&self, ray: &Ray, prim: u32, t: f32) -> Hit {
-        let v = self.vertices(prim);
-        let info = &self.prims[prim as usize];
+    fn hit_at(&self, ray: &Ray, slot: u32, t: f32) -> Hit {
+        let v = self.packets.vertices(slot);
+        let prim = self.packets.triangle(slot);
         let b = barycentrics(&v, ray.origin, ray.direction);
         let p = v[0] * b[0] + v[1] * b[1] + v[2] * b[2];
         let p_err = interpolation_error(&v, b);
-        let ng = info.ng;
-        let ns = match info.normals {
+        let (ng, _) = normal_and_area(&v);
+        let material = self.material(prim);
+        let attrs = &self.attrs;
+        let ns = match attrs.normals.get(prim) {
             Some(n) => {
+                let n = n.map(Vec3A::from);
                 let s = (n[0] * b[0] + n[1] * b[1] + n[2] * b[2]).normalize_or_zero();
                 if s == Vec3A::ZERO {
                     ng
@@ -379,13 +609,14 @@ impl Geometry {
             }
             None => ng,
         };
-        let uv = info.uvs.map(|uv| uv[0] * b[0] + uv[1] * b[1] + uv[2] * b[2]);
-        let map = self.surface_maps.get(info.material as usize).and_then(Option::as_ref);
-        let (ns, mapped) = match (map, info.tangents, uv) {
-            (Some(map), Some(tg), Some(uv)) => (map.perturb(ng, ns, tg, uv), true),
+        let uv = attrs.uvs.get(prim).map(|uv| uv[0] * b[0] + uv[1] * b[1] + uv[2] * b[2]);
+        let map = self.surface_maps.get(material as usize).and_then(Option::as_ref);
+        let (ns, mapped) = match (map, attrs.tangents.get(prim), uv) {
+            (Some(map), Some(tg), Some(uv)) => (map.perturb(ng, ns, tg.map(Vec3A::from), uv), true),
             _ => (ns, false),
         };
-        let (base_p, base_n) = match &info.base {
+        let base = attrs.base.get(prim);
+        let (base_p, base_n) = match base {
             Some(base) => {
                 let bp = base.p[0] * b[0] + base.p[1] * b[1] + base.p[2] * b[2];
                 let bn = (base.n[0] * b[0] + base.n[1] * b[1] + base.n[2] * b[2]).normalize_or(ng);
@@ -393,14 +624,14 @@ impl Geometry {
             }
             None => (p, ng),
         };
-        let perturbed = mapped || info.base.is_some();
+        let perturbed = mapped || base.is_some();
         let front = ray.direction.dot(ng) < 0.0;
-        Hit { t, p, p_err, ng, ns, base_p, base_n, perturbed, uv, prim, material: info.material, front }
+        Hit { t, p, p_err, ng, ns, base_p, base_n, perturbed, uv, prim, material, front }
     }
 }
 
 /// Asks the CPU to bring `x`'s cache lines in, without waiting for them. A hit's
-/// attributes ([`Prim`], 176 bytes a triangle: a large scene's do not stay in cache)
+/// attributes (its material, normals and UVs: a large scene's do not stay in cache)
 /// are read once the traversal ends, so that first read would wait on memory in
 /// [`Geometry::hit_at`]; fetched when a leaf yields a new nearest hit, the miss
 /// overlaps the rest of the traversal (`docs/defaults.md#prefetch`).
@@ -456,22 +687,8 @@ mod tests {
         let c = Vec3A::new(s, 0.0, s);
         let d = Vec3A::new(-s, 0.0, s);
         let tris = vec![Triangle { v0: a, v1: c, v2: b }, Triangle { v0: a, v1: d, v2: c }];
-        let prims = tris
-            .iter()
-            .map(|t| {
-                let n = (t.v1 - t.v0).cross(t.v2 - t.v0);
-                Prim {
-                    ng: n.normalize(),
-                    area: 0.5 * n.length(),
-                    normals: None,
-                    uvs: None,
-                    material: 0,
-                    tangents: None,
-                    base: None,
-                }
-            })
-            .collect();
-        Geometry::new(tris, prims)
+        let attrs = tris.iter().map(|_| Attributes::default()).collect();
+        Geometry::new(tris, attrs)
     }
 
     /// The packet test against obvhs's own scalar `Triangle::intersect`, triangle by
@@ -493,7 +710,7 @@ mod tests {
                 })
                 .collect();
             let verts: Vec<[Vec3A; 3]> = tris.iter().map(|t| [t.v0, t.v1, t.v2]).collect();
-            let packet = Tri4::new(&verts);
+            let packet = Tri4::new(verts.iter().copied());
             let o = p() * 8.0 - 2.0;
             let aim = tris[0].v0 * 0.4 + tris[0].v1 * 0.3 + tris[0].v2 * 0.3 + (p() - 0.5) * 0.5;
             let ray = Ray::new(o, (aim - o).normalize(), 0.0, if p().x < 0.5 { f32::INFINITY } else { 6.0 });
@@ -557,6 +774,69 @@ mod tests {
             }
             assert_eq!(escapes, n, "self-intersections at scale {scale}");
         }
+    }
+
+    /// Every triangle keeps its own vertices and attributes through the BVH's
+    /// reordering, whichever columns it has entries in: a third of the triangles
+    /// have normals, all have UVs, none tangents (the three forms of a column).
+    #[test]
+    fn attributes_follow_their_triangles_through_the_reorder() {
+        let mut rng = crate::sampling::Rng::from_seed(5);
+        let mut p = || Vec3A::new(rng.uniform(), rng.uniform(), rng.uniform());
+        let n = 500;
+        let mut tris = Vec::new();
+        let mut attrs = AttributeTable::default();
+        let mut expected = Vec::new();
+        for i in 0..n {
+            let c = p() * 20.0;
+            let v = [c, c + p() + Vec3A::X, c + p() + Vec3A::Y];
+            let a = Attributes {
+                normals: (i % 3 == 0).then(|| [p().normalize(), p().normalize(), p().normalize()]),
+                uvs: Some([Vec2::new(i as f32, 0.0), Vec2::ONE, Vec2::ZERO]),
+                material: i as u32 % 7,
+                tangents: None,
+                base: None,
+            };
+            tris.push(Triangle { v0: v[0], v1: v[1], v2: v[2] });
+            expected.push((v, a.clone()));
+            attrs.push(a);
+        }
+        let g = Geometry::new(tris, attrs);
+        assert_eq!(g.len(), n);
+        let mut seen = vec![false; n];
+        for i in 0..n as u32 {
+            let prim = g.prim(i);
+            let k = prim.uvs.unwrap()[0].x as usize;
+            let (v, a) = &expected[k];
+            assert_eq!(g.vertices(i), *v, "vertices kept exactly");
+            assert_eq!((prim.normals, prim.material, prim.tangents), (a.normals, a.material, a.tangents));
+            let (ng, area) = normal_and_area(v);
+            assert_eq!((prim.ng, prim.area), (ng, area));
+            seen[k] = true;
+        }
+        assert!(seen.iter().all(|&s| s), "each triangle once");
+        // A dense column has no index, an empty one holds nothing.
+        assert!(g.attrs.uvs.at.is_empty() && g.attrs.uvs.values.len() == n);
+        assert!(g.attrs.tangents.at.is_empty() && g.attrs.tangents.values.is_empty());
+        assert_eq!(g.attrs.normals.at.len(), n);
+    }
+
+    /// The budget: at most about 150 bytes a triangle for the triangles,
+    /// their attributes and the BVH at rest, on Šibenik (no normals, no UVs: a
+    /// packet's share, the nodes', a slot and a material).
+    #[test]
+    fn sibenik_fits_in_150_bytes_a_triangle() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/sibenik");
+        #[derive(serde::Deserialize, Default)]
+        struct NoRender {}
+        impl crate::scene::RenderSection for NoRender {
+            fn check(&self) -> Result<(), (String, String)> {
+                Ok(())
+            }
+        }
+        let (scene, _) = crate::scene::Scene::load_with::<NoRender>(&path).unwrap();
+        let per = scene.geometry.bytes() as f64 / scene.geometry.len() as f64;
+        assert!(per <= 150.0, "{per:.0} bytes a triangle");
     }
 
     #[test]

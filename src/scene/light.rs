@@ -100,11 +100,12 @@ impl AreaLights {
         let mut prims = Vec::new();
         let mut weights = Vec::new();
         let mut power = Vec3A::ZERO;
-        for (i, prim) in geometry.prims().iter().enumerate() {
-            let ke = materials[prim.material as usize].ke;
-            if ke.max_element() > 0.0 && prim.area > 0.0 {
-                let phi = std::f32::consts::PI * prim.area * ke;
-                prims.push(i as u32);
+        for i in 0..geometry.len() as u32 {
+            let ke = materials[geometry.material(i) as usize].ke;
+            let area = if ke.max_element() > 0.0 { geometry.prim(i).area } else { 0.0 };
+            if area > 0.0 {
+                let phi = std::f32::consts::PI * area * ke;
+                prims.push(i);
                 // Weight by luminance, but never zero for an emitter with any power.
                 weights.push(luminance(phi).max(1e-6 * phi.max_element()));
                 power += phi;

@@ -17,7 +17,7 @@ use super::material::{Bsdf, Material};
 use super::prepass::{self, MapKind, MapLine};
 use super::surface_map::SurfaceMap;
 use super::texture::Texture;
-use super::{RenderSection, Scene, SceneError, SceneLights, TriangleInput};
+use super::{RenderSection, Scene, SceneError, SceneLights, Stages, TriangleInput};
 use glam::{Vec2, Vec3A};
 use serde::Deserialize;
 use std::collections::HashMap;
@@ -404,8 +404,11 @@ pub(crate) fn load_obj_scene(
     name: String,
     extras: Extras,
 ) -> Result<Scene, SceneError> {
+    let mut stages = Stages::start();
     let text = source.read_text(obj_path)?;
-    let pass = prepass::obj(obj_path, &text, |p| source.exists(p))?;
+    stages.done("read");
+    let pass = prepass::obj(obj_path, text, |p| source.exists(p))?;
+    stages.done("check");
     let mut mtl_texts = HashMap::new();
     let mut defined = Vec::new();
     let mut map_lines: HashMap<String, Vec<(PathBuf, MapLine)>> = HashMap::new();
@@ -427,6 +430,9 @@ pub(crate) fn load_obj_scene(
         None => Err(tobj::LoadError::OpenFileFailed),
     })
     .map_err(|e| SceneError::file(obj_path, format!("OBJ parse error: {e}")))?;
+    drop(reader);
+    drop(pass.text);
+    stages.done("parse");
     let materials = match materials {
         Ok(m) => m,
         Err(_) if mtls.is_empty() => Vec::new(),
@@ -487,7 +493,10 @@ pub(crate) fn load_obj_scene(
             tris.push(TriangleInput { v: f.map(pos), normals, uvs, material, base: None });
         }
     }
+    drop(models);
+    stages.done("triangles");
     let mut scene = Scene::build_lit(name, obj_path.to_path_buf(), tris, mats, camera, extras.lights)?;
+    scene.report.stages.splice(0..0, stages.list);
     let built = std::mem::take(&mut scene.report.warnings);
     scene.report.warnings =
         pass.warnings.into_iter().chain(built.into_iter().map(|w| format!("{}: {w}", obj_path.display()))).collect();

@@ -24,7 +24,7 @@ pub mod texture;
 mod wide_bvh;
 
 pub use camera::Camera;
-pub use geometry::{BaseSurface, Geometry, Hit, Prim};
+pub use geometry::{AttributeTable, Attributes, BaseSurface, Geometry, Hit, Prim};
 pub use light::{AreaSample, LightSample, Lights, luminance};
 pub use material::{Bsdf, Material};
 pub use punctual::Punctual;
@@ -162,6 +162,27 @@ pub struct LoadReport {
     pub emitters: usize,
     /// What the loader skipped or doubted (printed as warnings).
     pub warnings: Vec<String>,
+    /// The load's stages in order, with the seconds each took.
+    pub stages: Vec<(&'static str, f64)>,
+}
+
+/// The clock of a load's stages ([`LoadReport::stages`]).
+pub(crate) struct Stages {
+    pub list: Vec<(&'static str, f64)>,
+    since: std::time::Instant,
+}
+
+impl Stages {
+    pub fn start() -> Self {
+        Self { list: Vec::new(), since: std::time::Instant::now() }
+    }
+
+    /// Ends the stage `name`, begun when the last one ended.
+    pub fn done(&mut self, name: &'static str) {
+        let now = std::time::Instant::now();
+        self.list.push((name, (now - self.since).as_secs_f64()));
+        self.since = now;
+    }
 }
 
 /// A scene ready to render.
@@ -226,11 +247,12 @@ impl Scene {
         camera: Camera,
         extra: SceneLights,
     ) -> Result<Self, SceneError> {
+        let mut stages = Stages::start();
         let displacements: Vec<_> = materials.iter().map(|m| m.displacement.as_ref()).collect();
         let (input, mut warnings) = displace::displace(input, &displacements, &camera, displace::TRIANGLE_BUDGET);
         let mut uv_faults = [0usize; 2];
         let mut tris = Vec::with_capacity(input.len());
-        let mut prims = Vec::with_capacity(input.len());
+        let mut attrs = AttributeTable::default();
         let mut dropped = 0;
         let mut lo = Vec3A::splat(f32::INFINITY);
         let mut hi = Vec3A::splat(f32::NEG_INFINITY);
@@ -262,20 +284,35 @@ impl Scene {
                 hi = hi.max(*v);
             }
             tris.push(obvhs::triangle::Triangle { v0: t.v[0], v1: t.v[1], v2: t.v[2] });
-            let base = t.base.clone();
-            prims.push(Prim { ng, area: 0.5 * len, normals, uvs, material: t.material, tangents, base });
+            let base = t.base.as_deref().cloned();
+            attrs.push(Attributes { normals, uvs, material: t.material, tangents, base });
         }
         if tris.is_empty() {
             return Err(SceneError::file(&source, "the scene has no (non-degenerate) triangles"));
         }
         warnings.extend(uv_warnings(uv_faults));
+        // Why nothing emits, worked out now: the input goes before the BVH is built.
+        let emits = |m: u32| materials[m as usize].ke.max_element() > 0.0;
+        let dark =
+            (extra.is_empty() && !attrs.materials().iter().any(|&m| emits(m))).then(|| no_emitters(&input, &materials));
+        drop(input);
+        stages.done("validate");
         let maps = materials.iter().map(|m| m.surface_map.clone()).collect();
-        let geometry = Geometry::new(tris, prims).with_surface_maps(maps);
+        let geometry = Geometry::new(tris, attrs).with_surface_maps(maps);
+        stages.done("bvh");
         let sphere = (0.5 * (lo + hi), 0.5 * (hi - lo).length());
-        let lights = Lights::new(&geometry, &materials, extra, sphere)
-            .ok_or_else(|| SceneError::file(&source, no_emitters(&input, &materials)))?;
-        let report =
-            LoadReport { triangles: geometry.len(), dropped_degenerate: dropped, emitters: lights.len(), warnings };
+        let lights = Lights::new(&geometry, &materials, extra, sphere).ok_or_else(|| {
+            let why = dark.unwrap_or_else(|| "the scene has no emitters".to_string());
+            SceneError::file(&source, why)
+        })?;
+        stages.done("lights");
+        let report = LoadReport {
+            triangles: geometry.len(),
+            dropped_degenerate: dropped,
+            emitters: lights.len(),
+            warnings,
+            stages: stages.list,
+        };
         Ok(Self {
             name,
             source,

@@ -157,7 +157,15 @@ const OBJ_KEYWORDS: &[&str] = &[
 
 /// The words of a line, comments removed.
 fn words(raw: &str) -> Vec<&str> {
-    raw.split('#').next().unwrap_or("").split_whitespace().collect()
+    let mut w = Vec::new();
+    words_into(raw, &mut w);
+    w
+}
+
+/// [`words`] into `w`, which keeps its allocation from line to line.
+fn words_into<'a>(raw: &'a str, w: &mut Vec<&'a str>) {
+    w.clear();
+    w.extend(raw.split('#').next().unwrap_or("").split_whitespace());
 }
 
 /// The rest of a line after its keyword (a name may contain spaces), trimmed.
@@ -173,22 +181,24 @@ pub(crate) fn parse_numbers(
     min: usize,
     what: &str,
 ) -> Result<Vec<f32>, SceneError> {
+    check_numbers(path, line_no, words, min, what)?;
+    // Checked: every word parses to a finite number.
+    Ok(words.iter().map(|w| w.parse().unwrap_or(0.0)).collect())
+}
+
+/// Whether `words` are at least `min` numbers, all finite; the error names the line.
+fn check_numbers(path: &Path, line_no: usize, words: &[&str], min: usize, what: &str) -> Result<(), SceneError> {
     if words.len() < min {
         return Err(SceneError::line(path, line_no, format!("{what} needs {min} numbers, found {}", words.len())));
     }
-    words
-        .iter()
-        .map(|w| {
-            let x: f32 = w
-                .parse()
-                .map_err(|_| SceneError::line(path, line_no, format!("{what}: cannot read '{w}' as a number")))?;
-            if x.is_finite() {
-                Ok(x)
-            } else {
-                Err(SceneError::line(path, line_no, format!("{what}: '{w}' is not a finite number")))
-            }
-        })
-        .collect()
+    for w in words {
+        let x: f32 =
+            w.parse().map_err(|_| SceneError::line(path, line_no, format!("{what}: cannot read '{w}' as a number")))?;
+        if !x.is_finite() {
+            return Err(SceneError::line(path, line_no, format!("{what}: '{w}' is not a finite number")));
+        }
+    }
+    Ok(())
 }
 
 /// One face corner `v/vt/vn`: each index present must be in range.
@@ -213,28 +223,30 @@ fn check_corner(path: &Path, line_no: usize, corner: &str, counts: [i64; 3]) -> 
     Ok(())
 }
 
-/// The OBJ pass; `exists` says whether an MTL file is there.
-pub(crate) fn obj(path: &Path, text: &str, exists: impl Fn(&Path) -> bool) -> Result<ObjPass, SceneError> {
+/// The OBJ pass; `exists` says whether an MTL file is there. The text is handed
+/// on to tobj, copied only where it has tabs.
+pub(crate) fn obj(path: &Path, text: String, exists: impl Fn(&Path) -> bool) -> Result<ObjPass, SceneError> {
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut counts = [0i64; 3];
     let (mut mtls, mut usemtl) = (Vec::new(), Vec::new());
     let mut unknown: Vec<(usize, String)> = Vec::new();
+    let mut w = Vec::new();
     for (i, raw) in text.lines().enumerate() {
         let line_no = i + 1;
-        let w = words(raw);
+        words_into(raw, &mut w);
         let Some(&key) = w.first() else { continue };
         let rest = &w[1..];
         match key {
             "v" => {
-                parse_numbers(path, line_no, &rest[..rest.len().min(3)], 3, "vertex")?;
+                check_numbers(path, line_no, &rest[..rest.len().min(3)], 3, "vertex")?;
                 counts[0] += 1;
             }
             "vt" => {
-                parse_numbers(path, line_no, &rest[..rest.len().min(2)], 1, "texture coordinate")?;
+                check_numbers(path, line_no, &rest[..rest.len().min(2)], 1, "texture coordinate")?;
                 counts[1] += 1;
             }
             "vn" => {
-                parse_numbers(path, line_no, rest, 3, "normal")?;
+                check_numbers(path, line_no, rest, 3, "normal")?;
                 counts[2] += 1;
             }
             "f" => {
@@ -273,7 +285,8 @@ pub(crate) fn obj(path: &Path, text: &str, exists: impl Fn(&Path) -> bool) -> Re
             unknown.len()
         )],
     };
-    Ok(ObjPass { text: text.replace('\t', " "), mtls, usemtl, warnings })
+    let text = if text.contains('\t') { text.replace('\t', " ") } else { text };
+    Ok(ObjPass { text, mtls, usemtl, warnings })
 }
 
 /// The MTL pass.
@@ -389,12 +402,12 @@ mod tests {
     #[test]
     fn usemtl_must_name_a_material_and_unknown_statements_warn() {
         let p = Path::new("s.obj");
-        let o = obj(p, "v 0 0 0\nusemtl\twhite\nvv 1 2 3\nvv 4\n", |_| true).unwrap();
+        let o = obj(p, "v 0 0 0\nusemtl\twhite\nvv 1 2 3\nvv 4\n".into(), |_| true).unwrap();
         assert_eq!(o.usemtl, [(2, "white".to_string())]);
         assert!(o.warnings[0].contains("2 line(s)") && o.warnings[0].contains("line 3"), "{:?}", o.warnings);
         assert!(!o.text.contains('\t'));
         let e = check_usemtl(p, &[(7, "whiet".into())], &["white".into()]).unwrap_err().to_string();
         assert!(e.contains("s.obj:7:") && e.contains("whiet") && e.contains("white"), "{e}");
-        assert!(obj(p, "v 0 0 0\nusemtl\n", |_| true).err().unwrap().to_string().contains("s.obj:2:"));
+        assert!(obj(p, "v 0 0 0\nusemtl\n".into(), |_| true).err().unwrap().to_string().contains("s.obj:2:"));
     }
 }

@@ -124,9 +124,16 @@ impl WideBvh {
         if root.is_leaf() {
             return Self { nodes: Vec::new(), root_leaf: Some(items(root.first_index, root.prim_count)), stack_len: 0 };
         }
-        let mut nodes = Vec::with_capacity(bvh2.nodes.len() / 2);
+        // A node takes up to seven binary inner nodes: half of them is a safe bound.
+        let mut nodes = Vec::with_capacity(bvh2.nodes.len() / 4);
         let (_, depth) = collapse(bvh2, 0, &mut nodes, &mut items);
+        nodes.shrink_to_fit();
         Self { nodes, root_leaf: None, stack_len: (WIDTH - 1) * depth + 1 }
+    }
+
+    /// Bytes the nodes hold on the heap.
+    pub fn bytes(&self) -> usize {
+        self.nodes.capacity() * size_of::<Node>()
     }
 
     /// The closest hit along `ray`: `intersect(ray, i)` returns item i's nearest hit
