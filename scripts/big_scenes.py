@@ -7,12 +7,15 @@ Usage: python3 scripts/big_scenes.py OUT_DIR [N ...]   (default N: 1 4 8 12 17)
 For each N the scene is generated under OUT_DIR/sN (unless it is there already),
 then
 - icpreview: `icpreview render sN/scene.toml --integrator path --spp 1` (the
-  release binary, ICPREVIEW_BIN or target/release/icpreview); the load time is the
+  release binary, ICPREVIEW_BIN or target/release/icpreview, its rows labelled
+  ICPREVIEW_LABEL or "icpreview"; an older build prints no bytes, and its
+  column is left blank); the load time is the
   one it prints (OBJ parse, checks, BVH build), the bytes at rest are the
   geometry's own count, the peak RSS is /usr/bin/time's;
 - Mitsuba 3 (where it imports; `mitsuba_env.sh` style variables apply): the same
   OBJ loaded with `mi.load_dict` (OBJ parse and its acceleration structure), timed
-  with time.perf_counter, its peak RSS from getrusage.
+  with time.perf_counter, its peak RSS from getrusage (ICPREVIEW_MITSUBA=0 leaves
+  it out).
 
 Writes OUT_DIR/results.csv (and prints each row as it comes).
 """
@@ -45,9 +48,10 @@ def icpreview(binary, scene):
          "-o", os.path.join(os.path.dirname(scene), "icpreview.png")],
         capture_output=True, text=True, check=True,
     ).stderr
-    m = re.search(r"(\d+) triangles \(([\d.]+) MB, \d+ B a triangle\).*loaded in ([\d.]+)s", out)
+    m = re.search(r"(\d+) triangles(?: \(([\d.]+) MB, \d+ B a triangle\))?.*loaded in ([\d.]+)s", out)
     rss = int(re.search(r"peak_rss_kb (\d+)", out).group(1)) * 1024
-    return int(m.group(1)), float(m.group(3)), float(m.group(2)) * 1e6, rss
+    rest = float(m.group(2)) * 1e6 if m.group(2) else None
+    return int(m.group(1)), float(m.group(3)), rest, rss
 
 
 def mitsuba(obj):
@@ -68,17 +72,20 @@ def main():
     out = sys.argv[1]
     sizes = [int(n) for n in sys.argv[2:]] or [1, 4, 8, 12, 17]
     binary = os.environ.get("ICPREVIEW_BIN", os.path.join(ROOT, "target", "release", "icpreview"))
+    label = os.environ.get("ICPREVIEW_LABEL", "icpreview")
+    with_mitsuba = os.environ.get("ICPREVIEW_MITSUBA", "1") != "0"
     rows = []
     for n in sizes:
         folder = os.path.join(out, f"s{n}")
         if not os.path.exists(os.path.join(folder, "scene.toml")):
             subprocess.run([sys.executable, os.path.join(HERE, "replicate_scene.py"), str(n), folder], check=True)
         tris, secs, rest, rss = icpreview(binary, os.path.join(folder, "scene.toml"))
-        rows.append({"copies": n * n, "loader": "icpreview", "triangles": tris, "load_s": f"{secs:.2f}",
-                     "bytes_at_rest": int(rest), "bytes_per_triangle": f"{rest / tris:.0f}",
+        rows.append({"copies": n * n, "loader": label, "triangles": tris, "load_s": f"{secs:.2f}",
+                     "bytes_at_rest": int(rest) if rest else "",
+                     "bytes_per_triangle": f"{rest / tris:.0f}" if rest else "",
                      "peak_rss_mb": f"{rss / 1e6:.0f}", "peak_bytes_per_triangle": f"{rss / tris:.0f}"})
         print(rows[-1], flush=True)
-        m = mitsuba(os.path.join(folder, "scene.obj"))
+        m = mitsuba(os.path.join(folder, "scene.obj")) if with_mitsuba else None
         if m:
             tris_m, secs_m, rss_m = m
             rows.append({"copies": n * n, "loader": "mitsuba3", "triangles": tris_m, "load_s": f"{secs_m:.2f}",

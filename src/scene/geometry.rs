@@ -299,8 +299,10 @@ impl Packets {
     /// Packet `i`'s nearest hit within (tmin, tmax] as (slot, t), t = ∞ for none.
     #[inline(always)]
     fn intersect(&self, i: usize, ray: &Ray) -> (u32, f32) {
-        let (k, t) = self.tri4[i].intersect(ray);
-        (4 * i as u32 + k, t)
+        match self.tri4[i].intersect(ray) {
+            (k, t) if t.is_finite() => (4 * i as u32 + k, t),
+            miss => miss,
+        }
     }
 
     /// The triangle in `slot`.
