@@ -53,12 +53,7 @@ fn a_plane_lit_by_the_sun_alone_shows_irradiance_times_cosine() {
     // (a tiny cone: rare, weighted by w ≈ 0): the mean is exact to 0.5 %.
     let (rho, e) = (0.5, 800.0);
     let a = 60f32.to_radians();
-    let lights = format!(
-        "[[lights]]\ntype = \"sun\"\ndirection = [{}, {}, 0]\nirradiance = [{e}, {e}, {e}]\n",
-        a.sin(),
-        a.cos()
-    );
-    let d = plane_scene("sun-plane", rho, &lights);
+    let d = plane_scene("sun-plane", rho, &sun_lights(e, a));
     for cached in [false, true] {
         let (scene, s) = load(&d);
         let m = render_pipeline(scene, s, cached, 8, 2).mean();

@@ -136,12 +136,7 @@ fn the_probes_find_a_known_bias() {
     // they subtract. 5 % covers the probes' spread (their Var U over the groups).
     let (rho, e) = (0.5f32, 8.0f32);
     let a = 60f32.to_radians();
-    let lights = format!(
-        "[[lights]]\ntype = \"sun\"\ndirection = [{}, {}, 0]\nirradiance = [{e}, {e}, {e}]\n",
-        a.sin(),
-        a.cos()
-    );
-    let d = common::plane_scene("estimate-bias", rho, &lights);
+    let d = common::plane_scene("estimate-bias", rho, &common::sun_lights(e, a));
     let (scene, _) = icpreview::settings::load(&d.join("scene.toml")).unwrap();
     let l = rho * e * a.cos() / std::f32::consts::PI;
     let (w, h) = (scene.camera.width, scene.camera.height);

@@ -11,8 +11,8 @@
 
 use super::overlay::ramp;
 use icpreview::irradiance::{Lookup, Outcome};
-use icpreview::render::Image;
 use icpreview::render::estimate::EstimateMap;
+use icpreview::render::{Image, RELMSE_EPSILON};
 use serde::{Deserialize, Serialize};
 
 /// What the image view shows.
@@ -52,7 +52,7 @@ pub const ERROR_DECADES: (f32, f32) = (-3.0, 0.0);
 /// metric of `icpreview compare`): e = sqrt(mean_c (t_c − r_c)² / (r_c² + 0.01)).
 pub fn relative_error(t: glam::Vec3A, r: glam::Vec3A) -> f32 {
     let d = t - r;
-    let terms = d * d / (r * r + glam::Vec3A::splat(0.01));
+    let terms = d * d / (r * r + glam::Vec3A::splat(RELMSE_EPSILON as f32));
     let e = (terms.element_sum() / 3.0).sqrt();
     if e.is_finite() { e } else { 0.0 }
 }

@@ -206,17 +206,7 @@ fn estimate_line(latest: Option<&(icpreview::render::estimate::Estimate, Option<
     let Some((e, eta, target)) = latest else {
         return "estimated relMSE: after two final passes (needs the error estimate on)".into();
     };
-    let bias = if e.bias_probed {
-        format!("bias² {:.2e} from {} probes", e.bias2, e.probes)
-    } else {
-        "bias² 0 (the path tracer is unbiased)".into()
-    };
-    let mut line = format!(
-        "estimated relMSE {:.3e} (noise {:.2e}, {bias}; estimate's cost {:.0} % of the rays)",
-        e.relmse,
-        e.noise,
-        100.0 * e.cost_share
-    );
+    let mut line = e.to_string();
     if *target > 0.0 {
         let _ = match eta {
             _ if e.relmse <= *target as f64 => write!(line, " · target {target:.1e} reached"),

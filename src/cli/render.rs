@@ -52,6 +52,10 @@ pub struct RenderArgs {
 
 /// Renders as the arguments say.
 pub fn run(args: RenderArgs) -> Result<()> {
+    // Before the load, whose BVH build runs on the pool too.
+    if let Some(t) = args.threads {
+        rayon::ThreadPoolBuilder::new().num_threads(t).build_global().context("thread pool")?;
+    }
     let load_start = Instant::now();
     let (mut scene, mut settings) = super::load_scene(args.scene.as_deref())?;
     if scene.report.dropped_degenerate > 0 {
@@ -82,9 +86,6 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let (w, h) = (args.width.unwrap_or(scene.camera.width), args.height.unwrap_or(scene.camera.height));
     check(&args, w, h)?;
     scene.camera = scene.camera.with_size(w, h);
-    if let Some(t) = args.threads {
-        rayon::ThreadPoolBuilder::new().num_threads(t).build_global().context("thread pool")?;
-    }
     let bytes = scene.geometry.bytes();
     eprintln!(
         "{}: {} triangles ({:.1} MB, {:.0} B a triangle), {} emitters, {}×{}, {} spp, integrator {} (loaded in {:.2}s)",
@@ -205,17 +206,8 @@ fn summary(args: &RenderArgs, stats: &RenderStats) {
             ic.seconds_final
         );
     }
-    if let (Some(e), Some(last)) = (stats.estimated_relmse, stats.estimates.last()) {
-        let bias = if last.bias_probed {
-            format!("bias² {:.2e} from {} probes", last.bias2, last.probes)
-        } else {
-            "bias² 0: the path tracer is unbiased".into()
-        };
-        eprintln!(
-            "estimated relMSE {e:.3e} without a reference: noise {:.2e}, {bias}; the estimate took {:.1} % of the rays",
-            last.noise,
-            100.0 * last.cost_share
-        );
+    if let Some(last) = stats.estimates.last() {
+        eprintln!("{last}, without a reference");
     }
     if stats.target_error > 0.0 {
         match stats.estimated_relmse {

@@ -21,7 +21,7 @@ pub mod plot;
 pub mod reference;
 
 use crate::error::{Error, Result};
-use crate::render::Image;
+use crate::render::{Image, RELMSE_EPSILON};
 use serde::Serialize;
 
 /// The errors of a test image against a reference.
@@ -94,7 +94,7 @@ pub fn compare_where(test: &Image, reference: &Image, mask: Option<&[bool]>) -> 
             }
             let d = t - r;
             se += d * d;
-            rel += d * d / (r * r + 0.01);
+            rel += d * d / (r * r + RELMSE_EPSILON);
             sum_t[c] += t;
             sum_r[c] += r;
         }
@@ -138,7 +138,7 @@ pub fn noise_relmse(a: &Image, b: &Image, reference: &Image) -> Result<f64> {
         for c in 0..3 {
             let d = (p[c] - q[c]) as f64;
             let r = r[c] as f64;
-            sum += d * d / (r * r + 0.01);
+            sum += d * d / (r * r + RELMSE_EPSILON);
         }
     }
     Ok(sum / (3.0 * a.pixels.len().max(1) as f64) / 4.0)

@@ -45,7 +45,7 @@
 //! (one bright sample in one half: I² − v̂ is then about 0 whatever R is), by
 //! max(I² − v̂, m²) + 0.01 with m the pixel's 3 × 3 median ([`denominator`]).
 
-use super::{Image, PathTracer};
+use super::{Image, PathTracer, RELMSE_EPSILON};
 use crate::sampling::{Distribution1D, Rng, SampleContext, Sobol};
 use crate::scene::Scene;
 use glam::{Vec2, Vec3A};
@@ -90,6 +90,20 @@ pub struct Estimate {
     pub probe_samples: u64,
     /// The probes' rays over all the job's rays.
     pub cost_share: f64,
+}
+
+/// "estimated relMSE … (noise …, bias² … from N probes; the estimate took … % of
+/// the rays)": the line `render` prints and the window's plot shows.
+impl std::fmt::Display for Estimate {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "estimated relMSE {:.3e} (noise {:.2e}, ", self.relmse, self.noise)?;
+        if self.bias_probed {
+            write!(f, "bias² {:.2e} from {} probes", self.bias2, self.probes)?;
+        } else {
+            write!(f, "bias² 0: the path tracer is unbiased")?;
+        }
+        write!(f, "; the estimate took {:.1} % of the rays)", 100.0 * self.cost_share)
+    }
 }
 
 /// Where the estimated error is, per pixel: the window's `estimate` layer.
@@ -189,6 +203,8 @@ pub struct Estimator {
     rays_per_sample: f64,
     rounds: u64,
     history: Vec<Estimate>,
+    /// Where the latest estimate's error is, made with it (the frames share it).
+    latest_map: Option<std::sync::Arc<EstimateMap>>,
 }
 
 impl Estimator {
@@ -293,16 +309,20 @@ impl Estimator {
     }
 
     /// The estimate of the image `sum / passes` (the job's sum of all passes),
-    /// recorded in the history; None before two passes (no halves yet).
+    /// recorded in the history with its per-pixel map ([`Estimator::latest_map`]);
+    /// None before two passes (no halves yet).
     pub fn estimate(
         &mut self,
         sum: &[Vec3A],
-        at: (u32, u32),
+        (passes, width): (u32, u32),
         seconds: f64,
         all_rays: u64,
         probed: bool,
     ) -> Option<Estimate> {
-        let e = self.compute(sum, at, seconds, all_rays, probed)?;
+        let parts = self.parts(sum, (passes, width))?;
+        let e = self.compute_from(&parts, sum.len(), passes, seconds, all_rays, probed);
+        let height = sum.len() as u32 / width.max(1);
+        self.latest_map = Some(std::sync::Arc::new(self.map_from(&parts, width, height)));
         self.history.push(e.clone());
         Some(e)
     }
@@ -317,22 +337,35 @@ impl Estimator {
         probed: bool,
     ) -> Option<Estimate> {
         let parts = self.parts(sum, (passes, width))?;
+        Some(self.compute_from(&parts, sum.len(), passes, seconds, all_rays, probed))
+    }
+
+    /// The estimate from the halves' parts of an image of `pixels` pixels.
+    fn compute_from(
+        &self,
+        parts: &Parts,
+        pixels: usize,
+        passes: u32,
+        seconds: f64,
+        all_rays: u64,
+        probed: bool,
+    ) -> Estimate {
         let mut noise = 0.0f64;
         for (v, d) in parts.variance.iter().zip(&parts.denominator) {
             for c in 0..3 {
                 noise += v[c] / d[c];
             }
         }
-        noise /= 3.0 * sum.len().max(1) as f64;
+        noise /= 3.0 * pixels.max(1) as f64;
         let (bias2, probes) = if probed {
-            let terms: Vec<ProbeTerms> = self.probe_terms(&parts).collect();
+            let terms: Vec<ProbeTerms> = self.probe_terms(parts).collect();
             let m = terms.len().max(1) as f64;
             let bias2 = terms.iter().map(|t| t.weight * t.bias2).sum::<f64>() / m;
             (bias2.max(0.0), terms.len())
         } else {
             (0.0, 0)
         };
-        let e = Estimate {
+        Estimate {
             spp: passes,
             seconds,
             relmse: noise + bias2,
@@ -342,13 +375,16 @@ impl Estimator {
             probes,
             probe_samples: self.probe_samples,
             cost_share: self.probe_rays as f64 / all_rays.max(1) as f64,
-        };
-        Some(e)
+        }
     }
 
-    /// The per-pixel map of the latest estimate's parts.
-    pub fn map(&self, sum: &[Vec3A], passes: u32, width: u32, height: u32) -> Option<EstimateMap> {
-        let parts = self.parts(sum, (passes, width))?;
+    /// The per-pixel map of the latest estimate (None before one).
+    pub fn latest_map(&self) -> Option<std::sync::Arc<EstimateMap>> {
+        self.latest_map.clone()
+    }
+
+    /// The per-pixel map of an estimate's parts.
+    fn map_from(&self, parts: &Parts, width: u32, height: u32) -> EstimateMap {
         let noise = parts
             .variance
             .iter()
@@ -356,10 +392,10 @@ impl Estimator {
             .map(|(v, d)| ((0..3).map(|c| v[c] / d[c]).sum::<f64>() / 3.0).sqrt() as f32)
             .collect();
         let probes = self
-            .probe_terms(&parts)
+            .probe_terms(parts)
             .map(|t| (t.pixel % width, t.pixel / width, t.bias2.max(0.0).sqrt() as f32))
             .collect();
-        Some(EstimateMap { width, height, noise, probes })
+        EstimateMap { width, height, noise, probes }
     }
 
     /// Each counted probe's terms.
@@ -372,7 +408,7 @@ impl Estimator {
                 let d = parts.image[i][c] as f64 - u[c];
                 // The probe's own mean estimates R, unbiased, as the image (biased
                 // here, by what is measured) cannot.
-                let r2 = (u[c] * u[c] - var_u[c]).max(0.0) + 0.01;
+                let r2 = (u[c] * u[c] - var_u[c]).max(0.0) + RELMSE_EPSILON;
                 let v = parts.variance[i][c];
                 bias2 += (d * d - var_u[c] - v) / r2;
             }
@@ -499,7 +535,7 @@ fn denominator(image: &[Vec3A], variance: &[[f64; 3]], w: usize) -> Vec<[f64; 3]
                 let m = if k % 2 == 1 { v[k / 2] } else { 0.5 * (v[k / 2 - 1] + v[k / 2]) } as f64;
                 let (i2, v) = ((image[i][c] as f64).powi(2), variance[i][c]);
                 let d2 = if v > FIREFLY * i2 { (i2 - v).max(m * m) } else { i2 - v };
-                d2 + 0.01
+                d2 + RELMSE_EPSILON
             })
         })
         .collect()

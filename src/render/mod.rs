@@ -29,6 +29,11 @@ pub use film::Image;
 pub use fresh_gather::PhotonIntegrator;
 pub use path::PathTracer;
 
+/// The ε of the project's error metric, relMSE = mean over pixels and channels of
+/// (t − r)² / (r² + ε): it keeps near-black pixels from dominating (`compare`,
+/// `bench`, the window's `error` layer and the error estimate all use it).
+pub const RELMSE_EPSILON: f64 = 0.01;
+
 use crate::sampling::{Rng, Sobol};
 use crate::scene::Scene;
 use glam::{Vec2, Vec3A};
@@ -91,16 +96,14 @@ pub struct RenderOptions {
     pub seed: u64,
     /// Which random stream of the seed (progressive passes use one each).
     pub stream: u64,
-    /// The index of this render's first sample in each pixel's [`Sobol`] sequence
-    /// (a progressive pass's number; 0 for a render of its own).
-    pub first_sample: u32,
-    /// Whether the pixel's sequence is two, in halves ([`Sobol::halves`]: what the
-    /// progressive job's error estimate needs), or one.
-    pub halves: bool,
+    /// This render's first sample in each pixel's [`Sobol`] sequence: its index (a
+    /// progressive pass's number; 0 for a render of its own), and whether the
+    /// sequence is two, in halves (what the progressive job's error estimate needs).
+    pub first: SobolSample,
 }
 
 /// Where a pass's camera samples are in each pixel's [`Sobol`] sequence.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct SobolSample {
     /// The sample's index (a progressive pass's number).
     pub index: u32,
@@ -110,7 +113,7 @@ pub struct SobolSample {
 
 impl RenderOptions {
     pub fn new(spp: u32, seed: u64) -> Self {
-        Self { spp, seed, stream: 0, first_sample: 0, halves: false }
+        Self { spp, seed, stream: 0, first: SobolSample::default() }
     }
 }
 
@@ -245,12 +248,11 @@ pub fn render_cancellable<I: Integrator>(
     let chunks = pixels.len().div_ceil(chunk);
     let done = AtomicUsize::new(0);
     let tick = |_: usize| progress(done.fetch_add(1, Ordering::Relaxed) + 1, chunks);
-    let first = Some(SobolSample { index: opts.first_sample, halves: opts.halves });
-    let run = for_pixels(w, &pixels, chunk, opts.seed, opts.stream, first, cancel, &tick, |x, y, ctx| {
+    let run = for_pixels(w, &pixels, chunk, opts.seed, opts.stream, Some(opts.first), cancel, &tick, |x, y, ctx| {
         let mut sum = Vec3A::ZERO;
         let mut discarded = 0u64;
         for s in 0..opts.spp {
-            ctx.start_sample(opts.first_sample.saturating_add(s));
+            ctx.start_sample(opts.first.index.saturating_add(s));
             let raster = Vec2::new(x as f32, y as f32) + ctx.sample_2d();
             let ray = Ray::new(cam.eye, cam.direction(raster), 0.0, f32::INFINITY);
             let l = integrator.radiance(scene, ray, ctx);

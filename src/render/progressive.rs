@@ -305,11 +305,9 @@ impl Job {
     }
 
     /// Where the latest estimate's error is, per pixel (the window's `estimate`
-    /// layer); None where there is no estimate.
-    pub fn estimate_map(&self) -> Option<EstimateMap> {
-        self.estimate()?;
-        let cam = &self.scene.camera;
-        self.estimator.map(&self.sum, self.passes, cam.width, cam.height)
+    /// layer), made with the estimate; None where there is no estimate.
+    pub fn estimate_map(&self) -> Option<std::sync::Arc<EstimateMap>> {
+        self.estimator.latest_map()
     }
 
     /// The time to reach the target error (or `target`), from the estimates so far:

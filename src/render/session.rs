@@ -512,7 +512,7 @@ impl Worker {
             };
             let lookups = Arc::new(job.lookups().to_vec());
             let target = job.settings().target_error as f64;
-            let estimate = (job.estimate().cloned(), job.estimate_map().map(Arc::new), job.eta(target));
+            let estimate = (job.estimate().cloned(), job.estimate_map(), job.eta(target));
             (finite_image(job), records, depth, lookups, job.render_stats(), job.passes_done(), estimate)
         });
         let (image, records, depth, lookups, stats, final_passes, (estimate, estimate_map, eta)) = match snapshot {

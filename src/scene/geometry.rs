@@ -20,8 +20,7 @@
 use super::surface_map::SurfaceMap;
 use super::wide_bvh::WideBvh;
 use glam::{Vec2, Vec3, Vec3A, Vec4};
-use obvhs::{BvhBuildParams, bvh2::builder::build_bvh2_from_tris, ray::Ray, triangle::Triangle};
-use std::time::Duration;
+use obvhs::{ray::Ray, triangle::Triangle};
 
 /// γ₇ · 4: error bound of a barycentric interpolation (γ₇ = 7ε/(1−7ε), ε = 2⁻²⁴),
 /// with a safety factor of 4 for the intersection's own rounding.
@@ -256,19 +255,6 @@ pub fn interpolation_error(v: &[Vec3A; 3], b: [f32; 3]) -> Vec3A {
     ((v[0] * b[0]).abs() + (v[1] * b[1]).abs() + (v[2] * b[2]).abs()) * OFFSET_GAMMA
 }
 
-/// The BVH build: obvhs's `medium_build` (PLOC, reinsertion, then leaves collapsed
-/// where the surface-area cost says so), with leaves of at most four triangles, one
-/// four-lane packet ([`Tri4`]) each, collapsed to 8-wide nodes ([`WideBvh`]). Why four
-/// rather than obvhs's default of eight, or two: `docs/defaults.md#bvh-leaves`.
-const BUILD: BvhBuildParams = BvhBuildParams { max_prims_per_leaf: 4, ..BvhBuildParams::medium_build() };
-
-/// Above this many triangles the build is obvhs's `fast_build` (a smaller PLOC
-/// search, fewer reinsertions): on 4.7 M triangles it halves the build, for a
-/// slightly worse tree (`docs/results/big-scenes.md`). The shipped scenes, all
-/// below it, keep the medium build.
-const BIG: usize = 1 << 20;
-const BUILD_BIG: BvhBuildParams = BvhBuildParams { max_prims_per_leaf: 4, ..BvhBuildParams::fast_build() };
-
 /// Up to four triangles of one leaf, tested at once: each triangle's vertices p₀,
 /// p₁, p₂ and unnormalised normal n = e₁ × e₂ with e₁ = p₀ − p₁, e₂ = p₂ − p₀
 /// (obvhs's `Triangle::intersect` arithmetic), one lane per triangle and one vector
@@ -418,11 +404,10 @@ struct Built {
     slots: Vec<u32>,
 }
 
-/// obvhs's binary tree over `tris` and its 8-wide collapse, each leaf holding its
-/// triangles in packets of four.
+/// The binary tree over `tris` ([`super::bvh_build`]) and its 8-wide collapse,
+/// each leaf holding its triangles in packets of four ([`Tri4`]).
 fn build(tris: &[Triangle]) -> Built {
-    let params = if tris.len() > BIG { BUILD_BIG } else { BUILD };
-    let mut bvh2 = build_bvh2_from_tris(tris, params, &mut Duration::default());
+    let mut bvh2 = super::bvh_build::binary_tree(tris);
     let order = &bvh2.primitive_indices;
     let vertices = |j: u32| {
         let t = &tris[order[j as usize] as usize];

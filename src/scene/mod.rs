@@ -9,6 +9,7 @@
 //! nothing of the settings. Must not touch: integrators, films, the window.
 
 pub mod bsdf;
+mod bvh_build;
 pub mod camera;
 pub mod displace;
 pub mod distant;

@@ -29,6 +29,16 @@ pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     p
 }
 
+/// The `[[lights]]` table of a sun of irradiance `e` (all channels) at `angle`
+/// radians from the zenith, in the x–y plane: the plane scenes' sun.
+pub fn sun_lights(e: f32, angle: f32) -> String {
+    format!(
+        "[[lights]]\ntype = \"sun\"\ndirection = [{}, {}, 0]\nirradiance = [{e}, {e}, {e}]\n",
+        angle.sin(),
+        angle.cos()
+    )
+}
+
 /// A horizontal square of side 4 at y = 0 (Kd `kd`), seen from above by a camera
 /// that sees nothing else, with the scene file's `lights` text; in a fresh folder
 /// (its `scene.toml`).

@@ -28,7 +28,7 @@ impl Job {
     pub(super) fn glance_step(&mut self) -> bool {
         let cam = &self.scene.camera;
         self.progress.set(Stage::Glance, (cam.width * cam.height) as u64);
-        let opts = RenderOptions { spp: 1, seed: self.settings.seed, stream: 900, first_sample: 0, halves: false };
+        let opts = RenderOptions { stream: 900, ..RenderOptions::new(1, self.settings.seed) };
         let Some((image, stats)) = self.uncached_pass(opts, false) else {
             return false;
         };
@@ -415,8 +415,8 @@ impl Job {
             }
             image
         } else {
-            let halves = self.settings.estimate;
-            let opts = RenderOptions { spp: 1, seed: self.settings.seed, stream, first_sample: pass, halves };
+            let first = crate::render::SobolSample { index: pass, halves: self.settings.estimate };
+            let opts = RenderOptions { spp: 1, seed: self.settings.seed, stream, first };
             self.uncached_pass(opts, self.uses_photons()).map(|(image, stats)| {
                 self.rays += stats.rays;
                 self.gather_rays += stats.gather_rays;
