@@ -52,8 +52,10 @@ pub struct RenderArgs {
 
 /// Renders as the arguments say.
 pub fn run(args: RenderArgs) -> Result<()> {
-    // Before the load, whose BVH build runs on the pool too.
+    // Before the load, whose BVH build runs on the pool too (checked first: the
+    // pool would start every thread asked for).
     if let Some(t) = args.threads {
+        render::check_threads(t).map_err(|e| anyhow::anyhow!("--threads: {e}"))?;
         rayon::ThreadPoolBuilder::new().num_threads(t).build_global().context("thread pool")?;
     }
     let load_start = Instant::now();
