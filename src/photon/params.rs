@@ -80,7 +80,7 @@ pub fn scene_photons(scene: &Scene, k: u32, seed: u64) -> u32 {
     let pilot = 4096;
     let (stored, _, _) = photon_pass(scene, Pass::Global, pilot, seed ^ 0x5eed, 64, &|_, _| {});
     let b = (stored.len() as f64 / pilot as f64).max(0.05);
-    let area: f64 = scene.geometry.prims().map(|p| p.area as f64).sum();
+    let area: f64 = (0..scene.geometry.len() as u32).map(|i| scene.geometry.normal_and_area(i).1 as f64).sum();
     let n = k as f64 * area / (b * std::f64::consts::PI * (r as f64).powi(2));
     n.clamp(20_000.0, (MAX_PHOTONS / 10) as f64) as u32
 }

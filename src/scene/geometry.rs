@@ -480,6 +480,19 @@ impl Geometry {
         self.attrs.materials[i as usize]
     }
 
+    /// Triangle `i`'s unit geometric normal and area ([`normal_and_area`]), without
+    /// the rest of its attributes (light sampling's hot path).
+    #[inline]
+    pub fn normal_and_area(&self, i: u32) -> (Vec3A, f32) {
+        normal_and_area(&self.vertices(i))
+    }
+
+    /// Triangle `i`'s texture coordinates, if it has them.
+    #[inline]
+    pub fn uvs(&self, i: u32) -> Option<[Vec2; 3]> {
+        self.attrs.uvs.get(i).copied()
+    }
+
     /// Triangle `i`'s attributes, its normal and area computed from its vertices.
     pub fn prim(&self, i: u32) -> Prim {
         let (ng, area) = normal_and_area(&self.vertices(i));
@@ -488,7 +501,7 @@ impl Geometry {
             ng,
             area,
             normals: t.normals.get(i).map(|n| n.map(a)),
-            uvs: t.uvs.get(i).copied(),
+            uvs: self.uvs(i),
             material: self.material(i),
             tangents: t.tangents.get(i).map(|t| t.map(a)),
             base: t.base.get(i).cloned(),

@@ -24,7 +24,7 @@
 
 use super::distant::Distant;
 use super::distant::portal::Portals;
-use super::geometry::{Geometry, SubsetBvh, interpolation_error, offset_point};
+use super::geometry::{Geometry, SubsetBvh, interpolation_error, normal_and_area, offset_point};
 use super::material::Material;
 use super::punctual::Punctual;
 use super::{Hit, Scene, SceneLights};
@@ -102,7 +102,7 @@ impl AreaLights {
         let mut power = Vec3A::ZERO;
         for i in 0..geometry.len() as u32 {
             let ke = materials[geometry.material(i) as usize].ke;
-            let area = if ke.max_element() > 0.0 { geometry.prim(i).area } else { 0.0 };
+            let area = if ke.max_element() > 0.0 { geometry.normal_and_area(i).1 } else { 0.0 };
             if area > 0.0 {
                 let phi = std::f32::consts::PI * area * ke;
                 prims.push(i);
@@ -195,7 +195,7 @@ impl Lights {
             area_emit_ratio = choice.pdf(0) / p_group;
             a.pdf_area = vec![0.0; geometry.len()];
             for (k, &p) in a.prims.iter().enumerate() {
-                a.pdf_area[p as usize] = p_group * a.distribution.pdf(k) / geometry.prim(p).area;
+                a.pdf_area[p as usize] = p_group * a.distribution.pdf(k) / geometry.normal_and_area(p).1;
             }
         }
         let portals = Portals::default();
@@ -298,7 +298,7 @@ impl Lights {
     #[inline]
     pub fn visible_emitter(&self, geometry: &Geometry, ray: &Ray, ctx: &mut SampleContext) -> Option<(u32, f32)> {
         let (prim, t) = geometry.closest_in(self.area.as_ref()?.bvh.as_ref()?, ray)?;
-        if ray.direction.dot(geometry.prim(prim).ng) >= 0.0 {
+        if ray.direction.dot(geometry.normal_and_area(prim).0) >= 0.0 {
             return None;
         }
         ctx.rays += 1;
@@ -409,15 +409,14 @@ fn area_sample(a: &AreaLights, geometry: &Geometry, materials: &[Material], u: f
     let (k, _) = a.distribution.sample(u);
     let prim = a.prims[k];
     let v = geometry.vertices(prim);
-    let info = geometry.prim(prim);
     let (b0, b1, b2) = uniform_triangle(uv);
     let p = v[0] * b0 + v[1] * b1 + v[2] * b2;
-    let uv = info.uvs.map(|t| t[0] * b0 + t[1] * b1 + t[2] * b2);
+    let uv = geometry.uvs(prim).map(|t| t[0] * b0 + t[1] * b1 + t[2] * b2);
     AreaSample {
         p,
         p_err: interpolation_error(&v, [b0, b1, b2]),
-        n: info.ng,
-        le: materials[info.material as usize].emission(uv),
+        n: normal_and_area(&v).0,
+        le: materials[geometry.material(prim) as usize].emission(uv),
         pdf_area: a.pdf_area[prim as usize],
         prim,
     }
@@ -579,10 +578,9 @@ pub fn direct_diffuse_mis(
     let pdf_bsdf = wi.dot(n_s) * FRAC_1_PI;
     let ray = hit.spawn(wi);
     if let Some((prim, t)) = scene.lights.visible_emitter(&scene.geometry, &ray, ctx) {
-        let info = scene.geometry.prim(prim);
-        let cos_l = -wi.dot(info.ng);
+        let cos_l = -wi.dot(scene.geometry.normal_and_area(prim).0);
         let pdf_light = scene.lights.pdf_area(prim) * t * t / cos_l;
-        let ke = scene.materials[info.material as usize].ke;
+        let ke = scene.materials[scene.geometry.material(prim) as usize].ke;
         return l + albedo * ke * power_heuristic(pdf_bsdf, pdf_light);
     }
     if scene.lights.has_distant() {
