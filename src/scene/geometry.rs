@@ -1,10 +1,11 @@
 //! Triangles, the BVH (obvhs's build, collapsed 8-wide: [`super::wide_bvh`]) and ray
 //! queries.
 //!
-//! Owns: the triangle soup in the BVH's leaf order and in its leaves' packets of four
-//! (tested in four lanes), per-triangle attributes (geometric normal,
-//! area, shading normals, texture coordinates, tangents, material, the undisplaced
-//! base surface of displaced triangles), closest-hit and occlusion queries, the
+//! Owns: the triangles in the BVH's leaf order, their vertices held only in the
+//! leaves' packets of four (tested in four lanes), their attributes in columns
+//! (shading normals, texture coordinates, tangents, material, the undisplaced base
+//! surface of displaced triangles; the geometric normal and area computed from the
+//! vertices), closest-hit and occlusion queries, the
 //! shading normal of a hit (with the material's normal or bump map applied, see
 //! [`super::surface_map`]), and robust ray spawning. Must not touch: the rest of
 //! materials' meaning, lights, cameras.
