@@ -1,5 +1,5 @@
 //! The path tracer on the Cornell box against the independent reference render
-//! (`references/cornell-box/full_256.exr`, Mitsuba, 8192 spp), at the
+//! (`references/cornell-box/full_256.exr`, Mitsuba, 32 768 spp), at the
 //! scene's own scale and scaled by 1e-3 and 1e4 (geometry and camera together:
 //! radiance does not depend on scale, so the image must not either).
 
@@ -10,8 +10,8 @@ use icpreview::render::{Image, PathTracer, RenderOptions, render};
 use icpreview::scene::Scene;
 
 /// Noise variance the reference itself carries, as relative MSE
-/// (`references/README.md`: relMSE ≈ 3.8e-5 for full_256).
-const REFERENCE_RELMSE: f64 = 3.8e-5;
+/// (`references/cornell-box/full_256.json`: relMSE ≈ 9.6e-6 from its halves).
+const REFERENCE_RELMSE: f64 = 9.6e-6;
 
 fn check_against_reference(scene: &Scene, spp_half: u32, label: &str) {
     let reference = Image::load(&root().join("references/cornell-box/full_256.exr")).unwrap();

@@ -46,9 +46,7 @@ fn reference(path: &str) -> (Image, f64) {
     let image = Image::load(&p).unwrap();
     let json: serde_json::Value =
         serde_json::from_slice(&std::fs::read(p.with_extension("json")).unwrap()).unwrap_or_default();
-    // The Cornell box's reference notes its noise in its README (3.8e-5 relMSE)
-    // rather than in its JSON.
-    let noise = json["noise_relmse"].as_f64().unwrap_or(3.8e-5);
+    let noise = json["noise_relmse"].as_f64().expect("the reference's JSON holds its noise_relmse");
     (image, noise)
 }
 
