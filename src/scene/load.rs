@@ -22,8 +22,9 @@ use glam::{Vec2, Vec3A};
 use serde::Deserialize;
 use std::collections::HashMap;
 use std::io::BufReader;
+use std::panic::AssertUnwindSafe;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 /// Where scene files come from: the disk, or files compiled into the binary.
 pub(crate) enum Source {
@@ -396,6 +397,32 @@ fn convert_material(
     })
 }
 
+/// An MTL file tobj asked for, with its line pass (or the error that refused it).
+type SeenMtl = (PathBuf, Result<prepass::MtlPass, SceneError>);
+
+/// tobj's parse of [`prepass::untabbed`] OBJ text: its models, and its materials
+/// from the MTL files the text names (each read and given its line pass here, kept
+/// in `seen` for the caller's checks; a refused one gives tobj no materials).
+#[allow(clippy::type_complexity)]
+fn parse_obj(
+    text: &str,
+    dir: &Path,
+    source: &Source,
+    seen: &Mutex<Vec<SeenMtl>>,
+) -> Result<(Vec<tobj::Model>, Result<Vec<tobj::Material>, tobj::LoadError>), tobj::LoadError> {
+    let opts = tobj::LoadOptions { triangulate: true, single_index: true, ignore_points: true, ignore_lines: true };
+    tobj::load_obj_buf(&mut BufReader::new(text.as_bytes()), &opts, |p| {
+        let path = dir.join(p);
+        let pass = source.read_text(&path).and_then(|t| prepass::mtl(&path, &t));
+        let out = match &pass {
+            Ok(m) => tobj::load_mtl_buf(&mut BufReader::new(m.text.as_bytes())),
+            Err(_) => Err(tobj::LoadError::OpenFileFailed),
+        };
+        seen.lock().unwrap_or_else(|e| e.into_inner()).push((path, pass));
+        out
+    })
+}
+
 pub(crate) fn load_obj_scene(
     source: &Source,
     obj_path: &Path,
@@ -405,34 +432,39 @@ pub(crate) fn load_obj_scene(
     extras: Extras,
 ) -> Result<Scene, SceneError> {
     let mut stages = Stages::start();
-    let text = source.read_text(obj_path)?;
+    let text = prepass::untabbed(source.read_text(obj_path)?);
     stages.done("read");
-    let pass = prepass::obj(obj_path, text, |p| source.exists(p))?;
-    stages.done("check");
-    let mut mtl_texts = HashMap::new();
+    let dir = obj_path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    // The line check and tobj's parse read the same text on two threads. The check's
+    // error names its line, so it wins over tobj's; a panic in tobj on text the
+    // check refuses is caught so the check's error still reaches the user.
+    let seen_mtls = Mutex::new(Vec::new());
+    let (checked, parsed) = rayon::join(
+        || prepass::obj(obj_path, &text, |p| source.exists(p)),
+        || std::panic::catch_unwind(AssertUnwindSafe(|| parse_obj(&text, &dir, source, &seen_mtls))),
+    );
+    drop(text);
+    let pass = checked?;
+    let Ok(parsed) = parsed else {
+        return Err(SceneError::file(obj_path, "OBJ parse error: the OBJ parser failed on this file"));
+    };
+    stages.done("check and parse");
+    let mut seen_mtls = seen_mtls.into_inner().unwrap_or_else(|e| e.into_inner());
     let mut defined = Vec::new();
     let mut map_lines: HashMap<String, Vec<(PathBuf, MapLine)>> = HashMap::new();
     for mtl in &pass.mtls {
-        let m = prepass::mtl(mtl, &source.read_text(mtl)?)?;
+        let m = match seen_mtls.iter().position(|(p, _)| p == mtl) {
+            Some(i) => seen_mtls.swap_remove(i).1,
+            None => prepass::mtl(mtl, &source.read_text(mtl)?),
+        }?;
         defined.extend(m.names);
-        mtl_texts.insert(mtl.clone(), m.text);
         for map in m.maps {
             map_lines.entry(map.material.clone()).or_default().push((mtl.clone(), map));
         }
     }
     prepass::check_usemtl(obj_path, &pass.usemtl, &defined)?;
     let mtls = pass.mtls;
-    let dir = obj_path.parent().unwrap_or(Path::new(".")).to_path_buf();
-    let opts = tobj::LoadOptions { triangulate: true, single_index: true, ignore_points: true, ignore_lines: true };
-    let mut reader = BufReader::new(pass.text.as_bytes());
-    let (models, materials) = tobj::load_obj_buf(&mut reader, &opts, |p| match mtl_texts.get(&dir.join(p)) {
-        Some(t) => tobj::load_mtl_buf(&mut BufReader::new(t.as_bytes())),
-        None => Err(tobj::LoadError::OpenFileFailed),
-    })
-    .map_err(|e| SceneError::file(obj_path, format!("OBJ parse error: {e}")))?;
-    drop(reader);
-    drop(pass.text);
-    stages.done("parse");
+    let (models, materials) = parsed.map_err(|e| SceneError::file(obj_path, format!("OBJ parse error: {e}")))?;
     let materials = match materials {
         Ok(m) => m,
         Err(_) if mtls.is_empty() => Vec::new(),

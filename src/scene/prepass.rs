@@ -23,8 +23,6 @@ use std::path::{Path, PathBuf};
 
 /// What the OBJ pass found.
 pub(crate) struct ObjPass {
-    /// The text for tobj (tabs made spaces).
-    pub text: String,
     /// MTL files named by `mtllib`.
     pub mtls: Vec<PathBuf>,
     /// Each `usemtl`: (line, material name).
@@ -223,9 +221,14 @@ fn check_corner(path: &Path, line_no: usize, corner: &str, counts: [i64; 3]) -> 
     Ok(())
 }
 
-/// The OBJ pass; `exists` says whether an MTL file is there. The text is handed
-/// on to tobj, copied only where it has tabs.
-pub(crate) fn obj(path: &Path, text: String, exists: impl Fn(&Path) -> bool) -> Result<ObjPass, SceneError> {
+/// OBJ text as tobj is given it: tabs made spaces (copied only where it has them).
+pub(crate) fn untabbed(text: String) -> String {
+    if text.contains('\t') { text.replace('\t', " ") } else { text }
+}
+
+/// The OBJ pass over [`untabbed`] text; `exists` says whether an MTL file is there.
+/// It reads the text alone, so it can run beside tobj's parse of the same text.
+pub(crate) fn obj(path: &Path, text: &str, exists: impl Fn(&Path) -> bool) -> Result<ObjPass, SceneError> {
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut counts = [0i64; 3];
     let (mut mtls, mut usemtl) = (Vec::new(), Vec::new());
@@ -285,8 +288,7 @@ pub(crate) fn obj(path: &Path, text: String, exists: impl Fn(&Path) -> bool) -> 
             unknown.len()
         )],
     };
-    let text = if text.contains('\t') { text.replace('\t', " ") } else { text };
-    Ok(ObjPass { text, mtls, usemtl, warnings })
+    Ok(ObjPass { mtls, usemtl, warnings })
 }
 
 /// The MTL pass.
@@ -402,12 +404,13 @@ mod tests {
     #[test]
     fn usemtl_must_name_a_material_and_unknown_statements_warn() {
         let p = Path::new("s.obj");
-        let o = obj(p, "v 0 0 0\nusemtl\twhite\nvv 1 2 3\nvv 4\n".into(), |_| true).unwrap();
+        let text = untabbed("v 0 0 0\nusemtl\twhite\nvv 1 2 3\nvv 4\n".into());
+        assert!(!text.contains('\t'));
+        let o = obj(p, &text, |_| true).unwrap();
         assert_eq!(o.usemtl, [(2, "white".to_string())]);
         assert!(o.warnings[0].contains("2 line(s)") && o.warnings[0].contains("line 3"), "{:?}", o.warnings);
-        assert!(!o.text.contains('\t'));
         let e = check_usemtl(p, &[(7, "whiet".into())], &["white".into()]).unwrap_err().to_string();
         assert!(e.contains("s.obj:7:") && e.contains("whiet") && e.contains("white"), "{e}");
-        assert!(obj(p, "v 0 0 0\nusemtl\n".into(), |_| true).err().unwrap().to_string().contains("s.obj:2:"));
+        assert!(obj(p, "v 0 0 0\nusemtl\n", |_| true).err().unwrap().to_string().contains("s.obj:2:"));
     }
 }
