@@ -72,7 +72,17 @@ pub struct IcSettings {
     /// any other surface: the alternative, kept to measure the special case by
     /// (docs/design/surface-maps.md).
     pub base_surface: bool,
+    /// How K grows with the passes: from final pass [`GROW_FROM`] on, K is
+    /// multiplied by (passes / GROW_FROM)^k_growth, stepped at each doubling of the
+    /// passes ([`IcSettings::weighting_at`]); 0 keeps K fixed. A fixed K leaves an
+    /// interpolation error every pass shares, which more passes cannot average away
+    /// (the error floor); a K that grows makes the records denser as the noise
+    /// falls, so the bias keeps falling with it, towards a record per pixel.
+    pub k_growth: f32,
 }
+
+/// The final pass from which [`IcSettings::k_growth`] tightens K.
+pub const GROW_FROM: u32 = 16;
 
 /// The final pass (counted from 0) from which [`IcSettings::refine`] refines records:
 /// the first passes run at the speed of an unrefined cache, a long render converges.
@@ -92,6 +102,7 @@ impl Default for IcSettings {
             refine: true,
             bounce: true,
             base_surface: true,
+            k_growth: 0.25,
         }
     }
 }
@@ -105,6 +116,22 @@ impl IcSettings {
     /// How far a record reaches at lookup ([`Weighting::reach`]).
     pub fn reach(&self) -> f32 {
         self.weighting.reach()
+    }
+
+    /// The weighting a final pass uses after `passes` final passes: K times
+    /// 2^(k_growth · j) once passes ≥ GROW_FROM · 2^j ([`IcSettings::k_growth`]),
+    /// stepped at doublings so the octree is re-bucketed a few times, not every
+    /// pass, and never beyond the largest K the settings accept.
+    pub fn weighting_at(&self, passes: u32) -> Weighting {
+        if self.k_growth <= 0.0 || passes < GROW_FROM {
+            return self.weighting;
+        }
+        let doublings = (passes / GROW_FROM).ilog2();
+        let most = match self.weighting {
+            Weighting::Ward { a } => a / ACCURACY_RANGE.0,
+            w => K_RANGE.1 / w.value(),
+        };
+        self.weighting.tightened((self.k_growth * doublings as f32).exp2().min(most.max(1.0)))
     }
 }
 
@@ -128,6 +155,7 @@ pub struct IcFile {
     refine: Option<bool>,
     bounce: Option<bool>,
     base_surface: Option<bool>,
+    k_growth: Option<f32>,
 }
 
 impl TryFrom<IcFile> for IcSettings {
@@ -157,6 +185,7 @@ impl TryFrom<IcFile> for IcSettings {
             refine: f.refine.unwrap_or(d.refine),
             bounce: f.bounce.unwrap_or(d.bounce),
             base_surface: f.base_surface.unwrap_or(d.base_surface),
+            k_growth: f.k_growth.unwrap_or(d.k_growth),
         })
     }
 }
@@ -177,9 +206,40 @@ impl From<IcSettings> for IcFile {
             refine: Some(s.refine),
             bounce: Some(s.bounce),
             base_surface: Some(s.base_surface),
+            k_growth: Some(s.k_growth),
         }
     }
 }
 
 named_enum!(RadiusMode, "radius mode", Harmonic => "harmonic", Min => "min");
 named_enum!(Gradients, "gradients", None => "none", Classic => "classic", Occlusion => "occlusion");
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn k_grows_at_each_doubling_of_the_passes_and_stops_at_the_largest_k() {
+        let grown = |w: Weighting, g: f32, passes: u32| {
+            IcSettings { weighting: w, k_growth: g, ..IcSettings::default() }.weighting_at(passes).value()
+        };
+        let tl = Weighting::Tl { k: 1.5 };
+        for passes in [0, 15, 16, 1000] {
+            assert_eq!(grown(tl, 0.0, passes), 1.5, "growth 0 keeps K at pass {passes}");
+        }
+        // K · 2^(g · j) from pass 16 · 2^j on: with g = 0.5, ×√2 per doubling, the
+        // first at pass 32.
+        let close = |a: f32, b: f32| (a - b).abs() < 1e-5 * b;
+        assert!(close(grown(tl, 0.5, 16), 1.5));
+        assert!(close(grown(tl, 0.5, 31), 1.5));
+        assert!(close(grown(tl, 0.5, 32), 1.5 * 2f32.sqrt()));
+        assert!(close(grown(tl, 0.5, 63), 1.5 * 2f32.sqrt()));
+        assert!(close(grown(tl, 0.5, 64), 3.0));
+        assert!(close(grown(tl, 0.5, 1024), 12.0));
+        // Never beyond the largest K, nor Ward's a below its smallest.
+        assert!(close(grown(tl, 2.0, 1 << 20), K_RANGE.1));
+        assert!(close(grown(Weighting::Ward { a: 0.6 }, 0.5, 64), 0.3));
+        assert!(close(grown(Weighting::Ward { a: 0.6 }, 2.0, 1 << 20), ACCURACY_RANGE.0));
+        assert!(close(grown(Weighting::Hessian { k: 2.0 }, 1.0, 64), 8.0));
+    }
+}

@@ -116,6 +116,19 @@ impl Weighting {
         }
     }
 
+    /// This weighting made `f` times as strict (f ≥ 1): K · f, or Ward's a / f, so
+    /// a record reaches 1/f as far ([`IcSettings::weighting_at`] grows K with the
+    /// passes this way).
+    ///
+    /// [`IcSettings::weighting_at`]: super::IcSettings::weighting_at
+    pub fn tightened(self, f: f32) -> Self {
+        match self {
+            Weighting::Tl { k } => Weighting::Tl { k: k * f },
+            Weighting::Hessian { k } => Weighting::Hessian { k: k * f },
+            Weighting::Ward { a } => Weighting::Ward { a: a / f },
+        }
+    }
+
     /// How far a record reaches at lookup, in units of its radius (1/K for
     /// Tabellion–Lamorlette and the Hessian weights, a for Ward): the reach of the
     /// discriminator this weighting makes, so the octree's bucketing and the lookup

@@ -66,6 +66,8 @@ pub struct Overrides {
     pub base_surface: Option<OnOff>,
     #[arg(long, help = table::doc("ic.gradients"))]
     pub gradients: Option<Gradients>,
+    #[arg(long, help = table::doc("ic.k_growth"))]
+    pub k_growth: Option<f32>,
     #[arg(long, allow_hyphen_values = true, help = table::doc("lights.turn_deg"))]
     pub turn_lights: Option<f32>,
     #[arg(long, allow_hyphen_values = true, help = table::doc("lights.sun_raise_deg"))]

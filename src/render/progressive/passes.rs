@@ -408,9 +408,14 @@ impl Job {
         let image = if self.uses_cache() {
             self.ensure_cache();
             let ic = self.settings.ic;
-            let image = with_discriminator!(ic.weighting, self.scene, |d| self.ic_pass(d, true, stream, Some(pass)));
+            // K as the passes so far have grown it (`IcSettings::k_growth`).
+            let weighting = ic.weighting_at(self.passes);
+            if let Some(c) = &self.cache {
+                c.set_reach(weighting.reach());
+            }
+            let image = with_discriminator!(weighting, self.scene, |d| self.ic_pass(d, true, stream, Some(pass)));
             let refine = image.is_some() && ic.refine && pass >= crate::irradiance::REFINE_FROM;
-            if refine && !with_discriminator!(ic.weighting, self.scene, |d| self.refine_records(d, pass)) {
+            if refine && !with_discriminator!(weighting, self.scene, |d| self.refine_records(d, pass)) {
                 return false;
             }
             image
