@@ -77,7 +77,8 @@ pub struct IcSettings {
     /// passes ([`IcSettings::weighting_at`]); 0 keeps K fixed. A fixed K leaves an
     /// interpolation error every pass shares, which more passes cannot average away
     /// (the error floor); a K that grows makes the records denser as the noise
-    /// falls, so the bias keeps falling with it, towards a record per pixel.
+    /// falls, so the bias keeps falling with it, towards a record per pixel
+    /// ([figures](../../docs/defaults.md#k-growth)).
     pub k_growth: f32,
 }
 
