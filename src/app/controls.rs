@@ -48,6 +48,12 @@ impl EditCopy {
             if let Some(w) = e.widget.filter(|_| distant || !e.key.starts_with("lights.")) {
                 edit.widget(ui, e, w, &mut s);
             }
+            // Beneath K (or a): what the latest pass used, once the passes grew it.
+            let grown = frame.weighting != frame.settings.ic.weighting;
+            if grown && e.key == "ic.k_growth" {
+                let (name, now) = (param_name(frame.weighting), frame.weighting.value());
+                ui.small(format!("{name} is now {now:.3}, grown with the passes"));
+            }
         }
         s.keep_rules();
         if ui.button("Defaults").on_hover_text("the cache's and the photon pass's defaults").clicked() {
