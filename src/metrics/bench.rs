@@ -276,7 +276,9 @@ fn sweep(base: &RenderSettings, quick: bool, go: &mut dyn FnMut(&str, RenderSett
         go("bounce-off", s)?;
     }
     // The default cache over samples per pixel: its error-vs-time curve.
-    for spp in if quick { vec![4, 8, 32] } else { vec![4, 8, 16, 64] } {
+    // The full run follows the default to 1024 spp, where its slope is read
+    // ([`slope`]): whether the error keeps falling at the Monte Carlo rate.
+    for spp in if quick { vec![4, 8, 32] } else { vec![4, 8, 16, 64, 256, 1024] } {
         go("cache", RenderSettings { spp, ..base.clone() })?;
     }
     let mut gather = base.clone();
@@ -400,6 +402,16 @@ pub fn error_at_time(rows: &[Row], method: &str, seconds: f64) -> Option<f64> {
     let ((t0, e0), (t1, e1)) = (pts[i - 1], pts[i]);
     let f = if t1 > t0 { (x - t0) / (t1 - t0) } else { 0.0 };
     Some((e0 + f * (e1 - e0)).exp())
+}
+
+/// The log–log slope of `method`'s relative MSE against time between its runs at
+/// `from` and `to` spp: −d ln relMSE / d ln t, 1 for an unbiased estimator's
+/// 1/t (the Monte Carlo rate), 0 where the error has stopped falling. `None`
+/// without both runs.
+pub fn slope(rows: &[Row], method: &str, (from, to): (u32, u32)) -> Option<f64> {
+    let at = |spp| rows.iter().find(|r| r.method == method && r.spp == spp && r.seconds > 0.0 && r.relmse > 0.0);
+    let (a, b) = (at(from)?, at(to)?);
+    (b.seconds != a.seconds).then(|| -(b.relmse / a.relmse).ln() / (b.seconds / a.seconds).ln())
 }
 
 /// The best run of `method` within a time budget: the lowest relative MSE among its
@@ -647,6 +659,20 @@ pub fn table(report: &Report, target: f64) -> String {
     if let (Some(c), Some(m)) = (t("cache"), t("mitsuba")) {
         let _ = writeln!(s, "  cache / mitsuba {:.3}", c / m);
     }
+    if let Some(k) = slope(&report.rows, "cache", (64, 1024)) {
+        let _ = writeln!(s, "\nthe default cache from 64 to 1024 spp: log–log slope {k:.2} of relMSE against time");
+    }
+    if ran("mitsuba") {
+        let _ = writeln!(s, "\ntime to the same error, mitsuba / cache (log–log between runs):");
+        for e in [1e-2, 5e-3, 2e-3, 1e-3] {
+            let at = |m| time_to_target(&report.rows, m, e);
+            let _ = match (at("cache"), at("mitsuba")) {
+                (Some(c), Some(m)) => writeln!(s, "  {e:.0e}  cache {c:7.2}s  mitsuba {m:7.2}s  {:.1}×", m / c),
+                (None, _) => writeln!(s, "  {e:.0e}  not reached by the cache"),
+                (_, None) => writeln!(s, "  {e:.0e}  not reached by mitsuba"),
+            };
+        }
+    }
     if let Some(c) = t("cache")
         && ran("gather")
     {
@@ -693,6 +719,19 @@ fn peer_table(report: &Report) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_slope_is_one_at_the_monte_carlo_rate_and_zero_on_a_floor() {
+        let at = |spp: u32, seconds: f64, relmse: f64| Row { spp, ..row("cache", seconds, relmse) };
+        // relMSE ∝ 1/t: slope 1; a constant error: slope 0; t^-0.5: 0.5.
+        let mc = [at(64, 2.0, 1e-3), at(1024, 32.0, 1e-3 / 16.0)];
+        assert!((slope(&mc, "cache", (64, 1024)).unwrap() - 1.0).abs() < 1e-12);
+        let floor = [at(64, 2.0, 1e-3), at(1024, 32.0, 1e-3)];
+        assert!(slope(&floor, "cache", (64, 1024)).unwrap().abs() < 1e-12);
+        let half = [at(64, 2.0, 1e-3), at(1024, 32.0, 2.5e-4)];
+        assert!((slope(&half, "cache", (64, 1024)).unwrap() - 0.5).abs() < 1e-12);
+        assert_eq!(slope(&mc[..1], "cache", (64, 1024)), None, "no run at 1024 spp");
+    }
 
     fn row(method: &str, seconds: f64, relmse: f64) -> Row {
         Row {
