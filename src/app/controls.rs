@@ -48,10 +48,10 @@ impl EditCopy {
             if let Some(w) = e.widget.filter(|_| distant || !e.key.starts_with("lights.")) {
                 edit.widget(ui, e, w, &mut s);
             }
-            // Beneath K (or a): what the latest pass used, once the passes grew it.
-            let grown = frame.weighting != frame.settings.ic.weighting;
-            if grown && e.key == "ic.k_growth" {
-                let (name, now) = (param_name(frame.weighting), frame.weighting.value());
+            // Beneath the growth slider: the K (or a) the latest pass used, once grown.
+            if e.key == "ic.k_growth" && frame.weighting() != frame.settings.ic.weighting {
+                let now = frame.weighting();
+                let (name, now) = (param_name(now), now.value());
                 ui.small(format!("{name} is now {now:.3}, grown with the passes"));
             }
         }

@@ -146,7 +146,7 @@ impl Textures {
     /// Remakes the overlay's instances when the records, the colour mode or K
     /// changed.
     pub fn update_instances(&mut self, frame: &Frame, color_mode: ColorMode) {
-        let reach = frame.weighting.reach();
+        let reach = frame.weighting().reach();
         let ikey = (frame.records_seq, color_mode, reach.to_bits());
         if self.instances.as_ref().is_none_or(|c| c.key != ikey) {
             let (inst, range) = overlay::instances(color_mode, &frame.records, reach);

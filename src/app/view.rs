@@ -213,7 +213,7 @@ impl View {
         match &h.covering {
             None => _ = ui.label("no diffuse surface here"),
             Some(c) => {
-                let reach = f.weighting.reach();
+                let reach = f.weighting().reach();
                 // The records the cache's lookup uses here (weight, in-front and
                 // leak tests), heaviest first.
                 ui.label(format!("covered by {} record(s)", c.records.len()));
@@ -256,7 +256,7 @@ impl View {
                 a.y,
                 a.z
             ));
-            let (s1, s2) = overlay::semi_axes(f.weighting.reach(), r);
+            let (s1, s2) = overlay::semi_axes(f.weighting().reach(), r);
             ui.small(format!("semi-axes at this K: {:.2} × {:.2} px", s1 / px, s2 / px));
         }
     }

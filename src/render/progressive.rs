@@ -211,12 +211,6 @@ impl Job {
         &self.settings
     }
 
-    /// The weighting the latest final pass used: the settings' K as the passes
-    /// have grown it ([`crate::irradiance::IcSettings::k_growth`]).
-    pub fn weighting(&self) -> crate::irradiance::Weighting {
-        self.settings.ic.weighting_at(self.passes.saturating_sub(1))
-    }
-
     pub fn stage(&self) -> Stage {
         self.stage
     }

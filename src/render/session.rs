@@ -117,9 +117,6 @@ pub struct Frame {
     pub scene_name: String,
     pub source: SceneSource,
     pub settings: RenderSettings,
-    /// The weighting the image's latest pass used ([`Job::weighting`]: K as the
-    /// passes grew it), which the overlay and the read-out draw records with.
-    pub weighting: crate::irradiance::Weighting,
     pub stats: serde_json::Value,
     pub seconds: f64,
     pub rays: u64,
@@ -553,7 +550,6 @@ impl Worker {
             scene_name: source.label(),
             source: source.clone(),
             settings: job.settings().clone(),
-            weighting: job.weighting(),
             stats: serde_json::to_value(&stats).unwrap_or(serde_json::Value::Null),
             seconds: stats.seconds,
             rays: stats.rays,
@@ -582,6 +578,13 @@ pub struct Covering {
 }
 
 impl Frame {
+    /// The weighting the image's latest final pass used: the settings' K as the
+    /// passes grew it ([`crate::irradiance::IcSettings::k_growth`]), which the
+    /// overlay and the read-out draw records with.
+    pub fn weighting(&self) -> crate::irradiance::Weighting {
+        self.settings.ic.weighting_at(self.final_passes.saturating_sub(1))
+    }
+
     /// The records the cache's lookup uses at pixel (x, y) with the frame's
     /// weighting ([`crate::irradiance::Weighting::valid_records`]: the weight, the
     /// in-front test and the leak test), or `None` where the pixel's ray finds no
@@ -594,7 +597,7 @@ impl Frame {
         let (dh, _) = first_diffuse(&self.scene, ray, MAX_SPECULAR, &mut ctx);
         let dh = dh?;
         let (point, normal) = crate::irradiance::cache::key(&dh.hit, dh.n_g, dh.n_s, self.settings.ic.base_surface);
-        let records = self.weighting.valid_records(&self.scene, &self.records, point, normal);
+        let records = self.weighting().valid_records(&self.scene, &self.records, point, normal);
         Some(Covering { point, normal, records })
     }
 }
