@@ -22,6 +22,7 @@ use super::surface_map::SurfaceMap;
 use super::wide_bvh::WideBvh;
 use glam::{Vec2, Vec3, Vec3A, Vec4};
 use obvhs::{ray::Ray, triangle::Triangle};
+use rayon::prelude::*;
 
 /// γ₇ · 4: error bound of a barycentric interpolation (γ₇ = 7ε/(1−7ε), ε = 2⁻²⁴),
 /// with a safety factor of 4 for the intersection's own rounding.
@@ -409,29 +410,33 @@ struct Built {
 /// each leaf holding its triangles in packets of four ([`Tri4`]).
 fn build(tris: &[Triangle]) -> Built {
     let mut bvh2 = super::bvh_build::binary_tree(tris);
-    let order = &bvh2.primitive_indices;
+    let order = std::mem::take(&mut bvh2.primitive_indices);
+    // The collapse numbers the packets in the order it meets the leaves; each
+    // packet is a run of the binary tree's order, at most four long. It only
+    // lists them: a big scene's packets are then filled on every core (each reads
+    // its triangles through `order`, scattered across the input).
+    // A leaf holds at most four triangles, one packet: a tree of 2L − 1 nodes has
+    // L leaves and L packets.
+    let mut runs: Vec<(u32, u32)> = Vec::with_capacity(bvh2.nodes.len() / 2 + 1);
+    let bvh = WideBvh::from_bvh2(&bvh2, |first, count| {
+        let at = runs.len() as u32;
+        runs.extend((first..first + count).step_by(4).map(|start| (start, (start + 4).min(first + count))));
+        (at, runs.len() as u32 - at)
+    });
+    drop(bvh2);
     let vertices = |j: u32| {
         let t = &tris[order[j as usize] as usize];
         [t.v0, t.v1, t.v2]
     };
-    let mut packets = Packets::default();
+    let tri4: Vec<Tri4> = runs.par_iter().map(|&(start, end)| Tri4::new((start..end).map(vertices))).collect();
     let mut slots = vec![0; order.len()];
-    let bvh = WideBvh::from_bvh2(&bvh2, |first, count| {
-        let at = packets.tri4.len() as u32;
-        for start in (first..first + count).step_by(4) {
-            let end = (start + 4).min(first + count);
-            for j in start..end {
-                slots[j as usize] = 4 * packets.tri4.len() as u32 + (j - start);
-            }
-            packets.tri4.push(Tri4::new((start..end).map(vertices)));
-            packets.first.push(start);
+    for (p, &(start, end)) in runs.iter().enumerate() {
+        for j in start..end {
+            slots[j as usize] = 4 * p as u32 + (j - start);
         }
-        (at, packets.tri4.len() as u32 - at)
-    });
-    packets.tri4.shrink_to_fit();
-    packets.first.shrink_to_fit();
-    let order = std::mem::take(&mut bvh2.primitive_indices);
-    Built { bvh, packets, order, slots }
+    }
+    let first = runs.iter().map(|&(start, _)| start).collect();
+    Built { bvh, packets: Packets { tri4, first }, order, slots }
 }
 
 impl Geometry {
