@@ -45,15 +45,11 @@ pub(super) fn binary_tree(tris: &[Triangle]) -> Bvh2 {
     if tris.len() <= BIG {
         return build_bvh2_from_tris(tris, BUILD, &mut Duration::default());
     }
-    let centroid = |i: u32| {
-        let t = &tris[i as usize];
-        (t.v0 + t.v1 + t.v2) / 3.0
-    };
+    let centroids: Vec<Vec3A> = tris.par_iter().map(|t| (t.v0 + t.v1 + t.v2) / 3.0).collect();
     let mut ids: Vec<u32> = (0..tris.len() as u32).collect();
-    let mut parts: Vec<&mut [u32]> = vec![&mut ids];
-    for _ in 0..LEVELS {
-        parts = parts.into_iter().flat_map(|p| median_split(p, centroid)).collect();
-    }
+    let mut parts = Vec::with_capacity(PARTS);
+    split(&mut ids, &centroids, LEVELS, &mut parts);
+    drop(centroids);
     let trees: Vec<Bvh2> = parts
         .par_iter()
         .map(|ids| {
@@ -65,11 +61,24 @@ pub(super) fn binary_tree(tris: &[Triangle]) -> Bvh2 {
     join(&trees, &parts)
 }
 
+/// `ids` split `levels` times in halves ([`median_split`]), the two halves of each
+/// split on their own task; the parts in order, the lower halves first.
+fn split<'a>(ids: &'a mut [u32], centroids: &[Vec3A], levels: u32, out: &mut Vec<&'a mut [u32]>) {
+    if levels == 0 {
+        out.push(ids);
+        return;
+    }
+    let [a, b] = median_split(ids, centroids);
+    let (mut lower, mut upper) = (Vec::new(), Vec::new());
+    rayon::join(|| split(a, centroids, levels - 1, &mut lower), || split(b, centroids, levels - 1, &mut upper));
+    out.extend(lower.into_iter().chain(upper));
+}
+
 /// `ids` split in two halves at the median of their centroids along the axis where
 /// the centroids spread most (the lower half first).
-fn median_split(ids: &mut [u32], centroid: impl Fn(u32) -> Vec3A) -> [&mut [u32]; 2] {
+fn median_split<'a>(ids: &'a mut [u32], centroids: &[Vec3A]) -> [&'a mut [u32]; 2] {
     let (lo, hi) = ids.iter().fold((Vec3A::INFINITY, Vec3A::NEG_INFINITY), |(lo, hi), &i| {
-        let c = centroid(i);
+        let c = centroids[i as usize];
         (lo.min(c), hi.max(c))
     });
     let extent = hi - lo;
@@ -81,7 +90,8 @@ fn median_split(ids: &mut [u32], centroid: impl Fn(u32) -> Vec3A) -> [&mut [u32]
         2
     };
     let mid = ids.len() / 2;
-    ids.select_nth_unstable_by(mid, |&a, &b| centroid(a)[axis].total_cmp(&centroid(b)[axis]).then(a.cmp(&b)));
+    let key = |i: u32| centroids[i as usize][axis];
+    ids.select_nth_unstable_by(mid, |&a, &b| key(a).total_cmp(&key(b)).then(a.cmp(&b)));
     let (a, b) = ids.split_at_mut(mid);
     [a, b]
 }

@@ -19,6 +19,7 @@ use super::surface_map::SurfaceMap;
 use super::texture::Texture;
 use super::{RenderSection, Scene, SceneError, SceneLights, Stages, TriangleInput};
 use glam::{Vec2, Vec3A};
+use rayon::prelude::*;
 use serde::Deserialize;
 use std::collections::HashMap;
 use std::io::BufReader;
@@ -496,35 +497,7 @@ pub(crate) fn load_obj_scene(
         excluded[k] = true;
     }
 
-    let mut tris = Vec::new();
-    for model in &models {
-        let mesh = &model.mesh;
-        let pos = |i: u32| {
-            Vec3A::new(
-                mesh.positions[3 * i as usize],
-                mesh.positions[3 * i as usize + 1],
-                mesh.positions[3 * i as usize + 2],
-            ) * scale
-        };
-        let has_n = !mesh.normals.is_empty() && mesh.normals.len() == mesh.positions.len();
-        let has_uv = !mesh.texcoords.is_empty() && mesh.texcoords.len() / 2 == mesh.positions.len() / 3;
-        let material = mesh.material_id.map(|m| m as u32).filter(|&m| m < default_id).unwrap_or(default_id);
-        if excluded[material as usize] {
-            continue;
-        }
-        for f in mesh.indices.chunks_exact(3) {
-            let f: [u32; 3] = [f[0], f[1], f[2]];
-            let normals = has_n.then(|| {
-                f.map(|i| {
-                    let k = 3 * i as usize;
-                    Vec3A::new(mesh.normals[k], mesh.normals[k + 1], mesh.normals[k + 2])
-                })
-            });
-            let uvs = has_uv
-                .then(|| f.map(|i| Vec2::new(mesh.texcoords[2 * i as usize], mesh.texcoords[2 * i as usize + 1])));
-            tris.push(TriangleInput { v: f.map(pos), normals, uvs, material, base: None });
-        }
-    }
+    let tris = obj_triangles(&models, scale, default_id, &excluded);
     drop(models);
     stages.done("triangles");
     let mut scene = Scene::build_lit(name, obj_path.to_path_buf(), tris, mats, camera, extras.lights)?;
@@ -533,4 +506,43 @@ pub(crate) fn load_obj_scene(
     scene.report.warnings =
         pass.warnings.into_iter().chain(built.into_iter().map(|w| format!("{}: {w}", obj_path.display()))).collect();
     Ok(scene)
+}
+
+/// The OBJ's faces as the scene's input triangles, in the file's order, the faces
+/// of models with an excluded material left out. Faces are numbered across the
+/// models kept and made on every core (an indexed map: the vector is written in
+/// place, in order).
+fn obj_triangles(models: &[tobj::Model], scale: f32, default_id: u32, excluded: &[bool]) -> Vec<TriangleInput> {
+    let material =
+        |mesh: &tobj::Mesh| mesh.material_id.map(|m| m as u32).filter(|&m| m < default_id).unwrap_or(default_id);
+    let kept: Vec<&tobj::Mesh> =
+        models.iter().map(|m| &m.mesh).filter(|mesh| !excluded[material(mesh) as usize]).collect();
+    // ends[k]: the faces of the kept meshes up to and with mesh k.
+    let ends: Vec<usize> = kept
+        .iter()
+        .scan(0, |n, mesh| {
+            *n += mesh.indices.len() / 3;
+            Some(*n)
+        })
+        .collect();
+    let faces = ends.last().copied().unwrap_or(0);
+    (0..faces)
+        .into_par_iter()
+        .map(|face| {
+            let k = ends.partition_point(|&e| e <= face);
+            let (mesh, first) = (kept[k], if k == 0 { 0 } else { ends[k - 1] });
+            let f: [u32; 3] = std::array::from_fn(|c| mesh.indices[3 * (face - first) + c]);
+            let v3 = |data: &[f32], i: u32| {
+                let k = 3 * i as usize;
+                Vec3A::new(data[k], data[k + 1], data[k + 2])
+            };
+            let has_n = !mesh.normals.is_empty() && mesh.normals.len() == mesh.positions.len();
+            let has_uv = !mesh.texcoords.is_empty() && mesh.texcoords.len() / 2 == mesh.positions.len() / 3;
+            let normals = has_n.then(|| f.map(|i| v3(&mesh.normals, i)));
+            let uvs = has_uv
+                .then(|| f.map(|i| Vec2::new(mesh.texcoords[2 * i as usize], mesh.texcoords[2 * i as usize + 1])));
+            let v = f.map(|i| v3(&mesh.positions, i) * scale);
+            TriangleInput { v, normals, uvs, material: material(mesh), base: None }
+        })
+        .collect()
 }
