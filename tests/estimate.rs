@@ -8,6 +8,10 @@
 //! Sponza and the interior over K and the path tracer and writes
 //! `docs/bench/estimate/results.csv`, `plot` draws it:
 //! `cargo test --release --test estimate -- --ignored sweep plot --nocapture`.
+//! The sweep's parts are chosen by environment variables: `ESTIMATE_SCENES`,
+//! `ESTIMATE_KS` and `ESTIMATE_AT` (comma-separated scenes, K and checkpoints),
+//! `ESTIMATE_NOPATH` (set: no path-tracer run), `ESTIMATE_SEED` (the renders'
+//! seed, for the spread from run to run) and `ESTIMATE_OUT` (the CSV's path).
 
 mod common;
 
@@ -56,6 +60,9 @@ fn run(scene: &Path, width: u32, height: u32, s: RenderSettings, reference: &(Im
     sc.camera = sc.camera.with_size(width, height);
     let mut s = s;
     s.spp = *at.last().unwrap();
+    if let Ok(seed) = std::env::var("ESTIMATE_SEED") {
+        s.seed = seed.parse().unwrap();
+    }
     let mut job = Job::new(Arc::new(sc), s);
     job.set_preview(false);
     let mut rows = Vec::new();
@@ -168,7 +175,9 @@ fn sweep() {
         ("interior", "references/interior/full_192x144.exr", 192, 144),
     ];
     let only = std::env::var("ESTIMATE_SCENES").ok();
-    let at = [4, 8, 16, 32, 64, 128, 256];
+    let at: Vec<u32> = std::env::var("ESTIMATE_AT")
+        .map(|a| a.split(',').map(|x| x.parse().unwrap()).collect())
+        .unwrap_or(vec![4, 8, 16, 32, 64, 128, 256]);
     let mut csv =
         String::from("scene,method,k,spp,seconds,true_relmse,estimated_relmse,noise,bias2,probes,cost_share,ratio\n");
     for (name, reference_path, w, h) in scenes {
@@ -177,8 +186,12 @@ fn sweep() {
         }
         let scene = root.join("scenes").join(name);
         let r = reference(reference_path);
-        let mut runs: Vec<(String, f32, RenderSettings)> = vec![("path".into(), 0.0, path(&scene))];
-        for k in [0.5, 1.0, 2.0, 4.0] {
+        let mut runs: Vec<(String, f32, RenderSettings)> =
+            if std::env::var("ESTIMATE_NOPATH").is_ok() { vec![] } else { vec![("path".into(), 0.0, path(&scene))] };
+        let ks: Vec<f32> = std::env::var("ESTIMATE_KS")
+            .map(|a| a.split(',').map(|x| x.parse().unwrap()).collect())
+            .unwrap_or(vec![0.5, 1.0, 2.0, 4.0]);
+        for k in ks {
             runs.push(("cache".into(), k, cached(&scene, Some(k))));
         }
         for (method, k, s) in runs {
