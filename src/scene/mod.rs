@@ -91,11 +91,11 @@ pub struct TriangleInput {
     pub base: Option<Box<BaseSurface>>,
 }
 
-/// Why a scene has no emitters, for the error: its emissive triangles were all
-/// degenerate, or no triangle uses an emissive material, or none is defined.
-fn no_emitters(input: &[TriangleInput], materials: &[Material]) -> String {
+/// Why a scene has no emitters, for the error: its emissive triangles (`used` of
+/// the input's, all dropped) were all degenerate, or no triangle uses an emissive
+/// material, or none is defined.
+fn no_emitters(used: usize, materials: &[Material]) -> String {
     let emissive: Vec<&str> = materials.iter().filter(|m| m.ke.max_element() > 0.0).map(|m| m.name.as_str()).collect();
-    let used = input.iter().filter(|t| materials[t.material as usize].ke.max_element() > 0.0).count();
     if used > 0 {
         format!(
             "the scene has no emitters: the {used} triangle(s) with an emissive material ({}) are degenerate \
@@ -257,13 +257,19 @@ impl Scene {
         let mut dropped = 0;
         let mut lo = Vec3A::splat(f32::INFINITY);
         let mut hi = Vec3A::splat(f32::NEG_INFINITY);
-        for (i, t) in input.iter().enumerate() {
+        let emits = |m: u32| materials[m as usize].ke.max_element() > 0.0;
+        // Triangles with an emissive material, degenerate ones included: why nothing
+        // emits, if nothing does.
+        let mut emissive_input = 0;
+        // Each input triangle is dropped as it is read: one pass over the soup.
+        for (i, t) in input.into_iter().enumerate() {
             if t.v.iter().any(|v| !v.is_finite()) {
                 return Err(SceneError::file(&source, format!("triangle {} has a non-finite vertex", i + 1)));
             }
             if t.material as usize >= materials.len() {
                 return Err(SceneError::file(&source, format!("triangle {} uses an unknown material", i + 1)));
             }
+            emissive_input += emits(t.material) as usize;
             let n = (t.v[1] - t.v[0]).cross(t.v[2] - t.v[0]);
             let len = n.length();
             // Zero area, or an area lost to rounding (|n| below the precision of the
@@ -279,24 +285,22 @@ impl Scene {
                 ns.iter().all(|v| v.is_finite() && *v != Vec3A::ZERO).then_some(ns)
             });
             let uvs = t.uvs.filter(|uv| uv.iter().all(|v| v.is_finite()));
-            let tangents = tangents_for(&materials[t.material as usize], t, ng, uvs, &mut uv_faults);
+            let tangents = tangents_for(&materials[t.material as usize], &t, ng, uvs, &mut uv_faults);
             for v in &t.v {
                 lo = lo.min(*v);
                 hi = hi.max(*v);
             }
             tris.push(obvhs::triangle::Triangle { v0: t.v[0], v1: t.v[1], v2: t.v[2] });
-            let base = t.base.as_deref().cloned();
+            let base = t.base.map(|b| *b);
             attrs.push(Attributes { normals, uvs, material: t.material, tangents, base });
         }
         if tris.is_empty() {
             return Err(SceneError::file(&source, "the scene has no (non-degenerate) triangles"));
         }
         warnings.extend(uv_warnings(uv_faults));
-        // Why nothing emits, worked out now: the input goes before the BVH is built.
-        let emits = |m: u32| materials[m as usize].ke.max_element() > 0.0;
-        let dark =
-            (extra.is_empty() && !attrs.materials().iter().any(|&m| emits(m))).then(|| no_emitters(&input, &materials));
-        drop(input);
+        // Why nothing emits, from what the loop counted (the input is gone).
+        let dark = (extra.is_empty() && !attrs.materials().iter().any(|&m| emits(m)))
+            .then(|| no_emitters(emissive_input, &materials));
         stages.done("validate");
         let maps = materials.iter().map(|m| m.surface_map.clone()).collect();
         let geometry = Geometry::new(tris, attrs).with_surface_maps(maps);
