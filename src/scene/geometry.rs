@@ -414,9 +414,8 @@ fn build(tris: &[Triangle]) -> Built {
     // The collapse numbers the packets in the order it meets the leaves; each
     // packet is a run of the binary tree's order, at most four long. It only
     // lists them: a big scene's packets are then filled on every core (each reads
-    // its triangles through `order`, scattered across the input).
-    // A leaf holds at most four triangles, one packet: a tree of 2L − 1 nodes has
-    // L leaves and L packets.
+    // its triangles through `order`, scattered across the input). A leaf holds at
+    // most four triangles, one packet: a tree of 2L − 1 nodes has L of each.
     let mut runs: Vec<(u32, u32)> = Vec::with_capacity(bvh2.nodes.len() / 2 + 1);
     let bvh = WideBvh::from_bvh2(&bvh2, |first, count| {
         let at = runs.len() as u32;

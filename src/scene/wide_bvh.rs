@@ -331,22 +331,22 @@ fn collapse(
         count: [0; WIDTH],
     });
     let first = bvh2.nodes[b].first_index as usize;
-    let mut slots = [0; WIDTH];
-    (slots[0], slots[1]) = (first, first + 1);
+    let mut kids = [0; WIDTH];
+    (kids[0], kids[1]) = (first, first + 1);
     let mut len = 2;
     while len < WIDTH {
-        let open = slots[..len]
+        let open = kids[..len]
             .iter()
             .enumerate()
             .filter(|&(_, &k)| !bvh2.nodes[k].is_leaf())
             .max_by(|a, b| bvh2.nodes[*a.1].aabb().half_area().total_cmp(&bvh2.nodes[*b.1].aabb().half_area()));
         let Some((slot, &k)) = open else { break };
         let f = bvh2.nodes[k].first_index as usize;
-        (slots[slot], slots[len]) = (f, f + 1);
+        (kids[slot], kids[len]) = (f, f + 1);
         len += 1;
     }
     let mut depth = 1;
-    for (c, &k) in slots[..len].iter().enumerate() {
+    for (c, &k) in kids[..len].iter().enumerate() {
         let n = &bvh2.nodes[k];
         set_box(&mut nodes[index], c, n.aabb());
         let child = if n.is_leaf() {
