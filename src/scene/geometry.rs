@@ -130,6 +130,8 @@ struct Column<T> {
     /// Each triangle's entry in `values` ([`NONE`]: it has none); empty when every
     /// triangle has one (`values` is then indexed by triangle) or none has.
     at: Vec<u32>,
+    /// Triangles pushed so far.
+    rows: usize,
 }
 
 /// A triangle without the attribute, in [`Column::at`].
@@ -137,23 +139,38 @@ const NONE: u32 = u32::MAX;
 
 impl<T> Default for Column<T> {
     fn default() -> Self {
-        Self { values: Vec::new(), at: Vec::new() }
+        Self { values: Vec::new(), at: Vec::new(), rows: 0 }
     }
 }
 
 impl<T: Clone> Column<T> {
-    /// The next triangle's entry (while the column is built: `at` holds every
-    /// triangle's until [`Column::finish`]).
+    /// The next triangle's entry. The index is written only once the column is
+    /// mixed (some triangles with an entry, some without): a column every
+    /// triangle so far has, or none has, writes no index (a big scene without
+    /// normals or UVs writes none of its four bytes a triangle, per column).
     fn push(&mut self, item: Option<T>) {
-        self.at.push(item.map_or(NONE, |v| {
-            self.values.push(v);
-            self.values.len() as u32 - 1
-        }));
+        let mixed = !self.at.is_empty();
+        match item {
+            Some(v) if !mixed && self.values.len() == self.rows => self.values.push(v),
+            None if !mixed && self.values.is_empty() => {}
+            item => {
+                if !mixed {
+                    // The first triangle that breaks the pattern: index the ones before.
+                    let all = !self.values.is_empty();
+                    self.at = if all { (0..self.rows as u32).collect() } else { vec![NONE; self.rows] };
+                }
+                self.at.push(item.map_or(NONE, |v| {
+                    self.values.push(v);
+                    self.values.len() as u32 - 1
+                }));
+            }
+        }
+        self.rows += 1;
     }
 
     /// The column with its index dropped where every triangle or none has an entry.
     fn finish(mut self) -> Self {
-        if self.values.len() == self.at.len() || self.values.is_empty() {
+        if self.values.len() == self.rows || self.values.is_empty() {
             self.at = Vec::new();
         }
         self.values.shrink_to_fit();
@@ -163,7 +180,16 @@ impl<T: Clone> Column<T> {
 
     /// The column with its triangles reordered: entry j is triangle `order[j]`'s.
     fn permuted(&self, order: &[u32]) -> Self {
-        let mut c = Self { values: Vec::new(), at: Vec::with_capacity(order.len()) };
+        if self.at.is_empty() {
+            // None or all: no index to build.
+            let values = if self.values.is_empty() {
+                Vec::new()
+            } else {
+                order.iter().map(|&i| self.values[i as usize].clone()).collect()
+            };
+            return Self { values, at: Vec::new(), rows: order.len() };
+        }
+        let mut c = Self::default();
         order.iter().for_each(|&i| c.push(self.get(i).cloned()));
         c.finish()
     }
@@ -783,7 +809,9 @@ mod tests {
 
     /// Every triangle keeps its own vertices and attributes through the BVH's
     /// reordering, whichever columns it has entries in: a third of the triangles
-    /// have normals, all have UVs, none tangents (the three forms of a column).
+    /// have normals (the first two without: a column that starts empty), all have
+    /// UVs, the first 400 tangents (a column that starts full), none a base surface
+    /// (the forms of a column, and both ways it becomes mixed).
     #[test]
     fn attributes_follow_their_triangles_through_the_reorder() {
         let mut rng = crate::sampling::Rng::from_seed(5);
@@ -796,10 +824,10 @@ mod tests {
             let c = p() * 20.0;
             let v = [c, c + p() + Vec3A::X, c + p() + Vec3A::Y];
             let a = Attributes {
-                normals: (i % 3 == 0).then(|| [p().normalize(), p().normalize(), p().normalize()]),
+                normals: (i % 3 == 2).then(|| [p().normalize(), p().normalize(), p().normalize()]),
                 uvs: Some([Vec2::new(i as f32, 0.0), Vec2::ONE, Vec2::ZERO]),
                 material: i as u32 % 7,
-                tangents: None,
+                tangents: (i < 400).then(|| [p(), p()]),
                 base: None,
             };
             tris.push(Triangle { v0: v[0], v1: v[1], v2: v[2] });
@@ -822,8 +850,9 @@ mod tests {
         assert!(seen.iter().all(|&s| s), "each triangle once");
         // A dense column has no index, an empty one holds nothing.
         assert!(g.attrs.uvs.at.is_empty() && g.attrs.uvs.values.len() == n);
-        assert!(g.attrs.tangents.at.is_empty() && g.attrs.tangents.values.is_empty());
-        assert_eq!(g.attrs.normals.at.len(), n);
+        assert!(g.attrs.base.at.is_empty() && g.attrs.base.values.is_empty());
+        assert_eq!((g.attrs.normals.at.len(), g.attrs.normals.values.len()), (n, n / 3));
+        assert_eq!((g.attrs.tangents.at.len(), g.attrs.tangents.values.len()), (n, 400));
     }
 
     /// The budget: at most about 150 bytes a triangle for the triangles,
