@@ -515,12 +515,22 @@ pub(crate) fn load_obj_scene(
 fn obj_triangles(models: &[tobj::Model], scale: f32, default_id: u32, excluded: &[bool]) -> Vec<TriangleInput> {
     let material =
         |mesh: &tobj::Mesh| mesh.material_id.map(|m| m as u32).filter(|&m| m < default_id).unwrap_or(default_id);
-    let kept: Vec<&tobj::Mesh> =
-        models.iter().map(|m| &m.mesh).filter(|mesh| !excluded[material(mesh) as usize]).collect();
+    // Each kept mesh with its material and whether it has normals and UVs for
+    // every vertex.
+    let kept: Vec<(&tobj::Mesh, u32, bool, bool)> = models
+        .iter()
+        .map(|m| &m.mesh)
+        .map(|mesh| {
+            let has_n = !mesh.normals.is_empty() && mesh.normals.len() == mesh.positions.len();
+            let has_uv = !mesh.texcoords.is_empty() && mesh.texcoords.len() / 2 == mesh.positions.len() / 3;
+            (mesh, material(mesh), has_n, has_uv)
+        })
+        .filter(|&(_, m, _, _)| !excluded[m as usize])
+        .collect();
     // ends[k]: the faces of the kept meshes up to and with mesh k.
     let ends: Vec<usize> = kept
         .iter()
-        .scan(0, |n, mesh| {
+        .scan(0, |n, (mesh, ..)| {
             *n += mesh.indices.len() / 3;
             Some(*n)
         })
@@ -530,19 +540,17 @@ fn obj_triangles(models: &[tobj::Model], scale: f32, default_id: u32, excluded: 
         .into_par_iter()
         .map(|face| {
             let k = ends.partition_point(|&e| e <= face);
-            let (mesh, first) = (kept[k], if k == 0 { 0 } else { ends[k - 1] });
+            let ((mesh, material, has_n, has_uv), first) = (kept[k], if k == 0 { 0 } else { ends[k - 1] });
             let f: [u32; 3] = std::array::from_fn(|c| mesh.indices[3 * (face - first) + c]);
             let v3 = |data: &[f32], i: u32| {
                 let k = 3 * i as usize;
                 Vec3A::new(data[k], data[k + 1], data[k + 2])
             };
-            let has_n = !mesh.normals.is_empty() && mesh.normals.len() == mesh.positions.len();
-            let has_uv = !mesh.texcoords.is_empty() && mesh.texcoords.len() / 2 == mesh.positions.len() / 3;
             let normals = has_n.then(|| f.map(|i| v3(&mesh.normals, i)));
             let uvs = has_uv
                 .then(|| f.map(|i| Vec2::new(mesh.texcoords[2 * i as usize], mesh.texcoords[2 * i as usize + 1])));
             let v = f.map(|i| v3(&mesh.positions, i) * scale);
-            TriangleInput { v, normals, uvs, material: material(mesh), base: None }
+            TriangleInput { v, normals, uvs, material, base: None }
         })
         .collect()
 }
