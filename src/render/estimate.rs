@@ -33,7 +33,7 @@
 //! passes go on and new ones are added: every probe stays an unbiased estimate of
 //! the truth whatever the cache did since, so each estimate compares the current
 //! image with all of them. A pass's budget tops the total T samples up so that
-//! there are 2√T probes of √T/2 samples each. The path tracer is unbiased, so with
+//! there are √T probes of √T samples each. The path tracer is unbiased, so with
 //! `--integrator path` there is no probe and the bias is 0 by construction.
 //!
 //! **Cost.** Probe rays are at most [`SHARE`] of the rays the job traced otherwise
@@ -63,11 +63,13 @@ const MIN_PROBE_SAMPLES: u32 = 16;
 /// Probes at most per pixel of the image.
 const MAX_PROBE_SHARE: f64 = 0.25;
 
-/// Probes per √(samples): M = 2√T probes of √T/2 samples each. A cache's bias
-/// gathers in few pixels (a strip along an edge), which more probes find more
-/// often; each probe's own noise is subtracted, so fewer samples each cost only
-/// the estimate's spread.
-const PROBES_PER_ROOT: f64 = 2.0;
+/// Probes per √(samples): M = √T probes of √T samples each. The estimate's
+/// spread has two parts: which pixels were drawn (∝ 1/M) and each probe's own
+/// noise, subtracted in expectation but not in spread (∝ Var U² ∝ 1/n², so ∝ M/T²
+/// for T = M n). Measured apart, the second was most of it at 2√T probes, and √T
+/// put more cells within 1.5 of the truth than 2√T or √T/2
+/// (`docs/results/estimate.md#probes-against-samples-per-probe`).
+const PROBES_PER_ROOT: f64 = 1.0;
 
 /// The estimate after one final pass.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
