@@ -73,6 +73,12 @@ pub struct Report {
     pub peer: Option<String>,
     /// Whether the errors are against a reference, or the runs' estimates.
     pub estimated: bool,
+    /// The reference's own noise (its relMSE against the truth, from its two
+    /// halves: the JSON `icpreview reference` writes beside it), where known. Every
+    /// relMSE against the reference holds it in expectation (E[relMSE against R] =
+    /// relMSE against the truth + R's noise, R independent of the run), so the
+    /// slope and the lead are also given with it taken off.
+    pub reference_noise: Option<f64>,
 }
 
 /// Whether the bench adds the Mitsuba peer's rows.
@@ -84,7 +90,8 @@ pub enum Peer {
     Auto,
     /// Never.
     Off,
-    /// Only the path tracer's runs and the peer's (an equal-spp comparison).
+    /// Only the default cache over spp, the path tracer's runs and the peer's: the
+    /// time-to-error lead and the equal-spp comparison, without the sweep.
     Only,
 }
 
@@ -178,7 +185,9 @@ pub fn run(
         rows.push(row);
         Ok(())
     };
-    if peer != Peer::Only {
+    if peer == Peer::Only {
+        default_over_spp(&base, quick, &mut go)?;
+    } else {
         sweep(&base, quick, &mut go)?;
     }
     let path = RenderSettings { integrator: IntegratorKind::Path, ..base.clone() };
@@ -198,7 +207,7 @@ pub fn run(
             note
         }
     };
-    Ok(Report { rows, photon_seconds, peer: peer_note, estimated: reference.is_none() })
+    Ok(Report { rows, photon_seconds, peer: peer_note, estimated: reference.is_none(), reference_noise: None })
 }
 
 /// One run as the log line the bench prints for it.
@@ -275,18 +284,39 @@ fn sweep(base: &RenderSettings, quick: bool, go: &mut dyn FnMut(&str, RenderSett
         s.ic.bounce = false;
         go("bounce-off", s)?;
     }
-    // The default cache over samples per pixel: its error-vs-time curve.
-    // The full run follows the default to 1024 spp, where its slope is read
-    // ([`slope`]): whether the error keeps falling at the Monte Carlo rate.
-    for spp in if quick { vec![4, 8, 32] } else { vec![4, 8, 16, 64, 256, 1024] } {
-        go("cache", RenderSettings { spp, ..base.clone() })?;
-    }
+    default_over_spp(base, quick, go)?;
     let mut gather = base.clone();
     gather.ic.enabled = false;
     for spp in if quick { vec![1, 4] } else { vec![1, 4, 16, 32] } {
         go("gather", RenderSettings { spp, ..gather.clone() })?;
     }
     Ok(())
+}
+
+/// The default cache over samples per pixel: its error-vs-time curve. The full
+/// run follows it to 1024 spp, where its slope is read ([`slope`]): whether the
+/// error keeps falling at the Monte Carlo rate.
+fn default_over_spp(
+    base: &RenderSettings,
+    quick: bool,
+    go: &mut dyn FnMut(&str, RenderSettings) -> Result<()>,
+) -> Result<()> {
+    for spp in if quick { vec![4, 8, 32] } else { vec![4, 8, 16, 64, 256, 1024] } {
+        go("cache", RenderSettings { spp, ..base.clone() })?;
+    }
+    Ok(())
+}
+
+/// The rows with the reference's own noise taken off each relMSE measured against
+/// it (`noise`; see [`Report::reference_noise`]), floored at a thousandth of the
+/// measured value (a run as quiet as the reference: its difference is noise).
+pub fn less_reference_noise(rows: &[Row], noise: f64) -> Vec<Row> {
+    rows.iter()
+        .map(|r| match r.error_from {
+            "reference" => Row { relmse: (r.relmse - noise).max(1e-3 * r.relmse), ..r.clone() },
+            _ => r.clone(),
+        })
+        .collect()
 }
 
 /// The Mitsuba peer's runs at `spp`, compared with `reference` like every other
@@ -659,18 +689,24 @@ pub fn table(report: &Report, target: f64) -> String {
     if let (Some(c), Some(m)) = (t("cache"), t("mitsuba")) {
         let _ = writeln!(s, "  cache / mitsuba {:.3}", c / m);
     }
-    if let Some(k) = slope(&report.rows, "cache", (64, 1024)) {
-        let _ = writeln!(s, "\nthe default cache from 64 to 1024 spp: log–log slope {k:.2} of relMSE against time");
+    let truth = report.reference_noise.map(|n| (n, less_reference_noise(&report.rows, n)));
+    let mut views = vec![("as measured against the reference", &report.rows[..])];
+    if let Some((n, rows)) = &truth {
+        let _ = writeln!(s, "\nthe reference's own noise: relMSE {n:.3e} (taken off below where said)");
+        views.push(("less the reference's own noise", &rows[..]));
+    }
+    for (how, rows) in &views {
+        if let Some(k) = slope(rows, "cache", (64, 1024)) {
+            let _ = writeln!(
+                s,
+                "\nthe default cache from 64 to 1024 spp, {how}: log–log slope {k:.2} of relMSE against time"
+            );
+        }
     }
     if ran("mitsuba") {
-        let _ = writeln!(s, "\ntime to the same error, mitsuba / cache (log–log between runs):");
-        for e in [1e-2, 5e-3, 2e-3, 1e-3] {
-            let at = |m| time_to_target(&report.rows, m, e);
-            let _ = match (at("cache"), at("mitsuba")) {
-                (Some(c), Some(m)) => writeln!(s, "  {e:.0e}  cache {c:7.2}s  mitsuba {m:7.2}s  {:.1}×", m / c),
-                (None, _) => writeln!(s, "  {e:.0e}  not reached by the cache"),
-                (_, None) => writeln!(s, "  {e:.0e}  not reached by mitsuba"),
-            };
+        for (how, rows) in &views {
+            let _ = writeln!(s, "\ntime to the same error, mitsuba / cache (log–log between runs), {how}:");
+            lead_lines(&mut s, rows);
         }
     }
     if let Some(c) = t("cache")
@@ -690,6 +726,19 @@ pub fn table(report: &Report, target: f64) -> String {
     }
     s.push_str(&peer_table(report));
     s
+}
+
+/// The time the cache and the peer take to each error from 1e-2 to 1e-3, and
+/// their ratio.
+fn lead_lines(s: &mut String, rows: &[Row]) {
+    for e in [1e-2, 5e-3, 2e-3, 1e-3] {
+        let at = |m| time_to_target(rows, m, e);
+        let _ = match (at("cache"), at("mitsuba")) {
+            (Some(c), Some(m)) => writeln!(s, "  {e:.0e}  cache {c:7.2}s  mitsuba {m:7.2}s  {:.1}×", m / c),
+            (None, _) => writeln!(s, "  {e:.0e}  not reached by the cache"),
+            (_, None) => writeln!(s, "  {e:.0e}  not reached by mitsuba"),
+        };
+    }
 }
 
 /// The path tracer against the Mitsuba peer at each sample count both ran: their
@@ -731,6 +780,17 @@ mod tests {
         let half = [at(64, 2.0, 1e-3), at(1024, 32.0, 2.5e-4)];
         assert!((slope(&half, "cache", (64, 1024)).unwrap() - 0.5).abs() < 1e-12);
         assert_eq!(slope(&mc[..1], "cache", (64, 1024)), None, "no run at 1024 spp");
+        // The same Monte Carlo curve measured against a reference of noise 2e-4:
+        // every figure 2e-4 higher, a slope of 0.55 as measured; with that noise
+        // taken off, 1 again. An estimate's row (no reference) is left as it is.
+        let n = 2e-4;
+        let noisy: Vec<Row> = mc.iter().map(|r| Row { relmse: r.relmse + n, ..r.clone() }).collect();
+        let measured = slope(&noisy, "cache", (64, 1024)).unwrap();
+        assert!((measured - (1.2e-3f64 / 2.625e-4).ln() / 16f64.ln()).abs() < 1e-12, "{measured}");
+        let truth = less_reference_noise(&noisy, n);
+        assert!((slope(&truth, "cache", (64, 1024)).unwrap() - 1.0).abs() < 1e-9);
+        let est = Row { error_from: "estimate", ..noisy[0].clone() };
+        assert_eq!(less_reference_noise(&[est], n)[0].relmse, noisy[0].relmse);
     }
 
     fn row(method: &str, seconds: f64, relmse: f64) -> Row {
@@ -807,6 +867,7 @@ mod tests {
             rows,
             photon_seconds: 0.0,
             peer: Some("Mitsuba llvm_ad_rgb on 2 threads".into()),
+            reference_noise: None,
             estimated: false,
         };
         let t = table(&report, 5e-3);
@@ -841,7 +902,7 @@ mod tests {
         }
         let dir = std::env::temp_dir().join(format!("icpreview-bench-write-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
-        let report = Report { rows, photon_seconds: 0.1, peer: None, estimated: false };
+        let report = Report { rows, photon_seconds: 0.1, peer: None, estimated: false, reference_noise: None };
         write(&dir, &report).unwrap();
         for name in ["error-vs-time", "records-vs-k", "error-vs-records"] {
             let svg = std::fs::read_to_string(dir.join(format!("{name}.svg"))).unwrap();
