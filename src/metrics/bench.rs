@@ -517,6 +517,18 @@ pub fn write(dir: &Path, report: &Report) -> Result<()> {
             series.push(Series { name: m.to_string(), color: COLORS[i], points: pts, lines: !m.starts_with("cache-") });
         }
     }
+    // Where the reference's own noise is known, the curves' points less it (the
+    // truth's estimate, [`less_reference_noise`]) beside them, unjoined.
+    if let Some(n) = report.reference_noise {
+        let truth = less_reference_noise(&report.rows, n);
+        for (i, m) in methods.iter().enumerate().filter(|(_, m)| ["cache", "path", "mitsuba"].contains(m)) {
+            let pts: Vec<(f64, f64)> = truth.iter().filter(|r| r.method == *m).map(|r| (r.seconds, r.relmse)).collect();
+            if !pts.is_empty() {
+                let name = format!("{m}, less the reference's noise");
+                series.push(Series { name, color: COLORS[i], points: pts, lines: false });
+            }
+        }
+    }
     // Without a reference every error is an estimate, and the plots say so.
     let (flag, y_label) = if report.estimated {
         (" (estimated, no reference)", "relative MSE (estimated)")
@@ -900,6 +912,7 @@ mod tests {
             r.k = [0.5, 1.0, 2.0][j];
             r.records = 100 * (j + 1);
         }
+        rows.push(row("cache", 3.0, 2e-3));
         let dir = std::env::temp_dir().join(format!("icpreview-bench-write-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         let report = Report { rows, photon_seconds: 0.1, peer: None, estimated: false, reference_noise: None };
@@ -909,8 +922,14 @@ mod tests {
             assert!(svg.contains("cache-hessian"), "{name}.svg names every weighting");
             assert!(image::open(dir.join(format!("{name}.png"))).unwrap().width() == 720);
         }
+        assert!(!std::fs::read_to_string(dir.join("error-vs-time.svg")).unwrap().contains("less the reference"));
+        // With the reference's noise known, its curves' points less it beside them.
+        let with_noise = Report { reference_noise: Some(1e-4), rows: report.rows.clone(), ..report };
+        write(&dir, &with_noise).unwrap();
+        let svg = std::fs::read_to_string(dir.join("error-vs-time.svg")).unwrap();
+        assert!(svg.contains("cache, less the reference"), "the truth's points are drawn");
         // Without a reference the error plots say that their errors are estimates.
-        write(&dir, &Report { estimated: true, ..report }).unwrap();
+        write(&dir, &Report { estimated: true, reference_noise: None, ..with_noise }).unwrap();
         for name in ["error-vs-time", "error-vs-records"] {
             let svg = std::fs::read_to_string(dir.join(format!("{name}.svg"))).unwrap();
             assert!(svg.contains("estimated"), "{name}.svg flags the estimate");
