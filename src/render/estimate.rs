@@ -23,17 +23,12 @@
 //! **Bias.** Probes are pixels, each with an independent unbiased estimate U of its
 //! value: the path tracer ([`PathTracer`]), which shares no photon, record or
 //! random number with the image. With Var U estimated from the probe's independent
-//! groups of samples, E[(I − U)² | I] = (I − R)² + Var U, so per probe and channel
-//! ê = (I − U)² − Var U is unbiased for the pixel's squared error, noise and bias
-//! together; divided by R² + 0.01 estimated from U itself (max(U² − Var U, 0) +
-//! 0.01: the image, biased there by what is being measured, cannot give it) and
-//! weighted by 1/(N p) for the probability p its pixel was drawn with, the probes'
-//! mean estimates the image's whole relMSE. The error is at least its noise, which
-//! the halves give over every pixel where the probes see a few hundred, so the
-//! estimate is the larger of the two and the bias² their difference: max(probes −
-//! noise, 0). (Subtracting each probe's own v̂ instead, b̂² = ê − v̂ per probe, is
-//! unbiased for b² too, but ran about 1.2× high: `docs/results/estimate.md`, "The
-//! probes' whole error".) Half the probes are drawn uniformly and half by the image's local
+//! groups of samples, E[(I − U)²] = b² + Var I + Var U, so per probe and channel
+//! b̂² = (I − U)² − Var U − v̂ is unbiased for b²; divided by R² + 0.01 estimated from
+//! U itself (max(U² − Var U, 0) + 0.01: the image, biased there by what is being
+//! measured, cannot give it) and weighted by 1/(N p) for the probability p its
+//! pixel was drawn with, the probes' mean is unbiased for the image's mean relative
+//! bias². Half the probes are drawn uniformly and half by the image's local
 //! contrast, where a cache's bias gathers ([`ProbeChoice`]). Probes are kept as the
 //! passes go on and new ones are added: every probe stays an unbiased estimate of
 //! the truth whatever the cache did since, so each estimate compares the current
@@ -86,9 +81,9 @@ pub struct Estimate {
     /// noise + bias²: the image's estimated relMSE against the truth.
     pub relmse: f64,
     pub noise: f64,
-    /// The probes' mean relative squared error less the noise, clipped at 0 (its
-    /// estimate can fall below where the bias is small against the probes' noise);
-    /// 0 by construction for the path tracer.
+    /// The probes' mean relative bias², clipped at 0 (its estimate can fall below
+    /// where the bias is small against the probes' noise); 0 by construction for
+    /// the path tracer.
     pub bias2: f64,
     /// Whether the bias was estimated (false: the path tracer, unbiased).
     pub bias_probed: bool,
@@ -367,8 +362,8 @@ impl Estimator {
         let (bias2, probes) = if probed {
             let terms: Vec<ProbeTerms> = self.probe_terms(parts).collect();
             let m = terms.len().max(1) as f64;
-            let error = terms.iter().map(|t| t.weight * t.error).sum::<f64>() / m;
-            ((error - noise).max(0.0), terms.len())
+            let bias2 = terms.iter().map(|t| t.weight * t.bias2).sum::<f64>() / m;
+            (bias2.max(0.0), terms.len())
         } else {
             (0.0, 0)
         };
@@ -410,17 +405,16 @@ impl Estimator {
         self.probes.iter().filter(|p| p.samples() >= MIN_PROBE_SAMPLES).map(move |p| {
             let i = p.pixel as usize;
             let (u, var_u) = p.mean_and_variance();
-            let (mut error, mut bias2) = (0.0, 0.0);
+            let mut bias2 = 0.0;
             for c in 0..3 {
                 let d = parts.image[i][c] as f64 - u[c];
                 // The probe's own mean estimates R, unbiased, as the image (biased
                 // here, by what is measured) cannot.
                 let r2 = (u[c] * u[c] - var_u[c]).max(0.0) + RELMSE_EPSILON;
                 let v = parts.variance[i][c];
-                error += (d * d - var_u[c]) / r2;
                 bias2 += (d * d - var_u[c] - v) / r2;
             }
-            ProbeTerms { pixel: p.pixel, weight: p.weight, error: error / 3.0, bias2: bias2 / 3.0 }
+            ProbeTerms { pixel: p.pixel, weight: p.weight, bias2: bias2 / 3.0 }
         })
     }
 
@@ -496,13 +490,11 @@ fn contrast(image: &Image, x: usize, y: usize) -> f32 {
     if e.is_finite() { e } else { 0.0 }
 }
 
-/// What one probe says: its pixel, its weight, its error term ê / (max(U² − Var U,
-/// 0) + 0.01) and its bias term (ê − v̂) / (the same) for the `estimate` layer, the
-/// means over channels.
+/// What one probe says: its pixel, its weight, and its bias term b̂² /
+/// (max(U² − Var U, 0) + 0.01), the mean over channels.
 struct ProbeTerms {
     pixel: u32,
     weight: f64,
-    error: f64,
     bias2: f64,
 }
 
