@@ -114,7 +114,7 @@ fn the_estimate_follows_the_true_error_on_the_cornell_box() {
     // of the truth at 4–256 spp in the sweep (docs/results/estimate.md): the
     // factor 1.5 holds it with room. The cache's estimate at 64 spp came within
     // 0.45–1.12 over four sweeps and four K against the first (one-sided)
-    // reference, 0.85–1.03 in the sweep against the two-sided one; 2.5 bounds that
+    // reference, 0.85–1.03 and 0.85–0.96 in the two against the two-sided one; 2.5 bounds that
     // spread (the factor 1.5 is not met on this scene's cache at 4 spp: see the page).
     let scene = common::root().join("scenes/cornell-box");
     let r = reference("references/cornell-box/full_256.exr");
