@@ -69,7 +69,7 @@ const SCENES: [(&str, &str, u32, u32, u32, u64); 4] = [
     // The same room with its window as a portal: the same light, sampled otherwise.
     ("scenes/daylight-room-portal.toml", "references/daylight-room/full_160x120.exr", 320, 240, 16, 8),
     ("scenes/envmap-yard.toml", "references/envmap-yard/full_160x120.exr", 160, 120, 16, 1),
-    ("scenes/sponza-sky.toml", "references/sponza-sky/full_200x150.exr", 200, 150, 16, 1),
+    ("scenes/sponza-sky.toml", "references/sponza-sky/full_200x150.exr", 200, 150, 16, 3),
 ];
 
 #[test]
@@ -86,7 +86,9 @@ fn the_daylit_scenes_match_their_references_with_the_path_tracer_and_the_cache()
     // seed's mean at 16 spp is within about ±1 % (SD 0.6 %, a bias of +0.3 % at
     // most: 6 seeds with and without the portal), so the room is checked there by
     // the mean of 8 seeds (SE about 0.2 %). Sponza likewise at its
-    // reference's 200 × 150 (within 0.4 % over 3 seeds; 0.7 % low at half of it).
+    // reference's 200 × 150 (0.7 % low at half of it), by the mean of 3 seeds: one
+    // seed's mean spreads with an SD of 0.35 % (−0.70 … +0.49 % over 8 seeds, release)
+    // and once came out 1.25 % low in a test build; 3 give an SE of about 0.2 %.
     // The yard moves by 0.1 % (docs/results/daylight.md).
     for (file, reference, w, h, spp, seeds) in SCENES {
         let r = Image::load(&root().join(reference)).expect("the reference loads").mean();
