@@ -48,9 +48,9 @@ impl Row {
 fn reference(path: &str) -> (Image, f64) {
     let p = common::root().join(path);
     let image = Image::load(&p).unwrap();
-    let json: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(p.with_extension("json")).unwrap()).unwrap_or_default();
-    let noise = json["noise_relmse"].as_f64().expect("the reference's JSON holds its noise_relmse");
+    let noise = icpreview::metrics::reference::noise_beside(&p, &image)
+        .unwrap()
+        .expect("the reference's JSON holds its noise_relmse");
     (image, noise)
 }
 

@@ -45,7 +45,16 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let (quick, target, mitsuba) = (*quick, *target, *mitsuba);
     let reference_img = reference.as_deref().map(Image::load).transpose()?;
     let reference_noise = match (reference.as_deref(), &reference_img) {
-        (Some(path), Some(img)) => reference_noise(path, img)?,
+        (Some(path), Some(img)) => {
+            let noise = metrics::reference::noise_beside(path, img)?;
+            if noise.is_none() {
+                eprintln!(
+                    "no {} beside the reference: its own noise stays in every figure",
+                    path.with_extension("json").display()
+                );
+            }
+            noise
+        }
         _ => None,
     };
     let (mut scene, mut settings) = super::load_scene(Some(scene))?;
@@ -89,28 +98,4 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     println!("{}", metrics::bench::table(&report, target));
     println!("wrote {}/results.csv, error-vs-time.png/.svg, records-vs-k, error-vs-records .png/.svg", out.display());
     Ok(())
-}
-
-/// The reference's own noise (`noise_relmse`) from the JSON `icpreview reference`
-/// writes beside it (same name, `.json`); None, with a line saying so, where there
-/// is none. A JSON that is there must be readable and of the image's size.
-fn reference_noise(path: &std::path::Path, img: &Image) -> Result<Option<f64>> {
-    let json = path.with_extension("json");
-    let text = match std::fs::read_to_string(&json) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            eprintln!("no {} beside the reference: its own noise stays in every figure", json.display());
-            return Ok(None);
-        }
-        Err(e) => return Err(e).with_context(|| format!("{}", json.display())),
-    };
-    let v: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("{}", json.display()))?;
-    let field = |k: &str| v.get(k).and_then(serde_json::Value::as_f64);
-    let Some(noise) = field("noise_relmse").filter(|n| n.is_finite() && *n >= 0.0) else {
-        bail!("{}: noise_relmse: missing or not a finite number ≥ 0", json.display());
-    };
-    if field("width") != Some(img.width as f64) || field("height") != Some(img.height as f64) {
-        bail!("{}: width/height: not the reference's {}×{}", json.display(), img.width, img.height);
-    }
-    Ok(Some(noise))
 }

@@ -10,6 +10,7 @@ use super::noise_relmse;
 use crate::error::{Error, Result};
 use crate::render::Image;
 use serde::Serialize;
+use std::path::Path;
 
 /// What a merged reference carries beside its pixels.
 #[derive(Clone, Debug, Serialize)]
@@ -64,6 +65,32 @@ pub fn merge(a: &Image, b: &Image, spp_per_half: u32, made_with: &str) -> Result
     Ok((mean, info))
 }
 
+/// The reference's own noise (`noise_relmse`, its relative MSE against the truth)
+/// from the JSON beside it (same name, `.json`: the one [`merge`]'s caller writes,
+/// or any that states `noise_relmse`); None where there is no such file. A JSON that
+/// is there must parse, hold a finite `noise_relmse` ≥ 0, and, where it states a
+/// `width` or `height`, state `image`'s.
+pub fn noise_beside(path: &Path, image: &Image) -> Result<Option<f64>> {
+    let json = path.with_extension("json");
+    let text = match std::fs::read_to_string(&json) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(Error::io(&json, "cannot read the reference's JSON", e)),
+    };
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| Error::file(&json, e.to_string()))?;
+    let field = |k: &str| v.get(k).and_then(serde_json::Value::as_f64);
+    let Some(noise) = field("noise_relmse").filter(|n| n.is_finite() && *n >= 0.0) else {
+        return Err(Error::file(&json, "noise_relmse: missing or not a finite number ≥ 0"));
+    };
+    for (key, want) in [("width", image.width), ("height", image.height)] {
+        if v.get(key).is_some_and(|w| w.as_f64() != Some(want as f64)) {
+            let msg = format!("{key}: not the reference's {}×{}", image.width, image.height);
+            return Err(Error::file(&json, msg));
+        }
+    }
+    Ok(Some(noise))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -83,5 +110,28 @@ mod tests {
         assert!((info.noise_relmse - 0.01 / 1.01).abs() < 1e-6);
         assert_eq!(info.spp, 16);
         assert!(merge(&a, &Image::new(3, 1), 8, "").is_err());
+    }
+
+    #[test]
+    fn noise_beside_reads_what_is_there_and_refuses_what_is_wrong() {
+        let dir = std::env::temp_dir().join(format!("icpreview-noise-beside-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let exr = dir.join("ref.exr");
+        let image = Image::new(4, 2);
+        let write = |text: &str| std::fs::write(dir.join("ref.json"), text).unwrap();
+        // No JSON: no noise, and no error.
+        assert!(noise_beside(&exr, &image).unwrap().is_none());
+        // A JSON without width/height (as Mitsuba-made references carry) is read.
+        write(r#"{"res": 4, "noise_relmse": 2.5e-4}"#);
+        assert_eq!(noise_beside(&exr, &image).unwrap(), Some(2.5e-4));
+        write(r#"{"width": 4, "height": 2, "noise_relmse": 1e-3}"#);
+        assert_eq!(noise_beside(&exr, &image).unwrap(), Some(1e-3));
+        // A stated size that is not the image's, a missing or negative noise, bad JSON.
+        for bad in [r#"{"width": 5, "noise_relmse": 1e-3}"#, r#"{"width": 4}"#, r#"{"noise_relmse": -1}"#, "{"] {
+            write(bad);
+            let err = noise_beside(&exr, &image).unwrap_err().to_string();
+            assert!(err.contains("ref.json"), "{bad}: {err}");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
