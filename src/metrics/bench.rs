@@ -202,12 +202,24 @@ pub fn run(
             None
         }
         Some(reference) => {
-            let (peer_rows, note) = peer_rows(scene, &path_spp, base.seed, reference, log);
+            let (peer_rows, note) = peer_rows(scene, &peer_spp(&path_spp, peer, quick), base.seed, reference, log);
             rows.extend(peer_rows);
             note
         }
     };
     Ok(Report { rows, photon_seconds, peer: peer_note, estimated: reference.is_none(), reference_noise: None })
+}
+
+/// The peer's sample counts: the path tracer's, and with `--mitsuba only` (the lead
+/// as the run's point, not quick) on to 4096 spp, because at 1024 its error on
+/// Šibenik (1.9e-3 less the reference's noise) stops short of the 1e-3 the lead is
+/// read at (`docs/results/speed-vs-error.md`).
+fn peer_spp(path_spp: &[u32], peer: Peer, quick: bool) -> Vec<u32> {
+    let mut spp = path_spp.to_vec();
+    if peer == Peer::Only && !quick {
+        spp.push(4096);
+    }
+    spp
 }
 
 /// One run as the log line the bench prints for it.
@@ -826,6 +838,14 @@ mod tests {
             mean_b: Some(1.0),
             gather_radiance: String::new(),
         }
+    }
+
+    #[test]
+    fn the_peer_goes_on_to_4096_spp_only_for_the_lead() {
+        let path = [16, 64, 256, 1024];
+        assert_eq!(peer_spp(&path, Peer::Only, false), [16, 64, 256, 1024, 4096]);
+        assert_eq!(peer_spp(&path, Peer::Only, true), path);
+        assert_eq!(peer_spp(&path, Peer::Auto, false), path);
     }
 
     #[test]
