@@ -9,7 +9,8 @@
 //! `docs/bench/estimate/results.csv`, `plot` draws it:
 //! `cargo test --release --test estimate -- --ignored sweep plot --nocapture`.
 //! The sweep's parts are chosen by environment variables: `ESTIMATE_SCENES`,
-//! `ESTIMATE_KS` and `ESTIMATE_AT` (comma-separated scenes, K and checkpoints),
+//! `ESTIMATE_KS` and `ESTIMATE_AT` (comma-separated scenes, K and checkpoints;
+//! `ESTIMATE_KS=` empty: no cache run),
 //! `ESTIMATE_NOPATH` (set: no path-tracer run), `ESTIMATE_SEED` (the renders'
 //! seed, for the spread from run to run) and `ESTIMATE_OUT` (the CSV's path).
 
@@ -110,16 +111,19 @@ fn path(scene: &Path) -> RenderSettings {
 
 #[test]
 fn the_estimate_follows_the_true_error_on_the_cornell_box() {
-    // The path tracer's estimate (noise only: it is unbiased) came within 0.76–0.97
-    // of the truth at 4–256 spp in the sweep (docs/results/estimate.md): the
-    // factor 1.5 holds it with room. The cache's estimate at 64 spp came within
+    // The path tracer's estimate (noise only: it is unbiased) came within 0.90–0.99
+    // of the truth at 4–256 spp over three seeds of the sweep
+    // (docs/bench/estimate/path-block.csv), and its pairs of half-images within
+    // 0.93–0.98 at 4 spp (scripts/noise_divisor.py): 1.25 holds it with twice that
+    // room, and fails the divisor it replaced (0.76 at 4 spp). The cache's
+    // estimate at 64 spp came within
     // 0.45–1.12 over four sweeps and four K against the first (one-sided)
     // reference, 0.85–1.03 and 0.85–0.96 in the two against the two-sided one; 2.5 bounds that
     // spread (the factor 1.5 is not met on this scene's cache at 4 spp: see the page).
     let scene = common::root().join("scenes/cornell-box");
     let r = reference("references/cornell-box/full_256.exr");
     for (name, s, at, factor) in
-        [("path", path(&scene), vec![4, 16, 64], 1.5), ("cached", cached(&scene, None), vec![64], 2.5)]
+        [("path", path(&scene), vec![4, 16, 64], 1.25), ("cached", cached(&scene, None), vec![64], 2.5)]
     {
         let rows = run(&scene, 256, 256, s, &r, &at);
         assert_eq!(rows.len(), at.len());
@@ -189,7 +193,7 @@ fn sweep() {
         let mut runs: Vec<(String, f32, RenderSettings)> =
             if std::env::var("ESTIMATE_NOPATH").is_ok() { vec![] } else { vec![("path".into(), 0.0, path(&scene))] };
         let ks: Vec<f32> = std::env::var("ESTIMATE_KS")
-            .map(|a| a.split(',').map(|x| x.parse().unwrap()).collect())
+            .map(|a| a.split(',').filter(|x| !x.is_empty()).map(|x| x.parse().unwrap()).collect())
             .unwrap_or(vec![0.5, 1.0, 2.0, 4.0]);
         for k in ks {
             runs.push(("cache".into(), k, cached(&scene, Some(k))));

@@ -40,10 +40,16 @@
 //! (photons, prepass, passes, refinement), so the estimate costs about a tenth of
 //! the render's time, wherever it is in its passes.
 //!
-//! **Denominator.** The metric divides by R² + 0.01 and R is unknown. The noise
-//! divides by I² − v̂ + 0.01 (E[I²] = R² + Var I), or, where v̂ is nearly all of I²
-//! (one bright sample in one half: I² − v̂ is then about 0 whatever R is), by
-//! max(I² − v̂, m²) + 0.01 with m the pixel's 3 × 3 median ([`denominator`]).
+//! **Denominator.** The metric divides by R² + 0.01 and R is unknown. The halves'
+//! product A·B = I² − v̂ is unbiased for R² (the halves are independent), but a
+//! bright sample in one half raises v̂ and A·B together. An unbiased image's noise
+//! is such samples, spread over the image: its noise divides by the mean of A·B
+//! over the pixel's 5 × 5 block, which one outlier moves little
+//! ([`block_denominator`]). A cached image's noise sits at edges, where the
+//! block's mean is not the pixel's: its noise divides by the pixel's own A·B, or,
+//! where v̂ is nearly all of I² (one bright sample in one half: A·B is then about 0
+//! whatever R is), by max(A·B, m²) with m the pixel's 3 × 3 median
+//! ([`own_denominator`]). [`Divisor`] has the measurements.
 
 use super::{Image, PathTracer, RELMSE_EPSILON};
 use crate::sampling::{Distribution1D, Rng, SampleContext, Sobol};
@@ -321,7 +327,7 @@ impl Estimator {
         all_rays: u64,
         probed: bool,
     ) -> Option<Estimate> {
-        let parts = self.parts(sum, (passes, width))?;
+        let parts = self.parts(sum, (passes, width), Divisor::of(probed))?;
         let e = self.compute_from(&parts, sum.len(), passes, seconds, all_rays, probed);
         let height = sum.len() as u32 / width.max(1);
         self.latest_map = Some(std::sync::Arc::new(self.map_from(&parts, width, height)));
@@ -338,7 +344,7 @@ impl Estimator {
         all_rays: u64,
         probed: bool,
     ) -> Option<Estimate> {
-        let parts = self.parts(sum, (passes, width))?;
+        let parts = self.parts(sum, (passes, width), Divisor::of(probed))?;
         Some(self.compute_from(&parts, sum.len(), passes, seconds, all_rays, probed))
     }
 
@@ -419,7 +425,7 @@ impl Estimator {
     }
 
     /// The image, each pixel's noise variance and each pixel's denominator.
-    fn parts(&self, sum: &[Vec3A], (passes, width): (u32, u32)) -> Option<Parts> {
+    fn parts(&self, sum: &[Vec3A], (passes, width): (u32, u32), divisor: Divisor) -> Option<Parts> {
         let (n, nb) = (passes, self.odd);
         let na = n.checked_sub(nb)?;
         if na == 0 || nb == 0 || self.odd_sum.len() != sum.len() {
@@ -428,18 +434,35 @@ impl Estimator {
         let (na, nb, nf) = (na as f64, nb as f64, n as f64);
         let weight = na * nb / (nf * nf);
         let image: Vec<Vec3A> = sum.iter().map(|s| *s / n as f32).collect();
+        // Per pixel and channel the halves' means a and b: the noise variance of
+        // the image's mean, (a − b)² na nb / n², and their product a·b.
+        let halves = |s: &Vec3A, o: &Vec3A, c: usize| ((s[c] - o[c]) as f64 / na, o[c] as f64 / nb);
         let variance: Vec<[f64; 3]> = sum
             .iter()
             .zip(&self.odd_sum)
             .map(|(s, o)| {
                 std::array::from_fn(|c| {
-                    let a = (s[c] - o[c]) as f64 / na;
-                    let b = o[c] as f64 / nb;
+                    let (a, b) = halves(s, o, c);
                     (a - b) * (a - b) * weight
                 })
             })
             .collect();
-        let denominator = denominator(&image, &variance, width as usize);
+        let denominator = match divisor {
+            Divisor::Own => own_denominator(&image, &variance, width as usize),
+            Divisor::Block => {
+                let products: Vec<[f64; 3]> = sum
+                    .iter()
+                    .zip(&self.odd_sum)
+                    .map(|(s, o)| {
+                        std::array::from_fn(|c| {
+                            let (a, b) = halves(s, o, c);
+                            (a * b).max(0.0)
+                        })
+                    })
+                    .collect();
+                block_denominator(&products, width as usize)
+            }
+        };
         Some(Parts { image, variance, denominator })
     }
 }
@@ -498,6 +521,28 @@ struct ProbeTerms {
     bias2: f64,
 }
 
+/// What a pixel's noise is divided by: R² + 0.01 estimated from the pixel's own
+/// halves, or from its block's. Measured against the true noise
+/// (`docs/results/estimate.md#the-denominator`): an unbiased image's noise is
+/// spread over the image in rare bright samples, which raise a pixel's own product
+/// with its v̂ (the path tracer's estimate then ran at 0.58–1.00 of the truth over
+/// the sweep's cells; with the block's mean, 0.86–1.18 over three seeds); a cached
+/// image's noise sits at edges (a light's rim, a shadow's), where the block's mean
+/// is not the pixel's R² (0.22–0.35 of the true noise on the Cornell box, where the
+/// pixel's own gave 0.59–1.6).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Divisor {
+    Own,
+    Block,
+}
+
+impl Divisor {
+    /// The block for an unbiased image (no probes), the pixel's own for a biased one.
+    fn of(probed: bool) -> Self {
+        if probed { Divisor::Own } else { Divisor::Block }
+    }
+}
+
 /// An image's parts as the estimate reads them.
 struct Parts {
     image: Vec<Vec3A>,
@@ -512,12 +557,13 @@ struct Parts {
 /// estimate (`docs/results/estimate.md#the-denominator`).
 const FIREFLY: f64 = 0.9;
 
-/// R² + 0.01 estimated per pixel and channel: E[I²] = R² + Var I, so I² − v̂, with
+/// R² + 0.01 estimated per pixel and channel from the pixel itself, for a cached
+/// image ([`Divisor::Own`]): E[I²] = R² + Var I, so I² − v̂, with
 /// v̂ the halves' variance estimate, is R² less the noise that inflates I². Where v̂
 /// is nearly all of I² ([`FIREFLY`]), the pixel's square is one bright sample in one
 /// half (I² − v̂ is then near 0 whatever R is), and the pixel's 3 × 3 median m, which
 /// such a sample does not move, floors it.
-fn denominator(image: &[Vec3A], variance: &[[f64; 3]], w: usize) -> Vec<[f64; 3]> {
+fn own_denominator(image: &[Vec3A], variance: &[[f64; 3]], w: usize) -> Vec<[f64; 3]> {
     let h = image.len() / w.max(1);
     (0..image.len())
         .into_par_iter()
@@ -539,6 +585,48 @@ fn denominator(image: &[Vec3A], variance: &[[f64; 3]], w: usize) -> Vec<[f64; 3]
                 let d2 = if v > FIREFLY * i2 { (i2 - v).max(m * m) } else { i2 - v };
                 d2 + RELMSE_EPSILON
             })
+        })
+        .collect()
+}
+
+/// Half-width of the block whose mean of A·B divides a pixel's noise: 5 × 5.
+/// Against the truth of the path tracer on the four scenes at 2–256 spp (8 seeds'
+/// pairs of halves), 3 × 3 gave 0.83–1.22, 5 × 5 0.85–1.04, 7 × 7 0.86–1.08, the
+/// 5 × 5 block without its centre 0.92–1.39, the pixel's own A·B (with a 3 × 3
+/// median's floor where v̂ > 0.9 I²) 0.59–1.16
+/// (`docs/results/estimate.md#the-denominator`).
+const BLOCK: usize = 2;
+
+/// R² + 0.01 estimated per pixel and channel for an unbiased image
+/// ([`Divisor::Block`]): the mean of the halves' products
+/// A·B (each unbiased for its own pixel's R²) over the pixel's block of
+/// (2 [`BLOCK`] + 1)² pixels, those inside the image, plus 0.01. Two separable
+/// passes of running sums.
+fn block_denominator(products: &[[f64; 3]], w: usize) -> Vec<[f64; 3]> {
+    let h = products.len() / w.max(1);
+    let r = BLOCK;
+    // Rows: each pixel's sum over x − r ..= x + r and how many pixels it took.
+    let mut rows = vec![[0.0f64; 3]; products.len()];
+    let mut across = vec![0u32; w];
+    for (x, a) in across.iter_mut().enumerate() {
+        *a = ((x + r + 1).min(w) - x.saturating_sub(r)) as u32;
+    }
+    rows.par_chunks_mut(w.max(1)).enumerate().for_each(|(y, row)| {
+        for (x, out) in row.iter_mut().enumerate() {
+            for p in &products[y * w + x.saturating_sub(r)..y * w + (x + r + 1).min(w)] {
+                for c in 0..3 {
+                    out[c] += p[c];
+                }
+            }
+        }
+    });
+    (0..products.len())
+        .into_par_iter()
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            let (y0, y1) = (y.saturating_sub(r), (y + r + 1).min(h));
+            let count = (across[x] * (y1 - y0) as u32) as f64;
+            std::array::from_fn(|c| (y0..y1).map(|yy| rows[yy * w + x][c]).sum::<f64>() / count + RELMSE_EPSILON)
         })
         .collect()
 }
@@ -622,16 +710,16 @@ mod tests {
                 assert_eq!((e.bias2, e.bias_probed, e.relmse), (0.0, false, e.noise));
             }
         }
-        // Beside that spread, the denominator I² − v̂ is itself noisy (relative
-        // variance about 4σ²/(n R²)), and 1/x is convex: a second-order bias of
-        // that order, positive (found: +15 % at 2 passes, +3.4 % at 8). Bound:
-        // 3 % + 8σ²/(n R²).
+        // Beside that spread, the denominator is itself noisy and 1/x is convex: a
+        // second-order bias, positive, about the divisor's relative variance. A
+        // pixel's own A·B has 4σ²/(n R²) (found: +15 % at 2 passes, +3.4 % at 8);
+        // the mean of the 5 products of a one-row image's block has a fifth of
+        // that. Bound: 3 % + twice that fifth.
         for (k, q) in ratios.iter().enumerate() {
             let passes = 2.0 * (k + 1) as f64;
-            let bound = 0.03 + 8.0 * (sigma * sigma) as f64 / passes / (r * r) as f64;
+            let bound = 0.03 + 2.0 * 4.0 * (sigma * sigma) as f64 / (5.0 * passes * (r * r) as f64);
             assert!((q - 1.0).abs() < bound, "{passes} passes: {q} times the truth (bound {bound})");
         }
-        assert!(ratios.windows(2).all(|w| w[1] < w[0]), "the bias falls with the passes: {ratios:?}");
         assert_eq!(est.history().len(), 4);
         // One pass: no halves, no estimate.
         let mut one = Estimator::default();
@@ -647,7 +735,7 @@ mod tests {
         let w = 5;
         let mut image = vec![Vec3A::splat(0.5); 25];
         let mut variance = vec![[0.0; 3]; 25];
-        let d = |image: &[Vec3A], variance: &[[f64; 3]]| denominator(image, variance, w)[12][0];
+        let d = |image: &[Vec3A], variance: &[[f64; 3]]| own_denominator(image, variance, w)[12][0];
         // Ordinary noise (v̂ well under I²): I² − v̂, below the median's square.
         image[12] = Vec3A::splat(0.3);
         variance[12] = [0.02; 3];
@@ -660,7 +748,25 @@ mod tests {
         // Halves 11 and 0: v̂ = I², I² − v̂ = 0: the median's 0.5² instead.
         variance[12] = [30.25; 3];
         assert!((d(&image, &variance) - (0.25 + 0.01)).abs() < 1e-6);
-        assert!((denominator(&image, &variance, w)[0][0] - (0.25 + 0.01)).abs() < 1e-6, "a quiet pixel: I²");
+        assert!((own_denominator(&image, &variance, w)[0][0] - (0.25 + 0.01)).abs() < 1e-6, "a quiet pixel: I²");
+    }
+
+    #[test]
+    fn a_bright_half_is_divided_by_its_block() {
+        // A 7 × 7 image whose halves' products are 0.25 (R = 0.5) but at its centre
+        // (3, 3), where half A took one bright sample: halves 10.5 and 0.5, product
+        // 5.25. Each pixel is divided by the mean product over its 5 × 5 block (the
+        // part inside the image) + 0.01.
+        let w = 7;
+        let mut products = vec![[0.25; 3]; 49];
+        products[3 * w + 3] = [5.25; 3];
+        let d = block_denominator(&products, w);
+        let near = |got: f64, want: f64| (got - want).abs() < 1e-12;
+        assert!(near(d[3 * w + 3][0], (24.0 * 0.25 + 5.25) / 25.0 + 0.01), "the centre: {:?}", d[3 * w + 3]);
+        assert!(near(d[0][1], 0.25 + 0.01), "a corner's 3 × 3 of the block misses the centre: {:?}", d[0]);
+        assert!(near(d[w + 1][2], (15.0 * 0.25 + 5.25) / 16.0 + 0.01), "(1, 1)'s 4 × 4: {:?}", d[w + 1]);
+        assert!(near(d[5 * w + 3][0], (19.0 * 0.25 + 5.25) / 20.0 + 0.01), "(3, 5)'s 5 × 4: {:?}", d[5 * w + 3]);
+        assert!(near(d[6 * w + 3][0], 0.25 + 0.01), "(3, 6)'s 5 × 3 stops short of the centre: {:?}", d[6 * w + 3]);
     }
 
     #[test]
