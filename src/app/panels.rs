@@ -180,7 +180,10 @@ fn progress_ui(ui: &mut egui::Ui, channel: &Channel, timing: &Timing, frame: Opt
     } else {
         format!("{} {}", p.stage, p.level_or_pass)
     };
-    ui.add(egui::ProgressBar::new(p.fraction()).text(format!("{state} — {:.0}%", 100.0 * p.fraction())));
+    // A finished job's progress is its last stage's, which has no work to count:
+    // the bar is then full, not at that stage's 0 %.
+    let fraction = if f.finished { 1.0 } else { p.fraction() };
+    ui.add(egui::ProgressBar::new(fraction).text(format!("{state} — {:.0}%", 100.0 * fraction)));
     egui::Grid::new("stats").num_columns(2).show(ui, |ui| {
         ui.label("passes");
         ui.label(format!("{} ({} final)", f.passes_done, f.final_passes));
