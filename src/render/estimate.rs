@@ -436,32 +436,17 @@ impl Estimator {
         let image: Vec<Vec3A> = sum.iter().map(|s| *s / n as f32).collect();
         // Per pixel and channel the halves' means a and b: the noise variance of
         // the image's mean, (a − b)² na nb / n², and their product a·b.
-        let halves = |s: &Vec3A, o: &Vec3A, c: usize| ((s[c] - o[c]) as f64 / na, o[c] as f64 / nb);
-        let variance: Vec<[f64; 3]> = sum
+        let (variance, products): (Vec<[f64; 3]>, Vec<[f64; 3]>) = sum
             .iter()
             .zip(&self.odd_sum)
             .map(|(s, o)| {
-                std::array::from_fn(|c| {
-                    let (a, b) = halves(s, o, c);
-                    (a - b) * (a - b) * weight
-                })
+                let ab: [(f64, f64); 3] = std::array::from_fn(|c| ((s[c] - o[c]) as f64 / na, o[c] as f64 / nb));
+                (ab.map(|(a, b)| (a - b) * (a - b) * weight), ab.map(|(a, b)| (a * b).max(0.0)))
             })
-            .collect();
+            .unzip();
         let denominator = match divisor {
             Divisor::Own => own_denominator(&image, &variance, width as usize),
-            Divisor::Block => {
-                let products: Vec<[f64; 3]> = sum
-                    .iter()
-                    .zip(&self.odd_sum)
-                    .map(|(s, o)| {
-                        std::array::from_fn(|c| {
-                            let (a, b) = halves(s, o, c);
-                            (a * b).max(0.0)
-                        })
-                    })
-                    .collect();
-                block_denominator(&products, width as usize)
-            }
+            Divisor::Block => block_denominator(&products, width as usize),
         };
         Some(Parts { image, variance, denominator })
     }
