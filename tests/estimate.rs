@@ -3,10 +3,10 @@
 //! subtracted: E[relMSE against R] = relMSE against the truth + R's noise), at
 //! every checkpoint of one progressive run.
 //!
-//! The CI tests run the Cornell box and a plane whose bias is known; `sweep`
-//! (ignored: about 30 minutes on 2 cores, release) runs the Cornell box, Šibenik,
-//! Sponza and the interior over K and the path tracer and writes
-//! `docs/bench/estimate/results.csv`, `plot` draws it:
+//! The CI tests run the Cornell box, the interior's path tracer and a plane whose
+//! bias is known; `sweep` (ignored: about 30 minutes on 2 cores, release) runs
+//! the Cornell box, Šibenik, Sponza and the interior over K and the path tracer
+//! and writes `docs/bench/estimate/results.csv`, `plot` draws it:
 //! `cargo test --release --test estimate -- --ignored sweep plot --nocapture`.
 //! The sweep's parts are chosen by environment variables: `ESTIMATE_SCENES`,
 //! `ESTIMATE_KS` and `ESTIMATE_AT` (comma-separated scenes, K and checkpoints;
@@ -133,6 +133,26 @@ fn the_estimate_follows_the_true_error_on_the_cornell_box() {
             // At most a tenth of the other rays: 0.1/1.1 of all of them.
             assert!(row.cost_share <= 0.1 / 1.1 + 1e-9, "{name}: the probes cost {}", row.cost_share);
         }
+    }
+}
+
+#[test]
+fn the_path_tracers_estimate_follows_the_true_error_on_the_interior() {
+    // The interior's lamp and window edges put bright pixels beside dark ones,
+    // where a block's mean of R² is least like the pixel's. Its path tracer's
+    // estimate came within 0.93–1.18 at 4–256 spp over three seeds of the sweep,
+    // and its pairs of half-images within 0.92–1.27 at 4 spp
+    // (scripts/noise_divisor.py): 1.4 holds that spread, and fails the divisor it
+    // replaced (0.67 at 4 spp).
+    let scene = common::root().join("scenes/interior");
+    let r = reference("references/interior/full_192x144.exr");
+    let at = [4, 16, 64];
+    let rows = run(&scene, 192, 144, path(&scene), &r, &at);
+    assert_eq!(rows.len(), at.len());
+    for row in &rows {
+        eprintln!("interior path {row:?} ratio {:.3}", row.ratio());
+        assert!((1.0 / 1.4..=1.4).contains(&row.ratio()), "at {} spp: {row:?}", row.spp);
+        assert_eq!((row.bias2, row.probes), (0.0, 0), "the path tracer is not probed");
     }
 }
 
