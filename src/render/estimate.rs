@@ -508,13 +508,13 @@ struct ProbeTerms {
 
 /// What a pixel's noise is divided by: R² + 0.01 estimated from the pixel's own
 /// halves, or from its block's. Measured against the true noise
-/// (`docs/results/estimate.md#the-denominator`): an unbiased image's noise is
-/// spread over the image in rare bright samples, which raise a pixel's own product
-/// with its v̂ (the path tracer's estimate then ran at 0.58–1.00 of the truth over
-/// the sweep's cells; with the block's mean, 0.86–1.18 over three seeds); a cached
-/// image's noise sits at edges (a light's rim, a shadow's), where the block's mean
-/// is not the pixel's R² (0.22–0.35 of the true noise on the Cornell box, where the
-/// pixel's own gave 0.59–1.6).
+/// (`docs/results/estimate.md#the-choices-measured`, "The denominator"): an
+/// unbiased image's noise is spread over the image in rare bright samples, which
+/// raise a pixel's own product with its v̂ (the path tracer's estimate then ran at
+/// 0.58–1.00 of the truth over the sweep's cells; with the block's mean, 0.86–1.18
+/// over three seeds); a cached image's noise sits at edges (a light's rim, a
+/// shadow's), where the block's mean is not the pixel's R² (0.22–0.35 of the true
+/// noise on the Cornell box, where the pixel's own gave 0.59–1.6).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Divisor {
     Own,
@@ -539,7 +539,7 @@ struct Parts {
 /// Where v̂ exceeds this share of I², a pixel's square is one half's bright sample
 /// (with halves f and b, v̂/I² = ((f − b)/(f + b))²: above 0.9 where b < 0.026 f).
 /// A lower share floors ordinary noisy pixels too and lowers the path tracer's
-/// estimate (`docs/results/estimate.md#the-denominator`).
+/// estimate (`docs/results/estimate.md#the-choices-measured`, "The denominator").
 const FIREFLY: f64 = 0.9;
 
 /// R² + 0.01 estimated per pixel and channel from the pixel itself, for a cached
@@ -579,7 +579,7 @@ fn own_denominator(image: &[Vec3A], variance: &[[f64; 3]], w: usize) -> Vec<[f64
 /// pairs of halves), 3 × 3 gave 0.83–1.22, 5 × 5 0.85–1.04, 7 × 7 0.86–1.08, the
 /// 5 × 5 block without its centre 0.92–1.39, the pixel's own A·B (with a 3 × 3
 /// median's floor where v̂ > 0.9 I²) 0.59–1.16
-/// (`docs/results/estimate.md#the-denominator`).
+/// (`docs/results/estimate.md#the-choices-measured`, "The denominator").
 const BLOCK: usize = 2;
 
 /// R² + 0.01 estimated per pixel and channel for an unbiased image
