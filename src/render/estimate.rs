@@ -586,11 +586,12 @@ const BLOCK: usize = 2;
 /// ([`Divisor::Block`]): the mean of the halves' products
 /// A·B (each unbiased for its own pixel's R²) over the pixel's block of
 /// (2 [`BLOCK`] + 1)² pixels, those inside the image, plus 0.01. Two separable
-/// passes of running sums.
+/// passes: each pixel's sum along its row, then those sums down its column.
 fn block_denominator(products: &[[f64; 3]], w: usize) -> Vec<[f64; 3]> {
     let h = products.len() / w.max(1);
     let r = BLOCK;
-    // Rows: each pixel's sum over x − r ..= x + r and how many pixels it took.
+    // Rows: each pixel's sum over x − r ..= x + r; `across`: how many pixels that
+    // sum took at column x.
     let mut rows = vec![[0.0f64; 3]; products.len()];
     let mut across = vec![0u32; w];
     for (x, a) in across.iter_mut().enumerate() {
