@@ -52,9 +52,10 @@ pub struct IcSettings {
     pub neighbor_clamp: bool,
     pub gradients: Gradients,
     /// Record refinement: from final pass [`REFINE_FROM`] on, every final pass also
-    /// makes one more independent gather at every record and averages it into the
-    /// record's irradiance and gradients, so the records' noise keeps falling with
-    /// the passes instead of staying fixed at what one gather left.
+    /// makes a budget of independent gathers again, at the records whose noise costs
+    /// the image most, and averages each into its record's irradiance and gradients,
+    /// so the records' noise keeps falling with the passes instead of staying fixed
+    /// at what one gather left.
     pub refine: bool,
     /// Gather paths read the cache: a path that reaches a diffuse point where a
     /// record is valid ends there with L = L_direct + L_caustic + ρ/π · E_cache,

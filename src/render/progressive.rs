@@ -16,6 +16,7 @@
 //! look: `docs/defaults.md#first-look`); the first preview replaces it.
 
 mod passes;
+mod refine;
 
 use super::estimate::{Estimate, EstimateMap, Estimator};
 pub use super::invalidation::{Built, Rebuild, invalidation};
@@ -43,9 +44,17 @@ use std::time::Instant;
 /// Mirror and glass bounces a camera ray follows to its first diffuse hit.
 pub const MAX_SPECULAR: u32 = 16;
 
-/// Gather rays per pixel that one round of record refinement may spend (a final
-/// pass traces about 3–4 rays per pixel: camera, light sample, MIS ray).
-const REFINE_RAYS_PER_PIXEL: u64 = 2;
+/// Gather samples per pixel that one round of record refinement spends: it gathers
+/// again at pixels × this / samples-per-record records. A gather sample is a path
+/// (about four rays on Šibenik with its light samples), a pass's camera sample about
+/// three to four rays, so a round costs a few times a pass's own rays
+/// ([figures](../../docs/results/speed-vs-error.md#refinement-where-the-noise-costs)).
+const REFINE_SAMPLES_PER_PIXEL: u64 = 2;
+
+/// Record refinement measures the records' usages on every this many passes' samples,
+/// from the first refining pass on: the measurement costs about a lookup per pixel,
+/// which at a grown K is a pass's lookups again, and usages change slowly.
+const USAGE_EVERY: u32 = 4;
 
 /// Cache statistics (flattened into the render's `--stats` JSON).
 #[derive(Clone, Debug, Default, Serialize)]
@@ -83,12 +92,10 @@ pub struct Job {
     gather_rays: u64,
     discarded: u64,
     seconds: [f64; 3],
-    /// Gathers merged into each record so far (record refinement; index = record's).
-    gathers: Vec<u32>,
+    /// Record refinement's counts, variances and usages per record.
+    refinement: refine::Refinement,
     /// Records loaded from a cache file into the current cache.
     loaded: usize,
-    /// The record the next refinement round starts at (round-robin).
-    refine_next: usize,
     /// What each pixel's lookup did in the latest cached pass (row-major; empty
     /// before one).
     lookups: Vec<Lookup>,
@@ -135,9 +142,8 @@ impl Job {
             gather_rays: 0,
             discarded: 0,
             seconds: [0.0; 3],
-            gathers: Vec::new(),
+            refinement: Default::default(),
             loaded: 0,
-            refine_next: 0,
             lookups: Vec::new(),
             shading: Vec::new(),
             progress: Arc::new(Progress::default()),

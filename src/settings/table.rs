@@ -651,7 +651,7 @@ pub const ALL: &[Setting] = &[
     },
     Setting {
         key: "ic.refine",
-        doc: "Record refinement: from final pass 16 on, each pass adds one more gather to every record, so long renders converge.",
+        doc: "Record refinement: from final pass 16 on, each pass gathers again at the records whose noise costs the image most and averages it in, so long renders converge.",
         ty: Ty::Bool,
         default: Value::Bool(true),
         flag: flag!("--refine", refine),

@@ -104,8 +104,7 @@ impl Job {
     pub(super) fn ensure_cache(&mut self) {
         if self.cache.is_none() {
             self.loaded = 0;
-            self.gathers.clear();
-            self.refine_next = 0;
+            self.refinement.clear();
             let ic = &self.settings.ic;
             self.cache =
                 Some(Cache::new(self.scene.bounds, ic.reach(), ic.neighbor_clamp).with_base_surface(ic.base_surface));
@@ -311,11 +310,11 @@ impl Job {
     }
 
     /// One round of record refinement (see [`crate::irradiance::IcSettings::refine`]):
-    /// a fresh gather at the next records in turn, each averaged in as
-    /// E ← (c·E + E′)/(c + 1) with c the gathers already merged into it (gradients
-    /// alike). A round spends about as many gather rays as the pass has camera-path
-    /// rays ([`REFINE_RAYS_PER_PIXEL`] per pixel), so refinement at most about
-    /// doubles a pass. Radii stay: they set where a record is used, and changing them
+    /// a fresh gather at the records whose noise costs the image most
+    /// ([`refine::Refinement`], its usages measured on every [`USAGE_EVERY`]th pass), each
+    /// averaged in as E ← (c·E + E′)/(c + 1) with c the gathers already merged into
+    /// it (gradients alike); [`REFINE_SAMPLES_PER_PIXEL`] gather samples per pixel in
+    /// all. Radii stay: they set where a record is used, and changing them
     /// under a running image would move seams. False when cancelled (nothing is
     /// merged then).
     fn refine_records<D: Discriminator>(&mut self, d: D, pass: u32) -> bool {
@@ -324,14 +323,16 @@ impl Job {
         if records.is_empty() {
             return true;
         }
-        self.gathers.resize(records.len(), 1);
+        if (pass - crate::irradiance::REFINE_FROM).is_multiple_of(USAGE_EVERY) {
+            self.refinement.measure_usage(cache, &d, &self.shading, (&self.sum, self.passes));
+        }
         let cam = &self.scene.camera;
         let spr = self.settings.ic.samples_per_record.max(1) as u64;
-        let budget = (REFINE_RAYS_PER_PIXEL * (cam.width * cam.height) as u64).div_ceil(spr) as usize;
-        let ids: Vec<usize> =
-            (0..budget.clamp(1, records.len())).map(|j| (self.refine_next + j) % records.len()).collect();
+        let budget = (REFINE_SAMPLES_PER_PIXEL * (cam.width * cam.height) as u64).div_ceil(spr) as usize;
+        let values: Vec<Vec3A> = records.iter().map(|r| r.e).collect();
+        let ids = self.refinement.choose(&values, budget);
         let creator = self.creator(d);
-        let gathers = &self.gathers;
+        let refinement = &self.refinement;
         let stream = 1_000_000 + pass as u64;
         let merged = gather_again(
             &self.scene,
@@ -341,20 +342,17 @@ impl Job {
             (self.settings.seed, stream),
             &self.cancel,
             |i, r, new| {
-                let c = gathers[i] as f32;
-                let mix = |old: Vec3A, new: Vec3A| (old * c + new) / (c + 1.0);
-                let grad = |old: [Vec3A; 3], new: [Vec3A; 3]| std::array::from_fn(|k| mix(old[k], new[k]));
-                (i, mix(r.e, new.e), grad(r.grad_r, new.grad_r), grad(r.grad_t, new.grad_t))
+                let c = refinement.count(i) as f32;
+                let grad =
+                    |old: [Vec3A; 3], new: [Vec3A; 3]| std::array::from_fn(|k| (old[k] * c + new[k]) / (c + 1.0));
+                (i, refinement.merge(i, r.e, new.e), grad(r.grad_r, new.grad_r), grad(r.grad_t, new.grad_t))
             },
         );
         let Some((updates, rays)) = merged else { return false };
         self.rays += rays;
         self.gather_rays += rays;
         cache.update_values(&updates);
-        for &i in &ids {
-            self.gathers[i] += 1;
-        }
-        self.refine_next = (self.refine_next + ids.len()) % records.len();
+        self.refinement.merged(updates.iter().map(|&(i, mean, ..)| (i, records[i].e, mean)));
         true
     }
 
@@ -390,7 +388,7 @@ impl Job {
         self.rays += rays;
         self.gather_rays += rays;
         cache.update_values(&updates);
-        self.gathers = vec![1; records.len()];
+        self.refinement.regathered(records.len());
         self.relit += 1;
         true
     }
@@ -400,7 +398,7 @@ impl Job {
             self.build_maps(g);
             // Every record's refinement average starts again, so the records come to
             // read the newest map rather than keep what a coarser one said.
-            self.gathers.iter_mut().for_each(|c| *c = 0);
+            self.refinement.restart();
         }
         let cam = &self.scene.camera;
         self.progress.set(Stage::Final(pass), (cam.width * cam.height) as u64);
