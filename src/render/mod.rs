@@ -330,18 +330,63 @@ pub fn render_scene_from(
     }
     job.set_preview(false);
     let p = job.progress();
+    reporting(&p, progress, || while job.step() {});
+    Rendered { image: job.image(), stats: job.render_stats(), records: job.records() }
+}
+
+/// Runs `work` while a second thread reports `p`'s snapshots to `progress` every
+/// 50 ms. The reporter stops when `work` ends, by a panic too (which then goes on to
+/// the caller), so a failed job ends the command instead of leaving it waiting on
+/// its reporter.
+fn reporting<T>(p: &progressive::Progress, progress: &(dyn Fn(&str, u64, u64) + Sync), work: impl FnOnce() -> T) -> T {
+    /// Sets the flag when dropped: at the end of `work` or while its panic unwinds.
+    struct Done<'a>(&'a AtomicBool);
+    impl Drop for Done<'_> {
+        fn drop(&mut self) {
+            self.0.store(true, Ordering::Relaxed);
+        }
+    }
     let done = AtomicBool::new(false);
-    let done_ref = &done;
     std::thread::scope(|s| {
-        s.spawn(move || {
-            while !done_ref.load(Ordering::Relaxed) {
+        s.spawn(|| {
+            while !done.load(Ordering::Relaxed) {
                 let snap = p.snapshot();
                 progress(&snap.stage, snap.done, snap.total);
                 std::thread::sleep(std::time::Duration::from_millis(50));
             }
         });
-        while job.step() {}
-        done.store(true, Ordering::Relaxed);
-    });
-    Rendered { image: job.image(), stats: job.render_stats(), records: job.records() }
+        let _done = Done(&done);
+        work()
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_panicking_job_ends_its_reporter_and_goes_on_to_the_caller() {
+        // Before the guard the reporter's loop waited for a flag the panic never
+        // set, and the command hung. Run on a thread with a deadline so a
+        // regression fails instead of hanging the suite.
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let p = progressive::Progress::default();
+            let reports = AtomicUsize::new(0);
+            let report = |_: &str, _: u64, _: u64| _ = reports.fetch_add(1, Ordering::Relaxed);
+            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                reporting(&p, &report, || -> u32 {
+                    std::thread::sleep(std::time::Duration::from_millis(120));
+                    panic!("a step failed")
+                })
+            }));
+            let ok = reporting(&p, &report, || 7);
+            _ = tx.send((r.is_err(), ok, reports.load(Ordering::Relaxed)));
+        });
+        let (panicked, ok, reports) =
+            rx.recv_timeout(std::time::Duration::from_secs(30)).expect("the panicking job's reporter stopped");
+        assert!(panicked, "the panic reaches the caller");
+        assert_eq!(ok, 7, "a job that ends returns its value");
+        assert!(reports >= 1, "the reporter ran while the job did");
+    }
 }
