@@ -1,5 +1,6 @@
 //! A batch of lookups under one read lock ([`super::Cache::batch`]).
 
+use super::super::Record;
 use super::super::weight::Discriminator;
 use super::octree::Inner;
 use super::stats::{Lookup, Outcome, Tally};
@@ -31,6 +32,17 @@ impl Batch<'_> {
             ..Tally::leaks(mean.leaks)
         };
         (mean.e, Lookup { outcome, records: mean.used.min(u16::MAX as u32) as u16 }, tally)
+    }
+
+    /// [`Cache::for_each_valid`], with its leak tests returned instead of added.
+    pub fn for_each_valid<D: Discriminator>(
+        &self,
+        d: &D,
+        x: Vec3A,
+        n: Vec3A,
+        f: impl FnMut(usize, &Record, f32),
+    ) -> Tally {
+        Tally::leaks(self.inner.visit_valid(d, x, n, false, f))
     }
 
     /// [`Cache::interpolate_nearby`], with its counts returned instead of added.

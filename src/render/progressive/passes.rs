@@ -343,9 +343,9 @@ impl Job {
             &self.cancel,
             |i, r, new| {
                 let c = refinement.count(i) as f32;
-                let grad =
-                    |old: [Vec3A; 3], new: [Vec3A; 3]| std::array::from_fn(|k| (old[k] * c + new[k]) / (c + 1.0));
-                (i, refinement.merge(i, r.e, new.e), grad(r.grad_r, new.grad_r), grad(r.grad_t, new.grad_t))
+                let mix = |old: Vec3A, new: Vec3A| (old * c + new) / (c + 1.0);
+                let grad = |old: [Vec3A; 3], new: [Vec3A; 3]| std::array::from_fn(|k| mix(old[k], new[k]));
+                (i, mix(r.e, new.e), grad(r.grad_r, new.grad_r), grad(r.grad_t, new.grad_t))
             },
         );
         let Some((updates, rays)) = merged else { return false };

@@ -15,8 +15,8 @@
 //! the mean relative variance over the records gathered at least twice. Figures:
 //! [speed against error](../../../docs/results/speed-vs-error.md#refinement-where-the-noise-costs).
 
-use crate::irradiance::Discriminator;
 use crate::irradiance::cache::Cache;
+use crate::irradiance::{Discriminator, Tally};
 use crate::render::cached_gather::Shading;
 use glam::Vec3A;
 use rayon::prelude::*;
@@ -82,12 +82,15 @@ impl Refinement {
         self.grow(n);
         let scale = 1.0 / passes.max(1) as f32;
         const CHUNK: usize = 1024;
-        self.usage = shading
+        // One read lock for the whole walk, its leak tests counted once (as the
+        // re-read after a change of K does).
+        let batch = cache.batch();
+        let (usage, tally) = shading
             .par_chunks(CHUNK)
             .zip(sum.par_chunks(CHUNK))
             .fold(
-                || vec![0.0f32; n],
-                |mut usage, (shading, sum)| {
+                || (vec![0.0f32; n], Tally::default()),
+                |(mut usage, mut tally), (shading, sum)| {
                     let mut valid = Vec::new();
                     for (s, total) in shading.iter().zip(sum) {
                         if s.weight == Vec3A::ZERO {
@@ -97,7 +100,7 @@ impl Refinement {
                         let f = s.weight * s.weight / (mean * mean + Vec3A::splat(0.01));
                         let q = (f.x + f.y + f.z) / 3.0;
                         valid.clear();
-                        cache.for_each_valid(d, s.x, s.n, |i, _, w| valid.push((i, w)));
+                        tally = tally + batch.for_each_valid(d, s.x, s.n, |i, _, w| valid.push((i, w)));
                         let total: f32 = valid.iter().map(|v| v.1).sum();
                         if total > 0.0 {
                             for &(i, w) in &valid {
@@ -107,16 +110,19 @@ impl Refinement {
                             }
                         }
                     }
-                    usage
+                    (usage, tally)
                 },
             )
             .reduce(
-                || vec![0.0f32; n],
-                |mut a, b| {
+                || (vec![0.0f32; n], Tally::default()),
+                |(mut a, ta), (b, tb)| {
                     a.iter_mut().zip(b).for_each(|(x, y)| *x += y);
-                    a
+                    (a, ta + tb)
                 },
             );
+        drop(batch);
+        cache.count(tally);
+        self.usage = usage;
     }
 
     /// The `budget` records (of the values `e`, one per record) whose next gather
@@ -149,22 +155,16 @@ impl Refinement {
                 (self.usage[i] * var / (c * (c + 1.0)), i)
             })
             .collect();
-        let budget = budget.clamp(1, gains.len().max(1)).min(gains.len());
+        let budget = budget.max(1).min(gains.len());
         if budget < gains.len() {
             gains.select_nth_unstable_by(budget, |a, b| b.0.total_cmp(&a.0));
         }
         gains[..budget].iter().map(|g| g.1).collect()
     }
 
-    /// Record `i`'s new value from its old mean `old` and a fresh gather `new`:
-    /// E ← (c·E + E′)/(c + 1).
-    pub fn merge(&self, i: usize, old: Vec3A, new: Vec3A) -> Vec3A {
-        let c = self.gathers[i] as f32;
-        (old * c + new) / (c + 1.0)
-    }
-
-    /// Counts one more gather for each (record, old mean, new mean) of
-    /// [`Refinement::merge`], its sum of squares updated by Welford's step
+    /// Counts one more gather for each (record, old mean E, new mean
+    /// E_new = (c·E + E′)/(c + 1) with the fresh gather E′), its sum of squares
+    /// updated by Welford's step
     /// M₂ ← M₂ + (E′ − E)(E′ − E_new), which with E′ = (c + 1)·E_new − c·E is
     /// c(c + 1)·(E_new − E)².
     pub fn merged(&mut self, done: impl IntoIterator<Item = (usize, Vec3A, Vec3A)>) {
@@ -195,7 +195,8 @@ mod tests {
         let mut r = with(vec![1], vec![0.0], vec![0.0]);
         let mut mean = values[0];
         for &v in &values[1..] {
-            let next = r.merge(0, mean, v);
+            let c = r.count(0) as f32;
+            let next = (mean * c + v) / (c + 1.0);
             r.merged([(0, mean, next)]);
             mean = next;
         }
