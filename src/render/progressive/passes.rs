@@ -323,7 +323,7 @@ impl Job {
         if records.is_empty() {
             return true;
         }
-        if pass.is_multiple_of(USAGE_EVERY) {
+        if (pass - crate::irradiance::REFINE_FROM).is_multiple_of(USAGE_EVERY) {
             self.refinement.measure_usage(cache, &d, &self.shading, (&self.sum, self.passes));
         }
         let cam = &self.scene.camera;
@@ -412,7 +412,7 @@ impl Job {
                 c.set_reach(weighting.reach());
             }
             let image = with_discriminator!(weighting, self.scene, |d| self.ic_pass(d, true, stream, Some(pass)));
-            let refine = image.is_some() && ic.refine;
+            let refine = image.is_some() && ic.refine && pass >= crate::irradiance::REFINE_FROM;
             if refine && !with_discriminator!(weighting, self.scene, |d| self.refine_records(d, pass)) {
                 return false;
             }
