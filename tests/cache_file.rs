@@ -51,7 +51,10 @@ fn a_saved_cache_loads_back_whole_and_fills_only_the_holes() {
 /// against the path tracer's truth of that view.
 #[test]
 fn a_cache_from_one_view_serves_another() {
-    let (scene_a, s) = setup(64);
+    let (scene_a, mut s) = setup(64);
+    // Refinement spends the same gathers a pass whether records were loaded or made,
+    // so it is off here: what is measured is the cost of the records themselves.
+    s.ic.refine = false;
     let a = render_scene(scene_a.clone(), s.clone(), &|_, _, _| {});
     let c = &scene_a.camera;
     let moved = Camera::new(c.eye + Vec3A::new(0.3, 0.1, 0.0), c.target, c.up, c.vfov_deg, c.width, c.height);
@@ -141,7 +144,7 @@ fn bad_cache_files_are_refused_with_what_is_wrong() {
     other.materials[0].kd *= 0.5;
     refused("materials.icc", &bytes, &other, &s, "the materials differ");
     let mut spr = s.clone();
-    spr.ic.samples_per_record = 128;
+    spr.ic.samples_per_record *= 2;
     refused("gather.icc", &bytes, &scene, &spr, "the gather settings differ");
     let mut photons = s.clone();
     photons.photons.caustic_photons = 1000;

@@ -87,8 +87,8 @@ fn the_daylit_scenes_match_their_references_with_the_path_tracer_and_the_cache()
     // most: 6 seeds with and without the portal), so the room is checked there by
     // the mean of 8 seeds (SE about 0.2 %). Sponza likewise at its
     // reference's 200 × 150 (0.7 % low at half of it), by the mean of 3 seeds: one
-    // seed's mean spreads with an SD of 0.35 % (−0.70 … +0.49 % over 8 seeds, release)
-    // and once came out 1.25 % low in a test build; 3 give an SE of about 0.2 %.
+    // seed's mean spreads with an SD of 0.49 % about +0.08 % (12 seeds, release,
+    // 128-sample records refined from the first pass); 3 give an SE of about 0.3 %.
     // The yard moves by 0.1 % (docs/results/daylight.md).
     for (file, reference, w, h, spp, seeds) in SCENES {
         let r = Image::load(&root().join(reference)).expect("the reference loads").mean();

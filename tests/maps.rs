@@ -117,8 +117,8 @@ fn a_bump_mapped_floor_matches_the_path_tracer_without_more_records() {
 
 #[test]
 fn a_displaced_floor_matches_the_path_tracer_with_at_most_twice_the_records() {
-    // 24 spp: from final pass 16 on records are refined (by gathers where each was
-    // first gathered, the displaced point); the mean must hold through it.
+    // 24 spp: every final pass refines records (by gathers where each was first
+    // gathered, the displaced point); the mean must hold through 24 of them.
     check("displaced", 2.0, 24);
 }
 

@@ -53,7 +53,7 @@ mod weighting;
 pub use cache::{Batch, Cache, GatherSite, Lookup, LookupStats, Outcome, Tally};
 pub use create::{Creator, GatherCreator, PixelClamp, RadiusClamp, Site};
 pub use csv::{CSV_HEADER, read_records_csv, write_records_csv};
-pub use params::{ACCURACY_RANGE, Gradients, IcFile, IcSettings, K_RANGE, REFINE_FROM, RadiusMode};
+pub use params::{ACCURACY_RANGE, Gradients, IcFile, IcSettings, K_RANGE, RadiusMode};
 pub use record::{CORRAL_SECTORS, FINAL_PASS, PREPASS_SPACINGS, Record};
 pub use weight::{Discriminator, HessianWeight, TabellionLamorlette, Ward};
 pub(crate) use weighting::with_discriminator;

@@ -39,8 +39,9 @@ pub struct IcSettings {
     pub enabled: bool,
     /// The weighting strategy and its K or a. Default from the speed-vs-error sweep.
     pub weighting: Weighting,
-    /// Gather rays per record (M × N cells chosen from it, N ≈ πM). The default is
-    /// where more rays stop lowering the error per second
+    /// Gather rays per record (M × N cells chosen from it, N ≈ πM), at its making;
+    /// refinement adds gathers of as many where the records' noise costs most. The
+    /// default makes the first passes about half as costly for the same error
     /// ([figures](../../docs/defaults.md#samples-per-record)).
     pub samples_per_record: u32,
     pub radius: RadiusMode,
@@ -51,11 +52,13 @@ pub struct IcSettings {
     /// Křivánek et al. 2006 neighbour clamping.
     pub neighbor_clamp: bool,
     pub gradients: Gradients,
-    /// Record refinement: from final pass [`REFINE_FROM`] on, every final pass also
-    /// makes a budget of independent gathers again, at the records whose noise costs
-    /// the image most, and averages each into its record's irradiance and gradients,
-    /// so the records' noise keeps falling with the passes instead of staying fixed
-    /// at what one gather left.
+    /// Record refinement: every final pass, from the first, also makes a budget of
+    /// independent gathers again, at the records whose noise costs the image most,
+    /// and averages each into its record's irradiance and gradients, so the records'
+    /// noise keeps falling with the passes instead of staying fixed at what one
+    /// gather left. From the first pass, because it then spends the first passes'
+    /// gathers where they matter, which lets a record start from fewer samples
+    /// ([`IcSettings::samples_per_record`]).
     pub refine: bool,
     /// Gather paths read the cache: a path that reaches a diffuse point where a
     /// record is valid ends there with L = L_direct + L_caustic + ρ/π · E_cache,
@@ -86,16 +89,12 @@ pub struct IcSettings {
 /// The final pass from which [`IcSettings::k_growth`] tightens K.
 pub const GROW_FROM: u32 = 16;
 
-/// The final pass (counted from 0) from which [`IcSettings::refine`] refines records:
-/// the first passes run at the speed of an unrefined cache, a long render converges.
-pub const REFINE_FROM: u32 = 16;
-
 impl Default for IcSettings {
     fn default() -> Self {
         Self {
             enabled: false,
             weighting: Weighting::Tl { k: Weighting::DEFAULT_K },
-            samples_per_record: 256,
+            samples_per_record: 128,
             radius: RadiusMode::Harmonic,
             min_px: 3.0,
             max_px: 20.0,

@@ -51,9 +51,9 @@ pub const MAX_SPECULAR: u32 = 16;
 /// ([figures](../../docs/results/speed-vs-error.md#refinement-where-the-noise-costs)).
 const REFINE_SAMPLES_PER_PIXEL: u64 = 2;
 
-/// Record refinement measures the records' usages on every this many passes' samples,
-/// from the first refining pass on: the measurement costs about a lookup per pixel,
-/// which at a grown K is a pass's lookups again, and usages change slowly.
+/// Record refinement measures the records' costs on every this many passes' samples,
+/// from the first final pass on: the measurement costs about a lookup per pixel,
+/// which at a grown K is a pass's lookups again, and costs change slowly.
 const USAGE_EVERY: u32 = 4;
 
 /// Cache statistics (flattened into the render's `--stats` JSON).

@@ -575,7 +575,7 @@ pub const ALL: &[Setting] = &[
         key: "ic.samples_per_record",
         doc: "Gather rays per irradiance record (M × N cells, N ≈ πM).",
         ty: Ty::Int { lo: 4, hi: 1 << 16 },
-        default: Value::Int(256),
+        default: Value::Int(128),
         flag: flag!("--samples-per-record", samples_per_record),
         widget: slider("samples/record", 16.0, 4096.0),
         invalidates: Always(Records),
@@ -651,7 +651,7 @@ pub const ALL: &[Setting] = &[
     },
     Setting {
         key: "ic.refine",
-        doc: "Record refinement: from final pass 16 on, each pass gathers again at the records whose noise costs the image most and averages it in, so long renders converge.",
+        doc: "Record refinement: each final pass also gathers again at the records whose noise costs the image most and averages it in, so long renders converge.",
         ty: Ty::Bool,
         default: Value::Bool(true),
         flag: flag!("--refine", refine),

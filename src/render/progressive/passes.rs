@@ -311,7 +311,7 @@ impl Job {
 
     /// One round of record refinement (see [`crate::irradiance::IcSettings::refine`]):
     /// a fresh gather at the records whose noise costs the image most
-    /// ([`refine::Refinement`], its usages measured on every [`USAGE_EVERY`]th pass), each
+    /// ([`refine::Refinement`], its costs measured on every [`USAGE_EVERY`]th pass), each
     /// averaged in as E ← (c·E + E′)/(c + 1) with c the gathers already merged into
     /// it (gradients alike); [`REFINE_SAMPLES_PER_PIXEL`] gather samples per pixel in
     /// all. Radii stay: they set where a record is used, and changing them
@@ -323,14 +323,13 @@ impl Job {
         if records.is_empty() {
             return true;
         }
-        if (pass - crate::irradiance::REFINE_FROM).is_multiple_of(USAGE_EVERY) {
-            self.refinement.measure_usage(cache, &d, &self.shading, (&self.sum, self.passes));
+        if pass.is_multiple_of(USAGE_EVERY) {
+            self.refinement.measure_costs(cache, &d, &self.shading, (&self.sum, self.passes));
         }
         let cam = &self.scene.camera;
         let spr = self.settings.ic.samples_per_record.max(1) as u64;
         let budget = (REFINE_SAMPLES_PER_PIXEL * (cam.width * cam.height) as u64).div_ceil(spr) as usize;
-        let values: Vec<Vec3A> = records.iter().map(|r| r.e).collect();
-        let ids = self.refinement.choose(&values, budget);
+        let ids = self.refinement.choose(records.len(), budget);
         let creator = self.creator(d);
         let refinement = &self.refinement;
         let stream = 1_000_000 + pass as u64;
@@ -412,7 +411,7 @@ impl Job {
                 c.set_reach(weighting.reach());
             }
             let image = with_discriminator!(weighting, self.scene, |d| self.ic_pass(d, true, stream, Some(pass)));
-            let refine = image.is_some() && ic.refine && pass >= crate::irradiance::REFINE_FROM;
+            let refine = image.is_some() && ic.refine;
             if refine && !with_discriminator!(weighting, self.scene, |d| self.refine_records(d, pass)) {
                 return false;
             }

@@ -1,18 +1,24 @@
 //! Where record refinement spends its gathers ([`Refinement`]): each round regathers
-//! the records whose own noise costs the image most, not the next ones in turn.
+//! the records whose noise costs the image most, not the next ones in turn.
 //!
 //! A record's value after c gathers has variance σ²/c, and every pixel that reads it
 //! inherits that noise as a blotch its passes share. Its share of the image's relMSE
-//! is a/c with a = u·σ², where the record's usage
-//! u = Σ_p (w_p/W_p)² · mean_ch[f_p² / (I_p² + 0.01)]
-//! sums over the pixels p of the latest pass that read it: w_p/W_p its weight in the
+//! is a/c with the record's cost
+//! a = Σ_p (w_p/W_p)² · mean_ch[f_p² / (I_p² + 0.01)] · σ̂_p²
+//! over the pixels p of the latest pass that read it: w_p/W_p its weight in the
 //! pixel's weighted mean, f_p the factor the pixel's radiance takes E with
 //! ([`Shading::weight`]), I_p the pixel's mean so far. Minimising Σ a/c under a
 //! fixed number of gathers gives c ∝ √a; greedily, a round regathers the records
 //! with the largest gain a/(c(c + 1)), the fall of a/c one more gather buys.
-//! σ² comes from the record's own gathers (Welford's running sum of squares, its mean
-//! over the channels), shrunk towards a prior of s²·E² while they are few, with s²
-//! the mean relative variance over the records gathered at least twice. Figures:
+//!
+//! σ̂_p² predicts the record's variance from the *other* records valid at p: the
+//! square of their weighted mean level times their weighted mean relative variance
+//! (each from its gathers by Welford's running sum of squares, the mean relative
+//! variance over all records while it has one gather). It never reads the record's
+//! own gathers: a choice that did (its own σ² or E) regathers the records that came
+//! out bright sooner than the dark ones, and since a regather pulls a value back
+//! towards the truth, it leaves the dark ones standing and the image low (0.7 % on
+//! the sky-lit Sponza, 12 seeds). Figures:
 //! [speed against error](../../../docs/results/speed-vs-error.md#refinement-where-the-noise-costs).
 
 use crate::irradiance::cache::Cache;
@@ -20,10 +26,6 @@ use crate::irradiance::{Discriminator, Tally};
 use crate::render::cached_gather::Shading;
 use glam::Vec3A;
 use rayon::prelude::*;
-
-/// Weight of the prior on a record's variance, in gathers: with c gathers the
-/// record's own estimate (c − 1 degrees of freedom) counts c − 1 against this.
-const PRIOR_GATHERS: f32 = 2.0;
 
 /// The refinement's state per record (index = the record's in the cache).
 #[derive(Debug, Default)]
@@ -34,8 +36,36 @@ pub(super) struct Refinement {
     /// Welford's sum of squared deviations of the record's gathers (mean over the
     /// channels).
     m2: Vec<f32>,
-    /// Each record's usage u, as last measured.
-    usage: Vec<f32>,
+    /// Each record's cost a, as last measured.
+    cost: Vec<f32>,
+}
+
+/// A record valid at a pixel: (index, weight, level, relative variance).
+type Valid = (usize, f32, f32, f32);
+
+/// The mean of a value's channels.
+fn level(e: Vec3A) -> f32 {
+    (e.x + e.y + e.z) / 3.0
+}
+
+/// Each record's share of one pixel's cost, `q` = mean_ch[f² / (I² + 0.01)] there:
+/// (w/W)² · q · σ̂², σ̂² from the other records valid at the pixel (their weighted
+/// mean level squared times their weighted mean relative variance), or `alone`
+/// where the record has the pixel (nearly) to itself.
+fn pixel_costs(valid: &[Valid], q: f32, alone: f32) -> impl Iterator<Item = (usize, f32)> + '_ {
+    let total: f32 = valid.iter().map(|v| v.1).sum();
+    let sum_l: f32 = valid.iter().map(|v| v.1 * v.2).sum();
+    let sum_r: f32 = valid.iter().map(|v| v.1 * v.3).sum();
+    valid.iter().filter(move |_| total > 0.0).map(move |&(i, w, l, r)| {
+        let others = total - w;
+        let var = if others > 1e-3 * total {
+            let (l, r) = ((sum_l - w * l) / others, (sum_r - w * r) / others);
+            l * l * r
+        } else {
+            alone
+        };
+        (i, (w / total) * (w / total) * q * var)
+    })
 }
 
 impl Refinement {
@@ -61,7 +91,7 @@ impl Refinement {
     fn grow(&mut self, records: usize) {
         self.gathers.resize(records, 1);
         self.m2.resize(records, 0.0);
-        self.usage.resize(records, 0.0);
+        self.cost.resize(records, 0.0);
     }
 
     /// Gathers merged into record `i` so far.
@@ -69,48 +99,61 @@ impl Refinement {
         self.gathers[i]
     }
 
-    /// Each record's usage from the latest pass's `shading` and the image's mean so far
+    /// Each record's relative variance per gather (`None` below two gathers), of its
+    /// levels `l`.
+    fn relative_variances(&self, l: &[f32]) -> Vec<Option<f32>> {
+        let rv = |(&c, &m2), &l: &f32| (c >= 2 && l > 0.0).then(|| m2 / (c - 1) as f32 / (l * l));
+        self.gathers.iter().zip(&self.m2).zip(l).map(|(g, l)| rv(g, l)).collect()
+    }
+
+    /// Each record's cost a from the latest pass's `shading` and the image's mean so far
     /// (`sum` over `passes`), its records found valid under `d`.
-    pub fn measure_usage<D: Discriminator>(
+    pub fn measure_costs<D: Discriminator>(
         &mut self,
         cache: &Cache,
         d: &D,
         shading: &[Shading],
         (sum, passes): (&[Vec3A], u32),
     ) {
-        let n = cache.len();
+        let levels: Vec<f32> = cache.records_and_sites().0.iter().map(|r| level(r.e)).collect();
+        let n = levels.len();
         self.grow(n);
+        let own = self.relative_variances(&levels);
+        let known: Vec<f32> = own.iter().flatten().copied().collect();
+        let prior = if known.is_empty() { 1.0 } else { known.iter().sum::<f32>() / known.len() as f32 };
+        let rv: Vec<f32> = own.iter().map(|r| r.unwrap_or(prior)).collect();
+        let mean_level = levels.iter().sum::<f32>() / n.max(1) as f32;
+        let alone = mean_level * mean_level * prior;
         let scale = 1.0 / passes.max(1) as f32;
         const CHUNK: usize = 1024;
         // One read lock for the whole walk, its leak tests counted once (as the
         // re-read after a change of K does).
         let batch = cache.batch();
-        let (usage, tally) = shading
+        let (cost, tally) = shading
             .par_chunks(CHUNK)
             .zip(sum.par_chunks(CHUNK))
             .fold(
                 || (vec![0.0f32; n], Tally::default()),
-                |(mut usage, mut tally), (shading, sum)| {
-                    let mut valid = Vec::new();
+                |(mut cost, mut tally), (shading, sum)| {
+                    let mut valid: Vec<Valid> = Vec::new();
                     for (s, total) in shading.iter().zip(sum) {
                         if s.weight == Vec3A::ZERO {
                             continue;
                         }
                         let mean = *total * scale;
                         let f = s.weight * s.weight / (mean * mean + Vec3A::splat(0.01));
-                        let q = (f.x + f.y + f.z) / 3.0;
                         valid.clear();
-                        tally = tally + batch.for_each_valid(d, s.x, s.n, |i, _, w| valid.push((i, w)));
-                        let total: f32 = valid.iter().map(|v| v.1).sum();
-                        if total > 0.0 {
-                            for &(i, w) in &valid {
-                                if let Some(u) = usage.get_mut(i) {
-                                    *u += (w / total) * (w / total) * q;
+                        tally = tally
+                            + batch.for_each_valid(d, s.x, s.n, |i, _, w| {
+                                if i < n {
+                                    valid.push((i, w, levels[i], rv[i]));
                                 }
-                            }
+                            });
+                        for (i, a) in pixel_costs(&valid, level(f), alone) {
+                            cost[i] += a;
                         }
                     }
-                    (usage, tally)
+                    (cost, tally)
                 },
             )
             .reduce(
@@ -122,37 +165,17 @@ impl Refinement {
             );
         drop(batch);
         cache.count(tally);
-        self.usage = usage;
+        self.cost = cost;
     }
 
-    /// The `budget` records (of the values `e`, one per record) whose next gather
-    /// lowers the image's error most, by the gain a/(c(c + 1)); records never
-    /// measured count as unused.
-    pub fn choose(&mut self, e: &[Vec3A], budget: usize) -> Vec<usize> {
-        self.grow(e.len());
-        let level = |e: Vec3A| (e.x + e.y + e.z) / 3.0;
-        let prior = {
-            let (mut sum, mut n) = (0.0f64, 0u32);
-            for ((&c, &m2), &e) in self.gathers.iter().zip(&self.m2).zip(e) {
-                let l = level(e);
-                if c >= 2 && l > 0.0 {
-                    sum += (m2 / (c - 1) as f32 / (l * l)) as f64;
-                    n += 1;
-                }
-            }
-            if n > 0 { (sum / n as f64) as f32 } else { 1.0 }
-        };
-        let mut gains: Vec<(f32, usize)> = (0..e.len())
-            .map(|i| {
-                let c = self.gathers[i];
-                if c == 0 {
-                    return (f32::INFINITY, i);
-                }
-                let l = level(e[i]);
-                let own = (c - 1) as f32;
-                let var = (self.m2[i] + PRIOR_GATHERS * prior * l * l) / (own + PRIOR_GATHERS);
-                let c = c as f32;
-                (self.usage[i] * var / (c * (c + 1.0)), i)
+    /// The `budget` records (of `records`) whose next gather lowers the image's error
+    /// most, by the gain a/(c(c + 1)); records never measured count as unused.
+    pub fn choose(&mut self, records: usize, budget: usize) -> Vec<usize> {
+        self.grow(records);
+        let mut gains: Vec<(f32, usize)> = (0..records)
+            .map(|i| match self.gathers[i] {
+                0 => (f32::INFINITY, i),
+                c => (self.cost[i] / (c as f32 * (c as f32 + 1.0)), i),
             })
             .collect();
         let budget = budget.max(1).min(gains.len());
@@ -182,8 +205,8 @@ impl Refinement {
 mod tests {
     use super::*;
 
-    fn with(gathers: Vec<u32>, m2: Vec<f32>, usage: Vec<f32>) -> Refinement {
-        Refinement { gathers, m2, usage }
+    fn with(gathers: Vec<u32>, m2: Vec<f32>, cost: Vec<f32>) -> Refinement {
+        Refinement { gathers, m2, cost }
     }
 
     #[test]
@@ -210,20 +233,41 @@ mod tests {
 
     #[test]
     fn a_round_takes_the_records_whose_noise_costs_most() {
-        // Four records of E = 1, three gathers each but record 3's six: record 1 is
-        // read by no pixel, record 2's own variance is 4 against 0.01 for 0 and 3.
-        // With the prior (their mean, 2.0) the variances are 1.005, 3, 0.58 for
-        // 0, 2, 3, the gains u·σ²/(c(c + 1)) 0.084, 0.25, 0.014: a budget of two
-        // takes 2 and 0, never the unused record.
-        let e = vec![Vec3A::ONE; 4];
-        let mut r = with(vec![3, 3, 3, 6], vec![0.02, 8.0, 8.0, 0.05], vec![1.0, 0.0, 1.0, 1.0]);
-        let mut ids = r.choose(&e, 2);
+        // Costs 1, 0, 3, 1 with gathers 3, 3, 3, 6: the gains a/(c(c + 1)) are
+        // 0.083, 0, 0.25, 0.024, so a budget of two takes 2 and 0, never the unused
+        // record 1.
+        let mut r = with(vec![3, 3, 3, 6], vec![0.0; 4], vec![1.0, 0.0, 3.0, 1.0]);
+        let mut ids = r.choose(4, 2);
         ids.sort();
         assert_eq!(ids, vec![0, 2]);
         // A record whose value is to be replaced (no gather since the maps changed)
-        // goes first whatever its usage.
+        // goes first whatever its cost.
         r.gathers[1] = 0;
-        assert_eq!(r.choose(&e, 1), vec![1]);
+        assert_eq!(r.choose(4, 1), vec![1]);
+    }
+
+    #[test]
+    fn a_records_cost_reads_its_neighbours_not_its_own_gathers() {
+        // Three records at a pixel, weights 1, 2, 1: record 0's predicted variance
+        // is that of records 1 and 2, level (2·2 + 1·4)/3 = 8/3, relative variance
+        // (2·0.5 + 1·0.2)/3 = 0.4, so its cost is (1/4)² · q · (8/3)² · 0.4.
+        let q = 0.7;
+        let valid = [(0, 1.0, 1.0, 0.1), (1, 2.0, 2.0, 0.5), (2, 1.0, 4.0, 0.2)];
+        let cost = |v: &[Valid]| pixel_costs(v, q, 99.0).find(|c| c.0 == 0).unwrap().1;
+        let want = 0.25f32.powi(2) * q * (8.0f32 / 3.0).powi(2) * 0.4;
+        assert!((cost(&valid) - want).abs() < 1e-6 * want, "{} against {want}", cost(&valid));
+        // Its own level and variance (a bright or noisy gather) leave it where it is;
+        // a neighbour's move it.
+        let mut bright = valid;
+        bright[0].2 = 50.0;
+        bright[0].3 = 9.0;
+        // (to float rounding: the others' sums are the totals less the record's own)
+        assert!((cost(&bright) - cost(&valid)).abs() < 1e-5 * want);
+        let mut other = valid;
+        other[2].3 = 0.8;
+        assert!(cost(&other) > 1.5 * cost(&valid));
+        // Alone at a pixel it takes the fallback.
+        assert_eq!(pixel_costs(&valid[..1], q, 99.0).next(), Some((0, q * 99.0)));
     }
 
     /// The least Σ a/c over real c ≥ 1 with Σ c = `spent`: c = max(1, λ√a) (Lagrange,
@@ -240,26 +284,20 @@ mod tests {
 
     #[test]
     fn greedy_rounds_come_near_the_best_allocation() {
-        // Records read by the image over four decades of usage, each gather's variance
-        // 0.5 or 2 (relative to E = 1), refined in rounds of 10 from one gather each;
-        // each record's M₂ is set to its exact (c − 1)·σ² after every round, so what
-        // is tested is the choice, with its prior. Σ a/c must come within 5 % of the
-        // best allocation of the same gathers (c ≥ 1), and far below the even
-        // split's Σ a / (C / N).
+        // Records over four decades of usage, each gather's variance 0.5 or 2 (their
+        // costs a = u·σ²), refined in rounds of 10 from one gather each. Σ a/c must
+        // come within 5 % of the best allocation of the same gathers (c ≥ 1), and
+        // far below the even split's Σ a / (C / N).
         let n = 200;
         let sigma2: Vec<f32> = (0..n).map(|i| if i % 2 == 0 { 0.5 } else { 2.0 }).collect();
         let usage: Vec<f32> = (0..n).map(|i| 10f32.powf(4.0 * i as f32 / n as f32 - 2.0)).collect();
-        let mut r = with(vec![1; n], vec![0.0; n], usage.clone());
-        let e = vec![Vec3A::ONE; n];
+        let a: Vec<f32> = (0..n).map(|i| usage[i] * sigma2[i]).collect();
+        let mut r = with(vec![1; n], vec![0.0; n], a.clone());
         for _ in 0..200 {
-            for i in r.choose(&e, 10) {
+            for i in r.choose(n, 10) {
                 r.gathers[i] += 1;
             }
-            for ((m2, &c), &s2) in r.m2.iter_mut().zip(&r.gathers).zip(&sigma2) {
-                *m2 = (c - 1) as f32 * s2;
-            }
         }
-        let a: Vec<f32> = (0..n).map(|i| usage[i] * sigma2[i]).collect();
         let spent: f32 = r.gathers.iter().map(|&c| c as f32).sum();
         let err: f32 = (0..n).map(|i| a[i] / r.gathers[i] as f32).sum();
         let best = best_allocation(&a, spent);
