@@ -324,7 +324,7 @@ impl Job {
             return true;
         }
         if pass.is_multiple_of(USAGE_EVERY) {
-            self.refinement.measure_costs(cache, &d, &self.shading, (&self.sum, self.passes));
+            self.refinement.measure_costs((cache, &records), &d, &self.shading, (&self.sum, self.passes));
         }
         let cam = &self.scene.camera;
         let spr = self.settings.ic.samples_per_record.max(1) as u64;

@@ -22,7 +22,7 @@
 //! [speed against error](../../../docs/results/speed-vs-error.md#refinement-where-the-noise-costs).
 
 use crate::irradiance::cache::Cache;
-use crate::irradiance::{Discriminator, Tally};
+use crate::irradiance::{Discriminator, Record, Tally};
 use crate::render::cached_gather::Shading;
 use glam::Vec3A;
 use rayon::prelude::*;
@@ -107,15 +107,16 @@ impl Refinement {
     }
 
     /// Each record's cost a from the latest pass's `shading` and the image's mean so far
-    /// (`sum` over `passes`), its records found valid under `d`.
+    /// (`sum` over `passes`), its records (`records`, the cache's as they stand) found
+    /// valid under `d`.
     pub fn measure_costs<D: Discriminator>(
         &mut self,
-        cache: &Cache,
+        (cache, records): (&Cache, &[Record]),
         d: &D,
         shading: &[Shading],
         (sum, passes): (&[Vec3A], u32),
     ) {
-        let levels: Vec<f32> = cache.records_and_sites().0.iter().map(|r| level(r.e)).collect();
+        let levels: Vec<f32> = records.iter().map(|r| level(r.e)).collect();
         let n = levels.len();
         self.grow(n);
         let own = self.relative_variances(&levels);
